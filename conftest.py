@@ -1,0 +1,56 @@
+"""Test-wide setup: source-tree imports for the pure cores, and ROS isolation fixtures."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent
+SHARED = ROOT.parent / "shared"
+# Pure cores are imported from the source tree, so their unit tests need no colcon build.
+for pkg in sorted((ROOT / "sar_ws" / "src").iterdir()):
+    if (pkg / "package.xml").is_file() and str(pkg) not in sys.path:
+        sys.path.insert(0, str(pkg))
+
+_domain_ids = itertools.count()
+
+
+def next_domain_id() -> int:
+    """A ROS_DOMAIN_ID for one test: distinct per test in a run, spread across runs by pid."""
+    return 1 + (os.getpid() * 7 + next(_domain_ids)) % 100
+
+
+@pytest.fixture
+def ros_domain(monkeypatch) -> int:
+    """Isolate this test's ROS traffic (and that of child processes) on its own domain."""
+    domain = next_domain_id()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return domain
+
+
+@pytest.fixture
+def rclpy_context(ros_domain):
+    """An initialised rclpy context on the test's own domain, shut down afterwards."""
+    rclpy = pytest.importorskip("rclpy") if os.environ.get("SAR_ALLOW_NO_ROS") else None
+    if rclpy is None:
+        import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        context.try_shutdown()
+
+
+@pytest.fixture
+def shared_maps() -> Path:
+    """The real map_server maps in ../shared/maps (Nav2's depot, warehouse, tb3 sandbox)."""
+    path = SHARED / "maps"
+    if not path.is_dir():
+        pytest.fail(f"{path} is missing: the shared maps are part of the test data")
+    return path

@@ -1,0 +1,1 @@
+"""Orchestration (the sar command), parameter files, MCAP recorder and replayer, mission monitor and report."""

@@ -1,0 +1,1 @@
+"""Frontier explorer with the percolator, planner and path follower (dissertation 4.1)."""

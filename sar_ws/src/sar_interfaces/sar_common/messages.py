@@ -1,0 +1,90 @@
+"""The one conversion point between ROS messages and the cores' numpy types."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Quaternion
+from nav_msgs.msg import OccupancyGrid
+from sensor_msgs.msg import LaserScan
+
+from sar_common.grid import GridMeta
+from sar_common.validation import (
+    DEFAULT_MAX_GRID_CELLS,
+    DEFAULT_MAX_GRID_DIM,
+    CleanScan,
+    sanitize_scan,
+    validate_grid_fields,
+    validate_scan_fields,
+)
+
+
+def yaw_to_quaternion(yaw: float) -> Quaternion:
+    """Planar rotation about z as a geometry_msgs/Quaternion."""
+    q = Quaternion()
+    q.z = math.sin(yaw / 2.0)
+    q.w = math.cos(yaw / 2.0)
+    return q
+
+
+def quaternion_to_yaw(q: Quaternion) -> float:
+    """Yaw (rad) of a quaternion, ignoring roll and pitch."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def time_to_sec(t: Time) -> float:
+    return float(t.sec) + float(t.nanosec) * 1e-9
+
+
+def sec_to_time(seconds: float) -> Time:
+    ns = int(round(seconds * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def grid_to_msg(occ: np.ndarray, meta: GridMeta, stamp: Time | None = None) -> OccupancyGrid:
+    """int8 occupancy array (grid convention) -> nav_msgs/OccupancyGrid."""
+    occ = np.ascontiguousarray(occ, dtype=np.int8)
+    msg = OccupancyGrid()
+    msg.header.frame_id = meta.frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+        msg.info.map_load_time = stamp
+    msg.info.resolution = float(meta.resolution)
+    msg.info.height, msg.info.width = int(occ.shape[0]), int(occ.shape[1])
+    msg.info.origin.position.x = float(meta.origin_x)
+    msg.info.origin.position.y = float(meta.origin_y)
+    msg.info.origin.orientation = yaw_to_quaternion(meta.origin_yaw)
+    msg.data = occ.ravel()  # rclpy accepts an int8 array without a per-element copy
+    return msg
+
+
+def msg_to_grid(msg: OccupancyGrid, max_dim: int = DEFAULT_MAX_GRID_DIM,
+                max_cells: int = DEFAULT_MAX_GRID_CELLS) -> tuple[np.ndarray, GridMeta]:
+    """nav_msgs/OccupancyGrid -> (int8 array in grid convention, GridMeta), validated first.
+
+    Raises:
+        GridValidationError: malformed or oversized grid (nothing is allocated for it).
+    """
+    info = msg.info
+    origin = (info.origin.position.x, info.origin.position.y)
+    validate_grid_fields(int(info.width), int(info.height), float(info.resolution),
+                         len(msg.data), max_dim, max_cells, origin)
+    data = np.asarray(msg.data, dtype=np.int8).reshape(int(info.height), int(info.width))
+    meta = GridMeta(float(info.resolution), float(origin[0]), float(origin[1]),
+                    quaternion_to_yaw(info.origin.orientation), msg.header.frame_id)
+    return data, meta
+
+
+def scan_to_clean(msg: LaserScan) -> CleanScan:
+    """sensor_msgs/LaserScan -> CleanScan (geometry checked, bad beams classified).
+
+    Raises:
+        ScanValidationError: when the angle or range fields themselves are unusable.
+    """
+    ranges = np.asarray(msg.ranges, dtype=np.float32)
+    validate_scan_fields(msg.angle_min, msg.angle_max, msg.angle_increment, ranges.size,
+                         msg.range_min, msg.range_max)
+    return sanitize_scan(ranges, msg.angle_min, msg.angle_increment, msg.range_min,
+                         msg.range_max)

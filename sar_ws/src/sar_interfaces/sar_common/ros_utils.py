@@ -1,0 +1,41 @@
+"""Executor helpers for nodes and tests."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from rclpy.executors import Executor
+
+
+def spin_until(executor: Executor, condition: Callable[[], bool], timeout: float,
+               step: float = 0.05) -> bool:
+    """Spin `executor` until `condition()` is true or `timeout` wall seconds pass.
+
+    Returns:
+        Whether the condition became true (bounded wait on a condition, never a fixed sleep).
+    """
+    deadline = time.monotonic() + timeout
+    while not condition():
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            return False
+        executor.spin_once(timeout_sec=min(step, remaining))
+    return True
+
+
+def declare_parameters_from(node, defaults: dict, descriptions: dict | None = None) -> dict:
+    """Declare every (name -> default) with a description and return the values read back.
+
+    Unknown parameters passed to the node (from a parameter file) are refused by rclpy itself
+    unless the node allows undeclared parameters, which no SAR node does.
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    descriptions = descriptions or {}
+    values = {}
+    for name, default in defaults.items():
+        desc = ParameterDescriptor(description=descriptions.get(name, ""))
+        node.declare_parameter(name, default, desc)
+        values[name] = node.get_parameter(name).value
+    return values

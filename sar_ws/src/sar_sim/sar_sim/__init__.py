@@ -1,0 +1,1 @@
+"""Disaster-world generator, multi-robot 2D simulator and radio channel."""

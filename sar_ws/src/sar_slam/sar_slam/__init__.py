@@ -1,0 +1,1 @@
+"""Per-robot Rao-Blackwellized particle-filter SLAM (dissertation ch. 3)."""
