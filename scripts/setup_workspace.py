@@ -12,6 +12,7 @@ Usage: scripts/setup_workspace.py [--if-needed] [--force] [--quiet]
 from __future__ import annotations
 
 import argparse
+import fcntl
 import hashlib
 import json
 import os
@@ -215,6 +216,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     try:
+        if args.if_needed and not args.force and not needs_setup():
+            return 0
+        # One setup at a time: concurrent colcon builds in one workspace corrupt each other.
+        VENV.parent.mkdir(parents=True, exist_ok=True)
+        lock = open(ROOT / ".sar_setup.lock", "w")  # noqa: SIM115 - held until exit
+        fcntl.flock(lock, fcntl.LOCK_EX)
         if args.if_needed and not args.force and not needs_setup():
             return 0
         t0 = time.monotonic()
