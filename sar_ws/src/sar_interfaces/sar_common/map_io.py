@@ -118,6 +118,10 @@ def load_map(yaml_path: str | os.PathLike, frame_id: str = "map") -> tuple[np.nd
         occ = np.full(img.shape, -1, dtype=np.int8)
         occ[p > info["occupied_thresh"]] = 100
         occ[p < info["free_thresh"]] = 0
+        if info["mode"] == "trinary":
+            # map_saver writes unknown as the fixed grey 205; with the free_thresh 0.25 of
+            # ROS 2 map files it would load as free (navigation2 #5278, slam_toolbox #587).
+            occ[img == (50 if info["negate"] else 205)] = -1
         if info["mode"] == "scale":
             mid = (p >= info["free_thresh"]) & (p <= info["occupied_thresh"])
             span = max(info["occupied_thresh"] - info["free_thresh"], 1e-9)
@@ -150,7 +154,7 @@ def save_map(yaml_path: str | os.PathLike, occ: np.ndarray, meta: GridMeta,
         raise MapFileError(f"{pgm}: could not write image")
     doc = {"image": pgm.name, "mode": "trinary", "resolution": float(meta.resolution),
            "origin": [float(meta.origin_x), float(meta.origin_y), float(meta.origin_yaw)],
-           "negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.25}
+           "negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196}
     if extra:
         doc.update(extra)
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
