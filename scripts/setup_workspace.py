@@ -29,7 +29,8 @@ STAMP = VENV / "sar_setup_stamp.json"
 ROS_DISTRO_DIR = Path("/opt/ros/jazzy")
 # Strings the PyPI wheels' exported cmake files hard-code from the wheel builder (ROS_ON_PYPI.md).
 WHEEL_BUILDER_PY_INCLUDE = "/opt/python/cp311-cp311/include/python3.11"
-WHEEL_BUILDER_NUMPY_INCLUDE = "/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include"
+WHEEL_BUILDER_NUMPY_INCLUDE = (
+    "/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include")
 BUILD_FILES = ("package.xml", "setup.py", "setup.cfg", "CMakeLists.txt")
 
 
@@ -72,9 +73,11 @@ def build_env() -> dict:
         for var in ("AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH"):
             parts = [p for p in env.get(var, "").split(os.pathsep) if p]
             env[var] = os.pathsep.join([prefix] + [p for p in parts if p != prefix])
-        site = VENV / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+        pyver = f"python{sys.version_info.major}.{sys.version_info.minor}"
+        site = VENV / "lib" / pyver / "site-packages"
         libs = [str(VENV / "lib")] + sorted(str(p) for p in site.glob("ros_*.libs"))
-        env["LD_LIBRARY_PATH"] = os.pathsep.join(libs + [env.get("LD_LIBRARY_PATH", "")]).rstrip(":")
+        old = [p for p in env.get("LD_LIBRARY_PATH", "").split(os.pathsep) if p]
+        env["LD_LIBRARY_PATH"] = os.pathsep.join(libs + old)
         env["_ROS_WHEELS_BOOTSTRAP_COMPLETE"] = "1"
     env.pop("PYTHONHOME", None)
     return env
@@ -129,11 +132,12 @@ def run(step: str, cmd: list[str], env: dict | None = None, quiet: bool = False,
     proc = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
     if proc.returncode != 0:
         tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-25:])
-        raise StepFailed(step, f"command exited {proc.returncode}: {' '.join(map(str, cmd))}\n{tail}")
+        shown = " ".join(map(str, cmd))
+        raise StepFailed(step, f"command exited {proc.returncode}: {shown}\n{tail}")
 
 
 def step_python() -> None:
-    if sys.version_info < (3, 10):
+    if sys.version_info < (3, 10):  # noqa: UP036 - runs under whatever python3 the user has
         raise StepFailed("python", f"Python >= 3.10 needed, this is {sys.version.split()[0]}")
     if use_system_ros() and sys.version_info[:2] != (3, 12):
         # Jazzy's apt packages are built for Ubuntu 24.04's Python 3.12.
@@ -154,8 +158,8 @@ def step_packages(stamp: dict, force: bool, quiet: bool) -> None:
     key = hashlib.sha256("\n".join(requirement_lines()).encode()).hexdigest()
     if stamp.get("packages") == key and not force:
         return
-    run("packages", [str(venv_python()), "-m", "pip", "install", "-q", "--disable-pip-version-check",
-                     *requirement_lines()], quiet=quiet)
+    run("packages", [str(venv_python()), "-m", "pip", "install", "-q",
+                     "--disable-pip-version-check", *requirement_lines()], quiet=quiet)
     stamp["packages"] = key
     stamp.pop("patch", None)
     save_stamp(stamp)
@@ -186,7 +190,7 @@ def step_patch(stamp: dict, quiet: bool) -> None:
 
 
 def step_build(stamp: dict, force: bool, quiet: bool) -> None:
-    key = workspace_digest() + ("system" if use_system_ros() else "wheels")
+    key = build_key()
     installed = (WS / "install" / "setup.bash").is_file()
     if stamp.get("build") == key and installed and not force:
         return
@@ -200,13 +204,17 @@ def step_build(stamp: dict, force: bool, quiet: bool) -> None:
     save_stamp(stamp)
 
 
+def build_key() -> str:
+    return workspace_digest() + ("system" if use_system_ros() else "wheels")
+
+
 def needs_setup() -> bool:
     stamp = load_stamp()
     if not venv_python().exists() or not (WS / "install" / "setup.bash").is_file():
         return True
     key = hashlib.sha256("\n".join(requirement_lines()).encode()).hexdigest()
     return (stamp.get("packages") != key
-            or stamp.get("build") != workspace_digest() + ("system" if use_system_ros() else "wheels"))
+            or stamp.get("build") != build_key())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -231,9 +239,8 @@ def main(argv: list[str] | None = None) -> int:
         step_packages(stamp, args.force, args.quiet)
         step_patch(stamp, args.quiet)
         step_build(stamp, args.force, args.quiet)
-        log(f"ready in {time.monotonic() - t0:.1f} s "
-            f"({'ROS from ' + str(ROS_DISTRO_DIR) if use_system_ros() else 'ROS from PyPI wheels'})",
-            args.quiet)
+        source = f"ROS from {ROS_DISTRO_DIR}" if use_system_ros() else "ROS from PyPI wheels"
+        log(f"ready in {time.monotonic() - t0:.1f} s ({source})", args.quiet)
         return 0
     except StepFailed as e:
         print(f"[sar setup] {e}", file=sys.stderr)

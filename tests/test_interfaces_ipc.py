@@ -11,6 +11,7 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+
 from sar_common.qos import RELIABLE_QOS  # noqa: E402
 from sar_common.ros_utils import spin_until  # noqa: E402
 

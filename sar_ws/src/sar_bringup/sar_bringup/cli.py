@@ -14,7 +14,7 @@ import sys
 # name -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("sar_bringup.run_mission", "run a search-and-rescue mission end to end"),
-    "world": ("sar_sim.world_cli", "generate a rubble-field world (map_server PGM/YAML + scenario)"),
+    "world": ("sar_sim.world_cli", "generate a rubble-field world (PGM/YAML map + scenario)"),
     "slam": ("sar_slam.offline", "run particle-filter SLAM over an MCAP bag"),
     "merge": ("sar_merge.merge_cli", "align and fuse two map_server maps"),
     "record": ("sar_bringup.recorder", "record topics of a running graph to an MCAP bag"),
@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sar", description="Multi-robot search and rescue on ROS 2 Jazzy.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module, help_text) in SUBCOMMANDS.items():
+    for name, (_module, help_text) in SUBCOMMANDS.items():
         sub.add_parser(name, help=help_text, add_help=False)
     return parser
 
