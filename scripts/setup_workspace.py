@@ -96,11 +96,12 @@ def digest(paths: list[Path], names_only: list[Path] = ()) -> str:
 def requirement_lines() -> list[str]:
     lines = []
     for raw in REQUIREMENTS.read_text().splitlines():
-        line = raw.split("#", 1)[0].strip()
+        line, _, comment = raw.partition("#")
+        line = line.strip()
         if not line:
             continue
-        if use_system_ros() and line.startswith("ros-jazzy-"):
-            continue  # the apt install provides ROS itself
+        if use_system_ros() and (line.startswith("ros-jazzy-") or comment.strip() == "apt"):
+            continue  # the apt install provides ROS and the libraries its bindings need
         lines.append(line)
     return lines
 
