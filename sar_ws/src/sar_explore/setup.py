@@ -17,10 +17,12 @@ setup(
     zip_safe=True,
     maintainer="SAR stack maintainers",
     maintainer_email="maintainers@sar-stack.org",
-    description="Frontier explorer with the percolator, planner and path follower (dissertation 4.1).",
+    description=("Frontier explorer with the percolator, planner and path follower "
+                 "(dissertation 4.1)."),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "explore_node = sar_explore.explore_node:main",
         ],
     },
 )

@@ -1,0 +1,73 @@
+"""Expected information gain of a candidate cell (dissertation eqs. 4.9-4.10).
+
+Each cell's occupancy probability p gives its binary entropy H(p) in bits (eq. 4.10): 0 for a
+cell known to be free (p = 0) or occupied (p = 1), 1 bit for an unknown cell (p = 0.5). The
+expected information gain of a candidate m is the entropy summed over a square region R around
+it (eq. 4.9, the squares of fig. 4.10). The sum is taken for every cell at once with an
+unnormalised box filter (an integral image), so scoring thousands of frontier cells is one
+vectorised pass.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from sar_common.grid import occupancy_to_probability
+
+
+class InformationGainError(ValueError):
+    """Bad grid or region size for the information-gain computation."""
+
+
+def cell_entropy(p: np.ndarray | float) -> np.ndarray:
+    """Binary entropy H(p) = -p log2 p - (1 - p) log2 (1 - p), eq. 4.10, in bits.
+
+    Uses the limit 0 log 0 = 0, so H(0) = H(1) = 0; p is clipped to [0, 1]; NaN -> 1 bit (an
+    unknown cell has p = 0.5).
+    """
+    p = np.asarray(p, dtype=np.float64)
+    p = np.where(np.isnan(p), 0.5, np.clip(p, 0.0, 1.0))
+    q = 1.0 - p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = -np.where(p > 0, p * np.log2(p), 0.0) - np.where(q > 0, q * np.log2(q), 0.0)
+    return h
+
+
+def entropy_map(occ: np.ndarray) -> np.ndarray:
+    """Per-cell entropy (bits, float32) of an int8 occupancy grid; unknown (-1) -> p = 0.5."""
+    occ = np.asarray(occ)
+    if occ.ndim != 2:
+        raise InformationGainError(f"grid must be 2-D, got shape {occ.shape}")
+    return cell_entropy(occupancy_to_probability(occ, unknown=0.5)).astype(np.float32)
+
+
+def information_gain_map(occ: np.ndarray, region_radius_cells: int) -> np.ndarray:
+    """U_I for every cell (eq. 4.9): entropy summed over the (2k+1) x (2k+1) square R around it.
+
+    Cells of R outside the grid contribute 0 bits: the robot's grid is all it can map into.
+
+    Args:
+        occ: int8 occupancy grid.
+        region_radius_cells: k, half the side of R in cells (>= 0).
+
+    Returns:
+        float32 array of the grid's shape, bits.
+    """
+    k = int(region_radius_cells)
+    if k < 0 or k != region_radius_cells:
+        raise InformationGainError(f"region radius must be a whole number >= 0, got "
+                                   f"{region_radius_cells}")
+    h = entropy_map(occ)
+    if h.size == 0:
+        return h
+    side = 2 * k + 1
+    return cv2.boxFilter(h, cv2.CV_32F, (side, side), normalize=False,
+                         borderType=cv2.BORDER_CONSTANT)
+
+
+def information_gain_at(occ: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                        region_radius_cells: int) -> np.ndarray:
+    """U_I (bits) at the given cells; see `information_gain_map`."""
+    gain = information_gain_map(occ, region_radius_cells)
+    return gain[np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)]

@@ -1,0 +1,236 @@
+"""Cost of reaching candidate cells: a wavefront over the inflated grid, or Manhattan distance.
+
+The dissertation's cost term U_C (eq. 4.11) is the Manhattan distance from the robot to the
+candidate. In rubble that underestimates badly (walls between robot and goal are ignored), so
+the default here is the true travel cost: Dijkstra's wavefront from the robot over the
+8-connected grid whose occupied cells are inflated by the robot radius plus a margin. Both are
+in metres. Eq. 4.11 stays selectable to reproduce the dissertation's figures.
+
+The wavefront is one call into scipy.sparse.csgraph (compiled Dijkstra) on a graph built with
+vectorised numpy, so a 250 x 250 grid takes tens of milliseconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from sar_common.grid import trinary
+
+UNKNOWN_MODES = ("lethal", "free", "cost")
+
+# 8-neighbour moves (drow, dcol) and their lengths in cells.
+_MOVES = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+class PathCostError(ValueError):
+    """Bad grid, configuration or start cell for the cost computation."""
+
+
+@dataclass(frozen=True)
+class CostConfig:
+    """How the grid is turned into travel costs.
+
+    Attributes:
+        robot_radius: robot footprint radius (m).
+        inflation_margin: extra clearance added to the radius for the lethal zone (m).
+        unknown_mode: "lethal" (unknown cells are not traversable), "free" (traversable at
+            free cost) or "cost" (traversable, each metre multiplied by `unknown_cost_factor`).
+        unknown_cost_factor: cost multiplier for unknown cells in "cost" mode (>= 1).
+        clearance_radius: beyond the lethal zone, cells closer than this to an obstacle cost
+            extra, so paths keep away from walls (m); <= lethal radius disables it.
+        clearance_weight: extra cost factor at the lethal edge, falling linearly to 0 at
+            `clearance_radius` (dimensionless).
+        free_below, occupied_from: occupancy thresholds (see sar_common.grid.trinary).
+    """
+
+    robot_radius: float = 0.2
+    inflation_margin: float = 0.05
+    unknown_mode: str = "lethal"
+    unknown_cost_factor: float = 2.0
+    clearance_radius: float = 0.6
+    clearance_weight: float = 2.0
+    free_below: int = 25
+    occupied_from: int = 65
+
+    def __post_init__(self) -> None:
+        for name in ("robot_radius", "inflation_margin", "clearance_radius",
+                     "clearance_weight"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise PathCostError(f"{name} must be finite and >= 0, got {v}")
+        if self.unknown_mode not in UNKNOWN_MODES:
+            raise PathCostError(f"unknown_mode must be one of {UNKNOWN_MODES}, got "
+                                f"{self.unknown_mode!r}")
+        if not (np.isfinite(self.unknown_cost_factor) and self.unknown_cost_factor >= 1):
+            raise PathCostError(f"unknown_cost_factor must be >= 1, got "
+                                f"{self.unknown_cost_factor}")
+
+    @property
+    def lethal_radius(self) -> float:
+        """Distance to an obstacle below which the robot centre may not go (m)."""
+        return self.robot_radius + self.inflation_margin
+
+
+@dataclass(frozen=True)
+class CostGrid:
+    """A grid ready for the wavefront.
+
+    Attributes:
+        traversable: bool mask of cells the robot centre may occupy.
+        factor: float cost multiplier per cell (>= 1 where traversable).
+        obstacle_distance: distance of each cell centre to the nearest occupied cell (m).
+        resolution: cell size (m).
+    """
+
+    traversable: np.ndarray
+    factor: np.ndarray
+    obstacle_distance: np.ndarray
+    resolution: float
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.traversable.shape
+
+
+@dataclass(frozen=True)
+class CostField:
+    """Result of the wavefront from one start cell.
+
+    Attributes:
+        cost: travel cost (m, weighted) from the start to each cell; inf where unreachable.
+        predecessors: flat index of each cell's predecessor on its cheapest path (-9999 none).
+        start: (row, col) the wavefront was seeded from (may differ from the requested cell
+            when that one was not traversable, see `wavefront`).
+    """
+
+    cost: np.ndarray
+    predecessors: np.ndarray
+    start: tuple[int, int]
+
+
+def obstacle_distance(occ: np.ndarray, resolution: float, occupied_from: int = 65) -> np.ndarray:
+    """Euclidean distance (m) from each cell centre to the nearest occupied cell centre."""
+    occupied = np.asarray(occ) >= occupied_from
+    if not occupied.any():
+        return np.full(occupied.shape, np.inf, dtype=np.float32)
+    # distanceTransform measures to the nearest zero pixel.
+    d = cv2.distanceTransform((~occupied).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return d.astype(np.float32) * float(resolution)
+
+
+def build_cost_grid(occ: np.ndarray, resolution: float, cfg: CostConfig) -> CostGrid:
+    """Inflate obstacles by `cfg.lethal_radius` and assign per-cell cost factors.
+
+    Raises:
+        PathCostError: if the grid is not 2-D integer or the resolution is not positive.
+    """
+    occ = np.asarray(occ)
+    if occ.ndim != 2 or not np.issubdtype(occ.dtype, np.integer):
+        raise PathCostError(f"grid must be a 2-D integer array, got {occ.dtype} {occ.shape}")
+    if not (np.isfinite(resolution) and resolution > 0):
+        raise PathCostError(f"resolution must be finite and > 0, got {resolution}")
+    tri = trinary(occ, cfg.free_below, cfg.occupied_from)
+    dist = obstacle_distance(occ, resolution, cfg.occupied_from)
+    # A cell whose centre is closer than the lethal radius to an occupied centre would put
+    # the footprint on the obstacle (cell half-width slack keeps 1-cell gaps consistent).
+    traversable = dist >= cfg.lethal_radius
+    unknown = tri < 0
+    if cfg.unknown_mode == "lethal":
+        traversable &= ~unknown
+    factor = np.ones(occ.shape, dtype=np.float32)
+    if cfg.unknown_mode == "cost":
+        factor[unknown] = cfg.unknown_cost_factor
+    if cfg.clearance_radius > cfg.lethal_radius and cfg.clearance_weight > 0:
+        band = cfg.clearance_radius - cfg.lethal_radius
+        closeness = np.clip((cfg.clearance_radius - dist) / band, 0.0, 1.0)
+        factor += (cfg.clearance_weight * closeness).astype(np.float32)
+    return CostGrid(traversable, factor, dist, float(resolution))
+
+
+def _graph(grid: CostGrid) -> csr_matrix:
+    """Sparse 8-connected graph over traversable cells; edge weight = length x mean factor."""
+    h, w = grid.shape
+    idx = np.arange(h * w).reshape(h, w)
+    trav = grid.traversable
+    srcs, dsts, wts = [], [], []
+    for dr, dc in _MOVES:
+        length = np.hypot(dr, dc) * grid.resolution
+        r0, r1 = 0, h - dr
+        c0, c1 = max(0, -dc), w - max(0, dc)
+        a = (slice(r0, r1), slice(c0, c1))
+        b = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
+        ok = trav[a] & trav[b]
+        if dr and dc:
+            # No corner cutting: both side cells of a diagonal move must be traversable.
+            ok &= trav[r0 + dr:r1 + dr, c0:c1] & trav[r0:r1, c0 + dc:c1 + dc]
+        s = idx[a][ok]
+        d = idx[b][ok]
+        wgt = length * 0.5 * (grid.factor[a][ok] + grid.factor[b][ok])
+        srcs += [s, d]
+        dsts += [d, s]
+        wts += [wgt, wgt]
+    src = np.concatenate(srcs) if srcs else np.zeros(0, dtype=np.int64)
+    dst = np.concatenate(dsts) if dsts else np.zeros(0, dtype=np.int64)
+    wt = np.concatenate(wts) if wts else np.zeros(0)
+    return csr_matrix((wt, (src, dst)), shape=(h * w, h * w))
+
+
+def nearest_traversable(grid: CostGrid, cell: tuple[int, int], max_dist_m: float
+                        ) -> tuple[int, int] | None:
+    """The traversable cell closest to `cell` within `max_dist_m` (ties: lowest flat index)."""
+    r, c = cell
+    h, w = grid.shape
+    if 0 <= r < h and 0 <= c < w and grid.traversable[r, c]:
+        return int(r), int(c)
+    k = int(np.ceil(max_dist_m / grid.resolution))
+    r0, r1 = max(0, r - k), min(h, r + k + 1)
+    c0, c1 = max(0, c - k), min(w, c + k + 1)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    sub = grid.traversable[r0:r1, c0:c1]
+    if not sub.any():
+        return None
+    rr, cc = np.nonzero(sub)
+    d2 = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2
+    best = int(np.argmin(d2))
+    if d2[best] * grid.resolution ** 2 > max_dist_m ** 2:
+        return None
+    return int(rr[best] + r0), int(cc[best] + c0)
+
+
+def wavefront(grid: CostGrid, start: tuple[int, int], escape_radius_m: float = 0.5,
+              limit_m: float = np.inf) -> CostField:
+    """Dijkstra travel cost from `start` to every cell (m, weighted by the cost factors).
+
+    If the start cell is not traversable (SLAM noise put the robot inside the inflated zone),
+    the wave is seeded from the nearest traversable cell within `escape_radius_m`, so the
+    robot can still plan its way out (as Nav2 planners do for a start in the inflation).
+
+    Raises:
+        PathCostError: start outside the grid, or no traversable cell within the escape radius.
+    """
+    h, w = grid.shape
+    r, c = int(start[0]), int(start[1])
+    if not (0 <= r < h and 0 <= c < w):
+        raise PathCostError(f"start cell {start} is outside the {h} x {w} grid")
+    seed = nearest_traversable(grid, (r, c), escape_radius_m)
+    if seed is None:
+        raise PathCostError(f"start cell {start} is blocked and no traversable cell lies "
+                            f"within {escape_radius_m} m")
+    graph = _graph(grid)
+    flat = seed[0] * w + seed[1]
+    dist, pred = dijkstra(graph, directed=True, indices=flat, return_predecessors=True,
+                          limit=limit_m)
+    return CostField(dist.reshape(h, w), pred.reshape(h, w), seed)
+
+
+def manhattan_cost(start_cell: tuple[int, int], rows: np.ndarray, cols: np.ndarray,
+                   resolution: float) -> np.ndarray:
+    """Eq. 4.11: U_C = |x_i - x_f| + |y_i - y_f| (m) from the start cell to each cell."""
+    return (np.abs(np.asarray(rows) - start_cell[0]) +
+            np.abs(np.asarray(cols) - start_cell[1])).astype(np.float64) * resolution

@@ -1,0 +1,245 @@
+"""Pure-pursuit path follower with a scan-based safety stop and stuck recovery.
+
+Pure pursuit (Coulter 1992): steer on the arc through a look-ahead point on the path,
+curvature k = 2 sin(alpha) / L_d, w = v k. Turns sharper than `rotate_in_place_angle` are made
+on the spot first (a round robot can always turn in place). Forward speed is capped by the
+braking law v <= sqrt(2 a_max (d_front - d_safe)), with d_front the free distance ahead of the
+footprint in the latest scan, so the robot stops `safety_distance` short of anything in its
+corridor. When the distance to the goal has not dropped by `stuck_progress` within
+`stuck_timeout` seconds the follower backs off (if the scan shows room behind) and turns.
+
+Time is passed in (sim seconds); no clock is read. Poses (x, y, theta) in m, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sar_common.motion import wrap_angle
+from sar_common.validation import CleanScan
+
+
+class FollowerError(ValueError):
+    """Bad configuration or path for the follower."""
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    """Attributes (units in brackets):
+        v_max [m/s], w_max [rad/s]: command limits.
+        a_max [m/s^2], alpha_max [rad/s^2]: acceleration limits between commands.
+        lookahead [m]: pure-pursuit look-ahead distance L_d.
+        goal_tolerance [m]: the goal is reached within this distance.
+        rotate_in_place_angle [rad]: heading errors above this are turned on the spot.
+        heading_gain [1/s]: w = gain * error while rotating in place.
+        robot_radius [m]: footprint radius for the scan corridor.
+        safety_distance [m]: free gap kept between footprint and the nearest obstacle ahead.
+        stuck_timeout [s], stuck_progress [m]: no progress of this much in this long = stuck.
+        backoff_time [s], backoff_speed [m/s], recovery_turn_time [s]: the recovery manoeuvre.
+    """
+
+    v_max: float = 0.5
+    w_max: float = 1.5
+    a_max: float = 1.0
+    alpha_max: float = 3.0
+    lookahead: float = 0.6
+    goal_tolerance: float = 0.25
+    rotate_in_place_angle: float = 0.8
+    heading_gain: float = 2.5
+    robot_radius: float = 0.2
+    safety_distance: float = 0.15
+    stuck_timeout: float = 5.0
+    stuck_progress: float = 0.15
+    backoff_time: float = 1.0
+    backoff_speed: float = 0.15
+    recovery_turn_time: float = 1.5
+
+    def __post_init__(self) -> None:
+        for name, v in self.__dict__.items():
+            if not (np.isfinite(v) and v >= 0):
+                raise FollowerError(f"{name} must be finite and >= 0, got {v}")
+        for name in ("v_max", "w_max", "lookahead", "stuck_timeout"):
+            if getattr(self, name) <= 0:
+                raise FollowerError(f"{name} must be > 0")
+
+
+@dataclass(frozen=True)
+class Command:
+    """A velocity command: v forward (m/s), w counter-clockwise (rad/s)."""
+
+    v: float = 0.0
+    w: float = 0.0
+
+
+# Follower states reported to the explorer.
+FOLLOWING, ROTATING, BLOCKED, RECOVERING, REACHED, NO_PATH = (
+    "following", "rotating", "blocked", "recovering", "reached", "no_path")
+
+
+def scan_points(scan: CleanScan) -> np.ndarray:
+    """(K, 2) body-frame points (m) of the valid returns (the laser sits at the body origin)."""
+    ok = scan.valid
+    r = scan.ranges[ok].astype(float)
+    a = scan.angles[ok].astype(float)
+    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+
+def corridor_clearance(points: np.ndarray, half_width: float, forward: bool = True) -> float:
+    """Free distance (m) along +x (or -x) before a point enters the corridor |y| <= half_width,
+    measured from the body origin; inf if the corridor is empty."""
+    if points.size == 0:
+        return float("inf")
+    x = points[:, 0] if forward else -points[:, 0]
+    inside = (x > 0) & (np.abs(points[:, 1]) <= half_width)
+    if not inside.any():
+        return float("inf")
+    return float(x[inside].min())
+
+
+class PathFollower:
+    """Stateful follower of one path; call `compute` every control step."""
+
+    def __init__(self, cfg: FollowerConfig) -> None:
+        self.cfg = cfg
+        self._path = np.zeros((0, 2))
+        self._last = Command()
+        self._last_t: float | None = None
+        self._best_dist = np.inf
+        self._best_t = 0.0
+        self._recover_until = -np.inf
+        self._backoff_until = -np.inf
+        self._turn_dir = 1.0
+        self.recoveries = 0
+        self._idx = 0
+
+    @property
+    def path(self) -> np.ndarray:
+        return self._path
+
+    def set_path(self, path_xy: np.ndarray | None, t: float, keep_progress: bool = False
+                 ) -> None:
+        """Follow `path_xy` ((K, 2) m) from time t; None or empty clears it (the robot stops).
+
+        Args:
+            keep_progress: a replanned path to the same goal keeps the stuck timer running.
+        """
+        if path_xy is None or len(path_xy) == 0:
+            self._path = np.zeros((0, 2))
+        else:
+            p = np.asarray(path_xy, dtype=float)
+            if p.ndim != 2 or p.shape[1] != 2 or not np.all(np.isfinite(p)):
+                raise FollowerError(f"path must be a finite (K, 2) array, got {p.shape}")
+            self._path = p
+        self._idx = 0
+        if not keep_progress:
+            self._best_dist = np.inf
+            self._best_t = t
+
+    def _limit(self, cmd: Command, t: float, allow_brake: bool = True) -> Command:
+        cfg = self.cfg
+        v = float(np.clip(cmd.v, -cfg.v_max, cfg.v_max))
+        w = float(np.clip(cmd.w, -cfg.w_max, cfg.w_max))
+        if self._last_t is not None:
+            dt = float(np.clip(t - self._last_t, 0.0, 1.0))
+            dv, dw = cfg.a_max * dt, cfg.alpha_max * dt
+            if not (allow_brake and abs(v) < abs(self._last.v) and v * self._last.v >= 0):
+                v = float(np.clip(v, self._last.v - dv, self._last.v + dv))
+            w = float(np.clip(w, self._last.w - dw, self._last.w + dw))
+        out = Command(v, w)
+        self._last, self._last_t = out, t
+        return out
+
+    def stop(self, t: float) -> Command:
+        """Zero command (braking is never acceleration-limited)."""
+        out = Command(0.0, 0.0)
+        self._last, self._last_t = out, t
+        return out
+
+    def _lookahead_point(self, xy: np.ndarray) -> np.ndarray:
+        p = self._path
+        # Advance the index to the closest vertex ahead so the robot never chases old points.
+        d = np.hypot(p[self._idx:, 0] - xy[0], p[self._idx:, 1] - xy[1])
+        self._idx += int(np.argmin(d))
+        for i in range(self._idx, len(p)):
+            if np.hypot(p[i, 0] - xy[0], p[i, 1] - xy[1]) >= self.cfg.lookahead:
+                if i == self._idx:
+                    return p[i]
+                # Interpolate on segment (i-1, i) to the look-ahead circle.
+                a, b = p[i - 1], p[i]
+                seg = b - a
+                f = a - xy
+                qa, qb, qc = seg @ seg, 2 * f @ seg, f @ f - self.cfg.lookahead ** 2
+                disc = max(qb * qb - 4 * qa * qc, 0.0)
+                s = (-qb + np.sqrt(disc)) / (2 * qa) if qa > 0 else 1.0
+                return a + np.clip(s, 0.0, 1.0) * seg
+        return p[-1]
+
+    def compute(self, t: float, pose: np.ndarray, scan: CleanScan | None
+                ) -> tuple[Command, str]:
+        """The command for time t (s) at `pose` given the latest scan (None = no scan yet,
+        no safety information: the robot only turns).
+
+        Returns:
+            (command, follower state).
+        """
+        cfg = self.cfg
+        pose = np.asarray(pose, dtype=float)
+        if len(self._path) == 0:
+            return self.stop(t), NO_PATH
+        xy = pose[:2]
+        goal = self._path[-1]
+        dist_goal = float(np.hypot(*(goal - xy)))
+        if dist_goal <= cfg.goal_tolerance:
+            return self.stop(t), REACHED
+        points = scan_points(scan) if scan is not None else np.zeros((0, 2))
+        half = cfg.robot_radius + 0.05
+        front = corridor_clearance(points, half) - cfg.robot_radius if scan is not None else 0.0
+        # Progress bookkeeping for stuck detection.
+        if dist_goal < self._best_dist - cfg.stuck_progress:
+            self._best_dist, self._best_t = dist_goal, t
+        elif not np.isfinite(self._best_dist):
+            self._best_dist, self._best_t = dist_goal, t
+        if t < self._recover_until:
+            return self._recover(t, points), RECOVERING
+        if t - self._best_t > cfg.stuck_timeout:
+            self.recoveries += 1
+            rear = corridor_clearance(points, half, forward=False) - cfg.robot_radius
+            self._backoff_until = t + (cfg.backoff_time if rear > cfg.safety_distance + 0.2
+                                       else 0.0)
+            self._recover_until = self._backoff_until + cfg.recovery_turn_time
+            self._turn_dir = 1.0 if (self.recoveries % 2) else -1.0
+            self._best_dist, self._best_t = dist_goal, self._recover_until
+            return self._recover(t, points), RECOVERING
+        target = self._lookahead_point(xy)
+        dx, dy = target - xy
+        alpha = float(wrap_angle(np.arctan2(dy, dx) - pose[2]))
+        if abs(alpha) > cfg.rotate_in_place_angle:
+            w = float(np.clip(cfg.heading_gain * alpha, -cfg.w_max, cfg.w_max))
+            return self._limit(Command(0.0, w), t), ROTATING
+        ld = max(float(np.hypot(dx, dy)), 1e-6)
+        curvature = 2.0 * np.sin(alpha) / ld
+        v = cfg.v_max * max(0.0, np.cos(alpha))
+        v = min(v, cfg.v_max * max(0.2, dist_goal / max(cfg.lookahead, 1e-6)))
+        # Braking law against the nearest obstacle in the corridor ahead.
+        v_brake = np.sqrt(2.0 * cfg.a_max * max(0.0, front - cfg.safety_distance))
+        state = FOLLOWING
+        if v_brake < 1e-3:
+            v, state = 0.0, BLOCKED
+        v = min(v, v_brake)
+        w = v * curvature
+        if abs(w) > cfg.w_max:  # keep the arc: slow down rather than cut the corner
+            v *= cfg.w_max / abs(w)
+            w = float(np.sign(w)) * cfg.w_max
+        if state == BLOCKED:
+            w = float(np.clip(cfg.heading_gain * alpha, -cfg.w_max, cfg.w_max))
+        return self._limit(Command(float(v), float(w)), t), state
+
+    def _recover(self, t: float, points: np.ndarray) -> Command:
+        cfg = self.cfg
+        if t < self._backoff_until:
+            rear = corridor_clearance(points, cfg.robot_radius + 0.05, forward=False)
+            if rear - cfg.robot_radius > cfg.safety_distance:
+                return self._limit(Command(-cfg.backoff_speed, 0.0), t)
+        return self._limit(Command(0.0, self._turn_dir * 0.5 * cfg.w_max), t)

@@ -1,0 +1,144 @@
+"""Grid path planner: Dijkstra on the occupancy grid inflated by the robot radius.
+
+The cost field comes from `path_cost.wavefront` (8-connected, no corner cutting, unknown cells
+lethal / free / costed by parameter). One wavefront from the robot serves both the utility's
+cost term and the path to whichever frontier wins, so the explorer plans once per decision.
+The cell path is then shortened by line-of-sight pruning on the traversable mask, which gives
+the path follower long straight segments instead of a staircase.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_explore.path_cost import (
+    CostConfig,
+    CostField,
+    CostGrid,
+    PathCostError,
+    build_cost_grid,
+    nearest_traversable,
+    wavefront,
+)
+
+
+class PlanningError(ValueError):
+    """Bad input to the planner (not: "no path", which is a None result)."""
+
+
+def extract_path(field: CostField, goal: tuple[int, int]) -> np.ndarray | None:
+    """Cells from the wavefront's start to `goal` as an (K, 2) int array of (row, col), or
+    None if the goal is unreachable."""
+    h, w = field.cost.shape
+    r, c = int(goal[0]), int(goal[1])
+    if not (0 <= r < h and 0 <= c < w) or not np.isfinite(field.cost[r, c]):
+        return None
+    start_flat = field.start[0] * w + field.start[1]
+    pred = field.predecessors.ravel()
+    node = r * w + c
+    out = [node]
+    # A path never revisits a cell, so h*w bounds the walk even on a corrupt predecessor map.
+    for _ in range(h * w):
+        if node == start_flat:
+            break
+        node = int(pred[node])
+        if node < 0:
+            return None
+        out.append(node)
+    else:
+        return None
+    flat = np.array(out[::-1], dtype=np.int64)
+    return np.stack(np.divmod(flat, w), axis=1)
+
+
+def line_of_sight(traversable: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """Whether every cell sampled along the segment a-b (cells) is traversable."""
+    n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1]))) * 2 + 1
+    rr = np.rint(np.linspace(a[0], b[0], n)).astype(np.int64)
+    cc = np.rint(np.linspace(a[1], b[1], n)).astype(np.int64)
+    return bool(traversable[rr, cc].all())
+
+
+def prune_path(cells: np.ndarray, traversable: np.ndarray, max_segment_cells: int = 40
+               ) -> np.ndarray:
+    """Drop intermediate cells while the straight segment stays traversable (greedy LOS)."""
+    if len(cells) <= 2:
+        return cells
+    keep = [0]
+    i = 0
+    n = len(cells)
+    while i < n - 1:
+        j = min(n - 1, i + max_segment_cells)
+        while j > i + 1 and not line_of_sight(traversable, tuple(cells[i]), tuple(cells[j])):
+            j -= 1
+        keep.append(j)
+        i = j
+    return cells[keep]
+
+
+def cells_to_points(cells: np.ndarray, meta: GridMeta) -> np.ndarray:
+    """(K, 2) (row, col) -> (K, 2) (x, y) cell centres in the grid's frame (m)."""
+    x, y = meta.cell_to_world(cells[:, 0], cells[:, 1])
+    return np.stack([x, y], axis=1)
+
+
+def _cell_of(meta: GridMeta, shape: tuple[int, int], xy, what: str) -> tuple[int, int]:
+    x, y = float(xy[0]), float(xy[1])
+    if not (np.isfinite(x) and np.isfinite(y)):
+        raise PlanningError(f"{what} ({x}, {y}) is not finite")
+    r, c = meta.world_to_cell(x, y)
+    r, c = int(r), int(c)
+    if not (0 <= r < shape[0] and 0 <= c < shape[1]):
+        raise PlanningError(f"{what} ({x:.2f}, {y:.2f}) m is outside the {shape[0]} x "
+                            f"{shape[1]} grid")
+    return r, c
+
+
+def plan_on_field(grid: CostGrid, field: CostField, goal_cell: tuple[int, int],
+                  goal_tolerance_m: float = 0.0, prune: bool = True) -> np.ndarray | None:
+    """Cell path on an existing wavefront to `goal_cell`, or to the nearest traversable cell
+    within `goal_tolerance_m` of it when the goal itself is blocked; None if unreachable."""
+    goal = nearest_traversable(grid, goal_cell, goal_tolerance_m)
+    if goal is None:
+        return None
+    cells = extract_path(field, goal)
+    if cells is None:
+        return None
+    return prune_path(cells, grid.traversable) if prune else cells
+
+
+def plan_path(occ: np.ndarray, meta: GridMeta, start_xy, goal_xy, cfg: CostConfig,
+              goal_tolerance_m: float = 0.0, prune: bool = True) -> np.ndarray | None:
+    """Plan from `start_xy` to `goal_xy` (m, in the grid's frame) on the inflated grid.
+
+    Args:
+        occ: int8 occupancy grid.
+        meta: its placement.
+        start_xy, goal_xy: (x, y) in metres.
+        cfg: inflation and unknown-cell treatment.
+        goal_tolerance_m: a blocked goal is replaced by the nearest traversable cell within
+            this distance (m).
+        prune: shorten the cell path by line-of-sight pruning.
+
+    Returns:
+        (K, 2) waypoints (x, y) in metres, first = start cell centre, last = goal cell centre;
+        None if no path exists (goal blocked, enclosed, or start enclosed).
+
+    Raises:
+        PlanningError: malformed grid or configuration, start/goal not finite or off the grid.
+    """
+    occ = np.asarray(occ)
+    if occ.ndim != 2 or occ.size == 0:
+        raise PlanningError(f"grid must be a non-empty 2-D array, got shape {occ.shape}")
+    start = _cell_of(meta, occ.shape, start_xy, "start")
+    goal = _cell_of(meta, occ.shape, goal_xy, "goal")
+    try:
+        grid = build_cost_grid(occ, meta.resolution, cfg)
+        field = wavefront(grid, start, escape_radius_m=cfg.lethal_radius + meta.resolution)
+    except PathCostError as exc:
+        if "blocked" in str(exc):
+            return None
+        raise PlanningError(str(exc)) from exc
+    cells = plan_on_field(grid, field, goal, goal_tolerance_m, prune)
+    return None if cells is None else cells_to_points(cells, meta)
