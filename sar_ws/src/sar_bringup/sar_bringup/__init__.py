@@ -1,1 +1,2 @@
-"""Orchestration (the sar command), parameter files, MCAP recorder and replayer, mission monitor and report."""
+"""Orchestration: the sar command, launcher, parameter files, recorder/replayer, mission
+monitor and report."""

@@ -1,0 +1,88 @@
+"""Mission figures measured against ground truth (evaluation only; no robot sees these).
+
+Everything here is plain numpy on arrays the mission monitor collects: trajectories as (N, 3)
+arrays of (x, y, theta), grids in the project's convention (see ``sar_common.grid``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_common.motion import compose, inverse, wrap_angle
+
+
+def path_length(trajectory: np.ndarray) -> float:
+    """Length (m) of a polyline of poses (N, >=2)."""
+    traj = np.asarray(trajectory, dtype=float)
+    if len(traj) < 2:
+        return 0.0
+    return float(np.hypot(*np.diff(traj[:, :2], axis=0).T).sum())
+
+
+def in_start_frame(world_poses: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Express world-frame poses in the frame of a robot's start pose (its rK/map frame)."""
+    inv = inverse(np.asarray(start, dtype=float))
+    return np.array([compose(inv, p) for p in np.asarray(world_poses, dtype=float)])
+
+
+def absolute_trajectory_error(estimate: np.ndarray, truth: np.ndarray) -> float:
+    """RMSE (m) of position differences between time-matched pose arrays in the same frame."""
+    est, gt = np.asarray(estimate, dtype=float), np.asarray(truth, dtype=float)
+    if len(est) == 0 or est.shape != gt.shape:
+        return float("nan")
+    return float(np.sqrt(np.mean(np.sum((est[:, :2] - gt[:, :2]) ** 2, axis=1))))
+
+
+def true_relative_pose(start_ref: np.ndarray, start_k: np.ndarray) -> np.ndarray:
+    """The pose of robot K's map frame in the reference robot's map frame (= the transform
+    a correct merge must find: p_ref = R(theta) p_K + (x, y))."""
+    return compose(inverse(np.asarray(start_ref, dtype=float)), np.asarray(start_k, dtype=float))
+
+
+def transform_error(estimate: tuple[float, float, float],
+                    truth: np.ndarray) -> tuple[float, float]:
+    """(translation error m, absolute rotation error rad) of an estimated (x, y, theta)."""
+    dt = float(np.hypot(estimate[0] - truth[0], estimate[1] - truth[1]))
+    return dt, float(abs(wrap_angle(estimate[2] - truth[2])))
+
+
+def map_known_in_world(occ: np.ndarray, meta: GridMeta, start: np.ndarray,
+                       world_meta: GridMeta, world_shape: tuple[int, int]) -> np.ndarray:
+    """Boolean mask over the world grid of cells a robot's map has observed.
+
+    The robot's map is in its own frame (origin at its true start pose); every known cell
+    centre is carried into the world with that start pose.
+    """
+    rows, cols = np.nonzero(np.asarray(occ) >= 0)
+    seen = np.zeros(world_shape, dtype=bool)
+    if rows.size == 0:
+        return seen
+    x, y = meta.cell_to_world(rows, cols)
+    c, s = np.cos(start[2]), np.sin(start[2])
+    wx = start[0] + c * x - s * y
+    wy = start[1] + s * x + c * y
+    wr, wc = world_meta.world_to_cell(wx, wy)
+    ok = (wr >= 0) & (wr < world_shape[0]) & (wc >= 0) & (wc < world_shape[1])
+    seen[wr[ok], wc[ok]] = True
+    return seen
+
+
+@dataclass
+class Coverage:
+    coverage: float            # share of the world's free area seen by any robot
+    redundant: float           # share of the free area seen by more than one robot
+    seen_count: np.ndarray     # per world cell, how many robots saw it
+
+
+def coverage(world_free: np.ndarray, seen_masks: list[np.ndarray]) -> Coverage:
+    """Coverage and redundant coverage of the free area (dissertation fig. 5.6 colours)."""
+    free = np.asarray(world_free, dtype=bool)
+    count = np.zeros(free.shape, dtype=np.int16)
+    for m in seen_masks:
+        count += m.astype(np.int16)
+    n_free = max(int(free.sum()), 1)
+    return Coverage(float(((count > 0) & free).sum() / n_free),
+                    float(((count > 1) & free).sum() / n_free), count)
