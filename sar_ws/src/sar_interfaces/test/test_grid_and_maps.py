@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from sar_common.grid import (
     GridMeta,
     logodds_to_occupancy,
