@@ -37,6 +37,7 @@ class NodeSpec:
         max_restarts: restarts allowed before the node is given up.
         restart_delay: wall seconds before a restart.
         env: extra environment variables for this node.
+        arguments: command-line arguments for the module before ``--ros-args``.
     """
 
     name: str
@@ -49,6 +50,7 @@ class NodeSpec:
     max_restarts: int = 3
     restart_delay: float = 0.5
     env: dict = field(default_factory=dict)
+    arguments: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.restart not in RESTART_POLICIES:
@@ -73,7 +75,7 @@ class NodeSpec:
         return args
 
     def command(self) -> list[str]:
-        return [sys.executable, "-m", self.module, *self.ros_args()]
+        return [sys.executable, "-m", self.module, *self.arguments, *self.ros_args()]
 
 
 def format_parameter(value) -> str:

@@ -1,0 +1,118 @@
+"""The mission's node graph as launcher NodeSpecs: one place that knows which node runs where,
+with which parameter file and overrides. Used by `./sar run`, the system tests and the
+experiments, in multi-process and single-process mode alike."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from sar_bringup.launcher import NodeSpec
+
+
+def package_config(package: str, name: str) -> str | None:
+    """Path of `share/<package>/config/<name>` in the install space, if it exists."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        path = Path(get_package_share_directory(package)) / "config" / name
+    except (ImportError, LookupError, ValueError):
+        return None
+    return str(path) if path.is_file() else None
+
+
+@dataclass
+class MissionConfig:
+    """Everything that decides which nodes run with which settings.
+
+    Attributes:
+        scenario: scenario YAML (world map, robots, victims, radio).
+        robot_ids: the team, e.g. ["r1", "r2", "r3"].
+        out_dir: where the report, node logs and the bag go.
+        lockstep: simulator advances only when every consumer acknowledged the step.
+        real_time_factor: pace in free-running mode (0 = as fast as possible).
+        strategy: explorer strategy ("percolator", "nearest_frontier", "utility").
+        merge: run the ground-station merge node.
+        record: record the run to out_dir/run.mcap.
+        time_limit: mission time limit (s of sim time).
+        seed: base seed; each node derives its own from it.
+        particles: SLAM particles per robot (None: the package default).
+        victims_xy: true victim positions for the report (flattened x, y).
+        overrides: extra per-node parameters {"slam": {...}, "explore": {...}, ...}.
+        restart: restart policy for every node except the simulator.
+    """
+
+    scenario: str
+    robot_ids: list[str]
+    out_dir: str
+    lockstep: bool = True
+    real_time_factor: float = 0.0
+    strategy: str = "percolator"
+    merge: bool = True
+    record: bool = True
+    time_limit: float = 600.0
+    seed: int = 0
+    particles: int | None = None
+    victims_xy: list[float] = field(default_factory=list)
+    overrides: dict = field(default_factory=dict)
+    restart: str = "on-failure"
+
+
+def lockstep_consumers(cfg: MissionConfig) -> list[str]:
+    names = []
+    for rid in cfg.robot_ids:
+        names += [f"/{rid}/slam", f"/{rid}/explore"]
+    if cfg.merge:
+        names.append("/merge")
+    return names
+
+
+def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
+    """NodeSpecs of the whole mission graph, simulator first."""
+    sim_time = {"use_sim_time": True}
+    logs = {"PYTHONUNBUFFERED": "1"}
+
+    def files(package: str, name: str) -> list[str]:
+        f = package_config(package, name)
+        return [f] if f else []
+
+    def extra(node: str) -> dict:
+        return dict(cfg.overrides.get(node, {}))
+
+    specs = [NodeSpec(
+        "sim", "sar_sim.sim_node", parameter_files=files("sar_sim", "sim.yaml"),
+        parameters={"scenario": cfg.scenario, "lockstep": cfg.lockstep,
+                    "real_time_factor": float(cfg.real_time_factor),
+                    "lockstep_consumers": lockstep_consumers(cfg) if cfg.lockstep else [""],
+                    "seed": cfg.seed, **extra("sim")},
+        restart="never", env=logs)]
+    specs.append(NodeSpec(
+        "radio_relay", "sar_sim.radio_relay_node", parameter_files=files("sar_sim", "radio.yaml"),
+        parameters={**sim_time, "robot_ids": cfg.robot_ids, "seed": cfg.seed,
+                    **extra("radio_relay")}, restart=cfg.restart, env=logs))
+    for i, rid in enumerate(cfg.robot_ids):
+        slam = {**sim_time, "lockstep": cfg.lockstep, "seed": cfg.seed * 100 + i, **extra("slam")}
+        if cfg.particles is not None:
+            slam["particles"] = int(cfg.particles)
+        specs.append(NodeSpec("slam", "sar_slam.slam_node", namespace=f"/{rid}",
+                              parameter_files=files("sar_slam", "slam.yaml"), parameters=slam,
+                              restart=cfg.restart, env=logs))
+        specs.append(NodeSpec(
+            "explore", "sar_explore.explore_node", namespace=f"/{rid}",
+            parameter_files=files("sar_explore", "explore.yaml"),
+            parameters={**sim_time, "lockstep": cfg.lockstep, "strategy": cfg.strategy,
+                        "robot_id": rid, "seed": cfg.seed * 100 + i, **extra("explore")},
+            restart=cfg.restart, env=logs))
+    if cfg.merge:
+        specs.append(NodeSpec(
+            "merge", "sar_merge.merge_node", parameter_files=files("sar_merge", "merge.yaml"),
+            parameters={**sim_time, "robot_ids": cfg.robot_ids, "lockstep": cfg.lockstep,
+                        "seed": cfg.seed, **extra("merge")}, restart=cfg.restart, env=logs))
+    specs.append(NodeSpec(
+        "monitor", "sar_bringup.monitor_node",
+        parameters={**sim_time, "robot_ids": cfg.robot_ids, "time_limit": float(cfg.time_limit),
+                    "report_dir": os.path.abspath(cfg.out_dir),
+                    "victims_xy": [float(v) for v in cfg.victims_xy] or [0.0]},
+        restart=cfg.restart, env=logs))
+    return specs

@@ -1,0 +1,236 @@
+"""`./sar run`: a search-and-rescue mission end to end.
+
+Starts the simulator, the radio relay, per-robot SLAM and explorer, the ground-station merge
+node, the mission monitor and the recorder (each its own process, or all in one process with
+--single-process), shows a live view, and ends when a robot reaches a victim or at the time
+limit. Exit 0 on success, 1 when no victim was reached in time, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+STRATEGIES = ("percolator", "nearest_frontier", "utility")
+
+
+class MissionInputError(ValueError):
+    """Bad arguments or scenario: reported in one line, exit 2."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", help="scenario YAML (default: generate a world)")
+    parser.add_argument("--robots", type=int, default=3, help="team size (default 3)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of world and noise")
+    parser.add_argument("--density", type=float, default=0.5,
+                        help="obstacle density of a generated world, 0..1 (default 0.5)")
+    parser.add_argument("--size", type=float, default=25.0, help="generated area side (m)")
+    parser.add_argument("--strategy", default="percolator", choices=STRATEGIES)
+    parser.add_argument("--no-merge", action="store_true", help="no ground-station merging")
+    parser.add_argument("--radio-range", type=float, default=None,
+                        help="radio range (m); default from the scenario (generated: 10)")
+    parser.add_argument("--real-time-factor", type=float, default=None,
+                        help="free-running pace instead of lockstep (0 = as fast as possible)")
+    parser.add_argument("--time-limit", type=float, default=600.0, help="sim seconds")
+    parser.add_argument("--particles", type=int, default=None, help="SLAM particles per robot")
+    parser.add_argument("--out", default=None, help="output folder (default runs/<time>)")
+    parser.add_argument("--record", dest="record", action="store_true", default=True)
+    parser.add_argument("--no-record", dest="record", action="store_false")
+    parser.add_argument("--single-process", action="store_true",
+                        help="all nodes in this process on a MultiThreadedExecutor")
+    parser.add_argument("--wall-limit", type=float, default=None,
+                        help="abort after this many wall seconds")
+    parser.add_argument("--quiet", action="store_true", help="no live view")
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    if not 1 <= args.robots <= 16:
+        raise MissionInputError(f"--robots must be 1..16, got {args.robots}")
+    if not (math.isfinite(args.density) and 0.0 <= args.density <= 1.0):
+        raise MissionInputError(f"--density must be in 0..1, got {args.density}")
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise MissionInputError(f"--time-limit must be > 0, got {args.time_limit}")
+    if args.radio_range is not None and not (math.isfinite(args.radio_range)
+                                             and args.radio_range > 0):
+        raise MissionInputError(f"--radio-range must be > 0, got {args.radio_range}")
+    if args.real_time_factor is not None and not (math.isfinite(args.real_time_factor)
+                                                  and args.real_time_factor >= 0):
+        raise MissionInputError(f"--real-time-factor must be >= 0, got {args.real_time_factor}")
+    if args.particles is not None and not 1 <= args.particles <= 1000:
+        raise MissionInputError(f"--particles must be 1..1000, got {args.particles}")
+
+
+def prepare_scenario(args: argparse.Namespace, out_dir: Path):
+    """Load the given scenario, or generate the default world; returns (path, Scenario)."""
+    from sar_sim.scenario import ScenarioError, load_scenario, save_scenario
+
+    if args.scenario:
+        try:
+            scenario = load_scenario(args.scenario)
+        except ScenarioError as e:
+            raise MissionInputError(str(e)) from None
+        path = Path(args.scenario).resolve()
+    else:
+        from sar_sim.world_cli import generate_scenario
+
+        try:
+            scenario = generate_scenario(out_dir / "world", density=args.density, seed=args.seed,
+                                         n_robots=args.robots, size=args.size,
+                                         radio_range=args.radio_range or 10.0)
+        except ValueError as e:
+            raise MissionInputError(str(e)) from None
+        path = out_dir / "world" / "scenario.yaml"
+    if args.radio_range is not None and args.scenario:
+        from dataclasses import replace
+
+        scenario = replace(scenario, radio={**scenario.radio, "range_m": args.radio_range})
+        path = save_scenario(out_dir / "scenario.yaml", scenario)
+    return path, scenario
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        check_arguments(args)
+        out_dir = Path(args.out or f"runs/{time.strftime('%Y%m%d-%H%M%S')}").resolve()
+        out_dir.mkdir(parents=True, exist_ok=True)
+        scenario_path, scenario = prepare_scenario(args, out_dir)
+    except (MissionInputError, OSError) as e:
+        print(f"sar run: {e}", file=sys.stderr)
+        return 2
+    from sar_bringup.graph import MissionConfig
+
+    cfg = MissionConfig(
+        scenario=str(scenario_path), robot_ids=[r.id for r in scenario.robots],
+        out_dir=str(out_dir), lockstep=args.real_time_factor is None,
+        real_time_factor=args.real_time_factor or 0.0, strategy=args.strategy,
+        merge=not args.no_merge, record=args.record, time_limit=args.time_limit,
+        seed=args.seed, particles=args.particles,
+        victims_xy=[c for v in scenario.victims for c in (v.x, v.y)])
+    result = run(cfg, single_process=args.single_process, quiet=args.quiet,
+                 wall_limit=args.wall_limit)
+    return 0 if result.get("state") == "success" else 1
+
+
+def run(cfg, single_process: bool = False, quiet: bool = False,
+        wall_limit: float | None = None, faults=None) -> dict:
+    """Run a mission graph to its end and return the report (also in cfg.out_dir).
+
+    Args:
+        cfg: MissionConfig.
+        single_process: all nodes in this process.
+        quiet: no live view.
+        wall_limit: abort after this many wall seconds.
+        faults: optional callable(launcher, mission_status) called on every status, for fault
+            injection in system tests.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from sar_bringup.graph import mission_specs
+    from sar_bringup.launcher import Launcher, NodeSpec
+    from sar_bringup.live_view import LiveView, summary_table
+    from sar_common.qos import RELIABLE_QOS
+    from sar_interfaces.msg import ExplorerStatus, MissionStatus
+
+    out_dir = Path(cfg.out_dir)
+    specs = mission_specs(cfg)
+    if cfg.record:
+        specs.append(NodeSpec("recorder", "sar_bringup.recorder",
+                              arguments=["-o", str(out_dir / "run.mcap"), "--all"],
+                              parameters={"use_sim_time": True}, restart="never"))
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("sar_run", context=context)
+    latest: dict = {"mission": None, "robots": {rid: None for rid in cfg.robot_ids}}
+    node.create_subscription(MissionStatus, "/mission/status",
+                             lambda m: latest.__setitem__("mission", m), RELIABLE_QOS)
+    for rid in cfg.robot_ids:
+        node.create_subscription(ExplorerStatus, f"/{rid}/explore/status",
+                                 lambda m, r=rid: latest["robots"].__setitem__(r, m),
+                                 RELIABLE_QOS)
+    stop = threading.Event()
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in previous:
+        signal.signal(s, lambda *_: stop.set())
+    view = None if quiet else LiveView()
+    log = open(out_dir / "nodes.log", "a")  # noqa: SIM115 - closed in finally
+
+    def on_event(ev):
+        if ev.kind in ("restarting", "gave_up") or (ev.kind == "exited" and ev.returncode):
+            print(f"[sar run] {ev.label} {ev.kind} (exit code {ev.returncode})", flush=True)
+
+    launcher = Launcher(output=log, log_dir=out_dir / "logs", on_event=on_event)
+    t0 = time.monotonic()
+    in_process = None
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        if single_process:
+            from sar_bringup.single_process import InProcessGraph
+
+            in_process = InProcessGraph([s for s in specs if s.name != "recorder"])
+            in_process.start()
+            for s in specs:
+                if s.name == "recorder":
+                    launcher.add(s)
+        else:
+            for s in specs:
+                launcher.add(s)
+        final_state = None
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
+            m = latest["mission"]
+            if view is not None:
+                view.render(m, latest["robots"])
+            if faults is not None:
+                faults(launcher, m)
+            if m is not None and m.state not in ("running", ""):
+                final_state = m.state
+                break
+            if not single_process and "sim" not in launcher.pids() and time.monotonic() - t0 > 5:
+                print("[sar run] the simulator stopped; ending the mission", flush=True)
+                break
+            if wall_limit is not None and time.monotonic() - t0 > wall_limit:
+                print(f"[sar run] wall-time limit of {wall_limit:.0f} s reached", flush=True)
+                break
+        if view is not None:
+            view.render(latest["mission"], latest["robots"], force=True)
+        report_file = out_dir / "report.json"
+        if final_state is not None:
+            # The monitor writes the report as it announces the end; wait for the file.
+            deadline = time.monotonic() + 15.0
+            while time.monotonic() < deadline and not report_file.is_file():
+                executor.spin_once(timeout_sec=0.1)
+    finally:
+        wall = time.monotonic() - t0
+        if in_process is not None:
+            in_process.stop()
+        launcher.shutdown()
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+        log.close()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    report_file = out_dir / "report.json"
+    try:
+        report = json.loads(report_file.read_text())
+    except (OSError, ValueError):
+        report = {"state": "aborted", "robots": {}}
+    m = latest["mission"]
+    sim_elapsed = float(report.get("sim_time_s") or (m.elapsed if m is not None else 0.0))
+    report["wall_time_s"] = wall
+    report["real_time_factor"] = sim_elapsed / wall if wall > 0 else 0.0
+    report["restarts"] = [(e.label, e.restarts) for e in launcher.events if e.kind == "restarting"]
+    report["bag"] = str(out_dir / "run.mcap") if cfg.record else None
+    report_file.write_text(json.dumps(report, indent=2))
+    if not quiet:
+        print(summary_table(report), flush=True)
+        print(f"report: {report_file}", flush=True)
+    return report
