@@ -1,0 +1,276 @@
+"""The radio relay: the only path between robots and the ground station (DESIGN.md, "Topics").
+
+It carries, across live links of the current ``/sim/radio`` graph only (link model in
+``sar_sim.radio``):
+
+* ``/rK/map`` -> ``/ground/rK/map`` while rK reaches the ground station;
+* ``/ground/rK/global_map`` -> ``/rK/global_map`` and ``/ground/alignments`` ->
+  ``/rK/alignments`` while rK reaches the ground station;
+* ``/rK/team_goal`` -> ``/rJ/team_goals`` for every other robot J that K reaches (directly, or
+  through relays when the graph is multi-hop).
+
+Messages stay serialized (raw subscriptions and ``publish(bytes)``), so the relay costs one copy
+per delivery whatever the message size. Each delivery is drawn against the route's probability
+(product over hops of link quality times 1 - ``loss_probability``) by a seeded ``LossModel``.
+Maps, global maps and alignments are latched state: the relay keeps the last one per topic and
+hands it to a destination that has not got it yet whenever the graph says the link is up again
+(on reconnection, or after a loss). Team goals are events and are not repeated.
+Counters of relayed / dropped (lost) / blocked (no link) messages go to ``/radio/status``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import sys
+from dataclasses import dataclass, field
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from nav_msgs.msg import OccupancyGrid
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from sar_common.messages import time_to_sec
+from sar_common.qos import MAP_QOS, RELIABLE_QOS
+from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, TeamGoal
+from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
+
+STATUS_QOS = QoSProfile(depth=10)
+
+
+def link_graph_to_msg(graph: LinkGraph, stamp=None, frame_id: str = "world") -> RadioGraph:
+    """sar_sim.radio.LinkGraph -> sar_interfaces/RadioGraph (for the simulator's /sim/radio)."""
+    msg = RadioGraph()
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.nodes = list(graph.nodes)
+    msg.links = [RadioLink(a=lk.a, b=lk.b, distance=float(lk.distance),
+                           quality=float(lk.quality), attenuation_db=float(lk.attenuation_db))
+                 for lk in graph.links]
+    msg.reachable_ground = sorted(graph.reachable_ground)
+    msg.multi_hop = bool(graph.multi_hop)
+    return msg
+
+
+def msg_to_link_graph(msg: RadioGraph) -> LinkGraph:
+    """sar_interfaces/RadioGraph -> LinkGraph, validated.
+
+    ``reachable_ground`` is taken from the message (the simulator's verdict), links with
+    quality 0 are dropped.
+
+    Raises:
+        ValueError: a link naming a node not in ``nodes``, a non-finite or out-of-range quality,
+            or a robot in ``reachable_ground`` that is not a node.
+    """
+    nodes = list(msg.nodes)
+    known = set(nodes)
+    links = []
+    for lk in msg.links:
+        if lk.a not in known or lk.b not in known or lk.a == lk.b:
+            raise ValueError(f"radio link {lk.a!r}-{lk.b!r} names unknown or identical nodes")
+        q = float(lk.quality)
+        if not (math.isfinite(q) and 0.0 <= q <= 1.0):
+            raise ValueError(f"radio link {lk.a}-{lk.b} has quality {q}, expected 0..1")
+        if q > 0.0:
+            links.append(Link(lk.a, lk.b, float(lk.distance), q, float(lk.attenuation_db)))
+    reach = set(msg.reachable_ground)
+    if not reach <= known:
+        raise ValueError(f"reachable_ground names unknown nodes {sorted(reach - known)}")
+    return LinkGraph(tuple(nodes), tuple(links), frozenset(reach - {GROUND}), bool(msg.multi_hop))
+
+
+@dataclass
+class _Route:
+    """One source topic and the destinations the relay may hand its messages to."""
+
+    source: str
+    src_node: str
+    latched: bool
+    # destination topic -> (destination radio node, publisher)
+    dests: dict[str, tuple[str, object]] = field(default_factory=dict)
+    last: bytes | None = None
+    # destination topics that already have ``last``
+    fresh: set[str] = field(default_factory=set)
+
+
+class RadioRelayNode(Node):
+    """Relays robot <-> ground and robot <-> robot topics across live radio links only."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("radio_relay", **kwargs)
+        d = ParameterDescriptor
+        self.declare_parameter("robot_ids", ["r1", "r2", "r3"], d(
+            description="robot namespaces to relay for (string array, e.g. [r1, r2])",
+            read_only=True))
+        self.declare_parameter("loss_probability", 0.0, d(
+            description="base probability in [0, 1) that a message is lost on a perfect hop; "
+                        "per hop delivery = link quality * (1 - loss_probability)"))
+        self.declare_parameter("seed", 0, d(description="seed of the message-loss draws (>= 0)",
+                                            read_only=True))
+        self.declare_parameter("redeliver_latched", True, d(
+            description="hand the last map/global map/alignments to a destination that missed "
+                        "it (link down, or lost) as soon as the link is up again"))
+        self.declare_parameter("status_period", 1.0, d(
+            description="period of the /radio/status diagnostics (s, node clock; 0 = only "
+                        "after graph changes)"))
+        robots = [str(r) for r in self.get_parameter("robot_ids").value]
+        self.loss_probability = float(self.get_parameter("loss_probability").value)
+        seed = int(self.get_parameter("seed").value)
+        self.redeliver_latched = bool(self.get_parameter("redeliver_latched").value)
+        status_period = float(self.get_parameter("status_period").value)
+        bad = [r for r in robots if not r or r == GROUND or "/" in r]
+        if bad or len(set(robots)) != len(robots):
+            raise ValueError(f"robot_ids must be distinct names without '/' and not "
+                             f"'{GROUND}', got {robots}")
+        if not 0.0 <= self.loss_probability < 1.0:
+            raise ValueError(f"loss_probability must be in [0, 1), got {self.loss_probability}")
+        self.robots = robots
+        self.loss = LossModel(seed)
+        self.graph: LinkGraph | None = None
+        self.counters: dict[str, dict[str, int]] = {}
+        self._warned: set[str] = set()
+        self._routes: list[_Route] = []
+        self._pubs: dict[str, object] = {}
+
+        for k in robots:
+            self._add_route(f"/{k}/map", k, OccupancyGrid, MAP_QOS, latched=True,
+                            dests=[(f"/ground/{k}/map", GROUND)])
+            self._add_route(f"/ground/{k}/global_map", GROUND, OccupancyGrid, MAP_QOS,
+                            latched=True, dests=[(f"/{k}/global_map", k)])
+            self._add_route(f"/{k}/team_goal", k, TeamGoal, RELIABLE_QOS, latched=False,
+                            dests=[(f"/{j}/team_goals", j) for j in robots if j != k])
+        self._add_route("/ground/alignments", GROUND, MapAlignmentArray, MAP_QOS, latched=True,
+                        dests=[(f"/{k}/alignments", k) for k in robots])
+
+        self.status_pub = self.create_publisher(DiagnosticStatus, "/radio/status", STATUS_QOS)
+        self.create_subscription(RadioGraph, "/sim/radio", self.on_radio_graph, RELIABLE_QOS)
+        if status_period > 0:
+            self.create_timer(status_period, self.publish_status)
+        self.get_logger().info(f"relaying for {robots}, loss {self.loss_probability}")
+
+    # -- setup ------------------------------------------------------------------------------
+    def _add_route(self, source: str, src_node: str, msg_type, qos: QoSProfile, latched: bool,
+                   dests: list[tuple[str, str]]) -> None:
+        # Publishers are shared by topic: /rJ/team_goals is fed by every other robot's route.
+        route = _Route(source, src_node, latched)
+        for topic, node in dests:
+            route.dests[topic] = (node, self._publisher(msg_type, topic, qos))
+            self.counters[f"{source}->{topic}"] = {"relayed": 0, "dropped": 0, "blocked": 0}
+        self._routes.append(route)
+        self.create_subscription(msg_type, source, functools.partial(self.on_message, route),
+                                 qos, raw=True)
+
+    def _publisher(self, msg_type, topic: str, qos: QoSProfile):
+        if topic not in self._pubs:
+            self._pubs[topic] = self.create_publisher(msg_type, topic, qos)
+        return self._pubs[topic]
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+    # -- callbacks --------------------------------------------------------------------------
+    def on_radio_graph(self, msg: RadioGraph) -> None:
+        """New link graph: remember it, then top up latched destinations that became reachable."""
+        try:
+            graph = msg_to_link_graph(msg)
+        except ValueError as e:
+            self._warn_once(f"graph:{e}", f"ignoring malformed /sim/radio message: {e}")
+            return
+        changed = self.graph is None or (graph.links, graph.reachable_ground) != (
+            self.graph.links, self.graph.reachable_ground)
+        self.graph = graph
+        if self.redeliver_latched:
+            for route in self._routes:
+                if route.latched and route.last is not None:
+                    for topic in route.dests:
+                        if topic not in route.fresh and self._probability(route, topic) > 0.0:
+                            self._deliver(route, topic)
+        if changed:
+            self.get_logger().debug(
+                f"radio graph at t={time_to_sec(msg.header.stamp):.1f}: "
+                f"{len(graph.links)} links, ground reached by {sorted(graph.reachable_ground)}")
+            self.publish_status()
+
+    def on_message(self, route: _Route, data: bytes) -> None:
+        """A message on a source topic: hand it to each destination that is reachable now."""
+        route.last = bytes(data)
+        route.fresh.clear()
+        for topic in route.dests:
+            self._deliver(route, topic)
+
+    # -- relay logic ------------------------------------------------------------------------
+    def _probability(self, route: _Route, dest_topic: str) -> float:
+        """Delivery probability of ``route`` to ``dest_topic`` under the current graph."""
+        g = self.graph
+        if g is None:
+            return 0.0
+        dst_node = route.dests[dest_topic][0]
+        robot = dst_node if route.src_node == GROUND else route.src_node
+        if (route.src_node == GROUND or dst_node == GROUND) and not g.reaches_ground(robot):
+            return 0.0
+        return g.delivery_probability(route.src_node, dst_node, self.loss_probability)
+
+    def _deliver(self, route: _Route, dest_topic: str) -> None:
+        key = f"{route.source}->{dest_topic}"
+        p = self._probability(route, dest_topic)
+        if p <= 0.0:
+            self.counters[key]["blocked"] += 1
+            return
+        if not self.loss.delivered(key, p):
+            self.counters[key]["dropped"] += 1
+            return
+        route.dests[dest_topic][1].publish(route.last)
+        route.fresh.add(dest_topic)
+        self.counters[key]["relayed"] += 1
+
+    def totals(self) -> dict[str, int]:
+        """Summed counters over every route: relayed, dropped (lost), blocked (no link)."""
+        out = {"relayed": 0, "dropped": 0, "blocked": 0}
+        for c in self.counters.values():
+            for k in out:
+                out[k] += c[k]
+        return out
+
+    def publish_status(self) -> None:
+        tot = self.totals()
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_fully_qualified_name(),
+                              hardware_id="sim_radio")
+        st.message = (f"relayed {tot['relayed']}, dropped {tot['dropped']}, "
+                      f"blocked {tot['blocked']}")
+        values = [KeyValue(key=k, value=str(v)) for k, v in tot.items()]
+        g = self.graph
+        values.append(KeyValue(key="reachable_ground",
+                               value=",".join(sorted(g.reachable_ground)) if g else ""))
+        values.append(KeyValue(key="links", value=",".join(
+            f"{lk.a}-{lk.b}:{lk.quality:.2f}" for lk in g.links) if g else ""))
+        for key, c in self.counters.items():
+            values += [KeyValue(key=f"{key} {k}", value=str(v)) for k, v in c.items()]
+        st.values = values
+        self.status_pub.publish(st)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RadioRelayNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as e:   # bad parameters: one line, no traceback
+        print(f"radio_relay: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
