@@ -21,6 +21,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "sar = sar_bringup.cli:main",
+            "monitor_node = sar_bringup.monitor_node:main",
         ],
     },
 )
