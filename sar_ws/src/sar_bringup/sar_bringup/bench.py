@@ -1,0 +1,35 @@
+"""`./sar bench NAME`: benchmarks that print their figures, last line JSON.
+
+Each benchmark lives beside what it measures (sar_sim.bench, sar_slam.bench, sar_merge.bench,
+sar_bringup.bench_mission) and provides add_arguments(parser) / main(args).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+BENCHMARKS = {
+    "sim": ("sar_sim.bench", "simulator real-time factor for 1, 3 and 10 robots"),
+    "slam": ("sar_slam.bench", "SLAM update time and memory for 10, 30 and 100 particles"),
+    "merge": ("sar_merge.bench", "merge success, false accepts and runtime per condition"),
+    "mission": ("sar_bringup.bench_mission", "whole-graph real-time factor and memory"),
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="benchmark", metavar="NAME", required=True)
+    for name, (module, help_text) in BENCHMARKS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        try:
+            importlib.import_module(module).add_arguments(p)
+        except ModuleNotFoundError:
+            p.set_defaults(_missing=module)
+
+
+def main(args: argparse.Namespace) -> int:
+    missing = getattr(args, "_missing", None)
+    if missing:
+        print(f"sar bench: '{args.benchmark}' is not available in this build ({missing})")
+        return 2
+    return int(importlib.import_module(BENCHMARKS[args.benchmark][0]).main(args) or 0)
