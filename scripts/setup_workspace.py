@@ -129,7 +129,8 @@ def save_stamp(stamp: dict) -> None:
 
 def run(step: str, cmd: list[str], env: dict | None = None, quiet: bool = False,
         cwd: Path | None = None) -> None:
-    log(f"{step}: {' '.join(str(c) for c in cmd)}", quiet)
+    shown = " ".join(str(c) for c in cmd)
+    log(f"{step}: {shown if len(shown) < 160 else shown[:150] + ' ...'}", quiet)
     proc = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
     if proc.returncode != 0:
         tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-25:])
