@@ -55,7 +55,11 @@ def main(argv: list[str] | None = None) -> int:
         raise
     sub = argparse.ArgumentParser(prog=f"sar {name}", description=help_text)
     module.add_arguments(sub)
-    args = sub.parse_args(argv[1:])
+    if getattr(module, "PASSTHROUGH", False):
+        # Every argument belongs to the wrapped tool (e.g. pytest for `sar test`).
+        args = argparse.Namespace(passthrough=argv[1:])
+    else:
+        args = sub.parse_args(argv[1:])
     try:
         return int(module.main(args) or 0)
     except KeyboardInterrupt:

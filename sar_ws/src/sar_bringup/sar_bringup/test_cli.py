@@ -9,12 +9,14 @@ import sys
 from pathlib import Path
 
 
+PASSTHROUGH = True  # every argument goes to pytest (e.g. ./sar test -k slam -x)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("pytest_args", nargs=argparse.REMAINDER,
-                        help="extra arguments passed to pytest (e.g. -k slam, -x)")
+    parser.add_argument("pytest_args", nargs="*", help="arguments passed to pytest")
 
 
 def main(args: argparse.Namespace) -> int:
     root = Path(os.environ.get("SAR_ROOT", Path.cwd()))
-    cmd = [sys.executable, "-m", "pytest", *args.pytest_args]
+    cmd = [sys.executable, "-m", "pytest", *args.passthrough]
     return subprocess.call(cmd, cwd=root)
