@@ -1,0 +1,604 @@
+"""rosbag2-compatible MCAP bags: a writer and a truncation-tolerant reader (no rclpy needed).
+
+The layout follows what rosbag2's MCAP storage plugin (``rosbag2_storage_mcap``, Jazzy) writes,
+so Foxglove, ``ros2 bag`` and the independent ``rosbags`` library read our bags:
+
+* header profile ``ros2``;
+* one schema per message type, named ``pkg/msg/Type``, encoding ``ros2msg``: the root ``.msg``
+  text and, for each dependency (each once, in rosbag2's sorted depth-first order), a line of
+  80 ``=``, ``MSG: pkg/Type`` and that type's text;
+* one channel per topic, message encoding ``cdr`` (rclpy ``serialize_message`` bytes), metadata
+  ``offered_qos_profiles`` (the publishers' QoS as rosbag2's version-9 YAML) and
+  ``topic_type_hash`` (RIHS01, from the type description the interface generator installed
+  next to the ``.msg`` file, which is the hash the type support reports);
+* ``log_time`` = receive time, ``publish_time`` = source time;
+* a metadata record named ``rosbag2`` whose ``serialized_metadata`` is the bag's metadata YAML;
+* small chunks, each with a CRC, written to disk as soon as they are full (and on ``flush()``),
+  so a killed recorder leaves a file readable up to its last complete chunk.
+
+``BagReader`` walks the records itself from the front (no summary needed): a truncated or
+corrupt file yields every message of the complete, CRC-valid chunks before the damage and
+reports where and why it stopped (``BagReader.status``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import io
+import json
+import os
+import re
+import struct
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import yaml
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
+from mcap.stream_reader import breakup_chunk
+from mcap.writer import CompressionType, Writer
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+PROFILE = "ros2"
+SCHEMA_ENCODING = "ros2msg"
+MESSAGE_ENCODING = "cdr"
+METADATA_NAME = "rosbag2"
+BAG_VERSION = 9                      # rosbag2 metadata version of Jazzy
+DEFAULT_CHUNK_SIZE = 256 * 1024      # bytes; small, so little is lost if the recorder dies
+INFINITE_NS = 9223372036854775807    # RMW_DURATION_INFINITE = {9223372036 s, 854775807 ns}
+_DELIMITER = "=" * 80
+_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
+               "uint16", "int32", "uint32", "int64", "uint64", "string"}
+# rosbag2_storage_mcap's MSG_FIELD_TYPE_REGEX: the type token at the start of a field line
+_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_TYPE_NAME = re.compile(r"^([a-zA-Z][a-zA-Z0-9_]*)/(?:(msg|srv)/)?([a-zA-Z][a-zA-Z0-9_]*)$")
+
+
+class BagError(Exception):
+    """A bag cannot be written or opened: bad path, unknown type, bad topic, not an MCAP file."""
+
+
+# -- message types ---------------------------------------------------------------------------
+def normalize_type(type_name: str) -> str:
+    """``pkg/Type`` or ``pkg/msg/Type`` -> ``pkg/msg/Type``.
+
+    Raises:
+        BagError: not a ROS message type name.
+    """
+    m = _TYPE_NAME.match(type_name or "")
+    if not m:
+        raise BagError(f"'{type_name}' is not a message type name like pkg/msg/Type")
+    return f"{m.group(1)}/{m.group(2) or 'msg'}/{m.group(3)}"
+
+
+def _share_file(type_name: str, ext: str) -> Path:
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    pkg, ns, name = normalize_type(type_name).split("/")
+    try:
+        share = Path(get_package_share_directory(pkg))
+    except PackageNotFoundError:
+        raise BagError(f"message package '{pkg}' of {type_name} is not installed") from None
+    path = share / ns / f"{name}{ext}"
+    if not path.is_file():
+        raise BagError(f"no definition of {type_name} ({path} is missing)")
+    return path
+
+
+def message_definition(type_name: str) -> str:
+    """The ``ros2msg`` schema text of a type, as rosbag2 builds it (message_definition_cache).
+
+    Raises:
+        BagError: the type or one of its dependencies has no installed ``.msg`` file.
+    """
+    root = normalize_type(type_name)
+    seen: set[str] = set()
+
+    def text_of(name: str, pkg_context: str, depth: int) -> str:
+        if depth <= 0:
+            raise BagError(f"definition of {root} nests too deep")
+        text = _share_file(name, ".msg").read_text()
+        deps = set()
+        for m in _FIELD_TYPE.finditer(text):
+            t = m.group(1)
+            if t in _PRIMITIVES:
+                continue
+            deps.add(t if "/" in t else f"{pkg_context}/{t}")
+        out = text
+        for dep in sorted(deps):
+            if dep not in seen:
+                seen.add(dep)
+                out += f"\n{_DELIMITER}\nMSG: {dep}\n" + text_of(dep, dep.split("/")[0],
+                                                                 depth - 1)
+        return out
+
+    return text_of(root, root.split("/")[0], 50)
+
+
+def type_hash(type_name: str) -> str | None:
+    """RIHS01 type hash of a type from its installed type description (``Type.json``), or None.
+
+    The interface generator writes the same hash the type support returns (REP 2011), which is
+    what rosbag2 stores as ``topic_type_hash``.
+    """
+    full = normalize_type(type_name)
+    try:
+        doc = json.loads(_share_file(full, ".json").read_text())
+    except (BagError, OSError, ValueError):
+        return None
+    for entry in doc.get("type_hashes", []):
+        if entry.get("type_name") == full:
+            return str(entry.get("hash_string")) or None
+    return None
+
+
+def import_message_type(type_name: str):
+    """The Python class of a message type (``nav_msgs/msg/OccupancyGrid`` -> OccupancyGrid).
+
+    Raises:
+        BagError: the package or type is not importable here.
+    """
+    pkg, ns, name = normalize_type(type_name).split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
+    except (ImportError, AttributeError):
+        raise BagError(f"message type {type_name} is not available in this environment") \
+            from None
+
+
+# -- QoS offers ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class QosOffer:
+    """One publisher's QoS as rosbag2 records it (policy names as in rmw, durations in ns)."""
+
+    history: str = "keep_last"
+    depth: int = 10
+    reliability: str = "reliable"
+    durability: str = "volatile"
+    deadline_ns: int = INFINITE_NS
+    lifespan_ns: int = INFINITE_NS
+    liveliness: str = "automatic"
+    liveliness_lease_duration_ns: int = INFINITE_NS
+    avoid_ros_namespace_conventions: bool = False
+
+    @classmethod
+    def from_rclpy(cls, profile) -> QosOffer:
+        """From an rclpy ``QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
+        def ns(d) -> int:
+            return int(getattr(d, "nanoseconds", d))
+
+        return cls(profile.history.name.lower(), int(profile.depth),
+                   profile.reliability.name.lower(), profile.durability.name.lower(),
+                   ns(profile.deadline), ns(profile.lifespan), profile.liveliness.name.lower(),
+                   ns(profile.liveliness_lease_duration),
+                   bool(profile.avoid_ros_namespace_conventions))
+
+    def to_rclpy(self):
+        """An rclpy ``QoSProfile`` offering the same reliability, durability and history."""
+        from rclpy.qos import (
+            DurabilityPolicy,
+            HistoryPolicy,
+            LivelinessPolicy,
+            QoSProfile,
+            ReliabilityPolicy,
+        )
+
+        def pick(enum, name, default):
+            try:
+                v = enum[name.upper()]
+            except KeyError:
+                return default
+            return default if v.name in ("UNKNOWN", "SYSTEM_DEFAULT") else v
+
+        history = pick(HistoryPolicy, self.history, HistoryPolicy.KEEP_LAST)
+        return QoSProfile(
+            history=history, depth=max(1, self.depth),
+            reliability=pick(ReliabilityPolicy, self.reliability, ReliabilityPolicy.RELIABLE),
+            durability=pick(DurabilityPolicy, self.durability, DurabilityPolicy.VOLATILE),
+            liveliness=pick(LivelinessPolicy, self.liveliness, LivelinessPolicy.AUTOMATIC))
+
+    def to_dict(self) -> dict:
+        def t(ns: int) -> dict:
+            ns = min(max(int(ns), 0), INFINITE_NS)
+            return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+        return {"history": self.history, "depth": int(self.depth),
+                "reliability": self.reliability, "durability": self.durability,
+                "deadline": t(self.deadline_ns), "lifespan": t(self.lifespan_ns),
+                "liveliness": self.liveliness,
+                "liveliness_lease_duration": t(self.liveliness_lease_duration_ns),
+                "avoid_ros_namespace_conventions": bool(self.avoid_ros_namespace_conventions)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> QosOffer:
+        """From one entry of ``offered_qos_profiles`` (version 9 names, or older integers)."""
+        names = {"history": ["system_default", "keep_last", "keep_all"],
+                 "reliability": ["system_default", "reliable", "best_effort"],
+                 "durability": ["system_default", "transient_local", "volatile"],
+                 "liveliness": ["system_default", "automatic", "manual_by_node",
+                                "manual_by_topic"]}
+
+        def name(key: str) -> str:
+            v = d.get(key, "unknown")
+            if isinstance(v, int):
+                return names[key][v] if 0 <= v < len(names[key]) else "unknown"
+            return str(v).lower()
+
+        def ns(key: str) -> int:
+            t = d.get(key) or {}
+            total = int(t.get("sec", 0)) * 1_000_000_000 + int(t.get("nsec", 0))
+            return min(total, INFINITE_NS)
+
+        return cls(name("history"), int(d.get("depth", 0)), name("reliability"),
+                   name("durability"), ns("deadline"), ns("lifespan"), name("liveliness"),
+                   ns("liveliness_lease_duration"),
+                   bool(d.get("avoid_ros_namespace_conventions", False)))
+
+
+def qos_to_yaml(offers: Iterable[QosOffer]) -> str:
+    """``offered_qos_profiles`` text: a YAML sequence of rosbag2 version-9 QoS maps."""
+    offers = list(offers)
+    if not offers:
+        return ""
+    return yaml.safe_dump([o.to_dict() for o in offers], sort_keys=False,
+                          default_flow_style=False)
+
+
+def qos_from_yaml(text: str) -> list[QosOffer]:
+    """Parse ``offered_qos_profiles`` (empty or malformed text -> [])."""
+    try:
+        doc = yaml.safe_load(text) if text else None
+    except yaml.YAMLError:
+        return []
+    if not isinstance(doc, list):
+        return []
+    out = []
+    for d in doc:
+        if isinstance(d, dict):
+            try:
+                out.append(QosOffer.from_dict(d))
+            except (TypeError, ValueError, AttributeError):
+                continue
+    return out
+
+
+# -- writing ---------------------------------------------------------------------------------
+@dataclass
+class TopicInfo:
+    """A topic of a bag: type ``pkg/msg/Type``, recorded QoS offers, type hash, count."""
+
+    topic: str
+    type: str
+    qos: list[QosOffer] = field(default_factory=list)
+    type_hash: str | None = None
+    message_definition: str = ""
+    message_count: int = 0
+    channel_id: int = 0
+
+
+_COMPRESSION = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD,
+                "lz4": CompressionType.LZ4}
+
+
+class BagWriter:
+    """Writes a rosbag2-compatible MCAP file. Use as a context manager or call ``close()``.
+
+    Args:
+        path: output ``.mcap`` file; must not exist unless ``overwrite``.
+        chunk_size: bytes of messages per chunk before it is written out (> 0).
+        compression: "none" (rosbag2's default), "zstd" or "lz4".
+    Raises:
+        BagError: the file exists, cannot be created, or a setting is invalid.
+    """
+
+    def __init__(self, path: str | os.PathLike, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                 compression: str = "none", overwrite: bool = False) -> None:
+        self.path = Path(path)
+        if compression not in _COMPRESSION:
+            raise BagError(f"compression must be one of {sorted(_COMPRESSION)}, "
+                           f"got '{compression}'")
+        if not (isinstance(chunk_size, int) and chunk_size > 0):
+            raise BagError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+        try:
+            self._file = open(self.path, "wb" if overwrite else "xb")  # noqa: SIM115
+        except FileExistsError:
+            raise BagError(f"{self.path} exists already (will not overwrite)") from None
+        except OSError as e:
+            raise BagError(f"cannot create {self.path}: {e.strerror or e}") from None
+        try:
+            self._writer = Writer(self._file, chunk_size=chunk_size,
+                                  compression=_COMPRESSION[compression])
+        except Exception as e:  # missing compression library
+            self._file.close()
+            raise BagError(f"cannot write {compression} chunks: {e}") from None
+        self._writer.start(profile=PROFILE, library="sar_bringup.bag (mcap python)")
+        self.topics: dict[str, TopicInfo] = {}
+        self._schemas: dict[str, int] = {}
+        self._sequence: dict[str, int] = {}
+        self.message_count = 0
+        self.start_ns: int | None = None
+        self.end_ns: int | None = None
+        self.closed = False
+
+    def add_topic(self, topic: str, type_name: str, qos: Iterable[QosOffer] | None = None,
+                  topic_type_hash: str | None = None) -> TopicInfo:
+        """Declare a topic (once). The schema text and type hash come from the installed type.
+
+        Raises:
+            BagError: bad topic name, unknown type, or the topic exists with another type.
+        """
+        if self.closed:
+            raise BagError(f"{self.path} is closed")
+        if not topic.startswith("/") or any(c.isspace() for c in topic):
+            raise BagError(f"topic names must be absolute without spaces, got '{topic}'")
+        full = normalize_type(type_name)
+        if topic in self.topics:
+            if self.topics[topic].type != full:
+                raise BagError(f"topic {topic} is already recorded as {self.topics[topic].type},"
+                               f" not {full}")
+            return self.topics[topic]
+        if full not in self._schemas:
+            definition = message_definition(full)
+            self._schemas[full] = self._writer.register_schema(full, SCHEMA_ENCODING,
+                                                               definition.encode())
+        offers = list(qos or [])
+        h = topic_type_hash or type_hash(full)
+        meta = {"offered_qos_profiles": qos_to_yaml(offers)}
+        if h:
+            meta["topic_type_hash"] = h
+        cid = self._writer.register_channel(topic, MESSAGE_ENCODING, self._schemas[full], meta)
+        info = TopicInfo(topic, full, offers, h, "", 0, cid)
+        self.topics[topic] = info
+        self._sequence[topic] = 0
+        return info
+
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Append one serialized (CDR) message. Times in integer nanoseconds (>= 0).
+
+        Raises:
+            BagError: unknown topic, closed bag, or a bad time.
+        """
+        if self.closed:
+            raise BagError(f"{self.path} is closed")
+        info = self.topics.get(topic)
+        if info is None:
+            raise BagError(f"topic {topic} was not added to the bag")
+        pub = log_time_ns if publish_time_ns is None else publish_time_ns
+        if not (isinstance(log_time_ns, int) and isinstance(pub, int)
+                and log_time_ns >= 0 and pub >= 0):
+            raise BagError(f"message times must be integer ns >= 0, got {log_time_ns}, {pub}")
+        self._sequence[topic] += 1
+        self._writer.add_message(info.channel_id, log_time=log_time_ns, data=bytes(data),
+                                 publish_time=pub, sequence=self._sequence[topic] & 0xFFFFFFFF)
+        info.message_count += 1
+        self.message_count += 1
+        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
+        self.end_ns = log_time_ns if self.end_ns is None else max(self.end_ns, log_time_ns)
+
+    def flush(self) -> None:
+        """Write the chunk in progress to disk now (it survives a killed process)."""
+        if not self.closed:
+            self._writer.flush()
+            os.fsync(self._file.fileno())
+
+    def metadata(self) -> dict:
+        """The bag's rosbag2 metadata (version 9), as stored in the ``rosbag2`` record."""
+        start = self.start_ns or 0
+        duration = (self.end_ns - start) if self.end_ns is not None else 0
+        return {
+            "version": BAG_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self.message_count,
+            "topics_with_message_count": [
+                {"topic_metadata": {"name": t.topic, "type": t.type,
+                                    "serialization_format": MESSAGE_ENCODING,
+                                    "offered_qos_profiles": [o.to_dict() for o in t.qos],
+                                    "type_description_hash": t.type_hash or ""},
+                 "message_count": t.message_count}
+                for t in self.topics.values()],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self.path.name],
+            "files": [{"path": self.path.name,
+                       "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration},
+                       "message_count": self.message_count}],
+            "custom_data": {},
+            "ros_distro": os.environ.get("ROS_DISTRO", "jazzy"),
+        }
+
+    def close(self) -> None:
+        """Finalise: last chunk, the ``rosbag2`` metadata record, summary and footer."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._writer.add_metadata(METADATA_NAME, {
+                "serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False)})
+            self._writer.finish()
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        finally:
+            self._file.close()
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+# -- reading ---------------------------------------------------------------------------------
+class BagMessage(NamedTuple):
+    """One message read back: topic, type ``pkg/msg/Type``, CDR bytes, log time (ns)."""
+
+    topic: str
+    type: str
+    data: bytes
+    log_time: int
+
+
+@dataclass
+class ReadStatus:
+    """How far a read got.
+
+    Attributes:
+        complete: the data section ended properly (DataEnd or Footer seen).
+        offset: end (bytes) of the last record read intact; everything after is unread.
+        file_size: size of the file (bytes).
+        messages: messages yielded.
+        last_log_time: log time (ns) of the last message yielded, or None.
+        reason: why reading stopped early (None when complete).
+    """
+
+    complete: bool = False
+    offset: int = 0
+    file_size: int = 0
+    messages: int = 0
+    last_log_time: int | None = None
+    reason: str | None = None
+
+    def describe(self) -> str:
+        """One line for users: complete, or where and why reading stopped."""
+        if self.complete:
+            return f"read {self.messages} messages, bag complete"
+        t = "" if self.last_log_time is None else f", last log time {self.last_log_time} ns"
+        return (f"stopped at byte {self.offset} of {self.file_size} after {self.messages} "
+                f"messages{t}: {self.reason}")
+
+
+class BagReader:
+    """Reads a bag written by ``BagWriter`` or rosbag2 from the front, tolerating damage.
+
+    Raises:
+        BagError: the file is missing, unreadable, or not an MCAP file at all.
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        try:
+            self.file_size = self.path.stat().st_size
+            with open(self.path, "rb") as f:
+                magic = f.read(len(MCAP_MAGIC))
+        except OSError as e:
+            raise BagError(f"cannot read {self.path}: {e.strerror or e}") from None
+        if magic != MCAP_MAGIC:
+            raise BagError(f"{self.path} is not an MCAP file (bad magic)")
+        self.topics: dict[str, TopicInfo] = {}
+        self.metadata: dict | None = None
+        self.profile: str | None = None
+        self.status = ReadStatus(file_size=self.file_size)
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+        """Yield messages in file order (``topics``: only these). See ``status`` afterwards."""
+        wanted = set(topics) if topics is not None else None
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, TopicInfo] = {}
+        st = self.status = ReadStatus(file_size=self.file_size, offset=len(MCAP_MAGIC))
+        self.topics = {}
+
+        def on_schema(s: Schema) -> None:
+            schemas[s.id] = s
+
+        def on_channel(c: Channel) -> None:
+            s = schemas.get(c.schema_id)
+            type_name = s.name if s is not None else ""
+            info = TopicInfo(c.topic, type_name, qos_from_yaml(c.metadata.get(
+                "offered_qos_profiles", "")), c.metadata.get("topic_type_hash") or None,
+                s.data.decode(errors="replace") if s is not None else "", 0, c.id)
+            channels[c.id] = info
+            self.topics.setdefault(c.topic, info)
+
+        with open(self.path, "rb") as f:
+            f.seek(len(MCAP_MAGIC))
+            offset = len(MCAP_MAGIC)
+            while True:
+                head = f.read(9)
+                if not head:
+                    st.reason = "file ends without a data-end record (writer did not finish)"
+                    return
+                if len(head) < 9:
+                    st.reason = f"truncated record header at byte {offset}"
+                    return
+                opcode, length = struct.unpack("<BQ", head)
+                end = offset + 9 + length
+                if end > self.file_size:
+                    st.reason = (f"truncated {_opname(opcode)} record at byte {offset} "
+                                 f"(needs {length} bytes, file ends at {self.file_size})")
+                    return
+                body = f.read(length)
+                try:
+                    records = _parse(opcode, body)
+                except Exception as e:  # any damage inside a record stops the read there
+                    st.reason = f"corrupt {_opname(opcode)} record at byte {offset}: {e}"
+                    return
+                pending = []
+                for rec in records:
+                    if isinstance(rec, Schema):
+                        on_schema(rec)
+                    elif isinstance(rec, Channel):
+                        on_channel(rec)
+                    elif isinstance(rec, Message):
+                        info = channels.get(rec.channel_id)
+                        if info is None:
+                            continue  # a message without its channel cannot be typed
+                        info.message_count += 1
+                        if wanted is None or info.topic in wanted:
+                            pending.append(BagMessage(info.topic, info.type, rec.data,
+                                                      rec.log_time))
+                    elif isinstance(rec, Header):
+                        self.profile = rec.profile
+                    elif isinstance(rec, Metadata) and rec.name == METADATA_NAME:
+                        try:
+                            self.metadata = yaml.safe_load(
+                                rec.metadata.get("serialized_metadata", "")) or None
+                        except yaml.YAMLError:
+                            self.metadata = None
+                offset = end
+                st.offset = offset
+                for m in pending:
+                    st.messages += 1
+                    st.last_log_time = m.log_time
+                    yield m
+                if opcode in (Opcode.DATA_END, Opcode.FOOTER):
+                    st.complete = True
+                    st.reason = None
+                    return
+
+    def read_all(self, topics: Iterable[str] | None = None) -> list[BagMessage]:
+        return list(self.messages(topics))
+
+
+def _opname(opcode: int) -> str:
+    try:
+        return Opcode(opcode).name.lower()
+    except ValueError:
+        return f"unknown (opcode {opcode})"
+
+
+def _parse(opcode: int, body: bytes) -> list:
+    """Records inside one top-level record (a chunk is CRC-checked and opened)."""
+    stream = ReadDataStream(io.BytesIO(body))
+    if opcode == Opcode.CHUNK:
+        chunk = Chunk.read(stream)
+        if chunk.compression == "" and len(chunk.data) != chunk.uncompressed_size:
+            raise ValueError(f"chunk holds {len(chunk.data)} bytes, its header says "
+                             f"{chunk.uncompressed_size}")
+        return breakup_chunk(chunk, validate_crc=True)   # checks the CRC when one is stored
+    if opcode == Opcode.SCHEMA:
+        return [Schema.read(stream)]
+    if opcode == Opcode.CHANNEL:
+        return [Channel.read(stream)]
+    if opcode == Opcode.MESSAGE:
+        return [Message.read(stream, len(body))]
+    if opcode == Opcode.HEADER:
+        return [Header.read(stream)]
+    if opcode == Opcode.METADATA:
+        return [Metadata.read(stream)]
+    return []   # indexes, statistics, attachments, data end, footer: nothing to yield
