@@ -1,1 +1,2 @@
-"""Ground-station map merging: SIFT and connected-component keypoints with RANSAC (dissertation 4.2)."""
+"""Ground-station map merging: SIFT and connected-component keypoints with RANSAC
+(dissertation 4.2)."""

@@ -1,0 +1,304 @@
+"""Public map-merging API: align map B to map A (dissertation 4.2, fig. 4.13).
+
+Pipeline: rescale both grids to a common (the coarser) resolution; render them (render.py);
+intensity keypoints (SIFT, 4.2.1) and/or area keypoints (connected components, 4.2.2);
+RANSAC over both kinds of hypotheses with least-squares refinement (4.2.3); trimmed ICP on
+occupied cells; chance-corrected agreement check of every candidate (verification.py); reject
+when the best candidate fails, or when a clearly different candidate explains the maps almost
+as well (symmetric or repetitive places: an ambiguous merge is not published).
+
+The result maps a point of B's frame into A's frame, p_A = R(theta) p_B + (x, y), with the
+frames defined by the GridMeta origins (as map_server YAML origins define them).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from sar_common.grid import GridMeta
+from sar_merge.area_keypoints import extract_components, match_components
+from sar_merge.geometry import matrix_to_xytheta, pixel_to_frame_transform
+from sar_merge.icp_refine import icp_rigid
+from sar_merge.intensity_keypoints import detect_sift, match_ratio
+from sar_merge.ransac import (
+    AREA,
+    INTENSITY,
+    Correspondences,
+    RansacParams,
+    empty_correspondences,
+    ransac_rigid,
+)
+from sar_merge.render import obstacle_mask, render_intensity, rescale_grid
+from sar_merge.verification import MapAgreement, VerificationParams
+
+KEYPOINT_MODES = ("hybrid", "sift", "area")
+
+
+class MergeInputError(ValueError):
+    """The grids or parameters given to the merger are malformed."""
+
+
+@dataclass(frozen=True)
+class MergeParams:
+    """Every tunable of the merger (units in brackets). Defaults are not tuned to one world;
+    ``./sar bench merge`` measures them over densities, overlaps and noise levels.
+
+    Attributes:
+        keypoints: "hybrid" (both kinds, the dissertation's method), "sift" or "area".
+        unknown_as: how unknown cells are rendered for SIFT, "free" or "grey".
+        blur_sigma: Gaussian blur before SIFT [cells].
+        sift_max_features: SIFT keypoints kept per map.
+        sift_contrast: DoG contrast threshold (4.2.1 uses 0.02).
+        sift_ratio: Lowe ratio for descriptor matches.
+        occupied_threshold: occupancy from which a cell is an obstacle [percent].
+        free_threshold: occupancy below which a known cell is free [percent].
+        area_binarisation: "occupied" (threshold, as in 4.2.2) or "filled" (enclosed
+            not-free regions become solid blobs, see ``render.obstacle_mask``).
+        area_min: smallest component used as an area keypoint [cells at working resolution].
+        area_max_ratio: largest allowed area ratio of matched components.
+        area_max_shape: largest shape-descriptor distance of matched components.
+        area_candidates: candidate A components per B component.
+        area_min_eccentricity: components rounder than this give no one-point hypothesis.
+        ransac: RANSAC thresholds (pixels at working resolution).
+        icp: refine on occupied cells with ICP.
+        icp_max_distance: ICP pair trimming distance [cells].
+        icp_iterations: ICP rounds.
+        verification: map-agreement thresholds.
+        ambiguity_ratio: reject if a distinct runner-up reaches this share of the best kappa.
+        max_candidates: RANSAC candidates verified.
+        seed: seed of the RANSAC / ICP generator (runs repeat exactly).
+    """
+
+    keypoints: str = "hybrid"
+    unknown_as: str = "free"
+    blur_sigma: float = 1.0
+    sift_max_features: int = 1500
+    sift_contrast: float = 0.02
+    sift_ratio: float = 0.85
+    occupied_threshold: int = 65
+    free_threshold: int = 25
+    area_binarisation: str = "filled"
+    area_min: int = 6
+    area_max_ratio: float = 1.6
+    area_max_shape: float = 1.2
+    area_candidates: int = 3
+    area_min_eccentricity: float = 0.25
+    ransac: RansacParams = field(default_factory=RansacParams)
+    icp: bool = True
+    icp_max_distance: float = 3.0
+    icp_iterations: int = 15
+    verification: VerificationParams = field(default_factory=VerificationParams)
+    ambiguity_ratio: float = 0.8
+    max_candidates: int = 6
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.keypoints not in KEYPOINT_MODES:
+            raise MergeInputError(
+                f"keypoints must be one of {KEYPOINT_MODES}, got {self.keypoints!r}")
+        if self.unknown_as not in ("free", "grey"):
+            raise MergeInputError(f"unknown_as must be 'free' or 'grey', got {self.unknown_as!r}")
+        if not 0.0 < self.ambiguity_ratio <= 1.0:
+            raise MergeInputError(f"ambiguity_ratio must be in (0, 1], got {self.ambiguity_ratio}")
+
+
+@dataclass
+class MergeResult:
+    """Outcome of :func:`estimate_transform`.
+
+    Attributes:
+        accepted: whether the transform may be used.
+        x, y: translation [m]; theta: rotation [rad]; p_A = R(theta) p_B + (x, y).
+        confidence: 0..1, the verification kappa of the chosen transform.
+        inliers: RANSAC inliers supporting it.
+        method: "sift", "area" or "hybrid" (which keypoint kinds supported it).
+        reason: why it was rejected ("" if accepted).
+        seconds: wall time of the estimate [s].
+        details: diagnostics (overlap, runner-up kappa, matches for drawing).
+    """
+
+    accepted: bool
+    x: float = 0.0
+    y: float = 0.0
+    theta: float = 0.0
+    confidence: float = 0.0
+    inliers: int = 0
+    method: str = ""
+    reason: str = ""
+    seconds: float = 0.0
+    details: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """The JSON-able fields of the offline tool's last line."""
+        return {"accepted": bool(self.accepted), "x": round(float(self.x), 6),
+                "y": round(float(self.y), 6), "theta": round(float(self.theta), 6),
+                "confidence": round(float(self.confidence), 4), "inliers": int(self.inliers),
+                "method": self.method, "seconds": round(float(self.seconds), 4),
+                **({"reason": self.reason} if self.reason else {})}
+
+
+def _check_grid(name: str, occ: np.ndarray, meta: GridMeta) -> np.ndarray:
+    occ = np.asarray(occ)
+    if occ.ndim != 2 or occ.size == 0:
+        raise MergeInputError(f"map {name} must be a non-empty 2-D grid, got shape {occ.shape}")
+    if not (np.isfinite(meta.resolution) and meta.resolution > 0):
+        raise MergeInputError(f"map {name}: resolution must be > 0, got {meta.resolution}")
+    if not all(np.isfinite(v) for v in (meta.origin_x, meta.origin_y, meta.origin_yaw)):
+        raise MergeInputError(f"map {name}: origin must be finite")
+    if occ.min() < -1 or occ.max() > 100:
+        raise MergeInputError(f"map {name}: occupancy values must be -1 or 0..100")
+    return occ.astype(np.int8, copy=False)
+
+
+def _usable(name: str, occ: np.ndarray, params: MergeParams) -> str:
+    """Reason why a grid cannot be merged, or ""."""
+    known = int((occ >= 0).sum())
+    if known == 0:
+        return f"map {name} is empty (all cells unknown)"
+    if known < params.verification.min_overlap_cells:
+        return f"map {name} has only {known} known cells"
+    if not (occ >= params.occupied_threshold).any():
+        return f"map {name} has no occupied cells (no features to match)"
+    return ""
+
+
+def _intensity_correspondences(img_a, img_b, known_a, known_b, params: MergeParams
+                               ) -> Correspondences:
+    fa = detect_sift(img_a, None, params.sift_max_features, params.sift_contrast)
+    fb = detect_sift(img_b, None, params.sift_max_features, params.sift_contrast)
+    ia, ib, sc = match_ratio(fa, fb, params.sift_ratio, params.ransac.pair_pool * 2)
+    n = ia.size
+    nan = np.full(n, np.nan)
+    return Correspondences(fa.points[ia], fb.points[ib], np.full(n, INTENSITY), sc, nan, nan,
+                           np.zeros(n, bool), np.zeros(n, bool))
+
+
+def _area_correspondences(occ_a, occ_b, params: MergeParams) -> Correspondences:
+    def mask(occ):
+        return obstacle_mask(occ, params.area_binarisation, params.occupied_threshold,
+                             params.free_threshold)
+
+    fa = extract_components(mask(occ_a), params.area_min)
+    fb = extract_components(mask(occ_b), params.area_min)
+    ia, ib, sc = match_components(fa, fb, params.area_max_ratio, params.area_max_shape,
+                                  params.area_candidates)
+    if ia.size == 0:
+        return empty_correspondences()
+    orientable = ((fa.eccentricity[ia] >= params.area_min_eccentricity)
+                  & (fb.eccentricity[ib] >= params.area_min_eccentricity))
+    return Correspondences(fa.centroids[ia], fb.centroids[ib], np.full(ia.size, AREA), sc,
+                           fa.angles[ia], fb.angles[ib], orientable,
+                           fa.flip_ambiguous[ia] | fb.flip_ambiguous[ib])
+
+
+def _occupied_points(occ: np.ndarray, threshold: int) -> np.ndarray:
+    rows, cols = np.nonzero(occ >= threshold)
+    return np.column_stack([cols, rows]).astype(float)
+
+
+def _distinct(H1: np.ndarray, H2: np.ndarray, params: MergeParams) -> bool:
+    dth = abs(np.arctan2(H1[1, 0], H1[0, 0]) - np.arctan2(H2[1, 0], H2[0, 0]))
+    dth = min(dth, 2 * np.pi - dth)
+    dt = np.hypot(*(H1[:2, 2] - H2[:2, 2]))
+    return dth >= params.ransac.distinct_rotation or dt >= params.ransac.distinct_translation
+
+
+def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
+                       meta_b: GridMeta, params: MergeParams | None = None) -> MergeResult:
+    """Estimate the rigid transform taking B's frame into A's (p_A = R p_B + t).
+
+    Args:
+        grid_a, grid_b: int8 occupancy grids (-1 unknown, 0..100), grid convention.
+        meta_a, meta_b: their resolutions and origins; resolutions may differ.
+        params: tunables (default :class:`MergeParams`).
+
+    Returns:
+        MergeResult; ``accepted`` False with ``reason`` for empty or all-unknown maps, maps
+        without obstacles, no overlap, disagreeing or ambiguous alignments.
+
+    Raises:
+        MergeInputError: malformed grids (not 2-D, values outside -1..100, bad resolution).
+    """
+    t0 = time.perf_counter()
+    params = params or MergeParams()
+    occ_a = _check_grid("A", grid_a, meta_a)
+    occ_b = _check_grid("B", grid_b, meta_b)
+
+    def done(res: MergeResult) -> MergeResult:
+        res.seconds = time.perf_counter() - t0
+        return res
+
+    res = max(meta_a.resolution, meta_b.resolution)  # work at the coarser resolution
+    wa = rescale_grid(occ_a, meta_a.resolution / res)
+    wb = rescale_grid(occ_b, meta_b.resolution / res)
+    for name, g in (("A", wa), ("B", wb)):
+        why = _usable(name, g, params)
+        if why:
+            return done(MergeResult(False, reason=why))
+    rng = np.random.default_rng(params.seed)
+    parts = []
+    if params.keypoints in ("hybrid", "sift"):
+        img_a = render_intensity(wa, params.unknown_as, params.blur_sigma,
+                                 params.occupied_threshold, params.free_threshold)
+        img_b = render_intensity(wb, params.unknown_as, params.blur_sigma,
+                                 params.occupied_threshold, params.free_threshold)
+        parts.append(_intensity_correspondences(img_a, img_b, wa >= 0, wb >= 0, params))
+    if params.keypoints in ("hybrid", "area"):
+        parts.append(_area_correspondences(wa, wb, params))
+    corr = Correspondences.concatenate(parts)
+    details: dict = {"n_intensity": int((corr.kind == INTENSITY).sum()),
+                     "n_area": int((corr.kind == AREA).sum()), "resolution": res,
+                     "corr": corr}
+    if len(corr) < 1:
+        return done(MergeResult(False, reason="no keypoint correspondences", details=details))
+    hyps = ransac_rigid(corr, params.ransac, rng,
+                        use_two_point=True, use_one_area=params.keypoints != "sift")
+    if not hyps:
+        return done(MergeResult(False, reason="RANSAC found no consistent transform",
+                                details=details))
+    agreement = MapAgreement(wa, wb, params.verification)
+    pts_a = _occupied_points(wa, params.occupied_threshold)
+    pts_b = _occupied_points(wb, params.occupied_threshold)
+    tree_a = cKDTree(pts_a) if params.icp and len(pts_a) else None
+    scored = []
+    for h in hyps[: params.max_candidates]:
+        H = h.matrix()
+        if params.icp:
+            H = icp_rigid(pts_a, pts_b, H, rng, params.icp_max_distance, params.icp_iterations,
+                          tree_a=tree_a, known_a=wa >= 0).H
+        scored.append((agreement.score(H), H, h))
+    scored.sort(key=lambda s: -s[0].kappa)
+    best_v, best_H, best_h = scored[0]
+    runner = next((s for s in scored[1:] if _distinct(s[1], best_H, params)), None)
+    details.update({"kappa": best_v.kappa, "overlap_cells": best_v.overlap_cells,
+                    "overlap_fraction": best_v.overlap_fraction, "H_pix": best_H,
+                    "inlier_idx": best_h.inliers,
+                    "runner_up_kappa": runner[0].kappa if runner else None,
+                    "candidates": len(scored)})
+    T = pixel_to_frame_transform(best_H, meta_a, meta_b, res)
+    x, y, theta = matrix_to_xytheta(T)
+    src = best_h.source
+    method = params.keypoints if params.keypoints != "hybrid" else (
+        "hybrid" if src == "mixed" else ("area" if src == "area" else "sift"))
+    out = MergeResult(False, x, y, theta, float(np.clip(best_v.kappa, 0.0, 1.0)),
+                      int(best_h.inliers.size), method, "", 0.0, details)
+    if not best_v.accepted:
+        out.reason = best_v.reason
+        return done(out)
+    if runner is not None and runner[0].kappa >= params.ambiguity_ratio * best_v.kappa:
+        rx, ry, rth = matrix_to_xytheta(pixel_to_frame_transform(runner[1], meta_a, meta_b, res))
+        out.reason = (f"ambiguous: a different transform ({rx:.2f}, {ry:.2f}, "
+                      f"{np.rad2deg(rth):.1f} deg) agrees almost as well (kappa "
+                      f"{runner[0].kappa:.2f} vs {best_v.kappa:.2f})")
+        return done(out)
+    out.accepted = True
+    return done(out)
+
+
+def with_keypoints(params: MergeParams, keypoints: str) -> MergeParams:
+    """A copy of ``params`` restricted to one keypoint kind (for comparisons)."""
+    return replace(params, keypoints=keypoints)
