@@ -1,0 +1,465 @@
+"""Rao-Blackwellized particle-filter SLAM (dissertation algorithm 3.2.1, with GMapping's
+improved proposal and adaptive resampling as the default variant).
+
+Each particle is {x^i, m^i, w^i} (eq. 3.1 plus its own map). One filter update, run when the
+robot has travelled `linear_update` metres, turned `angular_update` radians or `temporal_update`
+seconds have passed since the last one (GMapping's update gating):
+
+1. Motion model (line 1): sample x_t^i from the odometry motion model, algorithm 3.3.1
+   (sar_common.motion.sample_odometry_motion) with the odometry delta since the last update.
+2. Proposal "scan_match" (Grisetti et al. 2007): refine each sample by hill climbing on the
+   particle's likelihood field, then draw the pose from a narrow Gaussian around the match;
+   a match whose score is too poor keeps the odometry sample. Proposal "odometry" is the
+   dissertation's plain variant (motion sample only).
+3. Measurement model (line 2): w^i <- w^i * p(z_t | x_t^i, m_{t-1}^i)^gain, in log space
+   (measurement_model; `likelihood_gain` < 1 tempers the product over correlated beams).
+4. Map update (line 3): eqs. 3.14/3.15 into the particle's tiled grid (copy-on-write tiles).
+5. Resampling (lines 5-6): low-variance, only when N_eff < threshold * N.
+
+Between updates every scan still gets a pose: the best particle's pose at the last update
+composed with the odometry since. Trajectories are kept in a parent-pointer tree so the best
+particle's whole corrected path can be written for every input scan at the end.
+
+Poses are (x, y, theta) in metres/radians in the map frame, whose origin is the pose at the
+first scan. Stamps are seconds (float) in any epoch (sim time or Unix time).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_common.motion import (
+    OdometryNoise,
+    compose,
+    inverse,
+    odometry_delta,
+    sample_odometry_motion,
+    wrap_angle,
+)
+from sar_common.validation import CleanScan
+from sar_slam.inverse_sensor_model import (
+    InverseSensorModel,
+    ScanRays,
+    batch_cell_masks,
+    build_scan_rays,
+    ray_extent,
+    update_logodds,
+)
+from sar_slam.measurement_model import (
+    LikelihoodFieldModel,
+    distance_fields,
+    lookup_table,
+    score_poses,
+)
+from sar_slam.occupancy_grid import TiledLogOddsGrid, shared_memory_bytes
+from sar_slam.resampling import normalized_weights, resample_if_needed
+from sar_slam.scan_matcher import ScanMatcherConfig, hill_climb, subsample_points
+from sar_slam.trajectory import TrajectoryTree, interpolate_scan_poses
+
+PROPOSALS = ("scan_match", "odometry")
+
+
+@dataclass(frozen=True)
+class SlamConfig:
+    """Every tunable of the filter (units in the names' descriptions).
+
+    Attributes:
+        particles: number of particles N.
+        proposal: "scan_match" (GMapping's improved proposal) or "odometry" (algorithm 3.2.1).
+        noise: odometry motion-model alphas (algorithm 3.3.1).
+        resolution: map cell size (m).
+        tile_size: cells per side of a copy-on-write map tile.
+        laser_pose: (x, y, yaw) of the laser in the body frame (m, m, rad).
+        max_range_used: returns beyond this range (m) only carve free space.
+        linear_update: translation (m) since the last update that triggers one.
+        angular_update: rotation (rad) since the last update that triggers one.
+        temporal_update: seconds since the last update that trigger one; <= 0 disables.
+        resample_threshold: resample when N_eff < threshold * N.
+        likelihood_gain: exponent on the scan likelihood in the weights (beam correlation).
+        window_margin: extra half-width (m) of the map window beyond max_range_used.
+        max_odom_jump: odometry moving more than this (m) between two scans is a jump: it is
+            ignored (odometry re-anchored) and counted as a warning.
+        update_map: False = localisation only on the map the filter was given.
+        sensor: inverse sensor model (eq. 3.15).
+        likelihood: likelihood-field measurement model.
+        matcher: scan matcher (improved proposal).
+    """
+
+    particles: int = 30
+    proposal: str = "scan_match"
+    noise: OdometryNoise = field(default_factory=OdometryNoise)
+    resolution: float = 0.05
+    tile_size: int = 64
+    laser_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    max_range_used: float = 5.9
+    linear_update: float = 0.2
+    angular_update: float = 0.2
+    temporal_update: float = 3.0
+    resample_threshold: float = 0.5
+    likelihood_gain: float = 0.1
+    window_margin: float = 0.8
+    max_odom_jump: float = 1.0
+    update_map: bool = True
+    sensor: InverseSensorModel = field(default_factory=InverseSensorModel)
+    likelihood: LikelihoodFieldModel = field(default_factory=LikelihoodFieldModel)
+    matcher: ScanMatcherConfig = field(default_factory=ScanMatcherConfig)
+
+    def __post_init__(self) -> None:
+        if self.particles < 1:
+            raise ValueError(f"particles must be >= 1, got {self.particles}")
+        if self.proposal not in PROPOSALS:
+            raise ValueError(f"proposal must be one of {PROPOSALS}, got {self.proposal!r}")
+        if not (self.resolution > 0 and self.max_range_used > 0):
+            raise ValueError("resolution and max_range_used must be > 0")
+        if len(self.laser_pose) != 3 or not all(math.isfinite(v) for v in self.laser_pose):
+            raise ValueError(f"laser_pose must be 3 finite numbers, got {self.laser_pose}")
+        if self.linear_update < 0 or self.angular_update < 0 or self.max_odom_jump <= 0:
+            raise ValueError("update thresholds must be >= 0 and max_odom_jump > 0")
+        if not 0.0 <= self.resample_threshold <= 1.0:
+            raise ValueError("resample_threshold must be in [0, 1]")
+        if self.likelihood_gain <= 0:
+            raise ValueError("likelihood_gain must be > 0")
+
+
+@dataclass(frozen=True)
+class ScanEstimate:
+    """What the filter reports for one scan.
+
+    Attributes:
+        accepted: False if the scan was skipped (out of order); nothing else then changed.
+        updated: a filter update ran on this scan.
+        pose: (3,) pose estimate at the scan stamp (best particle, odometry-interpolated).
+        covariance: (3, 3) covariance of (x, y, theta) from the particle spread.
+        n_eff: effective sample size after this scan's update (or the last one).
+        update_ms: wall time of the update (0 when none ran).
+        resampled: resampling ran on this scan.
+        warning: empty, or why this scan was skipped / odometry re-anchored.
+    """
+
+    accepted: bool
+    updated: bool
+    pose: np.ndarray
+    covariance: np.ndarray
+    n_eff: float
+    update_ms: float
+    resampled: bool = False
+    warning: str = ""
+
+
+class ParticleFilterSlam:
+    """The RBPF. Feed scans in time order with `process`; read `map()`, `trajectory()`.
+
+    Args:
+        config: filter settings.
+        rng: seeded generator (motion sampling, proposal noise, resampling).
+        initial_map: optional (TiledLogOddsGrid) known map to start from (localisation).
+        initial_pose: (3,) pose of the first scan in the map frame (default origin).
+    """
+
+    def __init__(self, config: SlamConfig, rng: np.random.Generator,
+                 initial_map: TiledLogOddsGrid | None = None,
+                 initial_pose: np.ndarray | None = None) -> None:
+        self.config = config
+        self.rng = rng
+        n = config.particles
+        start = np.zeros(3) if initial_pose is None else np.asarray(initial_pose, float)
+        self.poses = np.tile(start, (n, 1))
+        self.log_weights = np.zeros(n)
+        base = initial_map if initial_map is not None else TiledLogOddsGrid(
+            config.resolution, config.tile_size)
+        if base.resolution != config.resolution:
+            raise ValueError("initial map resolution differs from config.resolution")
+        self.grids = [base.copy() for _ in range(n)]
+        self.tree = TrajectoryTree(start)
+        self.nodes = np.zeros(n, dtype=np.int64)
+        self.best = 0
+        self.n_eff = float(n)
+        self.n_updates = 0
+        self.warnings: dict[str, int] = {}
+        self.update_times_ms: list[float] = []
+        self._update_odom: list[np.ndarray] = []
+        self._scan_stamps: list[float] = []
+        self._scan_update: list[int] = []
+        self._scan_odom: list[np.ndarray] = []
+        self._last_stamp: float | None = None
+        self._last_raw_odom: np.ndarray | None = None
+        self._odom_offset = np.zeros(3)
+        self._last_update_stamp = -math.inf
+        self._field_cache: dict[tuple, np.ndarray] = {}
+        self._window_keys: list[tuple] = []
+        self._lut = lookup_table(config.likelihood, config.resolution)
+        self.match_rate = 1.0
+
+    # -- public --------------------------------------------------------------------------
+    def process(self, stamp: float, odom_pose: np.ndarray, scan: CleanScan) -> ScanEstimate:
+        """Handle one scan with the odometry pose (x, y, theta) at its stamp.
+
+        Out-of-order or repeated stamps are skipped (counted); an odometry jump larger than
+        max_odom_jump is ignored by re-anchoring the odometry (counted).
+        """
+        odom_pose = np.asarray(odom_pose, dtype=float)
+        if not np.all(np.isfinite(odom_pose)) or not math.isfinite(stamp):
+            return self._skip("non_finite_input")
+        if self._last_stamp is not None and stamp <= self._last_stamp:
+            return self._skip("out_of_order_stamp")
+        warning = ""
+        if self._last_raw_odom is not None:
+            jump = math.hypot(*(odom_pose[:2] - self._last_raw_odom[:2]))
+            if jump > self.config.max_odom_jump:
+                # Keep the corrected odometry continuous: offset (+) raw = previous corrected.
+                prev = compose(self._odom_offset, self._last_raw_odom)
+                self._odom_offset = compose(prev, inverse(odom_pose))
+                warning = "odometry_jump"
+                self._count(warning)
+        self._last_raw_odom = odom_pose
+        self._last_stamp = float(stamp)
+        odom = compose(self._odom_offset, odom_pose)
+
+        updated, t_ms, resampled = False, 0.0, False
+        if not self._update_odom:
+            t0 = time.perf_counter()
+            self._first_update(scan, odom, stamp)
+            updated, t_ms = True, (time.perf_counter() - t0) * 1e3
+        else:
+            rot1, trans, rot2 = odometry_delta(self._update_odom[-1], odom)
+            turned = abs(float(wrap_angle(odom[2] - self._update_odom[-1][2])))
+            due = (abs(trans) >= self.config.linear_update
+                   or turned >= self.config.angular_update
+                   or (self.config.temporal_update > 0
+                       and stamp - self._last_update_stamp >= self.config.temporal_update))
+            if due:
+                t0 = time.perf_counter()
+                resampled = self._update(scan, odom, (rot1, trans, rot2), stamp)
+                updated, t_ms = True, (time.perf_counter() - t0) * 1e3
+        if updated:
+            self.update_times_ms.append(t_ms)
+        self._scan_stamps.append(float(stamp))
+        self._scan_update.append(len(self._update_odom) - 1)
+        self._scan_odom.append(odom)
+        pose, cov = self.estimate(odom)
+        return ScanEstimate(True, updated, pose, cov, self.n_eff, t_ms, resampled, warning)
+
+    def estimate(self, odom: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(best particle's pose, covariance of the weighted particle spread), moved by the
+        odometry since the last update when `odom` is given."""
+        rel = np.zeros(3)
+        if odom is not None and self._update_odom:
+            rel = compose(inverse(self._update_odom[-1]), odom)
+        pose = compose(self.poses[self.best], rel)
+        w = normalized_weights(self.log_weights)
+        moved = np.array([compose(p, rel) for p in self.poses]) if rel.any() else self.poses
+        mean_xy = w @ moved[:, :2]
+        mean_th = math.atan2(float(w @ np.sin(moved[:, 2])), float(w @ np.cos(moved[:, 2])))
+        d = np.column_stack([moved[:, :2] - mean_xy, wrap_angle(moved[:, 2] - mean_th)])
+        cov = (d * w[:, None]).T @ d + np.diag([1e-6, 1e-6, 1e-7])
+        return pose, cov
+
+    def map(self, frame_id: str = "") -> tuple[np.ndarray, GridMeta]:
+        """Best particle's map as int8 occupancy and its GridMeta."""
+        return self.grids[self.best].to_occupancy(frame_id)
+
+    def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps (S,), poses (S, 3)) of every accepted scan, in the final corrected estimate
+        of the best particle (odometry-interpolated between updates)."""
+        if not self._scan_stamps:
+            return np.zeros(0), np.zeros((0, 3))
+        upd, poses = self.tree.path(int(self.nodes[self.best]))
+        # The chain has one node per update (node 0 = update 0's start pose).
+        per_update = np.zeros((len(self._update_odom), 3))
+        per_update[upd] = poses
+        stamps = np.asarray(self._scan_stamps)
+        return stamps, interpolate_scan_poses(per_update, np.asarray(self._update_odom),
+                                              np.asarray(self._scan_update),
+                                              np.asarray(self._scan_odom))
+
+    def memory_bytes(self) -> int:
+        """Bytes held by all particles' map tiles (shared tiles counted once)."""
+        return shared_memory_bytes(self.grids)
+
+    # -- internals ---------------------------------------------------------------------------
+    def _count(self, key: str) -> None:
+        self.warnings[key] = self.warnings.get(key, 0) + 1
+
+    def _skip(self, reason: str) -> ScanEstimate:
+        self._count(reason)
+        pose, cov = self.estimate(None if self._last_raw_odom is None
+                                  else compose(self._odom_offset, self._last_raw_odom))
+        return ScanEstimate(False, False, pose, cov, self.n_eff, 0.0, False, reason)
+
+    def _rays(self, scan: CleanScan) -> ScanRays:
+        c = self.config
+        return build_scan_rays(scan.ranges, scan.angles, scan.valid, scan.max_range,
+                               c.laser_pose, c.max_range_used, c.sensor.clear_no_return)
+
+    def _first_update(self, scan: CleanScan, odom: np.ndarray, stamp: float) -> None:
+        if self.config.update_map:
+            # All particles start at the same pose with the same first scan: integrate it once
+            # and share the tiles.
+            rays = self._rays(scan)
+            g = self.grids[0]
+            windows, origins, tiles, _, _ = self._read_windows(self.poses[:1], rays, [g])
+            self._integrate(windows, origins, tiles, self.poses[:1], rays, [g])
+            self.grids = [g.copy() for _ in range(self.config.particles)]
+        self._update_odom.append(odom.copy())
+        self._last_update_stamp = float(stamp)
+        self.n_updates = 1
+
+    def _half_extent(self, rays: ScanRays) -> float:
+        return max(ray_extent(rays), 1.0) + self.config.window_margin
+
+    def _read_windows(self, poses: np.ndarray, rays: ScanRays,
+                      grids: list[TiledLogOddsGrid]) -> tuple:
+        """Equal-sized tile-aligned windows around every pose, read from each particle's grid.
+
+        Returns:
+            (windows (N, H, W) float32, origins (N, 2) global (row0, col0), tile ranges,
+             field_index (N,), representative particle of each distinct window).
+        """
+        t = self.config.tile_size
+        half = self._half_extent(rays)
+        n = poses.shape[0]
+        tiles = [grids[i].tile_window(poses[i, 0], poses[i, 1], half) for i in range(n)]
+        side = tiles[0][2] * t
+        windows = np.empty((n, side, side), dtype=np.float32)
+        origins = np.empty((n, 2), dtype=np.int64)
+        field_index = np.empty(n, dtype=np.int64)
+        first: dict[tuple, int] = {}
+        reps: list[int] = []
+        for i, (tr0, tc0, a, b) in enumerate(tiles):
+            origins[i] = (tr0 * t, tc0 * t)
+            key = grids[i].window_key(tr0, tc0, a, b)
+            j = first.get(key)
+            if j is None:
+                # Particles that share every tile of the window (siblings after resampling)
+                # share one likelihood field too.
+                first[key] = len(reps)
+                field_index[i] = len(reps)
+                reps.append(i)
+                grids[i].read_window(tr0, tc0, a, b, out=windows[i])
+            else:
+                field_index[i] = j
+                windows[i] = windows[reps[j]]
+        self._window_keys = list(first.keys())
+        return windows, origins, tiles, field_index, reps
+
+    def _fields(self, windows: np.ndarray, origins: np.ndarray, findex: np.ndarray,
+                reps: list[int], poses: np.ndarray, rays: ScanRays
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Distance fields of the distinct windows, cropped to where end points can fall.
+
+        The map windows also hold the free space carved by no-return beams; the field only
+        needs the end points' reach (hits plus the matcher's travel), which is often much
+        smaller, and the distance transform is the filter's largest single cost.
+
+        Returns:
+            (fields (U, F, F) uint8, field origins (N, 2) global (row0, col0)).
+        """
+        c = self.config
+        n, h, w = windows.shape
+        hit_ext = float(np.sqrt((rays.hits ** 2).sum(axis=1).max())) if rays.hits.size else 0.0
+        # End points of candidate poses stay within the matcher's travel (< 0.3 m) of the
+        # motion sample; beyond the field they score "far", so a tight crop is safe.
+        f = min(2 * int(np.ceil((max(hit_ext, 1.0) + 0.3) / c.resolution)), h, w)
+        offs = np.empty((len(reps), 2), dtype=np.int64)
+        for u, i in enumerate(reps):
+            r = int(np.floor(poses[i, 1] / c.resolution)) - int(origins[i, 0]) - f // 2
+            q = int(np.floor(poses[i, 0] / c.resolution)) - int(origins[i, 1]) - f // 2
+            offs[u] = (min(max(r, 0), h - f), min(max(q, 0), w - f))
+        forigins = origins + offs[findex] - 1  # the fields' one-cell border
+        if c.update_map:
+            crops = np.stack([windows[i, r:r + f, q:q + f]
+                              for i, (r, q) in zip(reps, offs, strict=True)])
+            return distance_fields(crops, c.resolution, c.likelihood), forigins
+        # Localisation on a fixed map: a window's field never changes, cache it by content key.
+        out = []
+        for key, i, (r, q) in zip(self._window_keys, reps, offs, strict=True):
+            k = (key, int(r), int(q), f)
+            fld = self._field_cache.get(k)
+            if fld is None:
+                fld = distance_fields(windows[i:i + 1, r:r + f, q:q + f], c.resolution,
+                                      c.likelihood)[0]
+                if len(self._field_cache) > 256:
+                    self._field_cache.clear()
+                self._field_cache[k] = fld
+            out.append(fld)
+        return np.stack(out), forigins
+
+    def _integrate(self, windows: np.ndarray, origins: np.ndarray, tiles: list,
+                   poses: np.ndarray, rays: ScanRays, grids: list[TiledLogOddsGrid]) -> None:
+        """Eqs. 3.14/3.15 for every particle at once, then copy-on-write the touched tiles."""
+        c = self.config
+        free, occ = batch_cell_masks(rays, poses, origins, windows.shape, c.resolution)
+        update_logodds(windows, free.reshape(windows.shape), occ.reshape(windows.shape),
+                       c.sensor)
+        touched = (free | occ).reshape(windows.shape)
+        for i, (tr0, tc0, _, _) in enumerate(tiles):
+            grids[i].write_window(tr0, tc0, windows[i], touched[i])
+
+    def _update(self, scan: CleanScan, odom: np.ndarray, delta: tuple[float, float, float],
+                stamp: float) -> bool:
+        c = self.config
+        rays = self._rays(scan)
+        predicted = sample_odometry_motion(self.poses, delta, c.noise, self.rng)
+        points = subsample_points(rays.hits, c.matcher.max_beams)
+        lut = self._lut
+        windows, origins, tiles, findex, reps = self._read_windows(predicted, rays, self.grids)
+        if points.shape[0] == 0:
+            # Nothing to match or weigh against: trust odometry, keep weights.
+            new_poses, ll = predicted, np.zeros(c.particles)
+        else:
+            fields, forig = self._fields(windows, origins, findex, reps, predicted, rays)
+            ll_p = score_poses(fields, findex, forig, predicted[:, None, :], points,
+                               c.resolution, lut)[:, 0]
+            if c.proposal == "scan_match":
+                matched, ll_m = hill_climb(fields, findex, forig, predicted, points,
+                                           c.resolution, lut, c.matcher)
+                far = float(lut[255])
+                gain_per_beam = (ll_m - far * points.shape[0]) / points.shape[0]
+                good = gain_per_beam >= c.matcher.min_score_per_beam
+                jitter = self.rng.normal(size=(c.particles, 3)) * np.array(
+                    [c.matcher.proposal_sigma_xy, c.matcher.proposal_sigma_xy,
+                     c.matcher.proposal_sigma_theta])
+                new_poses = np.where(good[:, None], matched + jitter, predicted)
+                # Keep every pose inside the window its map update will use.
+                lim = c.window_margin - 0.1
+                new_poses[:, :2] = predicted[:, :2] + np.clip(
+                    new_poses[:, :2] - predicted[:, :2], -lim, lim)
+                # Weight of the improved proposal ~ likelihood at the mode (GMapping).
+                ll = np.where(good, ll_m, ll_p)
+                self.match_rate = float(good.mean())
+            else:
+                new_poses, ll = predicted, ll_p
+        new_poses[:, 2] = wrap_angle(new_poses[:, 2])
+        self.poses = new_poses
+        lw = self.log_weights + c.likelihood_gain * ll
+        self.log_weights = lw - lw.max()
+        self.best = int(np.argmax(self.log_weights))
+        if c.update_map:
+            self._integrate(windows, origins, tiles, self.poses, rays, self.grids)
+        self.nodes = self.tree.add(self.nodes, self.poses, len(self._update_odom))
+        self._update_odom.append(odom.copy())
+        self._last_update_stamp = float(stamp)
+        self.n_updates += 1
+        idx, self.n_eff = resample_if_needed(self.log_weights, c.resample_threshold, self.rng)
+        if idx is None:
+            return False
+        best_old = self.best
+        self.poses = self.poses[idx].copy()
+        self.nodes = self.nodes[idx].copy()
+        counts: dict[int, int] = {}
+        grids = []
+        for j in idx:
+            j = int(j)
+            counts[j] = counts.get(j, 0) + 1
+            # The first child keeps the parent's grid object; the others share its tiles.
+            grids.append(self.grids[j] if counts[j] == 1 else self.grids[j].copy())
+        self.grids = grids
+        self.log_weights = np.zeros(c.particles)
+        self.best = int(np.flatnonzero(idx == best_old)[0])
+        self.n_eff = float(c.particles)
+        return True
