@@ -53,8 +53,11 @@ class GridRaycaster:
         self.meta = meta
         self.res = float(meta.resolution)
         self.max_range = float(max_range)
+        if window < 1:
+            raise ValueError(f"window must be >= 1 cell, got {window}")
         self.window = float(window)
-        self.pad = int(math.ceil(self.max_range / self.res)) + 3
+        # Crossing indices run up to `window` past the ray's range: pad for both.
+        self.pad = int(math.ceil(self.max_range / self.res)) + int(window) + 3
         h, w = occupied.shape
         padded = np.ones((h + 2 * self.pad, w + 2 * self.pad), dtype=bool)
         padded[self.pad:self.pad + h, self.pad:self.pad + w] = occupied
@@ -66,7 +69,7 @@ class GridRaycaster:
         # Safe skip (cells) from any point of a cell: D - 1.5 (see the class docstring).
         self.skip = np.maximum(edt - 1.5, 0.0).astype(np.float64).ravel()
         # Crossings of one axis inside a window of `window` cells: at most window + 1.
-        self._steps = np.arange(int(window) + 1, dtype=np.float32)
+        self._steps = np.arange(int(window) + 1, dtype=np.float64)
 
     def _window_hits(self, t_start: np.ndarray, t_end: np.ndarray, t0: np.ndarray,
                      dt: np.ndarray, f: np.ndarray, st: np.ndarray, g_across: np.ndarray,
@@ -75,7 +78,7 @@ class GridRaycaster:
         t_start <= t < t_end, inf if none. One row per (ray, axis): crossing i happens at
         t0 + i * dt and enters the cell with flat index f + i * st + floor(g_across + t *
         d_across) * w_across (so rows crossing x boundaries step columns, the others rows)."""
-        i0 = np.maximum(np.ceil((t_start - t0) / dt), 0.0).astype(np.float32)
+        i0 = np.maximum(np.ceil((t_start - t0) / dt), 0.0).astype(np.float64)
         i = i0[:, None] + self._steps[None, :]                          # (R, M)
         t = t0[:, None] + i * dt[:, None]
         valid = t < t_end[:, None]
@@ -88,7 +91,7 @@ class GridRaycaster:
         hit &= valid
         k = np.argmax(hit, axis=1)
         rows = np.arange(k.shape[0])
-        return np.where(hit[rows, k], t[rows, k], np.float32(np.inf))
+        return np.where(hit[rows, k], t[rows, k], np.float64(np.inf))
 
     def cast(self, origins: np.ndarray, angles: np.ndarray,
              max_range: np.ndarray | float | None = None) -> np.ndarray:
@@ -135,13 +138,13 @@ class GridRaycaster:
         sign = np.where(pos, 1.0, -1.0)
         w_along = np.concatenate([np.ones(n), np.full(n, float(self.width))])
         w_across = np.concatenate([np.full(n, float(self.width)), np.ones(n)])
-        fam = [((b0 - g_along) / safe).astype(np.float32),
-               (1.0 / np.abs(safe)).astype(np.float32),
-               ((cell0 + sign) * w_along).astype(np.float32),
-               (sign * w_along).astype(np.float32),
-               np.concatenate([gy, gx]).astype(np.float32),
-               np.concatenate([s, c]).astype(np.float32),
-               w_across.astype(np.float32)]
+        fam = [((b0 - g_along) / safe).astype(np.float64),
+               (1.0 / np.abs(safe)).astype(np.float64),
+               ((cell0 + sign) * w_along).astype(np.float64),
+               (sign * w_along).astype(np.float64),
+               np.concatenate([gy, gx]).astype(np.float64),
+               np.concatenate([s, c]).astype(np.float64),
+               w_across.astype(np.float64)]
         active = np.nonzero(~start_occ)[0]
         t_lo = np.zeros(n)
         while active.size:
@@ -160,8 +163,8 @@ class GridRaycaster:
             t_hi = np.minimum(tl + self.window, r)
             m = active.size
             rows = np.concatenate([active, active + n])
-            h2 = self._window_hits(np.concatenate([tl, tl]).astype(np.float32),
-                                   np.concatenate([t_hi, t_hi]).astype(np.float32),
+            h2 = self._window_hits(np.concatenate([tl, tl]).astype(np.float64),
+                                   np.concatenate([t_hi, t_hi]).astype(np.float64),
                                    *(a[rows] for a in fam))
             h = np.minimum(h2[:m], h2[m:]).astype(np.float64)
             done = np.isfinite(h)
