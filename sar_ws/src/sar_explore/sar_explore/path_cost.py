@@ -53,7 +53,7 @@ class CostConfig:
     unknown_mode: str = "lethal"
     unknown_cost_factor: float = 2.0
     clearance_radius: float = 0.6
-    clearance_weight: float = 2.0
+    clearance_weight: float = 4.0
     free_below: int = 25
     occupied_from: int = 65
 
@@ -136,9 +136,8 @@ def build_cost_grid(occ: np.ndarray, resolution: float, cfg: CostConfig) -> Cost
         raise PathCostError(f"resolution must be finite and > 0, got {resolution}")
     tri = trinary(occ, cfg.free_below, cfg.occupied_from)
     dist = obstacle_distance(occ, resolution, cfg.occupied_from)
-    # A cell whose centre is closer than the lethal radius to an occupied centre would put
-    # the footprint on the obstacle (cell half-width slack keeps 1-cell gaps consistent).
-    traversable = dist >= cfg.lethal_radius
+    # The footprint may not reach the obstacle cell's edge, half a cell from its centre.
+    traversable = dist - 0.5 * resolution >= cfg.lethal_radius
     unknown = tri < 0
     if cfg.unknown_mode == "lethal":
         traversable &= ~unknown
@@ -147,7 +146,8 @@ def build_cost_grid(occ: np.ndarray, resolution: float, cfg: CostConfig) -> Cost
         factor[unknown] = cfg.unknown_cost_factor
     if cfg.clearance_radius > cfg.lethal_radius and cfg.clearance_weight > 0:
         band = cfg.clearance_radius - cfg.lethal_radius
-        closeness = np.clip((cfg.clearance_radius - dist) / band, 0.0, 1.0)
+        edge = dist - 0.5 * resolution
+        closeness = np.clip((cfg.clearance_radius - edge) / band, 0.0, 1.0)
         factor += (cfg.clearance_weight * closeness).astype(np.float32)
     return CostGrid(traversable, factor, dist, float(resolution))
 

@@ -36,6 +36,7 @@ class FollowerConfig:
         heading_gain [1/s]: w = gain * error while rotating in place.
         robot_radius [m]: footprint radius for the scan corridor.
         safety_distance [m]: free gap kept between footprint and the nearest obstacle ahead.
+        blocked_timeout [s]: blocked by the safety stop this long = stuck.
         stuck_timeout [s], stuck_progress [m]: no progress of this much in this long = stuck.
         backoff_time [s], backoff_speed [m/s], recovery_turn_time [s]: the recovery manoeuvre.
     """
@@ -50,6 +51,7 @@ class FollowerConfig:
     heading_gain: float = 2.5
     robot_radius: float = 0.2
     safety_distance: float = 0.15
+    blocked_timeout: float = 1.5
     stuck_timeout: float = 5.0
     stuck_progress: float = 0.15
     backoff_time: float = 1.0
@@ -92,10 +94,14 @@ def corridor_clearance(points: np.ndarray, half_width: float, forward: bool = Tr
     if points.size == 0:
         return float("inf")
     x = points[:, 0] if forward else -points[:, 0]
-    inside = (x > 0) & (np.abs(points[:, 1]) <= half_width)
+    y = np.abs(points[:, 1])
+    inside = (x > 0) & (y <= half_width)
     if not inside.any():
         return float("inf")
-    return float(x[inside].min())
+    # A disc of radius half_width moving straight touches point (x, y) after travelling
+    # x - sqrt(half_width^2 - y^2); the result adds half_width back so callers subtract
+    # the radius as for a point on the axis.
+    return float((x[inside] - np.sqrt(half_width ** 2 - y[inside] ** 2)).min() + half_width)
 
 
 class PathFollower:
@@ -112,6 +118,7 @@ class PathFollower:
         self._backoff_until = -np.inf
         self._turn_dir = 1.0
         self.recoveries = 0
+        self._blocked_since: float | None = None
         self._idx = 0
 
     @property
@@ -194,7 +201,7 @@ class PathFollower:
         if dist_goal <= cfg.goal_tolerance:
             return self.stop(t), REACHED
         points = scan_points(scan) if scan is not None else np.zeros((0, 2))
-        half = cfg.robot_radius + 0.05
+        half = cfg.robot_radius + 0.02
         front = corridor_clearance(points, half) - cfg.robot_radius if scan is not None else 0.0
         # Progress bookkeeping for stuck detection.
         if dist_goal < self._best_dist - cfg.stuck_progress:
@@ -203,13 +210,16 @@ class PathFollower:
             self._best_dist, self._best_t = dist_goal, t
         if t < self._recover_until:
             return self._recover(t, points), RECOVERING
-        if t - self._best_t > cfg.stuck_timeout:
+        blocked_long = (self._blocked_since is not None and
+                        t - self._blocked_since > cfg.blocked_timeout)
+        if t - self._best_t > cfg.stuck_timeout or blocked_long:
+            self._blocked_since = None
             self.recoveries += 1
             rear = corridor_clearance(points, half, forward=False) - cfg.robot_radius
             self._backoff_until = t + (cfg.backoff_time if rear > cfg.safety_distance + 0.2
                                        else 0.0)
             self._recover_until = self._backoff_until + cfg.recovery_turn_time
-            self._turn_dir = 1.0 if (self.recoveries % 2) else -1.0
+            self._turn_dir = self._escape_direction(points)
             self._best_dist, self._best_t = dist_goal, self._recover_until
             return self._recover(t, points), RECOVERING
         target = self._lookahead_point(xy)
@@ -234,12 +244,23 @@ class PathFollower:
             w = float(np.sign(w)) * cfg.w_max
         if state == BLOCKED:
             w = float(np.clip(cfg.heading_gain * alpha, -cfg.w_max, cfg.w_max))
+            if self._blocked_since is None:
+                self._blocked_since = t
+        else:
+            self._blocked_since = None
         return self._limit(Command(float(v), float(w)), t), state
+
+    def _escape_direction(self, points: np.ndarray) -> float:
+        """Turn away from the side with the nearest obstacle (+1 = counter-clockwise)."""
+        if points.size == 0:
+            return 1.0 if self.recoveries % 2 else -1.0
+        near = np.argmin(np.hypot(points[:, 0], points[:, 1]))
+        return -1.0 if points[near, 1] > 0 else 1.0
 
     def _recover(self, t: float, points: np.ndarray) -> Command:
         cfg = self.cfg
         if t < self._backoff_until:
-            rear = corridor_clearance(points, cfg.robot_radius + 0.05, forward=False)
+            rear = corridor_clearance(points, cfg.robot_radius + 0.02, forward=False)
             if rear - cfg.robot_radius > cfg.safety_distance:
                 return self._limit(Command(-cfg.backoff_speed, 0.0), t)
         return self._limit(Command(0.0, self._turn_dir * 0.5 * cfg.w_max), t)

@@ -1,0 +1,631 @@
+"""The explorer's decision state machine (dissertation 4.1.2, fig. 4.7 flow chart).
+
+Each control step takes the latest map (own SLAM map, or the merged map from the ground station
+expressed in this robot's frame), the pose estimate and the latest clean scan, and returns a
+velocity command plus a status. The steps of fig. 4.7:
+
+1. frontier cells and their width filter (`frontiers`),
+2. utility per frontier cell, U = U_I - U_C (eq. 4.8) with U_I from eqs. 4.9-4.10
+   (`information_gain`) and U_C from a wavefront or eq. 4.11 (`path_cost`), reduced near team
+   mates' announced goals (`utility`),
+3. the percolator (eq. 4.12, `percolator`): while P_find is below the threshold the robot is
+   "leaving" and picks frontiers by U_I alone, away from the crowded region,
+4. path on the inflated grid (`planner`) and pure pursuit with a safety stop (`path_follower`).
+
+Strategies: "percolator" (the dissertation's method, default), "nearest_frontier" (its
+baseline: the closest reachable frontier) and "utility" (U without the percolator).
+
+Goals that prove unreachable, or show no progress within a timeout, are blacklisted for a
+while. A victim detection overrides exploration; a reached victim stops the robot for good.
+With no reachable frontier left the state is "explored" and the robot stands still.
+
+Deterministic: no clock and no randomness inside; time (s) is an argument.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_common.motion import wrap_angle
+from sar_common.validation import CleanScan
+from sar_explore.frontiers import Frontier, detect_frontiers, frontier_cells
+from sar_explore.information_gain import information_gain_map
+from sar_explore.path_cost import (
+    CostConfig,
+    CostField,
+    CostGrid,
+    PathCostError,
+    build_cost_grid,
+    manhattan_cost,
+    wavefront,
+)
+from sar_explore.path_follower import (
+    REACHED,
+    RECOVERING,
+    Command,
+    FollowerConfig,
+    PathFollower,
+)
+from sar_explore.percolation_cluster import (
+    cluster_probability,
+    cluster_weight_factor,
+    local_free_density,
+)
+from sar_explore.percolator import Percolator, PercolatorConfig
+from sar_explore.planner import cells_to_points, plan_on_field
+from sar_explore.utility import UtilityWeights, team_coverage, utility
+
+STRATEGIES = ("percolator", "nearest_frontier", "utility")
+COST_MODELS = ("wavefront", "manhattan")
+
+# Explorer states (sar_interfaces/ExplorerStatus.state).
+IDLE, EXPLORING, LEAVING, TO_VICTIM, VICTIM_REACHED, EXPLORED, RECOVERING_STATE = (
+    "idle", "exploring", "leaving", "to_victim", "victim_reached", "explored", "recovering")
+
+
+class ExplorerError(ValueError):
+    """Bad configuration or input to the explorer (the input is dropped, state unchanged)."""
+
+
+@dataclass(frozen=True)
+class ExplorerConfig:
+    """Every tunable of the explorer (units in brackets). Sub-configs carry their own.
+
+    Attributes:
+        strategy: "percolator" | "nearest_frontier" | "utility".
+        cost_model: "wavefront" (true path cost, default) | "manhattan" (eq. 4.11).
+        region_radius [m]: half side of the square R of eq. 4.9.
+        min_frontier_extent [m]: frontier groups spanning less are dropped (4.1.2); NaN =
+            2 x (robot radius + inflation margin), the robot's inflated diameter.
+        weights: U_I / U_C weights and team reduction (eq. 4.8).
+        team_goal_radius [m]: radius this robot announces around its own goal.
+        goal_tolerance [m]: a frontier goal is reached within this distance.
+        min_goal_gain [bits]: a goal whose U_I fell below this is used up (seen), reselect.
+        replan_period [s]: re-plan the path and re-evaluate goals at least this often.
+        switch_margin [bits]: a new frontier replaces the current goal only if its utility
+            is higher by this much (no dithering between near-equal goals).
+        progress_timeout [s], progress_min [m]: the remaining path cost must drop by
+            progress_min within progress_timeout or the goal is blacklisted.
+        blacklist_radius [m], blacklist_timeout [s]: blacklisted goals block candidates
+            within the radius for the timeout.
+        max_recoveries: follower recoveries on one goal before it is blacklisted.
+        leave_hysteresis: P_find must exceed threshold + this to stop leaving.
+        leave_min_distance [m]: while leaving, candidates closer than this are skipped when
+            farther ones exist (leave the crowded region, not circle in it).
+        use_cluster_estimate, cluster_radius [m], cluster_weight: the optional percolation-
+            cluster factor on U_I (`percolation_cluster`).
+        percolator_period [s]: P_find is re-evaluated at most this often.
+        victim_approach_distance [m]: within this (estimated) distance of a victim drive
+            straight at it; the simulator's "reached" flag ends the mission.
+        global_map_timeout [s]: a merged map older than this is ignored.
+        team_goal_timeout [s]: team mates' goals older than this are forgotten.
+        jump_distance [m]: pose jumps longer than this are not added to distance travelled.
+        free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
+    """
+
+    strategy: str = "percolator"
+    cost_model: str = "wavefront"
+    region_radius: float = 1.0
+    min_frontier_extent: float = float("nan")
+    weights: UtilityWeights = field(default_factory=UtilityWeights)
+    cost: CostConfig = field(default_factory=CostConfig)
+    percolator: PercolatorConfig = field(default_factory=PercolatorConfig)
+    follower: FollowerConfig = field(default_factory=FollowerConfig)
+    team_goal_radius: float = 3.0
+    goal_tolerance: float = 0.3
+    min_goal_gain: float = 5.0
+    replan_period: float = 2.0
+    switch_margin: float = 10.0
+    progress_timeout: float = 15.0
+    progress_min: float = 0.3
+    blacklist_radius: float = 0.5
+    blacklist_timeout: float = 60.0
+    max_recoveries: int = 2
+    leave_hysteresis: float = 0.05
+    leave_min_distance: float = 3.0
+    use_cluster_estimate: bool = False
+    cluster_radius: float = 1.5
+    cluster_weight: float = 0.5
+    victim_approach_distance: float = 0.6
+    percolator_period: float = 0.5
+    global_map_timeout: float = 30.0
+    team_goal_timeout: float = 30.0
+    jump_distance: float = 1.0
+    free_below: int = 25
+    occupied_from: int = 65
+
+    def __post_init__(self) -> None:
+        if self.strategy not in STRATEGIES:
+            raise ExplorerError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.cost_model not in COST_MODELS:
+            raise ExplorerError(f"cost_model must be one of {COST_MODELS}, got "
+                                f"{self.cost_model!r}")
+        for name in ("region_radius", "team_goal_radius", "goal_tolerance", "replan_period",
+                     "progress_timeout", "blacklist_radius", "blacklist_timeout",
+                     "leave_min_distance", "cluster_radius", "victim_approach_distance",
+                     "global_map_timeout", "team_goal_timeout", "percolator_period",
+                     "jump_distance",
+                     "min_goal_gain", "switch_margin", "progress_min", "leave_hysteresis"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
+        if not 0.0 <= self.cluster_weight <= 1.0:
+            raise ExplorerError(f"cluster_weight must be in [0, 1], got {self.cluster_weight}")
+        if not (0 <= self.free_below <= self.occupied_from <= 100):
+            raise ExplorerError("need 0 <= free_below <= occupied_from <= 100")
+
+    @property
+    def frontier_extent(self) -> float:
+        if np.isfinite(self.min_frontier_extent):
+            return float(self.min_frontier_extent)
+        return 2.0 * self.cost.lethal_radius
+
+
+@dataclass(frozen=True)
+class ExplorerStatusData:
+    """What the node publishes on explore/status (see sar_interfaces/ExplorerStatus)."""
+
+    state: str = IDLE
+    strategy: str = "percolator"
+    p_find: float = float("nan")
+    utility: float = float("nan")
+    goal: tuple[float, float] | None = None
+    frontier_count: int = 0
+    distance_travelled: float = 0.0
+    using_global_map: bool = False
+    follower_state: str = ""
+    warnings: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Output of one `Explorer.step`.
+
+    Attributes:
+        command: velocity command (m/s, rad/s).
+        status: the status.
+        goal_changed: the goal differs from the previous step's (announce it to the team).
+        path: (K, 2) waypoints being followed (m, own map frame).
+        frontiers: list of (K, 2) frontier cell centres per group (m), for visualisation.
+    """
+
+    command: Command
+    status: ExplorerStatusData
+    goal_changed: bool = False
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    frontiers: tuple[np.ndarray, ...] = ()
+
+
+def _check_grid(occ: np.ndarray, meta: GridMeta) -> np.ndarray:
+    occ = np.asarray(occ)
+    if occ.ndim != 2:
+        raise ExplorerError(f"map must be 2-D, got shape {occ.shape}")
+    if occ.size == 0:
+        raise ExplorerError("map is empty (0 cells)")
+    if not np.issubdtype(occ.dtype, np.integer):
+        raise ExplorerError(f"map must hold integer occupancy, got {occ.dtype}")
+    if not (np.isfinite(meta.resolution) and meta.resolution > 0):
+        raise ExplorerError(f"map resolution must be > 0, got {meta.resolution}")
+    return occ.astype(np.int8, copy=False)
+
+
+def overlay_maps(base: np.ndarray, base_meta: GridMeta, top: np.ndarray, top_meta: GridMeta
+                 ) -> np.ndarray | None:
+    """Paste the known cells of `top` over `base` where the two grids share resolution and
+    orientation and are offset by whole cells; None if they are not aligned that way.
+
+    Used to decide on the merged map while keeping the robot's own, freshest view of its
+    surroundings authoritative.
+    """
+    if (abs(base_meta.resolution - top_meta.resolution) > 1e-9 or
+            abs(base_meta.origin_yaw) > 1e-9 or abs(top_meta.origin_yaw) > 1e-9):
+        return None
+    res = base_meta.resolution
+    dc = (top_meta.origin_x - base_meta.origin_x) / res
+    dr = (top_meta.origin_y - base_meta.origin_y) / res
+    if abs(dc - round(dc)) > 1e-3 or abs(dr - round(dr)) > 1e-3:
+        return None
+    dr, dc = int(round(dr)), int(round(dc))
+    out = base.copy()
+    h, w = base.shape
+    th, tw = top.shape
+    r0, c0 = max(0, dr), max(0, dc)
+    r1, c1 = min(h, dr + th), min(w, dc + tw)
+    if r0 >= r1 or c0 >= c1:
+        return out
+    sub = top[r0 - dr:r1 - dr, c0 - dc:c1 - dc]
+    known = sub >= 0
+    out[r0:r1, c0:c1][known] = sub[known]
+    return out
+
+
+class Explorer:
+    """One robot's explorer. Feed maps, team goals and victims as they come; call `step` once
+    per control cycle with the current time, pose estimate and latest scan."""
+
+    def __init__(self, cfg: ExplorerConfig | None = None) -> None:
+        self.cfg = cfg or ExplorerConfig()
+        self.follower = PathFollower(replace(self.cfg.follower,
+                                             robot_radius=self.cfg.cost.robot_radius))
+        self.percolator = Percolator(replace(self.cfg.percolator,
+                                             robot_radius=self.cfg.cost.robot_radius))
+        self._own: tuple[np.ndarray, GridMeta] | None = None
+        self._global: tuple[np.ndarray, GridMeta, float] | None = None
+        self._map_version = 0
+        self._team_goals = np.zeros((0, 3))
+        self._team_t = -np.inf
+        self._victim: tuple[float, float] | None = None
+        self._victim_reached = False
+        self._blacklist: list[tuple[float, float, float]] = []  # (x, y, expiry time)
+        self._goal: tuple[float, float] | None = None
+        self._goal_utility = float("nan")
+        self._goal_set_t = 0.0
+        self._goal_best_cost = np.inf
+        self._goal_best_t = 0.0
+        self._goal_recoveries = 0
+        self._recoveries_base = 0
+        self._leaving = False
+        self._p_find = float("nan")
+        self._last_pfind_t = -np.inf
+        self._last_plan_t = -np.inf
+        self._planned_version = -1
+        self._last_pose: np.ndarray | None = None
+        self._distance = 0.0
+        self._state = IDLE
+        self._frontier_count = 0
+        self._frontier_pts: tuple[np.ndarray, ...] = ()
+        self._prev_goal: tuple[float, float] | None = None
+        self._cache: dict = {}
+
+    # ----- inputs -------------------------------------------------------------------------
+    def set_map(self, occ: np.ndarray, meta: GridMeta) -> None:
+        """The robot's own SLAM map (int8, in its map frame). Size may change between calls.
+
+        Raises:
+            ExplorerError: malformed map (then the previous map is kept).
+        """
+        occ = _check_grid(occ, meta)
+        self._own = (occ.copy(), meta)
+        self._map_version += 1
+
+    def set_global_map(self, occ: np.ndarray, meta: GridMeta, t: float) -> None:
+        """The merged map in this robot's map frame, received at time t (s)."""
+        occ = _check_grid(occ, meta)
+        self._global = (occ.copy(), meta, float(t))
+        self._map_version += 1
+
+    def set_team_goals(self, goals: np.ndarray, t: float) -> None:
+        """Other robots' current goals, (M, 3) rows (x, y, radius) in this robot's map frame."""
+        goals = np.asarray(goals, dtype=float).reshape(-1, 3)
+        if not np.all(np.isfinite(goals)):
+            raise ExplorerError("team goals must be finite")
+        self._team_goals = goals.copy()
+        self._team_t = float(t)
+
+    def report_victim(self, xy: tuple[float, float], reached: bool) -> None:
+        """A victim detection converted to this robot's map frame (m)."""
+        x, y = float(xy[0]), float(xy[1])
+        if not (np.isfinite(x) and np.isfinite(y)):
+            raise ExplorerError(f"victim position ({x}, {y}) is not finite")
+        self._victim = (x, y)
+        if reached:
+            self._victim_reached = True
+
+    @property
+    def goal(self) -> tuple[float, float] | None:
+        return self._goal
+
+    @property
+    def state(self) -> str:
+        return self._state
+
+    # ----- helpers ------------------------------------------------------------------------
+    def _decision_map(self, t: float) -> tuple[np.ndarray, GridMeta, bool] | None:
+        if self._own is None and self._global is None:
+            return None
+        if self._global is not None and t - self._global[2] <= self.cfg.global_map_timeout:
+            gocc, gmeta, _ = self._global
+            if self._own is None:
+                return gocc, gmeta, True
+            fused = overlay_maps(gocc, gmeta, *self._own)
+            if fused is not None:
+                return fused, gmeta, True
+        if self._own is None:
+            return None
+        return self._own[0], self._own[1], False
+
+    def _blacklisted(self, xy: np.ndarray, t: float) -> np.ndarray:
+        self._blacklist = [b for b in self._blacklist if b[2] > t]
+        out = np.zeros(len(xy), dtype=bool)
+        for bx, by, _ in self._blacklist:
+            out |= np.hypot(xy[:, 0] - bx, xy[:, 1] - by) < self.cfg.blacklist_radius
+        return out
+
+    def _blacklist_goal(self, t: float) -> None:
+        if self._goal is not None:
+            self._blacklist.append((self._goal[0], self._goal[1], t + self.cfg.blacklist_timeout))
+        self._clear_goal(t)
+
+    def _clear_goal(self, t: float) -> None:
+        self._goal = None
+        self._goal_utility = float("nan")
+        self._goal_recoveries = 0
+        self.follower.set_path(None, t)
+
+    def _set_goal(self, xy: tuple[float, float], u: float, t: float) -> None:
+        same = self._goal is not None and np.hypot(xy[0] - self._goal[0],
+                                                   xy[1] - self._goal[1]) < 1e-6
+        self._goal = (float(xy[0]), float(xy[1]))
+        self._goal_utility = float(u)
+        if not same:
+            self._goal_set_t = t
+            self._goal_best_cost = np.inf
+            self._goal_best_t = t
+            self._goal_recoveries = 0
+            self._recoveries_base = self.follower.recoveries
+
+    def _field(self, occ: np.ndarray, meta: GridMeta, cell: tuple[int, int]
+               ) -> tuple[CostGrid, CostField]:
+        key = (self._map_version, cell, meta)
+        if self._cache.get("key") != key:
+            grid = build_cost_grid(occ, meta.resolution, self.cfg.cost)
+            fld = wavefront(grid, cell, escape_radius_m=self.cfg.cost.lethal_radius + 0.3)
+            self._cache = {"key": key, "grid": grid, "field": fld}
+        return self._cache["grid"], self._cache["field"]
+
+    def _stop(self, t: float, state: str, warnings: tuple[str, ...] = (),
+              using_global: bool = False) -> Decision:
+        self._state = state
+        return self._decision(self.follower.stop(t), "", warnings, using_global)
+
+    def _decision(self, cmd: Command, fstate: str, warnings: tuple[str, ...],
+                  using_global: bool) -> Decision:
+        changed = self._goal != self._prev_goal
+        self._prev_goal = self._goal
+        status = ExplorerStatusData(
+            state=self._state, strategy=self.cfg.strategy, p_find=self._p_find,
+            utility=self._goal_utility, goal=self._goal, frontier_count=self._frontier_count,
+            distance_travelled=self._distance, using_global_map=using_global,
+            follower_state=fstate, warnings=warnings)
+        return Decision(cmd, status, changed, self.follower.path.copy(), self._frontier_pts)
+
+    # ----- the step -----------------------------------------------------------------------
+    def step(self, t: float, pose: np.ndarray, scan: CleanScan | None) -> Decision:
+        """One control cycle at time t (s) with pose (x, y, theta) in the map frame.
+
+        Never raises on a bad pose or an unusable map: it stops and says why in
+        `status.warnings`.
+        """
+        cfg = self.cfg
+        pose = np.asarray(pose, dtype=float).reshape(-1)
+        if pose.size != 3 or not np.all(np.isfinite(pose)):
+            return self._stop(t, IDLE, ("pose is not a finite (x, y, theta)",))
+        if self._last_pose is not None:
+            d = float(np.hypot(*(pose[:2] - self._last_pose[:2])))
+            if d <= cfg.jump_distance:
+                self._distance += d
+        self._last_pose = pose.copy()
+        self.percolator.add_pose(t, pose[0], pose[1])
+        if self._victim_reached:
+            self._goal = None
+            return self._stop(t, VICTIM_REACHED)
+        chosen = self._decision_map(t)
+        if chosen is None:
+            return self._stop(t, IDLE, ("no map yet",))
+        occ, meta, using_global = chosen
+        if not (occ >= 0).any():
+            return self._stop(t, IDLE, ("map has no known cells",), using_global)
+        r, c = meta.world_to_cell(pose[0], pose[1])
+        cell = (int(r), int(c))
+        if not (0 <= cell[0] < occ.shape[0] and 0 <= cell[1] < occ.shape[1]):
+            return self._stop(t, IDLE, (f"pose ({pose[0]:.2f}, {pose[1]:.2f}) is outside the "
+                                        f"map",), using_global)
+        warnings: list[str] = []
+        victim = self._victim is not None
+        if not victim:
+            self._update_percolator(t, occ, meta)
+        need_plan = (self._planned_version != self._map_version or
+                     t - self._last_plan_t >= cfg.replan_period or self._goal is None or
+                     (victim and self._victim_moved()))
+        grid = fld = None
+        if need_plan:
+            try:
+                grid, fld = self._field(occ, meta, cell)
+            except PathCostError as exc:
+                # Enclosed by (inflated) obstacles: turn on the spot to look around.
+                self._state = RECOVERING_STATE
+                cmd = self.follower._limit(Command(0.0, 0.5 * cfg.follower.w_max), t)
+                return self._decision(cmd, RECOVERING, (str(exc),), using_global)
+        if victim:
+            return self._go_to_victim(t, pose, scan, meta, grid, fld, need_plan,
+                                      using_global)
+        if need_plan:
+            self._select_goal(t, pose, occ, meta, grid, fld)
+            self._planned_version = self._map_version
+            self._last_plan_t = t
+        if self._goal is None:
+            self._state = EXPLORED
+            return self._decision(self.follower.stop(t), "", tuple(warnings), using_global)
+        cmd, fstate = self.follower.compute(t, pose, scan)
+        if fstate == REACHED:
+            # Goal reached: choose the next one right away.
+            self._clear_goal(t)
+            try:
+                grid, fld = self._field(occ, meta, cell)
+            except PathCostError:
+                return self._stop(t, RECOVERING_STATE, tuple(warnings), using_global)
+            self._select_goal(t, pose, occ, meta, grid, fld)
+            self._last_plan_t = t
+            if self._goal is None:
+                self._state = EXPLORED
+                return self._decision(self.follower.stop(t), "", tuple(warnings),
+                                      using_global)
+            cmd, fstate = self.follower.compute(t, pose, scan)
+        if fstate == RECOVERING:
+            self._state = RECOVERING_STATE
+            self._goal_recoveries = self.follower.recoveries - self._recoveries_base
+        else:
+            self._state = LEAVING if self._leaving else EXPLORING
+        return self._decision(cmd, fstate, tuple(warnings), using_global)
+
+    def _update_percolator(self, t: float, occ: np.ndarray, meta: GridMeta) -> None:
+        if t - self._last_pfind_t < self.cfg.percolator_period and t >= self._last_pfind_t:
+            return
+        self._last_pfind_t = t
+        self._p_find = self.percolator.evaluate(occ, meta)
+        if self.cfg.strategy != "percolator" or not np.isfinite(self._p_find):
+            return
+        thr = self.percolator.cfg.effective_threshold
+        if not self._leaving and self._p_find < thr:
+            self._leaving = True
+            self._clear_goal(t)  # reselect by information gain alone
+        elif self._leaving and self._p_find >= thr + self.cfg.leave_hysteresis:
+            self._leaving = False
+            self._clear_goal(t)
+
+    def _candidates(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
+                    grid: CostGrid, fld: CostField) -> dict | None:
+        cfg = self.cfg
+        groups: list[Frontier] = detect_frontiers(occ, meta.resolution, cfg.frontier_extent,
+                                                  cfg.free_below, cfg.occupied_from)
+        self._frontier_count = len(groups)
+        self._frontier_pts = tuple(cells_to_points(np.stack([g.rows, g.cols], axis=1), meta)
+                                   for g in groups)
+        rows, cols, _ = frontier_cells(groups)
+        if rows.size == 0:
+            return None
+        cost = fld.cost[rows, cols]
+        ok = np.isfinite(cost)
+        rows, cols, cost = rows[ok], cols[ok], cost[ok]
+        if rows.size == 0:
+            return None
+        x, y = meta.cell_to_world(rows, cols)
+        xy = np.stack([np.asarray(x, dtype=float), np.asarray(y, dtype=float)], axis=1)
+        keep = ~self._blacklisted(xy, t)
+        if not keep.any():
+            return None
+        rows, cols, cost, xy = rows[keep], cols[keep], cost[keep], xy[keep]
+        k = int(round(cfg.region_radius / meta.resolution))
+        gain = information_gain_map(occ, k)[rows, cols].astype(float)
+        if cfg.use_cluster_estimate:
+            kc = max(1, int(round(cfg.cluster_radius / meta.resolution)))
+            dens = local_free_density(occ, kc, cfg.free_below, cfg.occupied_from)[rows, cols]
+            pc = self.percolator.cfg.effective_threshold
+            gain = gain * cluster_weight_factor(cluster_probability(dens, pc),
+                                                cfg.cluster_weight)
+        if cfg.cost_model == "manhattan":
+            cost = manhattan_cost(fld.start, rows, cols, meta.resolution)
+        coverage = None
+        if t - self._team_t <= cfg.team_goal_timeout and len(self._team_goals):
+            coverage = team_coverage(xy, self._team_goals)
+        return {"rows": rows, "cols": cols, "cost": cost, "gain": gain, "xy": xy,
+                "coverage": coverage}
+
+    def _select_goal(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
+                     grid: CostGrid, fld: CostField) -> None:
+        cfg = self.cfg
+        # Progress watchdog on the current goal.
+        if self._goal is not None:
+            gr, gc = meta.world_to_cell(*self._goal)
+            gr, gc = int(gr), int(gc)
+            inside = 0 <= gr < occ.shape[0] and 0 <= gc < occ.shape[1]
+            cost_now = fld.cost[gr, gc] if inside else np.inf
+            if cost_now < self._goal_best_cost - cfg.progress_min:
+                self._goal_best_cost, self._goal_best_t = cost_now, t
+            if (not np.isfinite(cost_now) or t - self._goal_best_t > cfg.progress_timeout or
+                    self._goal_recoveries >= cfg.max_recoveries):
+                self._blacklist_goal(t)
+        cand = self._candidates(t, pose, occ, meta, grid, fld)
+        if cand is None:
+            self._clear_goal(t)
+            return
+        gain_eff = cand["gain"]
+        if cand["coverage"] is not None:
+            gain_eff = gain_eff * (1.0 - cfg.weights.team_reduction * cand["coverage"])
+        if cfg.strategy == "nearest_frontier":
+            score = -cand["cost"]
+        elif self._leaving:
+            score = gain_eff.copy()
+            far = np.hypot(cand["xy"][:, 0] - pose[0],
+                           cand["xy"][:, 1] - pose[1]) >= cfg.leave_min_distance
+            if far.any():
+                score[~far] = -np.inf
+        else:
+            score = utility(cand["gain"], cand["cost"], cfg.weights, cand["coverage"])
+        u_all = utility(cand["gain"], cand["cost"], cfg.weights, cand["coverage"])
+        best = int(np.argmax(score))  # first maximum: deterministic tie-break by cell order
+        # Keep the current goal if it is still a live candidate and not clearly worse.
+        if self._goal is not None:
+            d = np.hypot(cand["xy"][:, 0] - self._goal[0], cand["xy"][:, 1] - self._goal[1])
+            near = d <= max(cfg.goal_tolerance, 2 * meta.resolution)
+            gr, gc = meta.world_to_cell(*self._goal)
+            k = int(round(cfg.region_radius / meta.resolution))
+            goal_gain = float(information_gain_map(occ, k)[int(gr), int(gc)]) \
+                if (0 <= int(gr) < occ.shape[0] and 0 <= int(gc) < occ.shape[1]) else 0.0
+            if near.any() and goal_gain >= cfg.min_goal_gain:
+                cur = int(np.flatnonzero(near)[np.argmax(score[near])])
+                margin = cfg.switch_margin if cfg.strategy != "nearest_frontier" else 1e-9
+                if score[best] <= score[cur] + margin:
+                    best = cur
+        goal_cell = (int(cand["rows"][best]), int(cand["cols"][best]))
+        cells = plan_on_field(grid, fld, goal_cell, 0.0)
+        if cells is None:
+            self._blacklist.append((float(cand["xy"][best, 0]), float(cand["xy"][best, 1]),
+                                    t + cfg.blacklist_timeout))
+            self._clear_goal(t)
+            return
+        xy = cand["xy"][best]
+        same = self._goal is not None and np.hypot(xy[0] - self._goal[0],
+                                                   xy[1] - self._goal[1]) < 1e-6
+        self._set_goal((float(xy[0]), float(xy[1])), float(u_all[best]), t)
+        pts = cells_to_points(cells, meta)
+        pts[0] = pose[:2]
+        self.follower.set_path(pts, t, keep_progress=same)
+
+    def _victim_moved(self) -> bool:
+        if self._goal is None or self._victim is None:
+            return True
+        return bool(np.hypot(self._victim[0] - self._goal[0],
+                             self._victim[1] - self._goal[1]) > 0.2)
+
+    def _go_to_victim(self, t: float, pose: np.ndarray, scan: CleanScan | None,
+                      meta: GridMeta, grid: CostGrid | None, fld: CostField | None,
+                      need_plan: bool, using_global: bool) -> Decision:
+        cfg = self.cfg
+        self._state = TO_VICTIM
+        vx, vy = self._victim
+        new_goal = self._goal is None or np.hypot(vx - self._goal[0], vy - self._goal[1]) > 0.2
+        self._set_goal((vx, vy), float("nan"), t)
+        dist = float(np.hypot(vx - pose[0], vy - pose[1]))
+        warnings: tuple[str, ...] = ()
+        if dist <= cfg.victim_approach_distance:
+            pts = np.array([pose[:2], [vx, vy]])
+            self.follower.set_path(pts, t, keep_progress=True)
+        elif grid is not None and fld is not None and (need_plan or new_goal):
+            gr, gc = meta.world_to_cell(vx, vy)
+            cells = plan_on_field(grid, fld, (int(gr), int(gc)),
+                                  cfg.victim_approach_distance)
+            if cells is None:
+                # The victim is seen but the known map offers no way yet: head straight for
+                # it; the safety stop and recovery keep the robot off obstacles.
+                warnings = ("no planned path to the victim; heading straight for it",)
+                pts = np.array([pose[:2], [vx, vy]])
+            else:
+                pts = cells_to_points(cells, meta)
+                pts[0] = pose[:2]
+                pts = np.vstack([pts, [vx, vy]])
+            self.follower.set_path(pts, t, keep_progress=not new_goal)
+            self._planned_version = self._map_version
+            self._last_plan_t = t
+        # Never stop short: the simulator's reached flag ends the approach, not our estimate.
+        follower_cfg = self.follower.cfg
+        if dist <= follower_cfg.goal_tolerance:
+            heading = float(wrap_angle(np.arctan2(vy - pose[1], vx - pose[0]) - pose[2]))
+            cmd = self.follower._limit(Command(0.05 if abs(heading) < 0.5 else 0.0,
+                                               float(np.clip(2.0 * heading, -1.0, 1.0))), t)
+            return self._decision(cmd, "approaching", warnings, using_global)
+        cmd, fstate = self.follower.compute(t, pose, scan)
+        return self._decision(cmd, fstate, warnings, using_global)

@@ -1,0 +1,165 @@
+"""Closed-loop evaluation of the explorer without ROS: ideal sensor, ideal mapping, unicycle.
+
+This is test and benchmark support, not part of the robot: it plays the simulator and SLAM
+with perfect knowledge so that the explorer's decisions and control can be judged alone.
+Each step of `dt` seconds: cast the laser against the true grid, write the rays into the map
+(free along the ray, occupied at the hit), detect the victim (within range, line of sight),
+ask the explorer for a command, integrate unicycle kinematics, and count a collision (the move
+is undone) when the disc footprint would overlap an obstacle. Map frame = world frame and the
+pose is the true pose (the "true pose" variant of the issue's acceptance test).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_common.motion import wrap_angle
+from sar_common.validation import sanitize_scan
+from sar_explore.explorer import VICTIM_REACHED, Explorer, ExplorerConfig
+
+
+def march_rays(occupied: np.ndarray, meta: GridMeta, origin: np.ndarray, angles: np.ndarray,
+               max_range: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ray marching at half-cell steps against a boolean grid (outside = obstacle).
+
+    Returns:
+        ranges (R,) with +inf for no hit, and the (R, S) row/col indices of the samples
+        (for map updates; samples beyond the first hit are meaningless).
+    """
+    step = 0.5 * meta.resolution
+    ts = np.arange(step, max_range + 1e-9, step)
+    xs = origin[0] + np.cos(angles)[:, None] * ts[None, :]
+    ys = origin[1] + np.sin(angles)[:, None] * ts[None, :]
+    rows, cols = meta.world_to_cell(xs, ys)
+    h, w = occupied.shape
+    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    hit = np.where(inside, occupied[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)], True)
+    any_hit = hit.any(axis=1)
+    first = np.argmax(hit, axis=1)
+    ranges = np.where(any_hit, ts[first], np.inf)
+    return ranges, rows, cols
+
+
+@dataclass
+class MissionResult:
+    """Outcome of one closed-loop run (lengths m, times s)."""
+
+    success: bool
+    time: float
+    path_length: float
+    collisions: int
+    final_state: str
+    steps: int
+    victim_detected: bool
+
+
+class IdealLoop:
+    """One robot on a known boolean world with an ideal mapper."""
+
+    def __init__(self, occupied: np.ndarray, meta: GridMeta, start: np.ndarray,
+                 victim: np.ndarray | None, cfg: ExplorerConfig | None = None,
+                 n_beams: int = 360, max_range: float = 6.0, detection_range: float = 3.0,
+                 reach_distance: float = 0.5, robot_radius: float = 0.2,
+                 dt: float = 0.1, map_period: int = 5) -> None:
+        self.occupied = np.asarray(occupied, dtype=bool)
+        self.meta = meta
+        self.pose = np.asarray(start, dtype=float).copy()
+        self.victim = None if victim is None else np.asarray(victim, dtype=float)
+        self.explorer = Explorer(cfg or ExplorerConfig())
+        self.angles = np.linspace(-np.pi, np.pi, n_beams, endpoint=False)
+        self.max_range = max_range
+        self.detection_range = detection_range
+        self.reach = reach_distance
+        self.radius = robot_radius
+        self.dt = dt
+        self.map_period = max(1, int(map_period))
+        self.map = np.full(self.occupied.shape, -1, dtype=np.int8)
+        self.collisions = 0
+        self.path_length = 0.0
+        self.t = 0.0
+        self.steps = 0
+        self.detected = False
+        self.last_decision = None
+
+    def _clear_at(self, x: float, y: float) -> float:
+        """Exact distance (m) from (x, y) to the nearest obstacle cell square (outside the
+        grid counts as obstacle), looked at within 2 robot radii."""
+        res = self.meta.resolution
+        gx, gy = (x - self.meta.origin_x) / res, (y - self.meta.origin_y) / res
+        k = int(np.ceil(2 * self.radius / res)) + 1
+        c0, r0 = int(np.floor(gx)), int(np.floor(gy))
+        rows = np.arange(r0 - k, r0 + k + 1)[:, None]
+        cols = np.arange(c0 - k, c0 + k + 1)[None, :]
+        h, w = self.occupied.shape
+        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+        occ = np.where(inside, self.occupied[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)],
+                       True)
+        if not occ.any():
+            return float(2 * self.radius)
+        dx = np.maximum(np.maximum(cols - gx, gx - (cols + 1)), 0.0)
+        dy = np.maximum(np.maximum(rows - gy, gy - (rows + 1)), 0.0)
+        d = np.hypot(np.broadcast_to(dx, occ.shape), np.broadcast_to(dy, occ.shape))
+        return float(d[occ].min() * res)
+
+    def sense(self):
+        ranges, rows, cols = march_rays(self.occupied, self.meta, self.pose[:2],
+                                        self.angles + self.pose[2], self.max_range)
+        step = 0.5 * self.meta.resolution
+        n_free = np.where(np.isfinite(ranges), np.rint(ranges / step).astype(int) - 1,
+                          rows.shape[1])
+        s_idx = np.arange(rows.shape[1])[None, :]
+        h, w = self.map.shape
+        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+        free = (s_idx < n_free[:, None]) & inside
+        self.map[rows[free], cols[free]] = 0
+        hit = np.isfinite(ranges)
+        hr = rows[hit, n_free[hit]]
+        hc = cols[hit, n_free[hit]]
+        ok = (hr >= 0) & (hr < h) & (hc >= 0) & (hc < w)
+        self.map[hr[ok], hc[ok]] = 100
+        r = np.where(np.isfinite(ranges), ranges, np.inf).astype(np.float32)
+        return sanitize_scan(r, -np.pi, 2 * np.pi / len(self.angles), 0.05, self.max_range)
+
+    def step(self) -> None:
+        scan = self.sense()
+        if self.steps % self.map_period == 0:
+            self.explorer.set_map(self.map, self.meta)
+        if self.victim is not None:
+            d = float(np.hypot(*(self.victim - self.pose[:2])))
+            if d <= self.detection_range:
+                bearing = np.arctan2(self.victim[1] - self.pose[1], self.victim[0] - self.pose[0])
+                rng, _, _ = march_rays(self.occupied, self.meta, self.pose[:2],
+                                       np.array([bearing]), d)
+                if not np.isfinite(rng[0]):
+                    self.detected = True
+                    self.explorer.report_victim((self.victim[0], self.victim[1]),
+                                                d <= self.reach)
+        dec = self.explorer.step(self.t, self.pose, scan)
+        self.last_decision = dec
+        v, w = dec.command.v, dec.command.w
+        th = self.pose[2]
+        nxt = self.pose + np.array([v * np.cos(th) * self.dt, v * np.sin(th) * self.dt,
+                                    w * self.dt])
+        nxt[2] = float(wrap_angle(nxt[2]))
+        if self._clear_at(nxt[0], nxt[1]) < self.radius:
+            self.collisions += 1
+            nxt[:2] = self.pose[:2]
+        self.path_length += float(np.hypot(*(nxt[:2] - self.pose[:2])))
+        self.pose = nxt
+        self.t = round(self.t + self.dt, 9)
+        self.steps += 1
+
+    def run(self, max_time: float, stop_when_explored: bool = True) -> MissionResult:
+        """Step until the victim is reached, the explorer reports "explored" (optional) or
+        `max_time` simulated seconds pass."""
+        state = ""
+        while self.t < max_time:
+            self.step()
+            state = self.last_decision.status.state
+            if state == VICTIM_REACHED or (stop_when_explored and state == "explored"):
+                break
+        return MissionResult(state == VICTIM_REACHED, self.t, self.path_length,
+                             self.collisions, state, self.steps, self.detected)

@@ -1,0 +1,62 @@
+"""Cell entropy (eq. 4.10) and the region sum U_I (eq. 4.9) against hand-computed values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sar_explore.information_gain import (
+    InformationGainError,
+    cell_entropy,
+    entropy_map,
+    information_gain_at,
+    information_gain_map,
+)
+
+
+def h(p):
+    return -p * math.log2(p) - (1 - p) * math.log2(1 - p)
+
+
+def test_cell_entropy_values():
+    assert cell_entropy(0.5) == pytest.approx(1.0)
+    assert cell_entropy(0.0) == 0.0 and cell_entropy(1.0) == 0.0
+    assert cell_entropy(0.25) == pytest.approx(0.8112781245)
+    assert cell_entropy(np.nan) == pytest.approx(1.0)
+    np.testing.assert_allclose(cell_entropy(np.array([0.1, 0.9])), [h(0.1), h(0.9)])
+
+
+def test_region_sum_equals_hand_computation():
+    occ = np.array([[-1, 0, 100],
+                    [50, 25, -1],
+                    [10, -1, 0]], dtype=np.int8)
+    # unknown -> 1 bit each (3), 0 / 100 -> 0, 0.5 -> 1, 0.25 -> 0.811, 0.1 -> 0.469.
+    expected_centre = 3 + 1 + h(0.25) + h(0.1)
+    gain = information_gain_map(occ, 1)
+    assert gain[1, 1] == pytest.approx(expected_centre, rel=1e-5)
+    # Corner (0, 0): its 2x2 in-grid neighbourhood only (outside the grid counts 0 bits).
+    assert gain[0, 0] == pytest.approx(1 + 0 + 1 + h(0.25), rel=1e-5)
+    assert information_gain_at(occ, [1, 0], [1, 0], 1) == pytest.approx(
+        [expected_centre, 1 + 1 + h(0.25)], rel=1e-5)
+
+
+def test_region_of_radius_zero_is_the_cell_entropy():
+    occ = np.array([[-1, 0], [30, 100]], dtype=np.int8)
+    np.testing.assert_allclose(information_gain_map(occ, 0), entropy_map(occ), rtol=1e-6)
+
+
+def test_unknown_region_maximal_obstacles_reduce_gain():
+    occ = np.full((21, 21), -1, dtype=np.int8)
+    gain = information_gain_map(occ, 2)
+    assert gain[10, 10] == pytest.approx(25.0)
+    occ[9:12, 9:12] = 100
+    assert information_gain_map(occ, 2)[10, 10] == pytest.approx(16.0)
+
+
+def test_bad_input():
+    with pytest.raises(InformationGainError):
+        information_gain_map(np.zeros((3, 3), dtype=np.int8), -1)
+    with pytest.raises(InformationGainError):
+        information_gain_map(np.zeros((3, 3), dtype=np.int8), 1.5)
+    with pytest.raises(InformationGainError):
+        entropy_map(np.zeros(5, dtype=np.int8))
