@@ -63,7 +63,7 @@ class RobotObservation:
     Attributes:
         robot_id: e.g. "r1".
         true_pose: (x, y, yaw) in ``world`` (m, rad), evaluation only.
-        true_twist: (v m/s, w rad/s) actually driven.
+        true_twist: (v m/s, w rad/s) at the end of the step (v is 0 after a collision).
         odom_pose: (x, y, yaw) in ``rK/odom`` (m, rad), noisy.
         odom_twist: (v, w) from the odometry increment of this step.
         scan: float32 ranges (m, +inf = no return) when a scan was due, else None.
@@ -244,6 +244,16 @@ class MultiRobotSimulator:
             return False
         return bool(discs_collide(self.world.occupied, meta, np.array([[x, y]]), radius)[0])
 
+    def _hits(self, i: int, pose: np.ndarray, radius: float) -> bool:
+        """Would robot i's footprint at `pose` overlap the world or another robot?"""
+        if self._hits_world(pose[0], pose[1], radius):
+            return True
+        for j, o in enumerate(self._robots):
+            if j != i and math.hypot(o.pose[0] - pose[0], o.pose[1] - pose[1]) < \
+                    radius + o.spec.radius:
+                return True
+        return False
+
     def _move(self, dt: float) -> list[bool]:
         """Integrate all robots over dt with collision checks; returns blocked flags."""
         res = self.world.meta.resolution
@@ -255,19 +265,20 @@ class MultiRobotSimulator:
                 if r.v == 0.0 and r.w == 0.0:
                     continue
                 new = _arc(r.pose, r.v, r.w, h)
-                if r.v != 0.0:
-                    hit = self._hits_world(new[0], new[1], r.spec.radius)
-                    if not hit and len(self._robots) > 1:
-                        others = np.array([o.pose[:2] for j, o in enumerate(self._robots)
-                                           if j != i])
-                        orad = np.delete(self._radii, i)
-                        hit = bool(np.any(np.hypot(*(others - new[:2]).T)
-                                          < orad + r.spec.radius))
-                    if hit:
-                        # Stay put; a disc can still turn in place.
-                        new = np.array([r.pose[0], r.pose[1], new[2]])
-                        r.v = 0.0
-                        blocked[i] = True
+                if r.v != 0.0 and self._hits(i, new, r.spec.radius):
+                    # Move up to the contact (bisection on the sub-step, ~h/256), then stop;
+                    # a disc can still turn in place.
+                    lo, hi = 0.0, 1.0
+                    for _ in range(8):
+                        mid = 0.5 * (lo + hi)
+                        if self._hits(i, _arc(r.pose, r.v, r.w, h * mid), r.spec.radius):
+                            hi = mid
+                        else:
+                            lo = mid
+                    stop = _arc(r.pose, r.v, r.w, h * lo)
+                    new = np.array([stop[0], stop[1], new[2]])
+                    r.v = 0.0
+                    blocked[i] = True
                 r.pose = new
         return blocked
 
@@ -386,14 +397,13 @@ class MultiRobotSimulator:
             r.odom = sample_odometry_motion(old_odom[None, :], delta, r.spec.odometry_noise,
                                             r.rng_odom)[0]
             rel = compose(inverse(old_odom), r.odom)
-            true_rel = compose(inverse(prev[i]), r.pose)
             if blocked[i]:
                 r.blocked_steps += 1
                 if not r.in_contact:
                     r.collisions += 1
             r.in_contact = blocked[i]
             obs.append(RobotObservation(
-                r.spec.id, r.pose.copy(), (float(true_rel[0] / dt), float(true_rel[2] / dt)),
+                r.spec.id, r.pose.copy(), (float(r.v), float(r.w)),
                 r.odom.copy(), (float(rel[0] / dt), float(rel[2] / dt)), scans.get(i),
                 victims[i], blocked[i], r.collisions, r.blocked_steps))
         return StepResult(self.step_index, self.time_ns, tuple(obs), tuple(warnings))

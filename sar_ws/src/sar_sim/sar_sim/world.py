@@ -502,14 +502,14 @@ def place_in_world(world: World, n_robots: int, n_victims: int, radius: float,
                    rng: np.random.Generator, clearance: float = 0.5,
                    victim_min_distance: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
     """Starts and victims for an existing map (e.g. a map_server map): all in the largest
-    C-space component, starts spread apart by farthest-point sampling, victims far from the
-    starts.
+    C-space component, starts spread apart by farthest-point sampling, victims at least
+    `victim_min_distance` (m) from every start (or, on small maps, among the farthest cells).
 
     Returns:
         (starts (N, 3) world poses, victims (M, 2) world points).
 
     Raises:
-        WorldGenerationError: no component fits, or too few cells for the victims.
+        WorldGenerationError: no free component fits the footprint.
     """
     res = world.meta.resolution
     cfree = free_configuration_space(world.occupied, res, max(radius, clearance))
@@ -530,11 +530,11 @@ def place_in_world(world: World, n_robots: int, n_victims: int, radius: float,
     starts[:, :2] = pts[chosen]
     centre = pts.mean(axis=0)
     starts[:, 2] = np.arctan2(centre[1] - starts[:, 1], centre[0] - starts[:, 0])
-    far = d >= victim_min_distance
-    if n_victims and far.sum() < n_victims:
-        raise WorldGenerationError(
-            f"no free cells {victim_min_distance} m from every start for {n_victims} victims")
-    idx = rng.choice(np.nonzero(far)[0], size=n_victims, replace=False) if n_victims else []
+    far = np.nonzero(d >= victim_min_distance)[0]
+    if far.size < n_victims:
+        # Small maps: fall back to the cells farthest from every start.
+        far = np.argsort(d)[-max(n_victims, min(len(d), 50)):]
+    idx = rng.choice(far, size=n_victims, replace=False) if n_victims else []
     return starts, pts[idx].reshape(n_victims, 2)
 
 
