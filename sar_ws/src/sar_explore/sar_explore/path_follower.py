@@ -119,6 +119,7 @@ class PathFollower:
         self._turn_dir = 1.0
         self.recoveries = 0
         self._blocked_since: float | None = None
+        self.remaining = float("inf")
         self._idx = 0
 
     @property
@@ -140,6 +141,7 @@ class PathFollower:
                 raise FollowerError(f"path must be a finite (K, 2) array, got {p.shape}")
             self._path = p
         self._idx = 0
+        self.remaining = float("inf")
         if not keep_progress:
             self._best_dist = np.inf
             self._best_t = t
@@ -148,12 +150,12 @@ class PathFollower:
         cfg = self.cfg
         v = float(np.clip(cmd.v, -cfg.v_max, cfg.v_max))
         w = float(np.clip(cmd.w, -cfg.w_max, cfg.w_max))
-        if self._last_t is not None:
-            dt = float(np.clip(t - self._last_t, 0.0, 1.0))
-            dv, dw = cfg.a_max * dt, cfg.alpha_max * dt
-            if not (allow_brake and abs(v) < abs(self._last.v) and v * self._last.v >= 0):
-                v = float(np.clip(v, self._last.v - dv, self._last.v + dv))
-            w = float(np.clip(w, self._last.w - dw, self._last.w + dw))
+        # The first command starts from rest: with no previous time it may not accelerate.
+        dt = 0.0 if self._last_t is None else float(np.clip(t - self._last_t, 0.0, 1.0))
+        dv, dw = cfg.a_max * dt, cfg.alpha_max * dt
+        if not (allow_brake and abs(v) < abs(self._last.v) and v * self._last.v >= 0):
+            v = float(np.clip(v, self._last.v - dv, self._last.v + dv))
+        w = float(np.clip(w, self._last.w - dw, self._last.w + dw))
         out = Command(v, w)
         self._last, self._last_t = out, t
         return out
@@ -165,22 +167,31 @@ class PathFollower:
         return out
 
     def _lookahead_point(self, xy: np.ndarray) -> np.ndarray:
+        """The point `lookahead` metres along the path beyond the robot's projection on it.
+        Progress is monotone: segments before the last projection are not searched again."""
         p = self._path
-        # Advance the index to the closest vertex ahead so the robot never chases old points.
-        d = np.hypot(p[self._idx:, 0] - xy[0], p[self._idx:, 1] - xy[1])
-        self._idx += int(np.argmin(d))
-        for i in range(self._idx, len(p)):
-            if np.hypot(p[i, 0] - xy[0], p[i, 1] - xy[1]) >= self.cfg.lookahead:
-                if i == self._idx:
-                    return p[i]
-                # Interpolate on segment (i-1, i) to the look-ahead circle.
-                a, b = p[i - 1], p[i]
-                seg = b - a
-                f = a - xy
-                qa, qb, qc = seg @ seg, 2 * f @ seg, f @ f - self.cfg.lookahead ** 2
-                disc = max(qb * qb - 4 * qa * qc, 0.0)
-                s = (-qb + np.sqrt(disc)) / (2 * qa) if qa > 0 else 1.0
-                return a + np.clip(s, 0.0, 1.0) * seg
+        if len(p) == 1:
+            self.remaining = float(np.hypot(*(p[0] - xy)))
+            return p[0]
+        a, b = p[self._idx:-1], p[self._idx + 1:]
+        seg = b - a
+        len2 = np.maximum((seg * seg).sum(axis=1), 1e-12)
+        s = np.clip(((xy - a) * seg).sum(axis=1) / len2, 0.0, 1.0)
+        proj = a + s[:, None] * seg
+        k = int(np.argmin(np.hypot(*(proj - xy).T)))
+        self._idx += k
+        point = proj[k]
+        rest = np.hypot(*np.diff(p[self._idx + 1:], axis=0).T).sum() if \
+            len(p) - self._idx > 2 else 0.0
+        self.remaining = float(np.hypot(*(p[self._idx + 1] - point)) + rest)
+        remaining = self.cfg.lookahead
+        for i in range(self._idx, len(p) - 1):
+            nxt = p[i + 1]
+            d = float(np.hypot(*(nxt - point)))
+            if d >= remaining:
+                return point + (nxt - point) * (remaining / max(d, 1e-12))
+            remaining -= d
+            point = nxt
         return p[-1]
 
     def compute(self, t: float, pose: np.ndarray, scan: CleanScan | None
@@ -203,11 +214,12 @@ class PathFollower:
         points = scan_points(scan) if scan is not None else np.zeros((0, 2))
         half = cfg.robot_radius + 0.02
         front = corridor_clearance(points, half) - cfg.robot_radius if scan is not None else 0.0
-        # Progress bookkeeping for stuck detection.
-        if dist_goal < self._best_dist - cfg.stuck_progress:
-            self._best_dist, self._best_t = dist_goal, t
+        target = self._lookahead_point(xy)
+        # Progress bookkeeping for stuck detection: remaining length along the path.
+        if self.remaining < self._best_dist - cfg.stuck_progress:
+            self._best_dist, self._best_t = self.remaining, t
         elif not np.isfinite(self._best_dist):
-            self._best_dist, self._best_t = dist_goal, t
+            self._best_dist, self._best_t = self.remaining, t
         if t < self._recover_until:
             return self._recover(t, points), RECOVERING
         blocked_long = (self._blocked_since is not None and
@@ -220,9 +232,8 @@ class PathFollower:
                                        else 0.0)
             self._recover_until = self._backoff_until + cfg.recovery_turn_time
             self._turn_dir = self._escape_direction(points)
-            self._best_dist, self._best_t = dist_goal, self._recover_until
+            self._best_dist, self._best_t = self.remaining, self._recover_until
             return self._recover(t, points), RECOVERING
-        target = self._lookahead_point(xy)
         dx, dy = target - xy
         alpha = float(wrap_angle(np.arctan2(dy, dx) - pose[2]))
         if abs(alpha) > cfg.rotate_in_place_angle:

@@ -53,10 +53,24 @@ def extract_path(field: CostField, goal: tuple[int, int]) -> np.ndarray | None:
 
 
 def line_of_sight(traversable: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool:
-    """Whether every cell sampled along the segment a-b (cells) is traversable."""
-    n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1]))) * 2 + 1
-    rr = np.rint(np.linspace(a[0], b[0], n)).astype(np.int64)
-    cc = np.rint(np.linspace(a[1], b[1], n)).astype(np.int64)
+    """Whether every cell the segment between the centres of cells a and b passes through is
+    traversable (exact: the cells between consecutive row/column boundary crossings)."""
+    (r0, c0), (r1, c1) = (float(a[0]), float(a[1])), (float(b[0]), float(b[1]))
+    dr, dc = r1 - r0, c1 - c0
+    ts = [np.array([0.0, 1.0])]
+    # Cell k spans [k - 0.5, k + 0.5] in index coordinates; boundaries at half-integers.
+    if abs(dr) > 1e-12:
+        lo, hi = sorted((r0, r1))
+        ks = np.arange(np.floor(lo + 0.5), np.ceil(hi + 0.5)) + 0.5
+        ts.append((ks - r0) / dr)
+    if abs(dc) > 1e-12:
+        lo, hi = sorted((c0, c1))
+        ks = np.arange(np.floor(lo + 0.5), np.ceil(hi + 0.5)) + 0.5
+        ts.append((ks - c0) / dc)
+    t = np.unique(np.clip(np.concatenate(ts), 0.0, 1.0))
+    mid = 0.5 * (t[:-1] + t[1:]) if t.size > 1 else t
+    rr = np.floor(r0 + mid * dr + 0.5).astype(np.int64)
+    cc = np.floor(c0 + mid * dc + 0.5).astype(np.int64)
     return bool(traversable[rr, cc].all())
 
 

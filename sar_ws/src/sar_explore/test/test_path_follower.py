@@ -1,0 +1,124 @@
+"""Path follower in a closed loop without ROS: unicycle kinematics integrated here."""
+
+import numpy as np
+import pytest
+
+from sar_common.motion import wrap_angle
+from sar_common.validation import sanitize_scan
+from sar_explore.path_follower import (
+    BLOCKED,
+    NO_PATH,
+    REACHED,
+    RECOVERING,
+    Command,
+    FollowerConfig,
+    FollowerError,
+    PathFollower,
+    corridor_clearance,
+)
+
+DT = 0.1
+CFG = FollowerConfig()
+ANGLES = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+
+
+def wall_scan(pose, wall_x=None, max_range=6.0):
+    """Ideal 360-beam scan of a vertical wall at x = wall_x (world) or of nothing."""
+    ranges = np.full(ANGLES.size, np.inf)
+    if wall_x is not None:
+        world = ANGLES + pose[2]
+        c = np.cos(world)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (wall_x - pose[0]) / c
+        ok = (c > 1e-9) & (t > 0) & (t < max_range)
+        ranges[ok] = t[ok]
+    return sanitize_scan(ranges.astype(np.float32), -np.pi, 2 * np.pi / 360, 0.05, max_range)
+
+
+def drive(follower, pose, steps, wall_x=None):
+    """Integrate the unicycle; return final pose, states and commands."""
+    states, cmds = [], []
+    t = 0.0
+    for _ in range(steps):
+        cmd, state = follower.compute(t, pose, wall_scan(pose, wall_x))
+        states.append(state)
+        cmds.append(cmd)
+        if state == REACHED:
+            break
+        pose = pose + np.array([cmd.v * np.cos(pose[2]) * DT, cmd.v * np.sin(pose[2]) * DT,
+                                cmd.w * DT])
+        pose[2] = float(wrap_angle(pose[2]))
+        t += DT
+    return pose, states, cmds
+
+
+@pytest.mark.parametrize("path,start", [
+    (np.array([[0.0, 0.0], [4.0, 0.0]]), np.array([0.0, 0.0, 0.0])),
+    (np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0]]), np.array([0.0, 0.0, np.pi])),
+    (np.array([[0.0, 0.0], [2.0, 2.0], [0.0, 4.0], [-2.0, 2.0]]), np.array([0.0, 0.0, -1.0])),
+])
+def test_reaches_goal_within_limits(path, start):
+    f = PathFollower(CFG)
+    f.set_path(path, 0.0)
+    pose, states, cmds = drive(f, start.astype(float), 600)
+    assert states[-1] == REACHED
+    assert np.hypot(*(pose[:2] - path[-1])) <= CFG.goal_tolerance + 1e-9
+    v = np.array([c.v for c in cmds])
+    w = np.array([c.w for c in cmds])
+    assert np.all(np.abs(v) <= CFG.v_max + 1e-9) and np.all(np.abs(w) <= CFG.w_max + 1e-9)
+    # Acceleration limits between consecutive commands (braking may be sharper).
+    speed_up = np.diff(np.abs(np.concatenate([[0.0], v])))
+    dw = np.diff(np.concatenate([[0.0], w]))
+    assert np.all(speed_up <= CFG.a_max * DT + 1e-9)
+    assert np.all(np.abs(dw) <= CFG.alpha_max * DT + 1e-9)
+    # Reasonably direct: time close to path length / v_max (plus turning).
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    assert len(cmds) * DT < 2.5 * length / CFG.v_max + 6.0
+    assert RECOVERING not in states and f.recoveries == 0
+
+
+def test_safety_stop_before_wall():
+    f = PathFollower(CFG)
+    f.set_path(np.array([[0.0, 0.0], [5.0, 0.0]]), 0.0)
+    pose, states, _ = drive(f, np.array([0.0, 0.0, 0.0]), 80, wall_x=2.0)
+    gap = 2.0 - pose[0] - CFG.robot_radius
+    assert BLOCKED in states
+    assert gap >= CFG.safety_distance - 0.02
+    assert gap < CFG.safety_distance + 0.2
+
+
+def test_recovery_when_blocked_then_backs_off():
+    f = PathFollower(CFG)
+    f.set_path(np.array([[0.0, 0.0], [5.0, 0.0]]), 0.0)
+    pose, states, cmds = drive(f, np.array([0.0, 0.0, 0.0]), 200, wall_x=1.0)
+    assert RECOVERING in states
+    assert any(c.v < 0 for c in cmds)          # backed off
+    assert f.recoveries >= 1
+
+
+def test_no_path_and_no_scan():
+    f = PathFollower(CFG)
+    cmd, state = f.compute(0.0, np.zeros(3), None)
+    assert state == NO_PATH and cmd == Command(0.0, 0.0)
+    f.set_path(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0)
+    cmd, state = f.compute(0.1, np.zeros(3), None)   # no scan: no forward motion
+    assert cmd.v == 0.0
+
+
+def test_corridor_clearance_geometry():
+    pts = np.array([[1.0, 0.0], [0.5, 0.5], [-0.5, 0.0]])
+    assert corridor_clearance(pts, 0.2) == pytest.approx(1.0)
+    assert corridor_clearance(pts, 0.2, forward=False) == pytest.approx(0.5)
+    assert corridor_clearance(np.zeros((0, 2)), 0.2) == np.inf
+    # Off-axis point: the disc touches it after x - sqrt(R^2 - y^2).
+    assert corridor_clearance(np.array([[1.0, 0.12]]), 0.2) == pytest.approx(
+        1.0 - np.sqrt(0.04 - 0.0144) + 0.2)
+
+
+def test_bad_config_and_path():
+    with pytest.raises(FollowerError):
+        FollowerConfig(v_max=0.0)
+    with pytest.raises(FollowerError):
+        FollowerConfig(a_max=float("nan"))
+    with pytest.raises(FollowerError):
+        PathFollower(CFG).set_path(np.array([[0.0, np.nan]]), 0.0)

@@ -1,0 +1,146 @@
+"""Planner on the inflated grid (Nav2 style: a lethal island in a 100 x 100 grid)."""
+
+import numpy as np
+import pytest
+
+from sar_common.grid import GridMeta
+from sar_common.map_io import load_map
+from sar_explore.path_cost import (
+    CostConfig,
+    PathCostError,
+    build_cost_grid,
+    manhattan_cost,
+    wavefront,
+)
+from sar_explore.planner import PlanningError, extract_path, plan_path
+
+META = GridMeta(0.1)
+CFG = CostConfig(robot_radius=0.2, inflation_margin=0.05)
+
+
+def densify(points, step=0.02):
+    out = [points[0]]
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        n = max(2, int(np.ceil(np.hypot(*(b - a)) / step)) + 1)
+        out.append(np.linspace(a, b, n)[1:])
+    return np.vstack([np.atleast_2d(o) for o in out])
+
+
+def island_grid():
+    occ = np.zeros((100, 100), dtype=np.int8)
+    occ[30:70, 30:70] = 100            # lethal island 4 m x 4 m in the middle
+    return occ
+
+
+def assert_path_clear(occ, meta, path, cfg):
+    grid = build_cost_grid(occ, meta.resolution, cfg)
+    pts = densify(path)
+    r, c = meta.world_to_cell(pts[:, 0], pts[:, 1])
+    assert grid.traversable[r, c].all()
+    # Every sampled point keeps the robot's radius from every obstacle cell edge.
+    assert (grid.obstacle_distance[r, c] - 0.5 * meta.resolution >= cfg.robot_radius).all()
+
+
+def test_path_around_lethal_island():
+    occ = island_grid()
+    path = plan_path(occ, META, (1.05, 5.05), (9.05, 5.05), CFG)
+    assert path is not None
+    assert path[0] == pytest.approx([1.05, 5.05]) and path[-1] == pytest.approx([9.05, 5.05])
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    # Straight line is 8 m; around a 4 m island (plus inflation) it is longer but bounded.
+    assert 8.5 < length < 12.0
+    assert_path_clear(occ, META, path, CFG)
+
+
+def test_unpruned_path_is_8_connected_and_free():
+    occ = island_grid()
+    grid = build_cost_grid(occ, 0.1, CFG)
+    field = wavefront(grid, (10, 10))
+    cells = extract_path(field, (90, 90))
+    assert cells is not None
+    steps = np.abs(np.diff(cells, axis=0))
+    assert steps.max() == 1 and (steps.sum(axis=1) >= 1).all()
+    assert grid.traversable[cells[:, 0], cells[:, 1]].all()
+    # Cost field: cost to the goal equals the sum of its edge costs (>= Euclidean length).
+    assert field.cost[90, 90] >= np.hypot(80, 80) * 0.1 - 1e-9
+
+
+def test_no_path_when_goal_enclosed_or_in_obstacle():
+    occ = island_grid()
+    assert plan_path(occ, META, (1.0, 1.0), (5.0, 5.0), CFG) is None      # inside island
+    ring = np.zeros((100, 100), dtype=np.int8)
+    ring[60:80, 60] = ring[60:80, 79] = ring[60, 60:80] = ring[79, 60:80] = 100
+    assert plan_path(ring, META, (1.0, 1.0), (7.0, 7.0), CFG) is None     # walled off
+    # A blocked goal with tolerance snaps to the nearest free cell outside the inflation.
+    snapped = plan_path(occ, META, (1.0, 1.0), (2.95, 5.0), CFG, goal_tolerance_m=0.6)
+    assert snapped is not None and snapped[-1][0] < 2.95
+
+
+def test_unknown_cells_treatment():
+    occ = np.zeros((50, 50), dtype=np.int8)
+    occ[:, 20:30] = -1                # unknown band splitting the grid
+    start, goal = (0.5, 2.5), (4.5, 2.5)
+    assert plan_path(occ, META, start, goal, CFG) is None                  # lethal (default)
+    free = plan_path(occ, META, start, goal, CostConfig(unknown_mode="free"))
+    assert free is not None
+    costed = CostConfig(unknown_mode="cost", unknown_cost_factor=3.0)
+    grid = build_cost_grid(occ, 0.1, costed)
+    field = wavefront(grid, (25, 5))
+    assert field.cost[25, 45] == pytest.approx(4.0 + 2 * 1.0, abs=0.05)   # 1 m unknown x 3
+
+
+def test_start_inside_inflation_escapes():
+    occ = np.zeros((50, 50), dtype=np.int8)
+    occ[25, 25] = 100
+    # 0.15 m from the obstacle centre: inside the lethal zone, but the nearest free cell seeds.
+    path = plan_path(occ, META, (2.55, 2.70), (0.5, 0.5), CFG)
+    assert path is not None
+
+
+def test_bad_input_raises():
+    occ = island_grid()
+    with pytest.raises(PlanningError):
+        plan_path(occ, META, (-1.0, 1.0), (9.0, 9.0), CFG)
+    with pytest.raises(PlanningError):
+        plan_path(occ, META, (1.0, 1.0), (20.0, 9.0), CFG)
+    with pytest.raises(PlanningError):
+        plan_path(occ, META, (float("nan"), 1.0), (9.0, 9.0), CFG)
+    with pytest.raises(PlanningError):
+        plan_path(np.zeros((0, 0), dtype=np.int8), META, (0, 0), (0, 0), CFG)
+    with pytest.raises(PlanningError):
+        plan_path(occ.astype(float), META, (1.0, 1.0), (9.0, 9.0), CFG)
+    with pytest.raises(PathCostError):
+        CostConfig(unknown_mode="maybe")
+    with pytest.raises(PathCostError):
+        CostConfig(robot_radius=-0.1)
+    grid = build_cost_grid(occ, 0.1, CFG)
+    with pytest.raises(PathCostError):
+        wavefront(grid, (100, 5))
+
+
+def test_manhattan_cost_eq_4_11():
+    c = manhattan_cost((10, 10), np.array([10, 13, 7]), np.array([14, 10, 6]), 0.1)
+    np.testing.assert_allclose(c, [0.4, 0.3, 0.7])
+
+
+@pytest.mark.parametrize("name", ["nav2_depot/depot.yaml", "nav2_warehouse/warehouse.yaml",
+                                  "nav2_tb3_sandbox/tb3_sandbox.yaml"])
+def test_planner_on_real_maps(shared_maps, name):
+    occ, meta = load_map(shared_maps / name)
+    cfg = CostConfig(robot_radius=0.2, inflation_margin=0.05)
+    grid = build_cost_grid(occ, meta.resolution, cfg)
+    rows, cols = np.nonzero(grid.traversable)
+    assert rows.size > 0
+    # Start at the traversable cell with the most clearance, goal = farthest reachable cell.
+    best = int(np.argmax(grid.obstacle_distance[rows, cols]))
+    start = (int(rows[best]), int(cols[best]))
+    field = wavefront(grid, start)
+    reach = np.isfinite(field.cost)
+    far = np.unravel_index(np.argmax(np.where(reach, field.cost, -1)), reach.shape)
+    sx, sy = meta.cell_to_world(*start)
+    gx, gy = meta.cell_to_world(*far)
+    path = plan_path(occ, meta, (sx, sy), (gx, gy), cfg)
+    assert path is not None and len(path) >= 2
+    assert_path_clear(occ, meta, path, cfg)
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    assert length >= np.hypot(gx - sx, gy - sy) - 1e-6
