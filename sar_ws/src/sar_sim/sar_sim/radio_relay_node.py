@@ -29,9 +29,10 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from sar_common.messages import time_to_sec
 from sar_common.qos import MAP_QOS, RELIABLE_QOS
@@ -39,6 +40,15 @@ from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, TeamGoa
 from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
 
 STATUS_QOS = QoSProfile(depth=10)
+
+
+def _compatible(sub: QoSProfile, offer: QoSProfile) -> bool:
+    """Whether a subscription with ``sub`` connects to a publisher offering ``offer``."""
+    if sub.reliability == ReliabilityPolicy.RELIABLE and \
+            offer.reliability != ReliabilityPolicy.RELIABLE:
+        return False
+    return not (sub.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                and offer.durability != DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def link_graph_to_msg(graph: LinkGraph, stamp=None, frame_id: str = "world") -> RadioGraph:
@@ -90,6 +100,9 @@ class _Route:
     source: str
     src_node: str
     latched: bool
+    msg_type: type
+    qos: QoSProfile
+    sub: object = None
     # destination topic -> (destination radio node, publisher)
     dests: dict[str, tuple[str, object]] = field(default_factory=dict)
     last: bytes | None = None
@@ -114,6 +127,9 @@ class RadioRelayNode(Node):
         self.declare_parameter("redeliver_latched", True, d(
             description="hand the last map/global map/alignments to a destination that missed "
                         "it (link down, or lost) as soon as the link is up again"))
+        self.declare_parameter("discovery_period", 0.5, d(
+            description="how often to check that source publishers' QoS match the relay's "
+                        "subscriptions (wall s, > 0); mismatched ones are resubscribed"))
         self.declare_parameter("status_period", 1.0, d(
             description="period of the /radio/status diagnostics (s, node clock; 0 = only "
                         "after graph changes)"))
@@ -122,6 +138,9 @@ class RadioRelayNode(Node):
         seed = int(self.get_parameter("seed").value)
         self.redeliver_latched = bool(self.get_parameter("redeliver_latched").value)
         status_period = float(self.get_parameter("status_period").value)
+        discovery_period = float(self.get_parameter("discovery_period").value)
+        if not discovery_period > 0:
+            raise ValueError(f"discovery_period must be > 0, got {discovery_period}")
         bad = [r for r in robots if not r or r == GROUND or "/" in r]
         if bad or len(set(robots)) != len(robots):
             raise ValueError(f"robot_ids must be distinct names without '/' and not "
@@ -150,19 +169,52 @@ class RadioRelayNode(Node):
         self.create_subscription(RadioGraph, "/sim/radio", self.on_radio_graph, RELIABLE_QOS)
         if status_period > 0:
             self.create_timer(status_period, self.publish_status)
+        self.create_timer(discovery_period, self.check_sources,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"relaying for {robots}, loss {self.loss_probability}")
 
     # -- setup ------------------------------------------------------------------------------
     def _add_route(self, source: str, src_node: str, msg_type, qos: QoSProfile, latched: bool,
                    dests: list[tuple[str, str]]) -> None:
         # Publishers are shared by topic: /rJ/team_goals is fed by every other robot's route.
-        route = _Route(source, src_node, latched)
+        route = _Route(source, src_node, latched, msg_type, qos)
         for topic, node in dests:
             route.dests[topic] = (node, self._publisher(msg_type, topic, qos))
             self.counters[f"{source}->{topic}"] = {"relayed": 0, "dropped": 0, "blocked": 0}
         self._routes.append(route)
-        self.create_subscription(msg_type, source, functools.partial(self.on_message, route),
-                                 qos, raw=True)
+        self._subscribe(route, qos)
+
+    def _subscribe(self, route: _Route, qos: QoSProfile) -> None:
+        if route.sub is not None:
+            self.destroy_subscription(route.sub)
+        route.qos = qos
+        route.sub = self.create_subscription(route.msg_type, route.source,
+                                             functools.partial(self.on_message, route), qos,
+                                             raw=True)
+
+    def check_sources(self) -> None:
+        """Resubscribe a source whose publishers offer a QoS the subscription cannot match.
+
+        The subscriptions start with the contract's QoS (maps transient local, goals reliable);
+        a publisher offering less (volatile, best effort) would otherwise be silently cut off.
+        """
+        for route in self._routes:
+            offers = [i.qos_profile for i in self.get_publishers_info_by_topic(route.source)]
+            if not offers or all(_compatible(route.qos, o) for o in offers):
+                continue
+            qos = QoSProfile(
+                depth=route.qos.depth, history=route.qos.history,
+                reliability=ReliabilityPolicy.RELIABLE if all(
+                    o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+                else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if all(
+                    o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
+                else DurabilityPolicy.VOLATILE)
+            self._warn_once(f"qos:{route.source}:{qos.reliability}:{qos.durability}",
+                            f"{route.source} is published with a QoS the relay's subscription "
+                            f"cannot match; resubscribing {qos.reliability.name.lower()}, "
+                            f"{qos.durability.name.lower()}")
+            self._subscribe(route, qos)
 
     def _publisher(self, msg_type, topic: str, qos: QoSProfile):
         if topic not in self._pubs:

@@ -261,3 +261,24 @@ def test_relay_as_its_own_process(rclpy_context, ros_domain):
         ex.shutdown()
         probe.destroy_node()
     assert proc.returncode == 0, out
+
+
+def test_source_published_with_another_qos_is_resubscribed(team, rclpy_context):
+    from rclpy.qos import DurabilityPolicy
+
+    ex, relay, probe = team(discovery_period=0.1)
+    send_graph(ex, relay, probe, graph_msg([(GROUND, "r1", 1.0)]))
+    merge = Node("merge", context=rclpy_context)
+    volatile = merge.create_publisher(MapAlignmentArray, "/ground/alignments", RELIABLE_QOS)
+    ex.add_node(merge)
+    try:
+        route = next(r for r in relay._routes if r.source == "/ground/alignments")
+        assert route.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL   # the contract's
+        # a volatile publisher cannot reach a transient-local subscription: the relay adapts
+        assert spin_until(ex, lambda: route.qos.durability == DurabilityPolicy.VOLATILE
+                          and volatile.get_subscription_count() >= 1, T)
+        volatile.publish(MapAlignmentArray(alignments=[MapAlignment(robot_id="r1")]))
+        assert spin_until(ex, lambda: len(probe.got["/r1/alignments"]) == 1, T)
+    finally:
+        ex.remove_node(merge)
+        merge.destroy_node()
