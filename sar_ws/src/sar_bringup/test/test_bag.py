@@ -175,7 +175,9 @@ def test_roundtrip_with_our_reader_mcap_ros2_and_rosbags(tmp_path, compression):
 
     # 4. the summary a seeking reader uses is there too
     with open(path, "rb") as f:
-        summary = make_reader(f).get_summary()
+        seeking = make_reader(f, validate_crcs=True)
+        summary = seeking.get_summary()
+        assert sum(1 for _ in seeking.iter_messages()) == len(written)   # CRCs check out
     assert summary.statistics.message_count == len(written)
     assert summary.statistics.chunk_count >= 2
 

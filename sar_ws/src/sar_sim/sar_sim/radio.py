@@ -323,3 +323,30 @@ class LossModel:
             return True
         u = np.random.default_rng([self.seed, zlib.crc32(stream.encode()), k]).random()
         return bool(u < probability)
+
+
+def main() -> None:
+    """Demo and timing on a synthetic 25 m x 25 m rubble grid; prints one JSON line."""
+    import json
+    import time
+
+    rng = np.random.default_rng(0)
+    occ = np.where(rng.random((250, 250)) < 0.3, 100, 0).astype(np.int8)
+    meta = GridMeta(0.1, 0.0, 0.0, 0.0, "world")
+    out = {}
+    for n in (3, 10):
+        pos = {f"r{i + 1}": tuple(rng.uniform(0.0, 25.0, 2)) for i in range(n)}
+        params = RadioParams(range_m=8.0, attenuation_db_per_m=4.0, link_budget_db=20.0,
+                             multi_hop=True)
+        reps = 50
+        t = time.perf_counter()
+        for _ in range(reps):
+            g = compute_link_graph(pos, params, occ, meta)
+        out[f"link_graph_ms_{n}_robots"] = round((time.perf_counter() - t) / reps * 1e3, 3)
+        out[f"links_{n}_robots"] = len(g.links)
+        out[f"reach_ground_{n}_robots"] = len(g.reachable_ground)
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
