@@ -95,7 +95,8 @@ class ScanRays:
 
 def build_scan_rays(ranges: np.ndarray, angles: np.ndarray, valid: np.ndarray,
                     no_return: np.ndarray, laser_pose: tuple[float, float, float],
-                    max_range_used: float, clear_no_return: bool = True) -> ScanRays:
+                    max_range_used: float, clear_no_return: bool = True,
+                    hit_offset: float = 0.0) -> ScanRays:
     """Turn a sanitised scan into body-frame end points and free-space segments.
 
     Args:
@@ -107,6 +108,12 @@ def build_scan_rays(ranges: np.ndarray, angles: np.ndarray, valid: np.ndarray,
         max_range_used: returns beyond this (m) are treated as no-return beyond it: they
             prove free space up to it but no obstacle.
         clear_no_return: whether no-return beams carve free space (see module docstring).
+        hit_offset: the end point is placed this far (m) beyond the measured range. A
+            return marks the obstacle's surface, which lies on a cell boundary as often as
+            not, so the cell holding the exact end point is the free cell in front of the
+            surface about half the time; half a cell further (within eq. 3.15's occupied
+            band |z - dist| < r) is the cell inside the obstacle. The same shifted points are
+            used for matching, so map and scan stay consistent and no pose bias arises.
 
     Returns:
         ScanRays in the body frame.
@@ -123,7 +130,7 @@ def build_scan_rays(ranges: np.ndarray, angles: np.ndarray, valid: np.ndarray,
     a = angles + lyaw
     dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
     origin = np.array([lx, ly])
-    hits = origin + dirs[hit] * ranges[hit, None]
+    hits = origin + dirs[hit] * (ranges[hit, None] + hit_offset)
     ends = np.concatenate([hits, origin + dirs[carve] * float(max_range_used)], axis=0)
     return ScanRays(origin=origin, hits=hits, ends=ends)
 

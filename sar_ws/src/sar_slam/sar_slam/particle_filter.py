@@ -76,6 +76,8 @@ class SlamConfig:
         tile_size: cells per side of a copy-on-write map tile.
         laser_pose: (x, y, yaw) of the laser in the body frame (m, m, rad).
         max_range_used: returns beyond this range (m) only carve free space.
+        hit_offset: end points are placed this many cells beyond the measured range, into
+            the obstacle (inverse_sensor_model.build_scan_rays).
         linear_update: translation (m) since the last update that triggers one.
         angular_update: rotation (rad) since the last update that triggers one.
         temporal_update: seconds since the last update that trigger one; <= 0 disables.
@@ -97,6 +99,7 @@ class SlamConfig:
     tile_size: int = 64
     laser_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     max_range_used: float = 5.9
+    hit_offset: float = 0.0
     linear_update: float = 0.2
     angular_update: float = 0.2
     temporal_update: float = 3.0
@@ -158,7 +161,8 @@ class ParticleFilterSlam:
         config: filter settings.
         rng: seeded generator (motion sampling, proposal noise, resampling).
         initial_map: optional (TiledLogOddsGrid) known map to start from (localisation).
-        initial_pose: (3,) pose of the first scan in the map frame (default origin).
+        initial_pose: (3,) pose of the first scan in the map frame (default origin), or
+            (N, 3) one pose per particle (a prior cloud, for global/local localisation).
     """
 
     def __init__(self, config: SlamConfig, rng: np.random.Generator,
@@ -168,7 +172,13 @@ class ParticleFilterSlam:
         self.rng = rng
         n = config.particles
         start = np.zeros(3) if initial_pose is None else np.asarray(initial_pose, float)
-        self.poses = np.tile(start, (n, 1))
+        if start.shape == (3,):
+            self.poses = np.tile(start, (n, 1))
+        elif start.shape == (n, 3):
+            self.poses = start.copy()
+            start = start[0]
+        else:
+            raise ValueError(f"initial_pose must be (3,) or ({n}, 3), got {start.shape}")
         self.log_weights = np.zeros(n)
         base = initial_map if initial_map is not None else TiledLogOddsGrid(
             config.resolution, config.tile_size)
@@ -177,6 +187,9 @@ class ParticleFilterSlam:
         self.grids = [base.copy() for _ in range(n)]
         self.tree = TrajectoryTree(start)
         self.nodes = np.zeros(n, dtype=np.int64)
+        if not np.allclose(self.poses, self.poses[0]):
+            # A prior cloud: each particle's path starts at its own root.
+            self.nodes = self.tree.add(np.full(n, -1), self.poses, 0)
         self.best = 0
         self.n_eff = float(n)
         self.n_updates = 0
@@ -294,7 +307,8 @@ class ParticleFilterSlam:
     def _rays(self, scan: CleanScan) -> ScanRays:
         c = self.config
         return build_scan_rays(scan.ranges, scan.angles, scan.valid, scan.max_range,
-                               c.laser_pose, c.max_range_used, c.sensor.clear_no_return)
+                               c.laser_pose, c.max_range_used, c.sensor.clear_no_return,
+                               c.hit_offset * c.resolution)
 
     def _first_update(self, scan: CleanScan, odom: np.ndarray, stamp: float) -> None:
         if self.config.update_map:

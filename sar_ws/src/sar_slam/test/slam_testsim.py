@@ -88,8 +88,9 @@ def make_world(rng: np.random.Generator, size: float, resolution: float, density
 
 def raycast(world: np.ndarray, meta: GridMeta, pose: np.ndarray, angles: np.ndarray,
             max_range: float) -> np.ndarray:
-    """Exact-enough ranges: first occupied sample along each beam (step res/4)."""
-    step = meta.resolution / 4.0
+    """Ranges to the first occupied sample along each beam (step res/3, so within 0.017 m
+    at 0.05 m cells; the sensor noise is of that order)."""
+    step = meta.resolution / 3.0
     t = np.arange(step, max_range + step, step)
     a = pose[2] + angles
     x = pose[0] + np.cos(a)[:, None] * t[None, :]
@@ -106,36 +107,96 @@ def raycast(world: np.ndarray, meta: GridMeta, pose: np.ndarray, angles: np.ndar
     return r
 
 
+def loop_truth(path: np.ndarray, steps: int, dt: float, speed: float) -> np.ndarray:
+    """Poses driving along a closed polyline at constant speed, heading smoothed."""
+    seg = np.diff(np.vstack([path, path[:1]]), axis=0)
+    seglen = np.hypot(seg[:, 0], seg[:, 1])
+    cum = np.concatenate([[0.0], np.cumsum(seglen)])
+    s = (np.arange(steps) * dt * speed) % cum[-1]
+    i = np.searchsorted(cum, s, side="right") - 1
+    f = (s - cum[i]) / seglen[i]
+    xy = path[i] + f[:, None] * seg[i]
+    ahead = np.roll(xy, -3, axis=0) - xy
+    ahead[-3:] = ahead[-4]
+    heading = np.arctan2(ahead[:, 1], ahead[:, 0])
+    return np.column_stack([xy, heading])
+
+
+def wander_truth(world: np.ndarray, meta: GridMeta, rng: np.random.Generator, steps: int,
+                 dt: float, speed: float = 0.3, clearance: float = 0.45) -> np.ndarray:
+    """A collision-free wander through any map: steer toward the heading whose look-ahead
+    point has the most clearance (distance transform of the free space)."""
+    import cv2
+    free = (~world).astype(np.uint8)
+    dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * meta.resolution
+
+    def clear(x, y):
+        r, c = meta.world_to_cell(x, y)
+        h, w = dist.shape
+        ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        return np.where(ok, dist[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)], 0.0)
+
+    cand = np.flatnonzero(dist.ravel() > clearance + 0.3)
+    r0, c0 = np.unravel_index(cand[rng.integers(cand.size)], dist.shape)
+    x, y = meta.cell_to_world(r0, c0)
+    pose = np.array([float(x), float(y), rng.uniform(-math.pi, math.pi)])
+    out = np.empty((steps, 3))
+    offsets = np.linspace(-1.2, 1.2, 13)
+    for k in range(steps):
+        out[k] = pose
+        heads = pose[2] + offsets
+        look = clear(pose[0] + 0.8 * np.cos(heads), pose[1] + 0.8 * np.sin(heads))
+        score = np.minimum(look, 1.5) - 0.15 * np.abs(offsets) + rng.normal(0, 0.02, 13)
+        j = int(np.argmax(score))
+        w = np.clip((heads[j] - pose[2]) / dt, -1.0, 1.0)
+        v = speed if clear(pose[0], pose[1]) > clearance and look[j] > clearance else 0.0
+        nx = pose[0] + v * dt * math.cos(pose[2])
+        ny = pose[1] + v * dt * math.sin(pose[2])
+        if clear(nx, ny) < clearance * 0.8:
+            nx, ny, w = pose[0], pose[1], 1.0
+        pose = np.array([nx, ny, (pose[2] + w * dt + math.pi) % (2 * math.pi) - math.pi])
+    return out
+
+
+def _caster(world: np.ndarray, meta: GridMeta, max_range: float):
+    """sar_sim's exact grid ray caster when available, else the local sampling one."""
+    try:
+        from sar_sim.raycast import GridRaycaster
+    except ImportError:
+        return lambda pose, angles: raycast(world, meta, pose, angles, max_range)
+    rc = GridRaycaster(world, meta, max_range)
+
+    def cast(pose: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        a = pose[2] + angles
+        r = rc.cast(np.tile(pose[:2], (a.size, 1)), a)
+        r[r > max_range] = np.inf
+        return r
+    return cast
+
+
 def simulate(seed: int = 0, density: float = 0.3, duration: float = 180.0, dt: float = 0.1,
              speed: float = 0.3, size: float = 20.0, resolution: float = 0.05,
              beams: int = 360, fov: float = 2 * math.pi, max_range: float = 6.0,
              range_sigma: float = 0.01, noise: OdometryNoise | None = None,
              laser_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
-             t0: float = 0.0) -> SimRun:
-    """Drive the loop path for `duration` s and record scans, truth and noisy odometry."""
+             t0: float = 0.0, world: tuple[np.ndarray, GridMeta] | None = None) -> SimRun:
+    """Record scans, truth and noisy odometry for `duration` s: along a loop through a random
+    rubble field, or wandering through a given (occupied mask, GridMeta) world."""
     rng = np.random.default_rng(seed)
     noise = noise or OdometryNoise()
-    path = loop_path(size, 400)
-    world, meta = make_world(rng, size, resolution, density, path)
-    seg = np.diff(np.vstack([path, path[:1]]), axis=0)
-    seglen = np.hypot(seg[:, 0], seg[:, 1])
-    cum = np.concatenate([[0.0], np.cumsum(seglen)])
-    total = cum[-1]
     steps = int(round(duration / dt)) + 1
-    s = (np.arange(steps) * dt * speed) % total
-    i = np.searchsorted(cum, s, side="right") - 1
-    f = (s - cum[i]) / seglen[i]
-    xy = path[i] + f[:, None] * seg[i]
-    heading = np.arctan2(seg[i, 1], seg[i, 0])
-    # Smooth the heading so the robot turns continuously.
-    ahead = np.roll(xy, -3, axis=0) - xy
-    ahead[-3:] = ahead[-4]
-    heading = np.unwrap(np.arctan2(ahead[:, 1], ahead[:, 0]))
-    truth = np.column_stack([xy, (heading + np.pi) % (2 * np.pi) - np.pi])
+    if world is None:
+        path = loop_path(size, 400)
+        occupied, meta = make_world(rng, size, resolution, density, path)
+        truth = loop_truth(path, steps, dt, speed)
+    else:
+        occupied, meta = world
+        truth = wander_truth(occupied, meta, rng, steps, dt, speed)
     if fov >= 2 * math.pi - 1e-9:
         angles = -math.pi + np.arange(beams) * (2 * math.pi / beams)
     else:
         angles = -fov / 2 + np.arange(beams) * (fov / (beams - 1))
+    cast = _caster(occupied, meta, max_range)
     odom = np.zeros((steps, 3))
     ranges = np.empty((steps, beams), dtype=np.float32)
     lp = np.asarray(laser_pose, dtype=float)
@@ -143,12 +204,11 @@ def simulate(seed: int = 0, density: float = 0.3, duration: float = 180.0, dt: f
         if k:
             delta = odometry_delta(truth[k - 1], truth[k])
             odom[k] = sample_odometry_motion(odom[k - 1][None, :], delta, noise, rng)[0]
-        sensor = compose(truth[k], lp)
-        r = raycast(world, meta, sensor, angles, max_range)
+        r = cast(compose(truth[k], lp), angles)
         finite = np.isfinite(r)
         r[finite] += rng.normal(0.0, range_sigma, int(finite.sum()))
         ranges[k] = r
-    return SimRun(world, meta, t0 + np.arange(steps) * dt, truth, odom, ranges,
+    return SimRun(occupied, meta, t0 + np.arange(steps) * dt, truth, odom, ranges,
                   angles.astype(np.float32), max_range, laser_pose)
 
 

@@ -1,0 +1,8 @@
+"""sar_slam tests: make the test-only simulator helper (slam_testsim) importable."""
+
+import sys
+from pathlib import Path
+
+HERE = str(Path(__file__).resolve().parent)
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)

@@ -1,0 +1,39 @@
+"""The filter's motion sampling (algorithm 3.3.1 via sar_common.motion) has the right
+statistics: unbiased mean and the spread the alphas predict."""
+
+import numpy as np
+import pytest
+
+from sar_common.motion import OdometryNoise, odometry_delta, sample_odometry_motion
+
+
+def test_sample_mean_and_spread_match_the_alphas():
+    noise = OdometryNoise(0.05, 0.01, 0.05, 0.01)
+    rng = np.random.default_rng(1)
+    start = np.array([1.0, 2.0, 0.3])
+    goal = np.array([1.5, 2.2, 0.5])
+    delta = odometry_delta(start, goal)
+    rot1, trans, rot2 = delta
+    samples = sample_odometry_motion(np.tile(start, (20000, 1)), delta, noise, rng)
+    # Mean at the odometry pose (noise is zero-mean; curvature bias is second order).
+    assert np.allclose(samples[:, :2].mean(axis=0), goal[:2], atol=3e-3)
+    assert abs(np.angle(np.exp(1j * samples[:, 2]).mean()) - goal[2]) < 3e-3
+    # Travelled distance spread = sqrt(a3 trans^2 + a4 (rot1^2 + rot2^2)).
+    d = np.hypot(samples[:, 0] - start[0], samples[:, 1] - start[1])
+    expected = np.sqrt(noise.alpha3 * trans ** 2 + noise.alpha4 * (rot1 ** 2 + rot2 ** 2))
+    assert d.std() == pytest.approx(expected, rel=0.05)
+    # Final heading spread = rot1 and rot2 noise: sqrt(sd_rot1^2 + sd_rot2^2).
+    sd_r1 = np.sqrt(noise.alpha1 * rot1 ** 2 + noise.alpha2 * trans ** 2)
+    sd_r2 = np.sqrt(noise.alpha1 * rot2 ** 2 + noise.alpha2 * trans ** 2)
+    dth = np.angle(np.exp(1j * (samples[:, 2] - goal[2])))
+    assert dth.std() == pytest.approx(np.hypot(sd_r1, sd_r2), rel=0.05)
+
+
+def test_zero_noise_is_deterministic_and_seeded_runs_repeat():
+    delta = (0.1, 0.3, -0.05)
+    p = np.zeros((5, 3))
+    out = sample_odometry_motion(p, delta, OdometryNoise(0, 0, 0, 0), np.random.default_rng(0))
+    assert np.allclose(out, out[0])
+    a = sample_odometry_motion(p, delta, OdometryNoise(), np.random.default_rng(7))
+    b = sample_odometry_motion(p, delta, OdometryNoise(), np.random.default_rng(7))
+    assert np.array_equal(a, b)
