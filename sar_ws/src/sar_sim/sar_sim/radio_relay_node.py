@@ -36,10 +36,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from sar_common.messages import time_to_sec
 from sar_common.qos import MAP_QOS, RELIABLE_QOS
-from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, TeamGoal
+from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, StepAck, TeamGoal
 from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
 
 STATUS_QOS = QoSProfile(depth=10)
+ACK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # as the sim expects
 
 
 def _compatible(sub: QoSProfile, offer: QoSProfile) -> bool:
@@ -130,6 +131,10 @@ class RadioRelayNode(Node):
         self.declare_parameter("discovery_period", 0.5, d(
             description="how often to check that source publishers' QoS match the relay's "
                         "subscriptions (wall s, > 0); mismatched ones are resubscribed"))
+        self.declare_parameter("lockstep", False, d(
+            description="acknowledge every /sim/radio graph on /sim/step_ack (StepAck, stamp = "
+                        "the graph's stamp) once it is handled, so a lockstep simulator can "
+                        "wait for the relay", read_only=True))
         self.declare_parameter("status_period", 1.0, d(
             description="period of the /radio/status diagnostics (s, node clock; 0 = only "
                         "after graph changes)"))
@@ -139,6 +144,7 @@ class RadioRelayNode(Node):
         self.redeliver_latched = bool(self.get_parameter("redeliver_latched").value)
         status_period = float(self.get_parameter("status_period").value)
         discovery_period = float(self.get_parameter("discovery_period").value)
+        self.lockstep = bool(self.get_parameter("lockstep").value)
         if not discovery_period > 0:
             raise ValueError(f"discovery_period must be > 0, got {discovery_period}")
         bad = [r for r in robots if not r or r == GROUND or "/" in r]
@@ -166,6 +172,8 @@ class RadioRelayNode(Node):
                         dests=[(f"/{k}/alignments", k) for k in robots])
 
         self.status_pub = self.create_publisher(DiagnosticStatus, "/radio/status", STATUS_QOS)
+        self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS) \
+            if self.lockstep else None
         self.create_subscription(RadioGraph, "/sim/radio", self.on_radio_graph, RELIABLE_QOS)
         if status_period > 0:
             self.create_timer(status_period, self.publish_status)
@@ -233,6 +241,7 @@ class RadioRelayNode(Node):
             graph = msg_to_link_graph(msg)
         except ValueError as e:
             self._warn_once(f"graph:{e}", f"ignoring malformed /sim/radio message: {e}")
+            self._ack(msg)   # handled (by ignoring it): a bad graph must not stall lockstep
             return
         changed = self.graph is None or (graph.links, graph.reachable_ground) != (
             self.graph.links, self.graph.reachable_ground)
@@ -248,6 +257,12 @@ class RadioRelayNode(Node):
                 f"radio graph at t={time_to_sec(msg.header.stamp):.1f}: "
                 f"{len(graph.links)} links, ground reached by {sorted(graph.reachable_ground)}")
             self.publish_status()
+        self._ack(msg)
+
+    def _ack(self, msg: RadioGraph) -> None:
+        if self.ack_pub is not None:
+            self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
+                                         stamp=msg.header.stamp))
 
     def on_message(self, route: _Route, data: bytes) -> None:
         """A message on a source topic: hand it to each destination that is reachable now."""

@@ -282,3 +282,26 @@ def test_source_published_with_another_qos_is_resubscribed(team, rclpy_context):
     finally:
         ex.remove_node(merge)
         merge.destroy_node()
+
+
+def test_lockstep_acks_every_graph_after_handling_it(team, rclpy_context):
+    from sar_common.messages import sec_to_time
+    from sar_interfaces.msg import StepAck
+
+    ex, relay, probe = team(lockstep=True)
+    acks = []
+    probe.create_subscription(StepAck, "/sim/step_ack", acks.append, RELIABLE_QOS)
+    assert spin_until(ex, lambda: relay.ack_pub.get_subscription_count() >= 1, T)
+    probe.pubs["/r1/map"].publish(map_msg(5))            # no graph yet: held back
+    assert spin_until(ex, lambda: relay.counters["/r1/map->/ground/r1/map"]["blocked"] == 1, T)
+    for k, links in enumerate([[], [(GROUND, "r1", 1.0)]], start=1):
+        msg = graph_msg(links)
+        msg.header.stamp = sec_to_time(0.1 * k)
+        probe.pubs["/sim/radio"].publish(msg)
+        assert spin_until(ex, lambda k=k: len(acks) == k, T)
+        assert acks[-1].node == "/radio_relay"
+        assert (acks[-1].stamp.sec, acks[-1].stamp.nanosec) == (msg.header.stamp.sec,
+                                                                 msg.header.stamp.nanosec)
+    # by the time the step that restored the link was acknowledged, the map was handed over
+    assert relay.counters["/r1/map->/ground/r1/map"]["relayed"] == 1
+    assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [5], T)
