@@ -100,6 +100,7 @@ class RecorderNode(Node):
         self._subs: dict[str, object] = {}
         self._skipped: set[str] = set()
         self._lock = threading.Lock()
+        self.failed: str | None = None
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(poll, self.poll_graph, clock=wall)
         self.create_timer(flush, self.flush, clock=wall)
@@ -153,14 +154,27 @@ class RecorderNode(Node):
         log_ns = self.get_clock().now().nanoseconds
         pub_ns = info.get("source_timestamp", log_ns) if isinstance(info, dict) else log_ns
         with self._lock:
-            if self.bag.closed:
+            if self.bag.closed or self.failed:
                 return
-            self.bag.write(topic, data, max(0, int(log_ns)), max(0, int(pub_ns)))
+            try:
+                self.bag.write(topic, data, max(0, int(log_ns)), max(0, int(pub_ns)))
+            except (OSError, BagError) as e:   # disk full, file gone: say so once, go on
+                self._fail(e)
+                return
         self.counts[topic] += 1
 
     def flush(self) -> None:
         with self._lock:
-            self.bag.flush()
+            if self.failed:
+                return
+            try:
+                self.bag.flush()
+            except OSError as e:
+                self._fail(e)
+
+    def _fail(self, e: Exception) -> None:
+        self.failed = str(e)
+        self.get_logger().error(f"cannot write {self.bag.path}: {e}; recording stopped")
 
     def missing(self) -> list[str]:
         """Wanted topics that never appeared."""
@@ -172,7 +186,10 @@ class RecorderNode(Node):
             for sub in self._subs.values():
                 self.destroy_subscription(sub)
             self._subs.clear()
-            self.bag.close()
+            try:
+                self.bag.close()
+            except OSError as e:
+                self._fail(e)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -262,7 +279,7 @@ def main(args: argparse.Namespace | None = None) -> int:
         rclpy.try_shutdown()
         for s, h in previous.items():
             signal.signal(s, h)
-    return 0
+    return 1 if node is not None and node.failed else 0
 
 
 if __name__ == "__main__":

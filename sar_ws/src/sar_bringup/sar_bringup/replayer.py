@@ -37,6 +37,7 @@ from sar_bringup.bag import (
     TopicInfo,
     import_message_type,
     qos_from_yaml,
+    type_hash,
 )
 from sar_common.qos import CLOCK_QOS
 
@@ -126,6 +127,14 @@ class ReplayerNode(Node):
                 msg_type = import_message_type(info.type)
             except BagError as e:
                 self.get_logger().warning(f"not replaying {name}: {e}")
+                skipped.append(name)
+                continue
+            local = type_hash(info.type)
+            if info.type_hash and local and info.type_hash != local:
+                # the bytes would not decode with this build's definition of the type
+                self.get_logger().warning(
+                    f"not replaying {name}: recorded {info.type} has hash {info.type_hash}, "
+                    f"the installed definition {local}")
                 skipped.append(name)
                 continue
             self.pubs[name] = self.create_publisher(msg_type, name, replay_qos(info.qos))

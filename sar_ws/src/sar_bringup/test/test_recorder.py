@@ -231,3 +231,24 @@ def test_killed_recorder_leaves_a_readable_prefix(rclpy_context, tmp_path):
     ranges = [deserialize_message(m.data, LaserScan).ranges[0] for m in msgs]
     assert ranges == sorted(ranges)             # in order, no gaps at the front
     assert "writer did not finish" in reader.status.reason or "truncated" in reader.status.reason
+
+
+def test_write_errors_stop_recording_without_crashing(graph, rclpy_context, tmp_path):
+    ex, add = graph
+    src = add(Node("source", context=rclpy_context))
+    pub = src.create_publisher(TeamGoal, "/r1/team_goal", RELIABLE_QOS)
+    rec = add(RecorderNode(context=rclpy_context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "full.mcap")),
+        Parameter("topics", value=["/r1/team_goal"]), Parameter("poll_period", value=0.1)]))
+    assert spin_until(ex, lambda: pub.get_subscription_count() >= 1, T)
+
+    def disk_full(*_a, **_k):
+        raise OSError(28, "No space left on device")
+
+    rec.bag.write = disk_full
+    pub.publish(TeamGoal(robot_id="r1"))
+    assert spin_until(ex, lambda: rec.failed is not None, T)
+    assert "No space left" in rec.failed and rec.counts["/r1/team_goal"] == 0
+    pub.publish(TeamGoal(robot_id="r1"))      # later messages are dropped quietly
+    assert spin_until(ex, lambda: False, 0.2) is False
+    assert rec.counts["/r1/team_goal"] == 0

@@ -238,3 +238,20 @@ def test_nothing_to_replay_is_a_one_line_error(tmp_path, capsys):
         assert replayer.main(parser.parse_args(argv)) == 2, argv
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and text in err[0], (argv, err)
+
+
+def test_topic_recorded_with_another_definition_is_not_replayed(rclpy_context, tmp_path):
+    path = tmp_path / "old.mcap"
+    with BagWriter(path) as bag:
+        bag.add_topic("/r1/scan", "sensor_msgs/msg/LaserScan", [QosOffer()],
+                      topic_type_hash="RIHS01_" + "0" * 64)   # not this build's LaserScan
+        bag.add_topic("/r1/odom", "nav_msgs/msg/Odometry", [QosOffer()])
+        bag.write("/r1/scan", serialize_message(scan(0)), 1)
+        bag.write("/r1/odom", serialize_message(odom(0)), 1)
+    rep = ReplayerNode(context=rclpy_context)
+    try:
+        r = replay(rep, path, rate=100.0, delay=0.0)
+        assert r.skipped_topics == ["/r1/scan"] and set(rep.pubs) == {"/r1/odom"}
+        assert r.published == 1
+    finally:
+        rep.destroy_node()
