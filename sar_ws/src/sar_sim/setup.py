@@ -21,6 +21,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "sim_node = sar_sim.sim_node:main",
+            "radio_relay = sar_sim.radio_relay_node:main",
         ],
     },
 )

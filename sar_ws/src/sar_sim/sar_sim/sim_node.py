@@ -1,0 +1,446 @@
+"""The simulator node ("sim"): runs MultiRobotSimulator and is the graph's clock source.
+
+Publishes /clock, per robot /rK/scan, /rK/odom, /rK/ground_truth, /rK/victim, and
+/sim/world_map (transient local), /sim/radio (sar_sim.radio link graph), /sim/status
+(diagnostic_msgs/DiagnosticStatus: collisions, bad commands, real-time factor, missing
+consumers). Subscribes /rK/cmd_vel and /sim/step_ack.
+
+Lockstep protocol (lockstep:=true): after step k the node publishes /clock(t_k), then per
+robot odom, scan (stamp t_k), ground truth and victim detections; it advances to k+1 when
+every consumer named in `lockstep_consumers` has acknowledged stamp t_k on /sim/step_ack, or
+after `lockstep_timeout` wall seconds, when it warns naming the missing consumers and stops
+waiting for them until they acknowledge a current step again. Before the first step it waits
+(up to `startup_timeout`) until every consumer is discovered (it publishes /sim/step_ack and
+subscribes /clock). Stamps are t_k = k * step_dt exactly (integer nanoseconds), k = 1, 2, ...
+
+Free-running (lockstep:=false): steps are paced by wall time at `real_time_factor`
+(0 = as fast as possible), scans go out with sensor-data QoS.
+
+The loop runs on steady-clock (wall) timers: the node never follows sim time itself.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import LaserScan
+
+from sar_common.messages import grid_to_msg, yaw_to_quaternion
+from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS, sensor_qos
+from sar_common.ros_utils import declare_parameters_from
+from sar_interfaces.msg import RadioGraph, RadioLink, StepAck, VictimDetection
+from sar_sim.scenario import ScenarioError, load_scenario
+from sar_sim.simulator import MultiRobotSimulator, StepResult
+
+ACK_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+
+DEFAULTS = {
+    "scenario": "",
+    "lockstep": True,
+    "real_time_factor": 1.0,
+    "step_dt": 0.1,
+    "lockstep_timeout": 5.0,
+    "startup_timeout": 30.0,
+    "command_settle": 0.002,
+    "cmd_timeout": 1.0,
+    "publish_ground_truth": True,
+    "robots_block_lasers": True,
+    "radio_period": 0.1,
+    "status_period": 1.0,
+    "seed": -1,
+    "max_steps": 0,
+}
+DESCRIPTIONS = {
+    "scenario": "scenario YAML (world map, robots, victims, radio, seed); required",
+    "lockstep": "advance only when every lockstep consumer acknowledged the last step",
+    "real_time_factor": "free-running pace: sim seconds per wall second; 0 = as fast as "
+                        "possible (ignored in lockstep)",
+    "step_dt": "simulation step (s), > 0; stamps are exact multiples of it",
+    "lockstep_consumers": "fully qualified node names that must ack each step, e.g. "
+                          "['/r1/slam', '/r1/explore', '/merge']",
+    "lockstep_timeout": "wall seconds to wait for the acks of one step before advancing "
+                        "without the missing consumers (> 0)",
+    "startup_timeout": "wall seconds to wait for every lockstep consumer to be discovered "
+                       "before the first step",
+    "command_settle": "wall seconds between the last ack and the step, letting a cmd_vel "
+                      "sent just before its ack arrive (lockstep only)",
+    "cmd_timeout": "sim seconds after the last cmd_vel at which a robot is stopped; 0 = never",
+    "publish_ground_truth": "publish /rK/ground_truth (evaluation only)",
+    "robots_block_lasers": "other robots appear in laser scans as discs",
+    "radio_period": "sim seconds between /sim/radio link graphs; 0 = every step",
+    "status_period": "sim seconds between /sim/status messages",
+    "seed": "noise seed; -1 takes the scenario's seed",
+    "max_steps": "stop stepping after this many steps; 0 = no limit",
+}
+
+
+def _stamp(time_ns: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=int(time_ns // 1_000_000_000), nanosec=int(time_ns % 1_000_000_000))
+
+
+class SimNode(Node):
+    """The simulator as a ROS node; see the module docstring for the protocol."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("sim", **kwargs)
+        p = declare_parameters_from(self, DEFAULTS, DESCRIPTIONS)
+        # Dynamically typed: an empty list (from YAML or an override) has no element type.
+        self.declare_parameter("lockstep_consumers", [], ParameterDescriptor(
+            description=DESCRIPTIONS["lockstep_consumers"], dynamic_typing=True))
+        consumers = self.get_parameter("lockstep_consumers").value or []
+        if isinstance(consumers, str) or not all(isinstance(c, str) for c in consumers):
+            raise ValueError(f"parameter 'lockstep_consumers' must be a list of node names, "
+                             f"got {consumers!r}")
+        consumers = [c for c in consumers if c]
+        self.lockstep = bool(p["lockstep"])
+        self.step_dt = float(p["step_dt"])
+        self.rtf = float(p["real_time_factor"])
+        self.timeout = float(p["lockstep_timeout"])
+        self.startup_timeout = float(p["startup_timeout"])
+        self.settle = float(p["command_settle"])
+        self.cmd_timeout_ns = int(round(float(p["cmd_timeout"]) * 1e9))
+        self.publish_gt = bool(p["publish_ground_truth"])
+        self.max_steps = int(p["max_steps"])
+        for name, ok in (("step_dt", math.isfinite(self.step_dt) and self.step_dt > 0),
+                         ("real_time_factor", math.isfinite(self.rtf) and self.rtf >= 0),
+                         ("lockstep_timeout", math.isfinite(self.timeout) and self.timeout > 0),
+                         ("scenario", bool(p["scenario"]))):
+            if not ok:
+                raise ValueError(f"parameter '{name}' has a bad value {p[name]!r}")
+        self.step_ns = int(round(self.step_dt * 1e9))
+        scenario = load_scenario(p["scenario"])  # ScenarioError: one line, file and field
+        seed = int(p["seed"]) if int(p["seed"]) >= 0 else scenario.seed
+        self.sim = MultiRobotSimulator(scenario, seed=seed,
+                                       robots_block_lasers=bool(p["robots_block_lasers"]))
+        self.scenario = scenario
+        self.consumers = [c if c.startswith("/") else "/" + c for c in consumers]
+        self._radio_every = max(1, int(round(float(p["radio_period"]) / self.step_dt)))
+        self._status_every = max(1, int(round(float(p["status_period"]) / self.step_dt)))
+        self._radio = self._make_radio()
+
+        # Publishers.
+        sqos = sensor_qos(self.lockstep)
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        self.map_pub = self.create_publisher(OccupancyGrid, "/sim/world_map", MAP_QOS)
+        self.radio_pub = self.create_publisher(RadioGraph, "/sim/radio", RELIABLE_QOS)
+        self.status_pub = self.create_publisher(DiagnosticStatus, "/sim/status", RELIABLE_QOS)
+        self.pubs: dict[str, dict] = {}
+        self.cmds: dict[str, tuple[float, float]] = {}
+        self.cmd_time: dict[str, int] = {}
+        self._bad_logged: set[str] = set()
+        cmd_qos = RELIABLE_QOS if self.lockstep else SCAN_QOS  # best effort matches both
+        for spec in self.sim.specs:
+            rid = spec.id
+            self.pubs[rid] = {
+                "scan": self.create_publisher(LaserScan, f"/{rid}/scan", sqos),
+                "odom": self.create_publisher(Odometry, f"/{rid}/odom", sqos),
+                "gt": self.create_publisher(Odometry, f"/{rid}/ground_truth",
+                                            RELIABLE_QOS if self.lockstep else SCAN_QOS),
+                "victim": self.create_publisher(VictimDetection, f"/{rid}/victim", RELIABLE_QOS),
+            }
+            self.create_subscription(Twist, f"/{rid}/cmd_vel",
+                                     lambda msg, rid=rid: self._on_cmd_vel(rid, msg), cmd_qos)
+        # Created after cmd_vel: when both are ready at once the executor takes cmd_vel first.
+        self.create_subscription(StepAck, "/sim/step_ack", self._on_ack, ACK_QOS)
+
+        # Lockstep state.
+        self.alive = {c: True for c in self.consumers}
+        self.acked: set[str] = set()
+        self.waiting_since = 0.0
+        self.started = False
+        self.finished = False
+        self.created_at = time.monotonic()
+        self.last_result: StepResult | None = None
+        self.missing_total = 0
+        self._rtf_mark = (time.monotonic(), 0)
+        self.measured_rtf = 0.0
+
+        msg = grid_to_msg(scenario.world.occupancy(), scenario.world.meta, _stamp(0))
+        msg.header.frame_id = "world"
+        self.map_pub.publish(msg)
+
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.lockstep:
+            self.poll_timer = self.create_timer(0.02, self._on_poll, clock=wall)
+            self.settle_timer = self.create_timer(max(self.settle, 1e-4), self._on_settle,
+                                                  clock=wall, autostart=False)
+        else:
+            period = 0.0 if self.rtf == 0 else min(self.step_dt / self.rtf, 0.02)
+            self.run_timer = self.create_timer(period, self._on_free_run, clock=wall)
+            self._free_start: float | None = None
+        self.get_logger().info(
+            f"sim: {len(self.sim.specs)} robots, world {scenario.world.shape[1]} x "
+            f"{scenario.world.shape[0]} cells, "
+            + (f"lockstep with consumers {self.consumers}" if self.lockstep else
+               f"free-running at real-time factor {self.rtf or 'max'}"))
+
+    # --- radio --------------------------------------------------------------------------
+
+    def _make_radio(self):
+        """The radio engineer's link model, if its module and a radio section exist."""
+        try:
+            from sar_sim import radio
+        except ImportError:
+            self.get_logger().warning("sar_sim.radio is not available: no /sim/radio")
+            return None
+        try:
+            params = radio.RadioParams.from_dict(dict(self.scenario.radio))
+        except (ValueError, TypeError) as e:
+            self.get_logger().error(f"{self.scenario.world_yaml}: radio: {e}; no /sim/radio")
+            return None
+        occ = self.scenario.world.occupancy()
+        return lambda positions: radio.compute_link_graph(positions, params, occ,
+                                                          self.scenario.world.meta)
+
+    def _publish_radio(self, result: StepResult) -> None:
+        if self._radio is None:
+            return
+        graph = self._radio({o.robot_id: (float(o.true_pose[0]), float(o.true_pose[1]))
+                             for o in result.robots})
+        msg = RadioGraph()
+        msg.header.stamp = _stamp(result.time_ns)
+        msg.header.frame_id = "world"
+        msg.nodes = list(graph.nodes)
+        msg.links = [RadioLink(a=lk.a, b=lk.b, distance=float(lk.distance),
+                               quality=float(lk.quality), attenuation_db=float(lk.attenuation_db))
+                     for lk in graph.links]
+        msg.reachable_ground = sorted(graph.reachable_ground)
+        msg.multi_hop = bool(graph.multi_hop)
+        self.radio_pub.publish(msg)
+
+    # --- callbacks ----------------------------------------------------------------------
+
+    def _on_cmd_vel(self, rid: str, msg: Twist) -> None:
+        v, w = float(msg.linear.x), float(msg.angular.z)
+        # Non-finite commands go to the core, which ignores them (robot stops) and warns.
+        self.cmds[rid] = (v, w)
+        self.cmd_time[rid] = self.sim.time_ns
+
+    def _on_ack(self, msg: StepAck) -> None:
+        name = msg.node if msg.node.startswith("/") else "/" + msg.node
+        if name not in self.alive or self.last_result is None:
+            return
+        if not self.alive[name]:
+            # Any ack from a consumer given up on: wait for it again from the next step.
+            self.alive[name] = True
+            self.get_logger().info(f"lockstep consumer {name} is back")
+        stamp_ns = int(msg.stamp.sec) * 1_000_000_000 + int(msg.stamp.nanosec)
+        if stamp_ns != self.last_result.time_ns:
+            return  # an old (or future) step: not what we wait for
+        self.acked.add(name)
+        if self._all_acked():
+            if self.settle > 0:
+                self.settle_timer.reset()
+            else:
+                self._advance()
+
+    def _all_acked(self) -> bool:
+        return all(c in self.acked for c, up in self.alive.items() if up)
+
+    def _consumers_discovered(self) -> list[str]:
+        """Consumers not yet seen as /sim/step_ack publishers and /clock subscribers."""
+        def names(infos) -> set[str]:
+            return {(i.node_namespace.rstrip("/") + "/" + i.node_name) for i in infos}
+
+        ack_pubs = names(self.get_publishers_info_by_topic("/sim/step_ack"))
+        clock_subs = names(self.get_subscriptions_info_by_topic("/clock"))
+        return [c for c in self.consumers if c not in ack_pubs or c not in clock_subs]
+
+    def _on_poll(self) -> None:
+        """Lockstep: start once consumers are discovered; enforce the per-step timeout."""
+        if self.finished:
+            return
+        now = time.monotonic()
+        if not self.started:
+            missing = self._consumers_discovered()
+            if missing and now - self.created_at < self.startup_timeout:
+                return
+            if missing:
+                self.get_logger().warning(
+                    f"starting without discovering lockstep consumers {missing} "
+                    f"after {self.startup_timeout} s")
+            self.started = True
+            self._advance()
+            return
+        if self._all_acked() or now - self.waiting_since < self.timeout:
+            return
+        missing = [c for c, up in self.alive.items() if up and c not in self.acked]
+        self.missing_total += len(missing)
+        self.get_logger().warning(
+            f"lockstep: no ack for step {self.last_result.step} (t={self.last_result.time:.3f} "
+            f"s) from {missing} within {self.timeout} s; advancing without them until they "
+            f"ack again")
+        for c in missing:
+            self.alive[c] = False
+        self._advance()
+
+    def _on_settle(self) -> None:
+        self.settle_timer.cancel()
+        if self._all_acked():
+            self._advance()
+
+    def _on_free_run(self) -> None:
+        if self.finished:
+            return
+        now = time.monotonic()
+        if self._free_start is None:
+            self._free_start = now
+        if self.rtf == 0:
+            self._step()
+            return
+        due = int((now - self._free_start) * self.rtf / self.step_dt) + 1
+        for _ in range(min(due - self.sim.step_index, 10)):  # catch up at most 10 steps
+            self._step()
+
+    # --- stepping -----------------------------------------------------------------------
+
+    def _advance(self) -> None:
+        if self.finished:
+            return
+        self.acked = set()
+        self._step()
+        self.waiting_since = time.monotonic()
+        if not self.finished and self._all_acked():
+            # Nobody (alive) to wait for: step again as soon as the executor is free.
+            self.settle_timer.reset()
+
+    def _commands(self) -> dict[str, tuple[float, float]]:
+        out = {}
+        for rid in self.sim.robot_ids:
+            cmd = self.cmds.get(rid, (0.0, 0.0))
+            if self.cmd_timeout_ns > 0 and rid in self.cmd_time and \
+                    self.sim.time_ns - self.cmd_time[rid] > self.cmd_timeout_ns:
+                cmd = (0.0, 0.0)
+            out[rid] = cmd
+        return out
+
+    def _step(self) -> None:
+        if self.max_steps and self.sim.step_index >= self.max_steps:
+            self.finished = True
+            self.get_logger().info(f"reached max_steps={self.max_steps}; stopped")
+            return
+        result = self.sim.step(self.step_ns * 1e-9, self._commands())
+        for w in result.warnings:
+            rid = w.split(":", 1)[0]
+            if rid not in self._bad_logged:  # log once per robot, count in /sim/status
+                self._bad_logged.add(rid)
+                self.get_logger().warning(w + " (further bad commands are only counted)")
+        self.last_result = result
+        self._publish(result)
+
+    def _publish(self, result: StepResult) -> None:
+        stamp = _stamp(result.time_ns)
+        self.clock_pub.publish(ClockMsg(clock=stamp))
+        for o in result.robots:
+            spec = self.sim.specs[self.sim.robot_ids.index(o.robot_id)]
+            pubs = self.pubs[o.robot_id]
+            pubs["odom"].publish(self._odom(o.robot_id, stamp, o.odom_pose, o.odom_twist,
+                                            f"{o.robot_id}/odom"))
+            if o.scan is not None:
+                scan = LaserScan()
+                scan.header.stamp = stamp
+                scan.header.frame_id = f"{o.robot_id}/laser"
+                las = spec.laser
+                scan.angle_min = float(las.angle_min)
+                scan.angle_max = float(las.angle_max)
+                scan.angle_increment = float(las.angle_increment)
+                scan.time_increment = 0.0
+                scan.scan_time = float(1.0 / las.rate_hz)
+                scan.range_min = float(las.range_min)
+                scan.range_max = float(las.max_range)
+                buf = array.array("f")
+                buf.frombytes(np.ascontiguousarray(o.scan, dtype=np.float32).tobytes())
+                scan.ranges = buf
+                pubs["scan"].publish(scan)
+            if self.publish_gt:
+                pubs["gt"].publish(self._odom(o.robot_id, stamp, o.true_pose, o.true_twist,
+                                              "world"))
+            for v in o.victims:
+                det = VictimDetection()
+                det.header.stamp = stamp
+                det.header.frame_id = f"{o.robot_id}/base_link"
+                det.robot_id = o.robot_id
+                det.victim_id = v.victim_id
+                det.position.x, det.position.y = float(v.x), float(v.y)
+                det.range, det.bearing, det.reached = float(v.range), float(v.bearing), v.reached
+                pubs["victim"].publish(det)
+        if result.step % self._radio_every == 0 or result.step == 1:
+            self._publish_radio(result)
+        if result.step % self._status_every == 0:
+            self._publish_status(result)
+
+    @staticmethod
+    def _odom(rid: str, stamp, pose: np.ndarray, twist: tuple[float, float],
+              frame: str) -> Odometry:
+        m = Odometry()
+        m.header.stamp = stamp
+        m.header.frame_id = frame
+        m.child_frame_id = f"{rid}/base_link"
+        m.pose.pose.position.x, m.pose.pose.position.y = float(pose[0]), float(pose[1])
+        m.pose.pose.orientation = yaw_to_quaternion(float(pose[2]))
+        m.twist.twist.linear.x, m.twist.twist.angular.z = float(twist[0]), float(twist[1])
+        return m
+
+    def _publish_status(self, result: StepResult) -> None:
+        now = time.monotonic()
+        t0, s0 = self._rtf_mark
+        if now > t0:
+            self.measured_rtf = (result.step - s0) * self.step_dt / (now - t0)
+        self._rtf_mark = (now, result.step)
+        st = DiagnosticStatus()
+        st.name = "sim"
+        st.hardware_id = "sar_sim"
+        missing = [c for c, up in self.alive.items() if not up]
+        st.level = DiagnosticStatus.WARN if missing else DiagnosticStatus.OK
+        st.message = f"missing consumers {missing}" if missing else "ok"
+        values = {"step": str(result.step), "sim_time": f"{result.time:.3f}",
+                  "real_time_factor": f"{self.measured_rtf:.2f}",
+                  "mode": "lockstep" if self.lockstep else "free",
+                  "lockstep_timeouts": str(self.missing_total)}
+        for rid, n in self.sim.collisions().items():
+            values[f"collisions_{rid}"] = str(n)
+        for rid, n in self.sim.bad_commands().items():
+            values[f"bad_commands_{rid}"] = str(n)
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        self.status_pub.publish(st)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ScenarioError, ValueError) as e:
+        print(f"sim: {e}", file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
