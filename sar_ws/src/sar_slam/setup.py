@@ -21,6 +21,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "slam_node = sar_slam.slam_node:main",
         ],
     },
 )

@@ -272,6 +272,10 @@ class ParticleFilterSlam:
         cov = (d * w[:, None]).T @ d + np.diag([1e-6, 1e-6, 1e-7])
         return pose, cov
 
+    def odometry_estimate(self, odom_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pose and covariance for raw odometry without a usable scan (nothing changes)."""
+        return self.estimate(compose(self._odom_offset, np.asarray(odom_pose, float)))
+
     def map(self, frame_id: str = "") -> tuple[np.ndarray, GridMeta]:
         """Best particle's map as int8 occupancy and its GridMeta."""
         return self.grids[self.best].to_occupancy(frame_id)
