@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.executors import ExternalShutdownException
@@ -110,7 +110,7 @@ class MonitorNode(Node):
         self.create_subscription(MapAlignmentArray, "/ground/alignments", self.on_alignments,
                                  RELIABLE_QOS)
         self.create_subscription(RadioGraph, "/sim/radio", self.on_radio, RELIABLE_QOS)
-        self.create_subscription(DiagnosticArray, "/sim/diagnostics", self.on_sim_diag,
+        self.create_subscription(DiagnosticStatus, "/sim/status", self.on_sim_status,
                                  RELIABLE_QOS)
         for rid in self.robot_ids:
             ns = f"/{rid}"
@@ -163,16 +163,15 @@ class MonitorNode(Node):
                     self.robots[rid].linked_time += t - self.last_radio_t
         self.last_radio_t = t
 
-    def on_sim_diag(self, msg: DiagnosticArray) -> None:
-        for st in msg.status:
-            rid = st.name.split("/")[-1] if "/" in st.name else st.name
-            if rid in self.robots:
-                for kv in st.values:
-                    if kv.key == "collisions":
-                        try:
-                            self.robots[rid].collisions = int(kv.value)
-                        except ValueError:
-                            pass
+    def on_sim_status(self, msg: DiagnosticStatus) -> None:
+        for kv in msg.values:
+            if kv.key.startswith("collisions_"):
+                rid = kv.key[len("collisions_"):]
+                if rid in self.robots:
+                    try:
+                        self.robots[rid].collisions = int(kv.value)
+                    except ValueError:
+                        pass
 
     def on_ground_truth(self, rid: str, msg: Odometry) -> None:
         rec = self.robots[rid]

@@ -66,6 +66,22 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise MissionInputError(f"--particles must be 1..1000, got {args.particles}")
 
 
+def generate_world_files(folder: Path, density: float, seed: int, n_robots: int, size: float,
+                         radio_range: float, extra: list[str] | None = None) -> Path:
+    """Generate a world exactly as `./sar world` does; returns the scenario YAML path."""
+    from sar_sim import world_cli
+
+    parser = argparse.ArgumentParser(prog="sar run")
+    world_cli.add_arguments(parser)
+    wargs = parser.parse_args(["-o", str(folder), "--density", str(density), "--seed", str(seed),
+                               "--robots", str(n_robots), "--size", str(size),
+                               "--radio-range", str(radio_range), *(extra or [])])
+    rc = world_cli.main(wargs)
+    if rc != 0:
+        raise MissionInputError(f"world generation failed (exit {rc})")
+    return folder / "scenario.yaml"
+
+
 def prepare_scenario(args: argparse.Namespace, out_dir: Path):
     """Load the given scenario, or generate the default world; returns (path, Scenario)."""
     from sar_sim.scenario import ScenarioError, load_scenario, save_scenario
@@ -77,15 +93,10 @@ def prepare_scenario(args: argparse.Namespace, out_dir: Path):
             raise MissionInputError(str(e)) from None
         path = Path(args.scenario).resolve()
     else:
-        from sar_sim.world_cli import generate_scenario
-
-        try:
-            scenario = generate_scenario(out_dir / "world", density=args.density, seed=args.seed,
-                                         n_robots=args.robots, size=args.size,
-                                         radio_range=args.radio_range or 10.0)
-        except ValueError as e:
-            raise MissionInputError(str(e)) from None
-        path = out_dir / "world" / "scenario.yaml"
+        path = generate_world_files(out_dir / "world", density=args.density, seed=args.seed,
+                                    n_robots=args.robots, size=args.size,
+                                    radio_range=args.radio_range or 10.0)
+        scenario = load_scenario(path)
     if args.radio_range is not None and args.scenario:
         from dataclasses import replace
 
