@@ -24,7 +24,7 @@ from sar_bringup import mission_metrics as mm
 from sar_bringup.report import render_report, write_report_json
 from sar_common.grid import GridMeta
 from sar_common.messages import msg_to_grid, quaternion_to_yaw, time_to_sec
-from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
+from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS
 from sar_common.ros_utils import declare_parameters_from
 from sar_common.validation import GridValidationError
 from sar_interfaces.msg import (
@@ -34,6 +34,9 @@ from sar_interfaces.msg import (
     RadioGraph,
     VictimDetection,
 )
+
+STREAM_QOS = SCAN_QOS.__class__(depth=50, reliability=SCAN_QOS.reliability,
+                                durability=SCAN_QOS.durability, history=SCAN_QOS.history)
 
 DEFAULTS = {
     "robot_ids": ["r1"],
@@ -114,10 +117,11 @@ class MonitorNode(Node):
                                  RELIABLE_QOS)
         for rid in self.robot_ids:
             ns = f"/{rid}"
+            # Best effort matches both the lockstep (reliable) and free-running publishers.
             self.create_subscription(Odometry, f"{ns}/ground_truth",
-                                     lambda m, r=rid: self.on_ground_truth(r, m), RELIABLE_QOS)
+                                     lambda m, r=rid: self.on_ground_truth(r, m), STREAM_QOS)
             self.create_subscription(PoseWithCovarianceStamped, f"{ns}/pose",
-                                     lambda m, r=rid: self.on_pose(r, m), RELIABLE_QOS)
+                                     lambda m, r=rid: self.on_pose(r, m), STREAM_QOS)
             self.create_subscription(VictimDetection, f"{ns}/victim",
                                      lambda m, r=rid: self.on_victim(r, m), RELIABLE_QOS)
             self.create_subscription(OccupancyGrid, f"{ns}/map",

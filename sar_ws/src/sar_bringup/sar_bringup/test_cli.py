@@ -8,7 +8,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-
 PASSTHROUGH = True  # every argument goes to pytest (e.g. ./sar test -k slam -x)
 
 

@@ -87,6 +87,8 @@ class ExplorerConfig:
         replan_period [s]: re-plan the path and re-evaluate goals at least this often.
         switch_margin [bits]: a new frontier replaces the current goal only if its utility
             is higher by this much (no dithering between near-equal goals).
+        goal_keep_radius [m]: frontier cells this close to the current goal count as the
+            same target when goals are re-evaluated.
         progress_timeout [s], progress_min [m]: the remaining path cost must drop by
             progress_min within progress_timeout or the goal is blacklisted.
         blacklist_radius [m], blacklist_timeout [s]: blacklisted goals block candidates
@@ -118,7 +120,8 @@ class ExplorerConfig:
     goal_tolerance: float = 0.3
     min_goal_gain: float = 5.0
     replan_period: float = 2.0
-    switch_margin: float = 10.0
+    switch_margin: float = 50.0
+    goal_keep_radius: float = 1.5
     progress_timeout: float = 15.0
     progress_min: float = 0.3
     blacklist_radius: float = 0.5
@@ -147,8 +150,8 @@ class ExplorerConfig:
                      "progress_timeout", "blacklist_radius", "blacklist_timeout",
                      "leave_min_distance", "cluster_radius", "victim_approach_distance",
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
-                     "jump_distance",
-                     "min_goal_gain", "switch_margin", "progress_min", "leave_hysteresis"):
+                     "jump_distance", "min_goal_gain", "switch_margin", "goal_keep_radius",
+                     "progress_min", "leave_hysteresis"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
@@ -560,7 +563,9 @@ class Explorer:
         # Keep the current goal if it is still a live candidate and not clearly worse.
         if self._goal is not None:
             d = np.hypot(cand["xy"][:, 0] - self._goal[0], cand["xy"][:, 1] - self._goal[1])
-            near = d <= max(cfg.goal_tolerance, 2 * meta.resolution)
+            # The frontier recedes as the robot approaches: its cells near the old goal
+            # still stand for the same target.
+            near = d <= cfg.goal_keep_radius
             gr, gc = meta.world_to_cell(*self._goal)
             k = int(round(cfg.region_radius / meta.resolution))
             goal_gain = float(information_gain_map(occ, k)[int(gr), int(gc)]) \

@@ -108,8 +108,9 @@ class IdealLoop:
         ranges, rows, cols = march_rays(self.occupied, self.meta, self.pose[:2],
                                         self.angles + self.pose[2], self.max_range)
         step = 0.5 * self.meta.resolution
-        n_free = np.where(np.isfinite(ranges), np.rint(ranges / step).astype(int) - 1,
-                          rows.shape[1])
+        finite = np.isfinite(ranges)
+        n_free = np.full(ranges.shape, rows.shape[1], dtype=np.int64)
+        n_free[finite] = np.rint(ranges[finite] / step).astype(np.int64) - 1
         s_idx = np.arange(rows.shape[1])[None, :]
         h, w = self.map.shape
         inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)

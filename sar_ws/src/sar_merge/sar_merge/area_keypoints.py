@@ -82,10 +82,11 @@ def component_moments(mask: np.ndarray) -> tuple[float, float, float, float, flo
 def extract_components(obstacles: np.ndarray, min_area: int = 6, max_area: int | None = None,
                        min_skew: float = 0.15, max_components: int = 400,
                        connectivity: int = 8) -> AreaFeatures:
-    """Label connected obstacle components and describe each (4.2.2).
+    """Label connected obstacle components and describe each (4.2.2), vectorised over all
+    components (the same quantities as :func:`component_moments`, from per-label sums).
 
     Args:
-        obstacles: boolean grid, True = obstacle (``render.occupied_mask``).
+        obstacles: boolean grid, True = obstacle (``render.obstacle_mask``).
         min_area: components smaller than this (cells) are noise and dropped.
         max_area: components larger than this (cells) are dropped (a map-wide wall network
             describes the whole map, not a landmark); default: a quarter of the grid.
@@ -99,26 +100,52 @@ def extract_components(obstacles: np.ndarray, min_area: int = 6, max_area: int |
     if max_area is None:
         max_area = max(min_area + 1, b.size // 4)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(b, connectivity=connectivity)
-    areas = stats[1:, cv2.CC_STAT_AREA]
-    keep = np.nonzero((areas >= min_area) & (areas <= max_area))[0] + 1
+    areas = stats[:, cv2.CC_STAT_AREA].astype(float)
+    keep = np.nonzero((areas >= min_area) & (areas <= max_area))[0]
+    keep = keep[keep > 0]
     if keep.size == 0:
         return _empty()
-    keep = keep[np.argsort(-stats[keep, cv2.CC_STAT_AREA], kind="stable")][:max_components]
-    cents, ars, angs, eccs, amb, shapes = [], [], [], [], [], []
-    for lab in keep:
-        x0, y0, w, h = stats[lab, :4]
-        sub = labels[y0:y0 + h, x0:x0 + w] == lab
-        xb, yb, area, theta, ecc, skew = component_moments(sub)
-        hu = cv2.HuMoments(cv2.moments(sub.astype(np.uint8), binaryImage=True)).ravel()[:3]
-        loghu = -np.sign(hu) * np.log10(np.abs(hu) + 1e-30)
-        cents.append((xb + x0, yb + y0))
-        ars.append(area)
-        angs.append(theta)
-        eccs.append(ecc)
-        amb.append(skew < min_skew)
-        shapes.append(np.concatenate([np.clip(loghu, 0.0, 12.0), [ecc]]))
-    return AreaFeatures(np.array(cents, float), np.array(ars, float), np.array(angs, float),
-                        np.array(eccs, float), np.array(amb, bool), np.array(shapes, float))
+    keep = keep[np.argsort(-areas[keep], kind="stable")][:max_components]
+    # map kept labels to 0..K-1, everything else to K (discarded)
+    remap = np.full(n, keep.size, np.int64)
+    remap[keep] = np.arange(keep.size)
+    ys, xs = np.nonzero(b)
+    lab = remap[labels[ys, xs]]
+    sel = lab < keep.size
+    lab, xs, ys = lab[sel], xs[sel].astype(float), ys[sel].astype(float)
+    k = keep.size
+
+    def bsum(w):
+        return np.bincount(lab, weights=w, minlength=k)
+
+    A = bsum(np.ones_like(xs))                                      # eq. 4.22
+    xb, yb = bsum(xs) / A, bsum(ys) / A                             # eqs. 4.20, 4.21
+    xp, yp = xs - xb[lab], ys - yb[lab]
+    a = bsum(xp * xp)                                               # eq. 4.24
+    bb = 2.0 * bsum(xp * yp)                                        # eq. 4.25
+    c = bsum(yp * yp)                                               # eq. 4.26
+    theta = 0.5 * np.arctan2(bb, a - c)                             # eq. 4.23 / 4.43
+    half = 0.5 * np.hypot(a - c, bb)
+    lmax, lmin = 0.5 * (a + c) + half, np.maximum(0.5 * (a + c) - half, 0.0)
+    ecc = np.where(lmax > 0, 1.0 - np.sqrt(lmin / np.where(lmax > 0, lmax, 1.0)), 0.0)
+    sax = xp * np.cos(theta[lab]) + yp * np.sin(theta[lab])         # along the major axis
+    m3 = bsum(sax ** 3) / A
+    sd = np.sqrt(bsum(sax ** 2) / A)
+    skew = m3 / np.where(sd > 0, sd, 1.0) ** 3
+    theta = np.where(skew < 0, theta + np.pi, theta)                # 180-degree ambiguity
+    skew = np.abs(skew)
+    # Hu invariants 1..3 from normalised central moments eta_pq = mu_pq / mu00^(1+(p+q)/2)
+    mu20, mu02, mu11 = a, c, bb / 2.0
+    mu30, mu03 = bsum(xp ** 3), bsum(yp ** 3)
+    mu21, mu12 = bsum(xp * xp * yp), bsum(xp * yp * yp)
+    n2, n3 = A ** 2, A ** 2.5
+    e20, e02, e11 = mu20 / n2, mu02 / n2, mu11 / n2
+    e30, e03, e21, e12 = mu30 / n3, mu03 / n3, mu21 / n3, mu12 / n3
+    hu = np.column_stack([e20 + e02, (e20 - e02) ** 2 + 4 * e11 ** 2,
+                          (e30 - 3 * e12) ** 2 + (3 * e21 - e03) ** 2])
+    loghu = np.clip(-np.log10(np.abs(hu) + 1e-30), 0.0, 12.0)
+    shape = np.column_stack([loghu, ecc])
+    return AreaFeatures(np.column_stack([xb, yb]), A, theta, ecc, skew < min_skew, shape)
 
 
 def match_components(fa: AreaFeatures, fb: AreaFeatures, max_area_ratio: float = 1.5,

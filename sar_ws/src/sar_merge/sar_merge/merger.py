@@ -17,12 +17,11 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from sar_common.grid import GridMeta
 from sar_merge.area_keypoints import extract_components, match_components
 from sar_merge.geometry import matrix_to_xytheta, pixel_to_frame_transform
-from sar_merge.icp_refine import icp_rigid
+from sar_merge.icp_refine import NearestOccupied, icp_rigid
 from sar_merge.intensity_keypoints import detect_sift, match_ratio
 from sar_merge.ransac import (
     AREA,
@@ -32,7 +31,7 @@ from sar_merge.ransac import (
     empty_correspondences,
     ransac_rigid,
 )
-from sar_merge.render import obstacle_mask, render_intensity, rescale_grid
+from sar_merge.render import downsample_grid, obstacle_mask, render_intensity, rescale_grid
 from sar_merge.verification import MapAgreement, VerificationParams
 
 KEYPOINT_MODES = ("hybrid", "sift", "area")
@@ -68,15 +67,23 @@ class MergeParams:
         icp_max_distance: ICP pair trimming distance [cells].
         icp_iterations: ICP rounds.
         verification: map-agreement thresholds.
-        ambiguity_ratio: reject if a distinct runner-up reaches this share of the best kappa.
+        ambiguity_ratio: reject if a distinct runner-up that passes verification reaches this
+            share of the best candidate's evidence (kappa x occupied overlap cells).
+        symmetry_step_deg: before accepting, B is also tried rotated about the overlap's
+            centre in steps of this angle [deg] (0 = off): in a symmetric place (a hexagonal
+            arena, a square room) one of these explains the maps as well and the merge is
+            rejected as ambiguous even if RANSAC never proposed the rival.
         max_candidates: RANSAC candidates verified.
+        max_work_dim: keypoints and RANSAC run on grids shrunk to at most this many cells
+            per side (walls kept, ``render.downsample_grid``); ICP and the final check use
+            full resolution.
         seed: seed of the RANSAC / ICP generator (runs repeat exactly).
     """
 
     keypoints: str = "hybrid"
     unknown_as: str = "free"
     blur_sigma: float = 1.0
-    sift_max_features: int = 1500
+    sift_max_features: int = 800
     sift_contrast: float = 0.02
     sift_ratio: float = 0.85
     occupied_threshold: int = 65
@@ -92,8 +99,10 @@ class MergeParams:
     icp_max_distance: float = 3.0
     icp_iterations: int = 15
     verification: VerificationParams = field(default_factory=VerificationParams)
-    ambiguity_ratio: float = 0.8
+    ambiguity_ratio: float = 0.5
+    symmetry_step_deg: float = 30.0
     max_candidates: int = 6
+    max_work_dim: int = 256
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -207,9 +216,52 @@ def _distinct(H1: np.ndarray, H2: np.ndarray, params: MergeParams) -> bool:
     return dth >= params.ransac.distinct_rotation or dt >= params.ransac.distinct_translation
 
 
+def _symmetric_rival(best_H, wa, pts_b, nearest_a: NearestOccupied, agreement: MapAgreement,
+                     params: MergeParams, rng: np.random.Generator):
+    """The strongest distinct alternative among rotations of the best transform about the
+    overlap's centre (each refined by ICP), or None. Returns (Verification, H, None)."""
+    moved = pts_b @ best_H[:2, :2].T + best_H[:2, 2]
+    u = np.rint(moved[:, 0]).astype(np.int64)
+    v = np.rint(moved[:, 1]).astype(np.int64)
+    inside = (u >= 0) & (u < wa.shape[1]) & (v >= 0) & (v < wa.shape[0])
+    inside[inside] &= wa[v[inside], u[inside]] >= 0
+    if inside.sum() < 3:
+        return None
+    c = moved[inside].mean(axis=0)
+    best = None
+    for phi in np.deg2rad(np.arange(params.symmetry_step_deg, 360.0 - 1e-6,
+                                    params.symmetry_step_deg)):
+        cs, sn = np.cos(phi), np.sin(phi)
+        Rc = np.array([[cs, -sn, c[0] - cs * c[0] + sn * c[1]],
+                       [sn, cs, c[1] - sn * c[0] - cs * c[1]], [0.0, 0.0, 1.0]])
+        H = Rc @ best_H
+        if params.icp:
+            H = icp_rigid(nearest_a, pts_b, H, rng, 2.0 * params.icp_max_distance,
+                          max(4, params.icp_iterations // 2), max_points=1000).H
+        if not _distinct(H, best_H, params):
+            continue
+        ver = agreement.score(H)
+        if ver.kappa >= params.verification.min_kappa and (
+                best is None or ver.evidence > best[0].evidence):
+            best = (ver, H, None)
+    return best
+
+
+def _coarse_to_fine(scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel maps between a coarse grid (``scale`` coarse cells per fine cell) and the fine
+    one, both with the same corner origin: u_f = (u_c + 0.5) / scale - 0.5."""
+    C2F = np.array([[1 / scale, 0, 0.5 / scale - 0.5], [0, 1 / scale, 0.5 / scale - 0.5],
+                    [0, 0, 1.0]])
+    return C2F, np.linalg.inv(C2F)
+
+
 def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
                        meta_b: GridMeta, params: MergeParams | None = None) -> MergeResult:
     """Estimate the rigid transform taking B's frame into A's (p_A = R p_B + t).
+
+    Keypoints, RANSAC and the choice among candidates run on a coarse copy of the grids
+    (at most ``max_work_dim`` cells per side); ICP and the final verification run at the
+    coarser of the two input resolutions, so accuracy is that of the maps, runtime bounded.
 
     Args:
         grid_a, grid_b: int8 occupancy grids (-1 unknown, 0..100), grid convention.
@@ -239,20 +291,23 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
         why = _usable(name, g, params)
         if why:
             return done(MergeResult(False, reason=why))
+    scale = min(1.0, params.max_work_dim / max(wa.shape + wb.shape))
+    ca = downsample_grid(wa, scale, params.occupied_threshold, params.free_threshold)
+    cb = downsample_grid(wb, scale, params.occupied_threshold, params.free_threshold)
     rng = np.random.default_rng(params.seed)
     parts = []
     if params.keypoints in ("hybrid", "sift"):
-        img_a = render_intensity(wa, params.unknown_as, params.blur_sigma,
+        img_a = render_intensity(ca, params.unknown_as, params.blur_sigma,
                                  params.occupied_threshold, params.free_threshold)
-        img_b = render_intensity(wb, params.unknown_as, params.blur_sigma,
+        img_b = render_intensity(cb, params.unknown_as, params.blur_sigma,
                                  params.occupied_threshold, params.free_threshold)
-        parts.append(_intensity_correspondences(img_a, img_b, wa >= 0, wb >= 0, params))
+        parts.append(_intensity_correspondences(img_a, img_b, ca >= 0, cb >= 0, params))
     if params.keypoints in ("hybrid", "area"):
-        parts.append(_area_correspondences(wa, wb, params))
+        parts.append(_area_correspondences(ca, cb, params))
     corr = Correspondences.concatenate(parts)
     details: dict = {"n_intensity": int((corr.kind == INTENSITY).sum()),
                      "n_area": int((corr.kind == AREA).sum()), "resolution": res,
-                     "corr": corr}
+                     "work_scale": scale, "corr": corr}
     if len(corr) < 1:
         return done(MergeResult(False, reason="no keypoint correspondences", details=details))
     hyps = ransac_rigid(corr, params.ransac, rng,
@@ -260,24 +315,41 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     if not hyps:
         return done(MergeResult(False, reason="RANSAC found no consistent transform",
                                 details=details))
-    agreement = MapAgreement(wa, wb, params.verification)
-    pts_a = _occupied_points(wa, params.occupied_threshold)
-    pts_b = _occupied_points(wb, params.occupied_threshold)
-    tree_a = cKDTree(pts_a) if params.icp and len(pts_a) else None
+    # coarse stage: refine, verify and compare the candidates
+    cver = MapAgreement(ca, cb, params.verification) if scale < 1.0 else None
+    fver = MapAgreement(wa, wb, params.verification)
+    agreement = cver or fver
+    pts_cb = _occupied_points(cb, params.occupied_threshold)
+    near_ca = NearestOccupied(ca >= params.occupied_threshold, ca >= 0)
     scored = []
     for h in hyps[: params.max_candidates]:
         H = h.matrix()
         if params.icp:
-            H = icp_rigid(pts_a, pts_b, H, rng, params.icp_max_distance, params.icp_iterations,
-                          tree_a=tree_a, known_a=wa >= 0).H
+            H = icp_rigid(near_ca, pts_cb, H, rng, params.icp_max_distance,
+                          params.icp_iterations, max_points=2000).H
         scored.append((agreement.score(H), H, h))
-    scored.sort(key=lambda s: -s[0].kappa)
+    # Rank by evidence among candidates that pass; a failing candidate only leads if none pass.
+    scored.sort(key=lambda s: (not s[0].accepted, -s[0].evidence))
     best_v, best_H, best_h = scored[0]
-    runner = next((s for s in scored[1:] if _distinct(s[1], best_H, params)), None)
+    runner = next((s for s in scored[1:] if s[0].kappa >= params.verification.min_kappa
+                   and _distinct(s[1], best_H, params)), None)
+    if runner is None and best_v.accepted and params.symmetry_step_deg > 0:
+        runner = _symmetric_rival(best_H, ca, pts_cb, near_ca, agreement, params, rng)
+    # fine stage: ICP and verification at full resolution
+    if scale < 1.0:
+        C2F, F2C = _coarse_to_fine(scale)
+        best_H = C2F @ best_H @ F2C
+        if params.icp:
+            near_wa = NearestOccupied(wa >= params.occupied_threshold, wa >= 0)
+            best_H = icp_rigid(near_wa, _occupied_points(wb, params.occupied_threshold),
+                               best_H, rng, params.icp_max_distance / scale,
+                               params.icp_iterations).H
+        best_v = fver.score(best_H)
     details.update({"kappa": best_v.kappa, "overlap_cells": best_v.overlap_cells,
                     "overlap_fraction": best_v.overlap_fraction, "H_pix": best_H,
-                    "inlier_idx": best_h.inliers,
+                    "inlier_idx": best_h.inliers, "evidence": best_v.evidence,
                     "runner_up_kappa": runner[0].kappa if runner else None,
+                    "runner_up_evidence": runner[0].evidence if runner else None,
                     "candidates": len(scored)})
     T = pixel_to_frame_transform(best_H, meta_a, meta_b, res)
     x, y, theta = matrix_to_xytheta(T)
@@ -289,11 +361,15 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     if not best_v.accepted:
         out.reason = best_v.reason
         return done(out)
-    if runner is not None and runner[0].kappa >= params.ambiguity_ratio * best_v.kappa:
-        rx, ry, rth = matrix_to_xytheta(pixel_to_frame_transform(runner[1], meta_a, meta_b, res))
+    coarse_best = scored[0][0]
+    if runner is not None and runner[0].evidence >= params.ambiguity_ratio * coarse_best.evidence:
+        Hr = runner[1]
+        if scale < 1.0:
+            Hr = C2F @ Hr @ F2C
+        rx, ry, rth = matrix_to_xytheta(pixel_to_frame_transform(Hr, meta_a, meta_b, res))
         out.reason = (f"ambiguous: a different transform ({rx:.2f}, {ry:.2f}, "
-                      f"{np.rad2deg(rth):.1f} deg) agrees almost as well (kappa "
-                      f"{runner[0].kappa:.2f} vs {best_v.kappa:.2f})")
+                      f"{np.rad2deg(rth):.1f} deg) explains the maps almost as well (evidence "
+                      f"{runner[0].evidence:.0f} vs {coarse_best.evidence:.0f})")
         return done(out)
     out.accepted = True
     return done(out)

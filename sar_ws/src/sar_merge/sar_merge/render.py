@@ -107,3 +107,27 @@ def obstacle_mask(occ: np.ndarray, mode: str = "filled", occupied_threshold: int
     border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     outside = np.isin(labels, border[border > 0])
     return (not_free & ~outside) | occupied
+
+
+def downsample_grid(occ: np.ndarray, factor: float, occupied_threshold: int = 65,
+                    free_threshold: int = 25) -> np.ndarray:
+    """Shrink a grid by ``factor`` < 1 without losing thin walls (coarse stage of merging).
+
+    Each coarse cell covers 1/factor fine cells (area resampling): it is occupied (100) if any
+    covered cell is occupied, else free (0) if free cells outnumber unknown ones, else unknown.
+    Nearest-neighbour sampling would drop one-cell walls.
+    """
+    if factor >= 1.0:
+        return np.asarray(occ)
+    occ = np.asarray(occ)
+    h, w = occ.shape
+    size = (max(1, int(round(w * factor))), max(1, int(round(h * factor))))
+    o = cv2.resize((occ >= occupied_threshold).astype(np.float32), size,
+                   interpolation=cv2.INTER_AREA)
+    f = cv2.resize(((occ >= 0) & (occ < free_threshold)).astype(np.float32), size,
+                   interpolation=cv2.INTER_AREA)
+    u = cv2.resize((occ < 0).astype(np.float32), size, interpolation=cv2.INTER_AREA)
+    out = np.full(o.shape, -1, np.int8)
+    out[f > u] = 0
+    out[o > 1e-3] = 100
+    return out

@@ -251,11 +251,14 @@ def make_pair(world: np.ndarray, world_meta: GridMeta, window_cells: int, overla
         raise ValueError(f"kind must be 'full' or 'slam', got {kind!r}")
     res = world_meta.resolution
     L = window_cells * res
-    fx, fy = _window_offsets(overlap, rng)
-    span_x, span_y = L * (1 + abs(fx)), L * (1 + abs(fy))
     wx0, wy0 = world_meta.origin_x, world_meta.origin_y
     W, Hh = world.shape[1] * res, world.shape[0] * res
-    if span_x > W or span_y > Hh:
+    for _ in range(50):  # rectangular worlds: redraw until the windows fit
+        fx, fy = _window_offsets(overlap, rng)
+        span_x, span_y = L * (1 + abs(fx)), L * (1 + abs(fy))
+        if span_x <= W and span_y <= Hh:
+            break
+    else:
         raise ValueError(f"world {W:.1f} x {Hh:.1f} m too small for windows of {L:.1f} m at "
                          f"overlap {overlap}")
     bx = wx0 + rng.uniform(0, W - span_x)

@@ -51,6 +51,9 @@ class Verification:
         overlap_fraction: overlap_cells / known cells of the smaller map.
         agreement: raw agreement share (0..1).
         reason: why it was rejected ("" if accepted).
+        occupied_cells: occupied cells of both maps inside the overlap.
+        evidence: kappa * occupied_cells, how much structure the alignment explains (a
+            perfect fit of a sliver of wall says little); used to rank candidates.
     """
 
     accepted: bool
@@ -59,6 +62,11 @@ class Verification:
     overlap_fraction: float
     agreement: float
     reason: str
+    occupied_cells: int = 0
+
+    @property
+    def evidence(self) -> float:
+        return max(self.kappa, 0.0) * self.occupied_cells
 
 
 def encode(occ: np.ndarray) -> np.ndarray:
@@ -139,7 +147,7 @@ class MapAgreement:
         if n_occ < p.min_occupied:
             return Verification(False, 0.0, n_both, frac, 0.0,
                                 f"no structure to verify: {n_occ} occupied cells in the "
-                                f"overlap (need {p.min_occupied})")
+                                f"overlap (need {p.min_occupied})", n_occ)
         near_occ_b = _near(occ_b, p.tolerance)
         near_free_b = _near(free_b, p.tolerance)
         k1, a1, n1 = self._kappa(occ_b, free_b, self.near_occ_a, self.near_free_a, both)
@@ -150,8 +158,9 @@ class MapAgreement:
         if frac < p.min_overlap_fraction:
             return Verification(False, kappa, n_both, frac, agree,
                                 f"overlap {frac:.1%} of the smaller map is below "
-                                f"{p.min_overlap_fraction:.1%}")
+                                f"{p.min_overlap_fraction:.1%}", n_occ)
         if kappa < p.min_kappa:
             return Verification(False, kappa, n_both, frac, agree,
-                                f"maps disagree: agreement kappa {kappa:.2f} < {p.min_kappa}")
-        return Verification(True, kappa, n_both, frac, agree, "")
+                                f"maps disagree: agreement kappa {kappa:.2f} < {p.min_kappa}",
+                                n_occ)
+        return Verification(True, kappa, n_both, frac, agree, "", n_occ)

@@ -15,12 +15,17 @@ per delivery whatever the message size. Each delivery is drawn against the route
 Maps, global maps and alignments are latched state: the relay keeps the last one per topic and
 hands it to a destination that has not got it yet whenever the graph says the link is up again
 (on reconnection, or after a loss). Team goals are events and are not repeated.
+Optionally messages take time: ``latency`` seconds per hop plus size / ``bandwidth`` (node clock,
+so sim time under ``use_sim_time``); a message whose link is gone when it is due is lost, and a
+newer map supersedes one still in flight to the same destination.
 Counters of relayed / dropped (lost) / blocked (no link) messages go to ``/radio/status``.
 """
 
 from __future__ import annotations
 
 import functools
+import heapq
+import itertools
 import math
 import sys
 from dataclasses import dataclass, field
@@ -94,6 +99,17 @@ def msg_to_link_graph(msg: RadioGraph) -> LinkGraph:
     return LinkGraph(tuple(nodes), tuple(links), frozenset(reach - {GROUND}), bool(msg.multi_hop))
 
 
+@dataclass(order=True)
+class _InFlight:
+    """A delivery that passed the loss draw and is due at ``due_ns`` (node clock)."""
+
+    due_ns: int
+    seq: int
+    route: _Route = field(compare=False)
+    dest: str = field(compare=False)
+    data: bytes = field(compare=False)
+
+
 @dataclass
 class _Route:
     """One source topic and the destinations the relay may hand its messages to."""
@@ -104,6 +120,8 @@ class _Route:
     msg_type: type
     qos: QoSProfile
     sub: object = None
+    # latched routes: the one delivery per destination topic still in flight
+    in_flight: dict[str, _InFlight] = field(default_factory=dict)
     # destination topic -> (destination radio node, publisher)
     dests: dict[str, tuple[str, object]] = field(default_factory=dict)
     last: bytes | None = None
@@ -131,6 +149,11 @@ class RadioRelayNode(Node):
         self.declare_parameter("discovery_period", 0.5, d(
             description="how often to check that source publishers' QoS match the relay's "
                         "subscriptions (wall s, > 0); mismatched ones are resubscribed"))
+        self.declare_parameter("latency", 0.0, d(
+            description="delivery delay per radio hop (s, node clock; 0 = immediate)"))
+        self.declare_parameter("bandwidth", 0.0, d(
+            description="link throughput (bytes/s) adding size/bandwidth to the delay; "
+                        "0 = unlimited"))
         self.declare_parameter("lockstep", False, d(
             description="acknowledge every /sim/radio graph on /sim/step_ack (StepAck, stamp = "
                         "the graph's stamp) once it is handled, so a lockstep simulator can "
@@ -145,6 +168,14 @@ class RadioRelayNode(Node):
         status_period = float(self.get_parameter("status_period").value)
         discovery_period = float(self.get_parameter("discovery_period").value)
         self.lockstep = bool(self.get_parameter("lockstep").value)
+        self.latency = float(self.get_parameter("latency").value)
+        self.bandwidth = float(self.get_parameter("bandwidth").value)
+        if not (math.isfinite(self.latency) and self.latency >= 0
+                and math.isfinite(self.bandwidth) and self.bandwidth >= 0):
+            raise ValueError(f"latency and bandwidth must be finite and >= 0, got "
+                             f"{self.latency}, {self.bandwidth}")
+        self._queue: list[_InFlight] = []
+        self._seq = itertools.count()
         if not discovery_period > 0:
             raise ValueError(f"discovery_period must be > 0, got {discovery_period}")
         bad = [r for r in robots if not r or r == GROUND or "/" in r]
@@ -179,6 +210,8 @@ class RadioRelayNode(Node):
             self.create_timer(status_period, self.publish_status)
         self.create_timer(discovery_period, self.check_sources,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.latency > 0 or self.bandwidth > 0:
+            self.create_timer(0.02, self.release_due)
         self.get_logger().info(f"relaying for {robots}, loss {self.loss_probability}")
 
     # -- setup ------------------------------------------------------------------------------
@@ -246,11 +279,13 @@ class RadioRelayNode(Node):
         changed = self.graph is None or (graph.links, graph.reachable_ground) != (
             self.graph.links, self.graph.reachable_ground)
         self.graph = graph
+        self.release_due()
         if self.redeliver_latched:
             for route in self._routes:
                 if route.latched and route.last is not None:
                     for topic in route.dests:
-                        if topic not in route.fresh and self._probability(route, topic) > 0.0:
+                        if (topic not in route.fresh and topic not in route.in_flight
+                                and self._probability(route, topic) > 0.0):
                             self._deliver(route, topic)
         if changed:
             self.get_logger().debug(
@@ -292,9 +327,50 @@ class RadioRelayNode(Node):
         if not self.loss.delivered(key, p):
             self.counters[key]["dropped"] += 1
             return
-        route.dests[dest_topic][1].publish(route.last)
+        delay = self._delay(route, dest_topic, len(route.last))
+        if delay <= 0.0:
+            self._publish(route, dest_topic, route.last)
+            return
+        item = _InFlight(self.get_clock().now().nanoseconds + int(round(delay * 1e9)),
+                         next(self._seq), route, dest_topic, route.last)
+        if route.latched:
+            route.in_flight[dest_topic] = item   # an older one still in flight is superseded
+        heapq.heappush(self._queue, item)
+
+    def _delay(self, route: _Route, dest_topic: str, size: int) -> float:
+        """latency per hop + size / bandwidth (s)."""
+        if self.latency <= 0.0 and self.bandwidth <= 0.0:
+            return 0.0
+        path = self.graph.route(route.src_node, route.dests[dest_topic][0],
+                                self.loss_probability) if self.graph else None
+        hops = len(path) - 1 if path else 1
+        return self.latency * hops + (size / self.bandwidth if self.bandwidth > 0 else 0.0)
+
+    def _publish(self, route: _Route, dest_topic: str, data: bytes) -> None:
+        route.dests[dest_topic][1].publish(data)
         route.fresh.add(dest_topic)
-        self.counters[key]["relayed"] += 1
+        self.counters[f"{route.source}->{dest_topic}"]["relayed"] += 1
+
+    def release_due(self) -> None:
+        """Hand over the deliveries that are due; those whose link broke meanwhile are lost."""
+        now = self.get_clock().now().nanoseconds
+        while self._queue and self._queue[0].due_ns <= now:
+            item = heapq.heappop(self._queue)
+            route, dest = item.route, item.dest
+            key = f"{route.source}->{dest}"
+            if route.latched:
+                if route.in_flight.get(dest) is not item:
+                    self.counters[key]["dropped"] += 1     # superseded by a newer message
+                    continue
+                del route.in_flight[dest]
+            if self._probability(route, dest) <= 0.0:
+                self.counters[key]["dropped"] += 1         # the link went down in flight
+                continue
+            self._publish(route, dest, item.data)
+
+    def in_flight(self) -> int:
+        """Deliveries waiting for their due time."""
+        return len(self._queue)
 
     def totals(self) -> dict[str, int]:
         """Summed counters over every route: relayed, dropped (lost), blocked (no link)."""
@@ -311,6 +387,7 @@ class RadioRelayNode(Node):
         st.message = (f"relayed {tot['relayed']}, dropped {tot['dropped']}, "
                       f"blocked {tot['blocked']}")
         values = [KeyValue(key=k, value=str(v)) for k, v in tot.items()]
+        values.append(KeyValue(key="in_flight", value=str(len(self._queue))))
         g = self.graph
         values.append(KeyValue(key="reachable_ground",
                                value=",".join(sorted(g.reachable_ground)) if g else ""))
