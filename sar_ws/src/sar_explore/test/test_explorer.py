@@ -1,0 +1,245 @@
+"""The explorer's state machine: closed-loop exploration of small hand-made worlds with the
+ideal sensor of `sar_explore.ideal_loop`, strategy choices, team goals, bad input."""
+
+import numpy as np
+import pytest
+
+from sar_common.grid import GridMeta
+from sar_common.validation import sanitize_scan
+from sar_explore.explorer import (
+    EXPLORED,
+    EXPLORING,
+    IDLE,
+    LEAVING,
+    TO_VICTIM,
+    VICTIM_REACHED,
+    Explorer,
+    ExplorerConfig,
+    ExplorerError,
+    overlay_maps,
+)
+from sar_explore.ideal_loop import IdealLoop
+from sar_explore.percolator import PercolatorConfig
+from sar_explore.utility import UtilityWeights
+
+META = GridMeta(0.1, frame_id="r1/map")
+
+
+def hand_world():
+    """6 m x 6 m: boundary, a wall with a door, an L-shaped block."""
+    occ = np.zeros((60, 60), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 30] = True
+    occ[40:48, 30] = False          # 0.8 m door in the wall at x = 3 m
+    occ[10:20, 40:50] = True
+    occ[10:30, 45] = True
+    return occ
+
+
+def free_reachable(occ):
+    import cv2
+    n, lab = cv2.connectedComponents((~occ).astype(np.uint8), connectivity=4)
+    return lab == lab[10, 10]
+
+
+def no_scan():
+    return sanitize_scan(np.full(360, np.inf, dtype=np.float32), -np.pi, 2 * np.pi / 360,
+                         0.05, 6.0)
+
+
+@pytest.mark.parametrize("strategy", ["percolator", "nearest_frontier", "utility"])
+def test_explores_hand_world_to_completion(strategy):
+    occ = hand_world()
+    loop = IdealLoop(occ, META, np.array([1.0, 1.0, 0.0]), None,
+                     ExplorerConfig(strategy=strategy))
+    res = loop.run(400.0, stop_when_explored=True)
+    assert res.final_state == EXPLORED, res
+    assert res.collisions == 0
+    reachable = free_reachable(occ)
+    seen = (loop.map >= 0) & reachable
+    assert seen.sum() / reachable.sum() > 0.95
+    # Explored means standing still, not spinning.
+    dec = loop.explorer.step(loop.t + 0.1, loop.pose, loop.sense())
+    assert dec.status.state == EXPLORED and dec.command.v == 0.0 and dec.command.w == 0.0
+
+
+def test_reaches_victim_behind_the_wall():
+    occ = hand_world()
+    loop = IdealLoop(occ, META, np.array([1.0, 1.0, 0.0]), np.array([5.0, 1.5]),
+                     ExplorerConfig())
+    res = loop.run(400.0)
+    assert res.success and res.collisions == 0
+    assert res.victim_detected
+    dec = loop.explorer.step(loop.t + 0.1, loop.pose, None)
+    assert dec.status.state == VICTIM_REACHED and dec.command.v == 0.0
+
+
+def test_closed_loop_is_deterministic():
+    runs = []
+    for _ in range(2):
+        loop = IdealLoop(hand_world(), META, np.array([1.0, 1.0, 0.0]), None,
+                         ExplorerConfig())
+        res = loop.run(60.0, stop_when_explored=True)
+        runs.append((res.steps, res.path_length, tuple(loop.pose)))
+    assert runs[0] == runs[1]
+
+
+def corridor_map():
+    """4 m x 10 m: known free x in [3, 7] m, unknown left and right: two equal frontiers."""
+    occ = np.full((40, 100), -1, dtype=np.int8)
+    occ[:, 30:71] = 0
+    return occ
+
+
+def test_team_goal_sends_robot_the_other_way():
+    exp = Explorer(ExplorerConfig(strategy="utility"))
+    exp.set_map(corridor_map(), META)
+    first = exp.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan())
+    assert first.status.state == EXPLORING
+    gx = first.status.goal[0]
+    exp2 = Explorer(ExplorerConfig(strategy="utility"))
+    exp2.set_map(corridor_map(), META)
+    exp2.set_team_goals(np.array([[gx, 2.0, 3.0]]), 0.0)
+    second = exp2.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan())
+    assert (second.status.goal[0] - 5.05) * (gx - 5.05) < 0      # opposite side
+    # Team goals expire.
+    exp3 = Explorer(ExplorerConfig(strategy="utility", team_goal_timeout=5.0))
+    exp3.set_map(corridor_map(), META)
+    exp3.set_team_goals(np.array([[gx, 2.0, 3.0]]), -10.0)
+    assert exp3.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan()).status.goal[0] == gx
+
+
+def test_nearest_frontier_vs_information_gain():
+    occ = np.full((40, 100), -1, dtype=np.int8)
+    occ[:, 40:91] = 0                 # frontier at x = 4.05 (1 m away) and x = 9.05 (4 m)
+    occ[:, 0:38] = 100                # behind the near frontier: a wall, little to gain
+    pose = np.array([5.05, 2.05, 0.0])
+    near = Explorer(ExplorerConfig(strategy="nearest_frontier"))
+    near.set_map(occ, META)
+    assert near.step(0.0, pose, no_scan()).status.goal[0] == pytest.approx(4.05)
+    gain_only = Explorer(ExplorerConfig(strategy="utility",
+                                        weights=UtilityWeights(cost_weight=0.0)))
+    gain_only.set_map(occ, META)
+    assert gain_only.step(0.0, pose, no_scan()).status.goal[0] == pytest.approx(9.05)
+
+
+def test_manhattan_cost_model_selectable():
+    exp = Explorer(ExplorerConfig(strategy="nearest_frontier", cost_model="manhattan"))
+    occ = np.full((40, 100), -1, dtype=np.int8)
+    occ[:, 40:91] = 0
+    exp.set_map(occ, META)
+    assert exp.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan()).status.goal[0] == \
+        pytest.approx(4.05)
+
+
+def test_percolator_leaves_crowded_region_by_gain_alone():
+    occ = np.full((40, 120), -1, dtype=np.int8)
+    occ[:, 20:111] = 0
+    occ[0:12, 40:70] = 100            # crowded region on both sides of the recent path
+    occ[28:40, 40:70] = 100
+    occ[:, 10:20] = 100
+    occ[:, 20:24] = -1                # near frontier (x = 2.45 m) with little behind it
+    occ[:, 0:10] = -1
+    cfg = ExplorerConfig(percolator=PercolatorConfig(window_s=2.0, sensing_range=1.0,
+                                                     threshold=0.95),
+                         weights=UtilityWeights(cost_weight=100.0))
+    exp = Explorer(cfg)
+    exp.set_map(occ, META)
+    t = 0.0
+    for k in range(21):                # drive 2 m along y = 2 through the clutter
+        t = 0.1 * k
+        dec = exp.step(t, np.array([4.0 + 0.1 * k, 2.05, 0.0]), no_scan())
+    assert dec.status.state == LEAVING
+    assert dec.status.p_find < 0.95
+    # Leaving: goal chosen by information gain only: the open frontier far to the east.
+    assert dec.status.goal[0] > 10.0
+    plain = Explorer(ExplorerConfig(strategy="utility", weights=UtilityWeights(
+        cost_weight=100.0)))
+    plain.set_map(occ, META)
+    assert plain.step(t, np.array([6.0, 2.05, 0.0]), no_scan()).status.goal[0] < 10.0
+
+
+def test_victim_overrides_exploration_and_reached_stops():
+    exp = Explorer()
+    exp.set_map(corridor_map(), META)
+    exp.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan())
+    exp.report_victim((6.0, 2.0), reached=False)
+    dec = exp.step(0.1, np.array([5.05, 2.05, 0.0]), no_scan())
+    assert dec.status.state == TO_VICTIM and dec.status.goal == pytest.approx((6.0, 2.0))
+    exp.report_victim((6.0, 2.0), reached=True)
+    dec = exp.step(0.2, np.array([5.5, 2.05, 0.0]), no_scan())
+    assert dec.status.state == VICTIM_REACHED and dec.command.v == 0 and dec.command.w == 0
+
+
+def test_no_frontier_means_explored_until_new_frontiers_appear():
+    exp = Explorer()
+    occ = np.zeros((40, 40), dtype=np.int8)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = 100
+    exp.set_map(occ, META)
+    dec = exp.step(0.0, np.array([2.0, 2.0, 0.0]), no_scan())
+    assert dec.status.state == EXPLORED and dec.command.v == 0.0 and dec.command.w == 0.0
+    assert dec.status.frontier_count == 0
+    occ2 = np.full((40, 80), -1, dtype=np.int8)   # size changes: a larger map
+    occ2[:, :40] = 0
+    exp.set_map(occ2, META)
+    assert exp.step(0.1, np.array([2.0, 2.0, 0.0]), no_scan()).status.state == EXPLORING
+
+
+def test_bad_input_is_reported_not_raised():
+    exp = Explorer()
+    dec = exp.step(0.0, np.array([1.0, 1.0, 0.0]), None)
+    assert dec.status.state == IDLE and "no map" in dec.status.warnings[0]
+    with pytest.raises(ExplorerError):
+        exp.set_map(np.zeros((0, 5), dtype=np.int8), META)
+    with pytest.raises(ExplorerError):
+        exp.set_map(np.zeros((3, 3), dtype=np.float64), META)
+    with pytest.raises(ExplorerError):
+        exp.report_victim((np.nan, 0.0), False)
+    with pytest.raises(ExplorerError):
+        exp.set_team_goals(np.array([[np.inf, 0.0, 1.0]]), 0.0)
+    exp.set_map(np.full((20, 20), -1, dtype=np.int8), META)
+    assert exp.step(0.1, np.array([1.0, 1.0, 0.0]), None).status.state == IDLE
+    exp.set_map(corridor_map(), META)
+    out = exp.step(0.2, np.array([50.0, 2.0, 0.0]), None)
+    assert out.status.state == IDLE and "outside" in out.status.warnings[0]
+    assert out.command.v == 0.0 and out.command.w == 0.0
+    assert exp.step(0.3, np.array([np.nan, 2.0, 0.0]), None).status.state == IDLE
+    # The good map is still in use after the rejected ones.
+    assert exp.step(0.4, np.array([5.05, 2.05, 0.0]), no_scan()).status.state == EXPLORING
+    with pytest.raises(ExplorerError):
+        ExplorerConfig(strategy="random")
+    with pytest.raises(ExplorerError):
+        ExplorerConfig(cost_model="euclid")
+
+
+def test_pose_inside_obstacle_does_not_crash():
+    exp = Explorer()
+    occ = corridor_map()
+    occ[15:25, 45:55] = 100
+    exp.set_map(occ, META)
+    dec = exp.step(0.0, np.array([5.0, 2.0, 0.0]), no_scan())
+    assert dec.status.state in ("recovering", EXPLORING)
+
+
+def test_global_map_overlay_and_use():
+    own = np.full((20, 20), -1, dtype=np.int8)
+    own[5:15, 5:15] = 0
+    glob = np.full((40, 100), -1, dtype=np.int8)
+    glob[:, 30:71] = 0
+    gmeta = GridMeta(0.1, 0.0, 0.0, 0.0, "r1/map")
+    ometa = GridMeta(0.1, 0.5, 1.0, 0.0, "r1/map")   # own grid sits at cells (10, 5)
+    fused = overlay_maps(glob, gmeta, own, ometa)
+    assert fused is not None
+    assert (fused[15:25, 10:20] == 0).all()          # own knowledge pasted over unknown
+    assert fused[10, 5] == -1 and fused[0, 40] == 0  # own unknown never erases
+    assert overlay_maps(glob, gmeta, own, GridMeta(0.05)) is None
+    assert overlay_maps(glob, gmeta, own, GridMeta(0.1, 0.033, 0.0)) is None
+    ometa = GridMeta(0.1, 4.0, 1.0, 0.0, "r1/map")
+    exp = Explorer()
+    exp.set_map(own, ometa)
+    exp.set_global_map(glob, gmeta, 0.0)
+    dec = exp.step(1.0, np.array([5.05, 2.05, 0.0]), no_scan())
+    assert dec.status.using_global_map and dec.status.state == EXPLORING
+    # A stale merged map is ignored.
+    late = exp.step(1000.0, np.array([5.05, 2.05, 0.0]), no_scan())
+    assert not late.status.using_global_map
