@@ -39,3 +39,23 @@ def declare_parameters_from(node, defaults: dict, descriptions: dict | None = No
         node.declare_parameter(name, default, desc)
         values[name] = node.get_parameter(name).value
     return values
+
+
+# Parameters every node may receive from the launcher without declaring them itself.
+IMPLICIT_PARAMETERS = {"use_sim_time", "start_type_description_service"}
+
+
+def report_unknown_parameters(node) -> list[str]:
+    """Log, once, every parameter given to `node` (parameter file or -p) that it never
+    declared -- a typo in a YAML file must not pass silently. Call at the end of __init__.
+
+    Returns:
+        The unknown names, sorted.
+    """
+    given = set(getattr(node, "_parameter_overrides", {}) or {})
+    unknown = sorted(n for n in given - IMPLICIT_PARAMETERS if not node.has_parameter(n))
+    if unknown:
+        node.get_logger().error(
+            f"unknown parameter(s) ignored: {', '.join(unknown)} (not declared by "
+            f"{node.get_fully_qualified_name()}; check the parameter file)")
+    return unknown
