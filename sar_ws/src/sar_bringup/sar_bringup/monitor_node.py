@@ -25,7 +25,7 @@ from sar_bringup.report import render_report, write_report_json
 from sar_common.grid import GridMeta
 from sar_common.messages import msg_to_grid, quaternion_to_yaw, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS
-from sar_common.ros_utils import declare_parameters_from
+from sar_common.ros_utils import declare_parameters_from, report_unknown_parameters
 from sar_common.validation import GridValidationError
 from sar_interfaces.msg import (
     ExplorerStatus,
@@ -83,6 +83,7 @@ class MonitorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("monitor", **kwargs)
         p = declare_parameters_from(self, DEFAULTS, DESCRIPTIONS)
+        report_unknown_parameters(self)
         self.robot_ids = list(p["robot_ids"])
         self.reference = p["reference_robot"]
         self.time_limit = float(p["time_limit"])
