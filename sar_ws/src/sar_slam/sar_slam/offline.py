@@ -1,0 +1,350 @@
+"""`./sar slam BAG.mcap --out DIR`: run the SLAM core over a rosbag2-compatible MCAP log.
+
+Reads sensor_msgs/LaserScan and nav_msgs/Odometry from the bag in one streaming pass (the
+``mcap`` package's non-seeking reader, so a bag without a summary or with a damaged tail is
+read up to the damage), decodes CDR with rclpy (fallback: mcap-ros2-support's decoder), feeds
+the scans in header-stamp order with odometry interpolated at each scan's stamp to the same
+ParticleFilterSlam the node uses, and writes
+
+* ``trajectory.txt``: TUM format ``t x y z qx qy qz qw``, one line per input scan, stamped with
+  that scan's header stamp, in the FINAL corrected estimate (best particle's path, odometry-
+  interpolated between filter updates; scans the filter had to skip are interpolated from
+  the final path at their stamp);
+* ``odometry.txt``: the same for raw odometry (dead reckoning, for comparison);
+* ``map.yaml`` + ``map.pgm``: the best particle's map (map_server format, sar_common.map_io);
+* ``summary.json``: counts, warnings, timings.
+
+Copes with real logs: 180 or 360 degree scanners at 0.25-1 degree steps, max-range and
+inf/NaN readings, absolute Unix stamps, odometry at a different rate than scans, a laser
+mounted off the base (``--laser-pose``). Progress goes to stderr. Exit codes: 0 done, 1 ran
+but produced nothing usable, 2 bad input (missing/corrupt bag, topic not found) with one line
+on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import bisect
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sar_common.map_io import save_map
+from sar_common.motion import OdometryNoise, wrap_angle
+from sar_common.validation import ScanValidationError, sanitize_scan, validate_scan_fields
+from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
+
+SCAN_TYPES = {"sensor_msgs/msg/LaserScan", "sensor_msgs/LaserScan"}
+ODOM_TYPES = {"nav_msgs/msg/Odometry", "nav_msgs/Odometry"}
+
+
+class OfflineInputError(Exception):
+    """The bag or its topics cannot be used (exit code 2)."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", help="rosbag2 MCAP file with LaserScan and Odometry")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--scan-topic", default="/scan", help="LaserScan topic (default /scan)")
+    parser.add_argument("--odom-topic", default="/odom", help="Odometry topic (default /odom)")
+    parser.add_argument("--laser-pose", nargs=3, type=float, metavar=("X", "Y", "YAW"),
+                        default=(0.0, 0.0, 0.0),
+                        help="laser pose in the base frame (m, m, rad; default 0 0 0)")
+    parser.add_argument("--particles", type=int, default=30, help="particles (default 30)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--proposal", choices=("scan_match", "odometry"), default="scan_match",
+                        help="proposal distribution (default scan_match)")
+    parser.add_argument("--resolution", type=float, default=0.05, help="map cell (m)")
+    parser.add_argument("--max-range", type=float, default=0.0,
+                        help="usable range (m); 0 = the scans' range_max capped at 10 m")
+    parser.add_argument("--alphas", nargs=4, type=float, default=None,
+                        metavar=("A1", "A2", "A3", "A4"), help="odometry noise alphas")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+# -- decoding ------------------------------------------------------------------------------------
+def _decoder():
+    """(type name -> deserialize(bytes)) factory: rclpy's CDR, else mcap-ros2-support."""
+    try:
+        from rclpy.serialization import deserialize_message
+        from rosidl_runtime_py.utilities import get_message
+
+        cache: dict[str, object] = {}
+
+        def decode(type_name: str, data: bytes, schema=None):
+            cls = cache.get(type_name)
+            if cls is None:
+                name = type_name if "/msg/" in type_name else type_name.replace("/", "/msg/")
+                cls = cache[type_name] = get_message(name)
+            return deserialize_message(data, cls)
+        return decode
+    except ImportError:  # no ROS: decode from the schema stored in the bag
+        from mcap_ros2.decoder import DecoderFactory
+
+        factory = DecoderFactory()
+        decoders: dict[int, object] = {}
+
+        def decode(type_name: str, data: bytes, schema=None):
+            d = decoders.get(schema.id)
+            if d is None:
+                d = decoders[schema.id] = factory.decoder_for("cdr", schema)
+            return d(data)
+        return decode
+
+
+def _stamp(header) -> tuple[int, float]:
+    ns = int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+    return ns, ns * 1e-9
+
+
+def _yaw(q) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+class _Odometry:
+    """All odometry seen so far, for interpolation at scan stamps."""
+
+    def __init__(self) -> None:
+        self.t: list[float] = []
+        self.p: list[np.ndarray] = []
+
+    def add(self, t: float, pose: np.ndarray) -> bool:
+        if self.t and t <= self.t[-1]:
+            return False
+        self.t.append(t)
+        self.p.append(pose)
+        return True
+
+    def at(self, t: float) -> np.ndarray:
+        i = bisect.bisect_left(self.t, t)
+        if i == 0:
+            return self.p[0].copy()
+        if i >= len(self.t):
+            return self.p[-1].copy()
+        t0, t1 = self.t[i - 1], self.t[i]
+        a, b = self.p[i - 1], self.p[i]
+        f = (t - t0) / (t1 - t0)
+        out = a + f * (b - a)
+        out[2] = float(wrap_angle(a[2] + f * float(wrap_angle(b[2] - a[2]))))
+        return out
+
+
+def _open_messages(path: Path, topics: list[str]):
+    """Yield (topic, schema, channel, message) from a non-seeking stream over the bag."""
+    from mcap.exceptions import McapError
+    from mcap.reader import NonSeekingReader
+
+    try:
+        f = path.open("rb")
+    except OSError as e:
+        raise OfflineInputError(f"cannot open {path}: {e.strerror or e}") from None
+    with f:
+        magic = f.read(8)
+        if magic != b"\x89MCAP0\r\n":
+            raise OfflineInputError(f"{path} is not an MCAP file (bad magic bytes)")
+        f.seek(0)
+        reader = NonSeekingReader(f, record_size_limit=1 << 30)
+        try:
+            for schema, channel, message in reader.iter_messages(topics=topics,
+                                                                 log_time_order=False):
+                yield channel.topic, schema, channel, message
+        except (McapError, EOFError, ValueError, OSError) as e:  # damaged tail
+            yield "__error__", None, None, f"{type(e).__name__}: {e}"
+
+
+def _tum_line(stamp_ns: int, pose: np.ndarray) -> str:
+    qz, qw = math.sin(pose[2] / 2.0), math.cos(pose[2] / 2.0)
+    return (f"{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d} "
+            f"{pose[0]:.6f} {pose[1]:.6f} 0.000000 0.000000 0.000000 {qz:.9f} {qw:.9f}")
+
+
+def _interp_path(t: np.ndarray, poses: np.ndarray, q: float) -> np.ndarray:
+    i = int(np.searchsorted(t, q))
+    if i <= 0:
+        return poses[0].copy()
+    if i >= len(t):
+        return poses[-1].copy()
+    f = (q - t[i - 1]) / max(t[i] - t[i - 1], 1e-12)
+    out = poses[i - 1] + f * (poses[i] - poses[i - 1])
+    out[2] = float(wrap_angle(poses[i - 1, 2] + f * float(wrap_angle(poses[i, 2]
+                                                                    - poses[i - 1, 2]))))
+    return out
+
+
+def run(args: argparse.Namespace) -> dict:
+    """Do the work; raises OfflineInputError for bad input. Returns the summary."""
+    bag = Path(args.bag)
+    if not bag.is_file():
+        raise OfflineInputError(f"bag not found: {bag}")
+    if args.particles < 1:
+        raise OfflineInputError(f"--particles must be >= 1, got {args.particles}")
+    if not all(math.isfinite(v) for v in args.laser_pose):
+        raise OfflineInputError(f"--laser-pose must be finite, got {args.laser_pose}")
+    if not (args.resolution > 0 and args.max_range >= 0):
+        raise OfflineInputError("--resolution must be > 0 and --max-range >= 0")
+    out = Path(args.out)
+    decode = _decoder()
+    odom = _Odometry()
+    pending: list[tuple[int, float, object]] = []    # scans waiting for odometry
+    records: list[tuple[int, float, bool]] = []       # every input scan: stamp, accepted
+    pf: ParticleFilterSlam | None = None
+    warnings: dict[str, int] = {}
+    seen_topics: dict[str, str] = {}
+    stream_error = ""
+    n_scans = 0
+    t_first = t_last = None
+    wall0 = time.monotonic()
+    last_progress = wall0
+    dr_poses: list[np.ndarray] = []
+
+    def warn(kind: str) -> None:
+        warnings[kind] = warnings.get(kind, 0) + 1
+
+    def make_filter(msg) -> ParticleFilterSlam:
+        max_range = args.max_range or min(float(msg.range_max) - 1e-3, 10.0)
+        noise = OdometryNoise(*args.alphas) if args.alphas else OdometryNoise()
+        cfg = SlamConfig(particles=args.particles, proposal=args.proposal, noise=noise,
+                         resolution=args.resolution, laser_pose=tuple(args.laser_pose),
+                         max_range_used=max_range)
+        return ParticleFilterSlam(cfg, np.random.default_rng(args.seed))
+
+    def handle(ns: int, t: float, msg) -> None:
+        nonlocal pf
+        o = odom.at(t)
+        dr_poses.append(o)
+        ranges = np.asarray(msg.ranges, dtype=np.float32)
+        try:
+            validate_scan_fields(msg.angle_min, msg.angle_max, msg.angle_increment,
+                                 ranges.size, msg.range_min, msg.range_max)
+        except ScanValidationError:
+            warn("bad_scan")
+            records.append((ns, t, False))
+            return
+        clean = sanitize_scan(ranges, msg.angle_min, msg.angle_increment, msg.range_min,
+                              msg.range_max)
+        if clean.n_invalid:
+            warnings["invalid_beams"] = warnings.get("invalid_beams", 0) + clean.n_invalid
+        if pf is None:
+            pf = make_filter(msg)
+        est = pf.process(t, o, clean)
+        records.append((ns, t, est.accepted))
+
+    def drain(final: bool = False) -> None:
+        while pending and odom.t and (final or odom.t[-1] >= pending[0][1]):
+            ns, t, msg = pending.pop(0)
+            handle(ns, t, msg)
+
+    for topic, schema, _channel, message in _open_messages(bag, [args.scan_topic,
+                                                                  args.odom_topic]):
+        if topic == "__error__":
+            stream_error = message
+            break
+        type_name = schema.name if schema is not None else ""
+        seen_topics[topic] = type_name
+        if topic == args.scan_topic:
+            if type_name not in SCAN_TYPES:
+                raise OfflineInputError(f"{topic} has type {type_name}, not a LaserScan")
+            msg = decode(type_name, message.data, schema)
+            ns, t = _stamp(msg.header)
+            n_scans += 1
+            t_first = t if t_first is None else min(t_first, t)
+            t_last = t if t_last is None else max(t_last, t)
+            bisect.insort(pending, (ns, t, msg), key=lambda item: item[0])
+            # Odometry that never arrives must not hold thousands of scans in memory.
+            if len(pending) > 200 and odom.t:
+                warn("odometry_late")
+                handle(*pending.pop(0))
+        else:
+            if type_name not in ODOM_TYPES:
+                raise OfflineInputError(f"{topic} has type {type_name}, not an Odometry")
+            msg = decode(type_name, message.data, schema)
+            _, t = _stamp(msg.header)
+            p = msg.pose.pose
+            pose = np.array([p.position.x, p.position.y, _yaw(p.orientation)])
+            if not np.all(np.isfinite(pose)):
+                warn("bad_odometry")
+            elif not odom.add(t, pose):
+                warn("out_of_order_odometry")
+        drain()
+        now = time.monotonic()
+        if not args.quiet and now - last_progress >= 2.0 and t_first is not None:
+            last_progress = now
+            ups = pf.n_updates if pf else 0
+            print(f"slam: {n_scans} scans, {ups} updates, {t_last - t_first:.1f} s of log in "
+                  f"{now - wall0:.1f} s", file=sys.stderr)
+    if n_scans == 0 and args.scan_topic not in seen_topics:
+        if stream_error and not seen_topics:
+            raise OfflineInputError(f"{bag} is corrupt: {stream_error}")
+        raise OfflineInputError(f"scan topic {args.scan_topic} not found in {bag}")
+    if not odom.t:
+        raise OfflineInputError(f"odometry topic {args.odom_topic} not found in {bag} "
+                                "(or it holds no usable message)")
+    drain(final=True)
+    if pf is None or not any(acc for _, _, acc in records):
+        return {"ok": False, "reason": "no usable scan in the bag", "scans": n_scans,
+                "warnings": warnings}
+
+    # Final corrected trajectory, one pose per input scan (in input order).
+    t_acc, poses = pf.trajectory()
+    out.mkdir(parents=True, exist_ok=True)
+    lines, dr_lines = [], []
+    k = 0
+    for (ns, t, accepted), dr in zip(records, dr_poses, strict=True):
+        if accepted:
+            pose = poses[k]
+            k += 1
+        else:
+            pose = _interp_path(t_acc, poses, t)
+        lines.append(_tum_line(ns, pose))
+        dr_lines.append(_tum_line(ns, dr))
+    (out / "trajectory.txt").write_text("\n".join(lines) + "\n")
+    (out / "odometry.txt").write_text("\n".join(dr_lines) + "\n")
+    occ, meta = pf.map("map")
+    save_map(out / "map.yaml", occ, meta)
+    for kk, v in pf.warnings.items():
+        warnings[kk] = warnings.get(kk, 0) + v
+    wall = time.monotonic() - wall0
+    duration = (t_last - t_first) if t_first is not None else 0.0
+    times = np.asarray(pf.update_times_ms)
+    summary = {
+        "ok": True, "scans": n_scans, "poses_written": len(lines), "updates": pf.n_updates,
+        "log_duration_s": round(duration, 3), "wall_s": round(wall, 3),
+        "speedup": round(duration / wall, 2) if wall > 0 else None,
+        "update_ms_median": round(float(np.median(times)), 3),
+        "update_ms_p95": round(float(np.percentile(times, 95)), 3),
+        "map_cells": [int(occ.shape[0]), int(occ.shape[1])],
+        "map_memory_mb": round(pf.memory_bytes() / 1e6, 2), "warnings": warnings,
+        "stream_error": stream_error, "particles": args.particles, "seed": args.seed,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        summary = run(args)
+    except OfflineInputError as e:
+        print(f"sar slam: {e}", file=sys.stderr)
+        return 2
+    if not summary.get("ok"):
+        print(f"sar slam: {summary.get('reason')}", file=sys.stderr)
+        return 1
+    if summary["stream_error"]:
+        print(f"sar slam: warning: the bag ends in damage ({summary['stream_error']}); "
+              "used everything before it", file=sys.stderr)
+    if not args.quiet:
+        print(f"slam: {summary['scans']} scans, {summary['updates']} updates, "
+              f"{summary['log_duration_s']} s of log in {summary['wall_s']} s "
+              f"-> {args.out}", file=sys.stderr)
+    print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser(prog="sar slam")
+    add_arguments(p)
+    sys.exit(main(p.parse_args()))

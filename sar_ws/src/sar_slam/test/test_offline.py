@@ -1,0 +1,107 @@
+"""`./sar slam BAG --out DIR` on bags written from simulated data: TUM trajectory with one pose
+per scan at its header stamp, a map, determinism, and clean failures on bad input."""
+
+import argparse
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import slam_bag
+import slam_testsim as ts
+
+from sar_common.map_io import load_map
+from sar_slam import offline
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[4]
+T0 = 1_700_000_000_000_000_000  # absolute Unix stamps (ns)
+
+
+def args_for(bag, out, **kw) -> argparse.Namespace:
+    p = argparse.ArgumentParser()
+    offline.add_arguments(p)
+    argv = [str(bag), "--out", str(out), "--quiet"]
+    for k, v in kw.items():
+        argv.append("--" + k.replace("_", "-"))
+        argv.extend(str(x) for x in (v if isinstance(v, list | tuple) else [v]))
+    return p.parse_args(argv)
+
+
+def read_tum(path: Path) -> tuple[list[str], np.ndarray]:
+    rows = [line.split() for line in path.read_text().splitlines()]
+    stamps = [r[0] for r in rows]
+    vals = np.array([[float(v) for v in r[1:]] for r in rows])
+    yaw = 2 * np.arctan2(vals[:, 5], vals[:, 6])
+    return stamps, np.column_stack([vals[:, 0], vals[:, 1], yaw])
+
+
+@pytest.fixture(scope="module")
+def sim_bag(tmp_path_factory):
+    # 20 Hz odometry, 10 Hz scans from a 180 deg, 0.5 deg scanner 0.15 m ahead of the base.
+    lp = (0.15, 0.0, 0.0)
+    run = ts.simulate(seed=31, density=0.4, duration=40.0, dt=0.05, beams=361, fov=math.pi,
+                      laser_pose=lp)
+    d = tmp_path_factory.mktemp("bag")
+    bag = d / "run.mcap"
+    n = slam_bag.write_bag(bag, run, scan_every=2, t0_ns=T0)
+    return bag, run, n, lp
+
+
+def test_offline_run_writes_trajectory_and_map(sim_bag, tmp_path):
+    bag, run, n, lp = sim_bag
+    out = tmp_path / "out"
+    assert offline.main(args_for(bag, out, laser_pose=list(lp), particles=10, seed=1)) == 0
+    stamps, est = read_tum(out / "trajectory.txt")
+    assert len(stamps) == n
+    # Header stamps written exactly (sec.nanosec), in input order.
+    expect = [T0 + int(round(t * 1e9)) for t in run.stamps[::2]]
+    assert stamps == [f"{e // 10**9}.{e % 10**9:09d}" for e in expect]
+    gt = ts.relative_to_start(run.truth[::2])
+    _, dr = read_tum(out / "odometry.txt")
+    ate, ate_dr = ts.ate_rmse(est, gt), ts.ate_rmse(dr, gt)
+    assert ate <= 0.10 and ate * 3 <= ate_dr, (ate, ate_dr)
+    occ, meta = load_map(out / "map.yaml")
+    assert (occ == 100).sum() > 500 and (occ == 0).sum() > 5000
+    assert meta.resolution == pytest.approx(0.05)
+
+
+def test_same_bag_and_seed_give_the_same_trajectory(sim_bag, tmp_path):
+    bag, _, _, lp = sim_bag
+    texts = []
+    for i in range(2):
+        out = tmp_path / f"o{i}"
+        assert offline.main(args_for(bag, out, laser_pose=list(lp), particles=6, seed=4)) == 0
+        texts.append((out / "trajectory.txt").read_text())
+    assert texts[0] == texts[1]
+
+
+def test_bad_input_exits_2_with_one_line(sim_bag, tmp_path, capsys):
+    bag, _, _, _ = sim_bag
+    assert offline.main(args_for(tmp_path / "missing.mcap", tmp_path / "o")) == 2
+    assert "bag not found" in capsys.readouterr().err
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    assert offline.main(args_for(junk, tmp_path / "o")) == 2
+    err = capsys.readouterr().err
+    assert "not an MCAP file" in err and err.count("\n") == 1
+    assert offline.main(args_for(bag, tmp_path / "o", scan_topic="/nope")) == 2
+    assert "scan topic /nope not found" in capsys.readouterr().err
+    assert offline.main(args_for(bag, tmp_path / "o", odom_topic="/nope")) == 2
+    assert "odometry topic /nope not found" in capsys.readouterr().err
+    # A bag cut short (recorder killed): everything before the damage is used, or a clean 2.
+    cut = tmp_path / "cut.mcap"
+    data = bag.read_bytes()
+    cut.write_bytes(data[: len(data) // 3])
+    code = offline.main(args_for(cut, tmp_path / "cut_out", particles=4))
+    assert code in (0, 2)
+    if code == 0:
+        assert (tmp_path / "cut_out" / "trajectory.txt").is_file()
+
+
+def test_sar_command_dispatches_to_offline(tmp_path):
+    res = subprocess.run([str(ROOT / "sar"), "slam", str(tmp_path / "none.mcap"), "--out",
+                          str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    assert "bag not found" in res.stderr.strip().splitlines()[-1]
