@@ -73,7 +73,7 @@ def _corners(occ: np.ndarray, meta: GridMeta, T: np.ndarray) -> np.ndarray:
 
 
 def fuse(grids: list[PlacedGrid], resolution: float | None = None, frame_id: str = "",
-         mode: str = "weighted", max_cells: int = 40_000_000
+         mode: str = "weighted", max_cells: int = 40_000_000, crop: bool = True
          ) -> tuple[np.ndarray, GridMeta]:
     """Fuse grids into one target-frame grid (eqs. 4.47-4.49).
 
@@ -84,9 +84,10 @@ def fuse(grids: list[PlacedGrid], resolution: float | None = None, frame_id: str
         frame_id: the output's frame (default the reference's frame_id).
         mode: "weighted" (eq. 4.49) or "logodds".
         max_cells: refuse to build a larger output grid.
+        crop: shrink the output to the bounding box of the known cells.
 
     Returns:
-        (int8 occupancy, GridMeta) bounding all grids.
+        (int8 occupancy, GridMeta) bounding all grids (their known cells if ``crop``).
 
     Raises:
         FusionError: no grids, bad mode or weights, or an oversized output.
@@ -133,6 +134,16 @@ def fuse(grids: list[PlacedGrid], resolution: float | None = None, frame_id: str
             acc[known] += probability_to_logodds(p[known])
             wsum[known] += 1.0
     known = wsum > 0
+    if crop and known.any():
+        # shrink to the known cells' bounding box (grids carry unknown margins)
+        rows, cols = np.nonzero(known.any(axis=1))[0], np.nonzero(known.any(axis=0))[0]
+        r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+        acc, wsum, known = acc[r0:r1, c0:c1], wsum[r0:r1, c0:c1], known[r0:r1, c0:c1]
+        h, w = known.shape
+        ox, oy = out_meta.cell_to_world(r0, c0)
+        shift = np.array([ox, oy]) - ref_frame[:2, :2] @ np.array([0.5 * res, 0.5 * res])
+        out_meta = GridMeta(res, float(shift[0]), float(shift[1]), out_meta.origin_yaw,
+                            out_meta.frame_id)
     prob = np.full((h, w), np.nan, np.float32)
     if mode == "weighted":
         prob[known] = acc[known] / wsum[known]
