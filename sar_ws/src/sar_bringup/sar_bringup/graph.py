@@ -41,6 +41,7 @@ class MissionConfig:
         victims_xy: true victim positions for the report (flattened x, y).
         overrides: extra per-node parameters {"slam": {...}, "explore": {...}, ...}.
         restart: restart policy for every node except the simulator.
+        foxglove_port: serve a Foxglove WebSocket on 127.0.0.1 at this port (None: off).
     """
 
     scenario: str
@@ -57,6 +58,7 @@ class MissionConfig:
     victims_xy: list[float] = field(default_factory=list)
     overrides: dict = field(default_factory=dict)
     restart: str = "on-failure"
+    foxglove_port: int | None = None
 
 
 def lockstep_consumers(cfg: MissionConfig) -> list[str]:
@@ -115,4 +117,8 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
                     "report_dir": os.path.abspath(cfg.out_dir),
                     "victims_xy": [float(v) for v in cfg.victims_xy] or [0.0]},
         restart=cfg.restart, env=logs))
+    if cfg.foxglove_port is not None:
+        specs.append(NodeSpec("foxglove_bridge", "sar_bringup.foxglove_bridge",
+                              parameters={"use_sim_time": True, "port": int(cfg.foxglove_port)},
+                              restart=cfg.restart, env=logs))
     return specs

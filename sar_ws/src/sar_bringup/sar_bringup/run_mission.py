@@ -47,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wall-limit", type=float, default=None,
                         help="abort after this many wall seconds")
     parser.add_argument("--quiet", action="store_true", help="no live view")
+    parser.add_argument("--foxglove", action="store_true",
+                        help="serve a Foxglove WebSocket on 127.0.0.1 to watch the mission")
+    parser.add_argument("--foxglove-port", type=int, default=8765)
 
 
 def check_arguments(args: argparse.Namespace) -> None:
@@ -122,7 +125,8 @@ def main(args: argparse.Namespace) -> int:
         real_time_factor=args.real_time_factor or 0.0, strategy=args.strategy,
         merge=not args.no_merge, record=args.record, time_limit=args.time_limit,
         seed=args.seed, particles=args.particles,
-        victims_xy=[c for v in scenario.victims for c in (v.x, v.y)])
+        victims_xy=[c for v in scenario.victims for c in (v.x, v.y)],
+        foxglove_port=args.foxglove_port if args.foxglove else None)
     result = run(cfg, single_process=args.single_process, quiet=args.quiet,
                  wall_limit=args.wall_limit)
     return 0 if result.get("state") == "success" else 1
