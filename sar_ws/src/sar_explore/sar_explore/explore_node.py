@@ -1,0 +1,445 @@
+"""ExploreNode: the ROS adapter around `explorer.Explorer` (one per robot namespace rK).
+
+Subscribes (relative names): map, global_map (nav_msgs/OccupancyGrid, MAP_QOS), pose
+(PoseWithCovarianceStamped in rK/map, RELIABLE), scan (LaserScan, sensor QoS), victim
+(sar_interfaces/VictimDetection in the body frame), team_goals (TeamGoal, other robots' goals in
+their map frames), alignments (MapAlignmentArray: each robot's transform to "global", used to
+bring others' goals into this robot's frame).
+Publishes: cmd_vel (Twist), explore/goal (PoseStamped), explore/status (ExplorerStatus),
+explore/frontiers (MarkerArray), team_goal (TeamGoal, when the goal changes) and, in lockstep,
+/sim/step_ack (StepAck) after the cmd_vel answering the pose stamped t_k.
+
+Every decision is driven by a pose message and stamped with that pose's time, so a lockstep
+run repeats exactly. Bad input (malformed grid, scan, non-finite pose, wrong frame) is logged
+once per kind and dropped.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped, Twist
+from nav_msgs.msg import OccupancyGrid
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import LaserScan
+from visualization_msgs.msg import Marker, MarkerArray
+
+from sar_common.messages import msg_to_grid, quaternion_to_yaw, scan_to_clean, time_to_sec
+from sar_common.qos import MAP_QOS, RELIABLE_QOS, sensor_qos
+from sar_common.ros_utils import declare_parameters_from
+from sar_common.validation import GridValidationError, ScanValidationError
+from sar_explore.explorer import Decision, Explorer, ExplorerConfig, ExplorerError
+from sar_explore.path_cost import CostConfig
+from sar_explore.path_follower import FollowerConfig
+from sar_explore.percolator import PercolatorConfig
+from sar_explore.utility import UtilityWeights
+from sar_interfaces.msg import (
+    ExplorerStatus,
+    MapAlignmentArray,
+    StepAck,
+    TeamGoal,
+    VictimDetection,
+)
+
+ACK_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+
+# name -> (default, description). Negative values mean "derive" where stated.
+PARAMETERS: dict[str, tuple[object, str]] = {
+    "robot_id": ("", "robot id (e.g. 'r1'); empty = the node's namespace"),
+    "map_frame": ("", "this robot's map frame; empty = '<robot_id>/map'"),
+    "lockstep": (False, "publish a StepAck on /sim/step_ack after each cmd_vel (lockstep sim)"),
+    "strategy": ("percolator", "'percolator' (dissertation 4.1, default), 'nearest_frontier' "
+                 "(its baseline) or 'utility' (eq. 4.8 without the percolator)"),
+    "cost_model": ("wavefront", "U_C: 'wavefront' (path cost on the inflated grid, m) or "
+                   "'manhattan' (eq. 4.11, m)"),
+    "robot_radius": (0.2, "robot footprint radius (m)"),
+    "inflation_margin": (0.05, "clearance added to the radius for the lethal zone (m)"),
+    "unknown_mode": ("lethal", "planning through unknown cells: 'lethal', 'free' or 'cost'"),
+    "unknown_cost_factor": (2.0, "cost multiplier per metre of unknown cells in 'cost' mode"),
+    "clearance_radius": (0.6, "obstacle distance below which path cost rises (m)"),
+    "clearance_weight": (4.0, "extra cost factor at the lethal edge, linear to 0 at "
+                         "clearance_radius"),
+    "region_radius": (1.0, "half side of the square region R of eq. 4.9 (m)"),
+    "min_frontier_extent": (-1.0, "frontier groups spanning less are dropped (m); negative = "
+                            "2 x (robot_radius + inflation_margin)"),
+    "info_weight": (1.0, "weight of U_I (eq. 4.8)"),
+    "cost_weight": (10.0, "weight of U_C (bits per metre, eq. 4.8)"),
+    "team_reduction": (0.9, "share of U_I removed at a team mate's goal (0..1)"),
+    "team_goal_radius": (3.0, "radius announced around this robot's goal (m)"),
+    "team_goal_timeout": (30.0, "team mates' goals older than this are forgotten (s)"),
+    "percolator_window": (5.0, "dt of eq. 4.12 (s)"),
+    "sensing_range": (6.0, "S_max of eq. 4.12 (m), the laser's maximum range"),
+    "percolator_threshold": (-1.0, "P_find threshold; negative = p_c of percolation_lattice"),
+    "percolation_lattice": ("site8", "'site8' (p_c = 0.407254, 8-neighbour moves as planned) "
+                            "or 'site4' (p_c = 0.592746)"),
+    "unknown_is_obstacle": (True, "count unknown cells in the swept band as obstacle area"),
+    "percolator_min_travel": (0.3, "P_find is undefined below this travel in the window (m)"),
+    "percolator_period": (0.5, "re-evaluate P_find at most this often (s)"),
+    "leave_hysteresis": (0.05, "P_find must exceed threshold + this to stop leaving"),
+    "leave_min_distance": (3.0, "while leaving, prefer frontiers at least this far (m)"),
+    "use_cluster_estimate": (False, "scale U_I by the percolation-cluster estimate"),
+    "cluster_radius": (1.5, "neighbourhood half side for the cluster estimate (m)"),
+    "cluster_weight": (0.5, "weight w of the cluster factor (1 - w + w P), 0..1"),
+    "v_max": (0.5, "forward speed limit (m/s)"),
+    "w_max": (1.5, "turn rate limit (rad/s)"),
+    "a_max": (1.0, "linear acceleration limit (m/s^2)"),
+    "alpha_max": (3.0, "angular acceleration limit (rad/s^2)"),
+    "lookahead": (0.6, "pure-pursuit look-ahead distance (m)"),
+    "goal_tolerance": (0.3, "a frontier goal counts as reached within this (m)"),
+    "safety_distance": (0.15, "gap kept to obstacles ahead in the latest scan (m)"),
+    "blocked_timeout": (1.5, "blocked by the safety stop this long triggers recovery (s)"),
+    "stuck_timeout": (5.0, "no path progress for this long triggers recovery (s)"),
+    "backoff_time": (1.0, "recovery: back-off duration (s)"),
+    "backoff_speed": (0.15, "recovery: back-off speed (m/s)"),
+    "replan_period": (2.0, "re-plan and re-evaluate goals at least this often (s)"),
+    "switch_margin": (50.0, "a new frontier must beat the current goal by this (bits)"),
+    "goal_keep_radius": (1.5, "frontier cells this close to the goal are the same target (m)"),
+    "min_goal_gain": (5.0, "a goal with U_I below this is used up (bits)"),
+    "progress_timeout": (15.0, "goal blacklisted if its path cost has not dropped by "
+                         "progress_min within this (s)"),
+    "progress_min": (0.3, "least path-cost drop counted as progress (m)"),
+    "blacklist_radius": (0.5, "blacklisted goals block candidates within this (m)"),
+    "blacklist_timeout": (60.0, "how long a goal stays blacklisted (s)"),
+    "max_recoveries": (2, "follower recoveries on one goal before it is blacklisted"),
+    "victim_approach_distance": (0.6, "drive straight at a victim within this (m)"),
+    "global_map_timeout": (30.0, "a merged map older than this is ignored (s)"),
+    "free_below": (25, "occupancy below which a cell is free (0..100)"),
+    "occupied_from": (65, "occupancy from which a cell is occupied (0..100)"),
+    "marker_period": (1.0, "publish explore/frontiers at most this often (s)"),
+}
+
+
+def config_from_parameters(p: dict) -> ExplorerConfig:
+    """Pack the node's parameter values into the core's settings object.
+
+    Raises:
+        ValueError (ExplorerError, PathCostError, ...): a value is out of range.
+    """
+    cost = CostConfig(robot_radius=float(p["robot_radius"]),
+                      inflation_margin=float(p["inflation_margin"]),
+                      unknown_mode=str(p["unknown_mode"]),
+                      unknown_cost_factor=float(p["unknown_cost_factor"]),
+                      clearance_radius=float(p["clearance_radius"]),
+                      clearance_weight=float(p["clearance_weight"]),
+                      free_below=int(p["free_below"]), occupied_from=int(p["occupied_from"]))
+    thr = float(p["percolator_threshold"])
+    perc = PercolatorConfig(window_s=float(p["percolator_window"]),
+                            robot_radius=float(p["robot_radius"]),
+                            sensing_range=float(p["sensing_range"]),
+                            threshold=thr if thr >= 0 else float("nan"),
+                            lattice=str(p["percolation_lattice"]),
+                            unknown_is_obstacle=bool(p["unknown_is_obstacle"]),
+                            min_travel_m=float(p["percolator_min_travel"]),
+                            free_below=int(p["free_below"]),
+                            occupied_from=int(p["occupied_from"]))
+    follower = FollowerConfig(v_max=float(p["v_max"]), w_max=float(p["w_max"]),
+                              a_max=float(p["a_max"]), alpha_max=float(p["alpha_max"]),
+                              lookahead=float(p["lookahead"]),
+                              goal_tolerance=float(p["goal_tolerance"]),
+                              robot_radius=float(p["robot_radius"]),
+                              safety_distance=float(p["safety_distance"]),
+                              blocked_timeout=float(p["blocked_timeout"]),
+                              stuck_timeout=float(p["stuck_timeout"]),
+                              backoff_time=float(p["backoff_time"]),
+                              backoff_speed=float(p["backoff_speed"]))
+    extent = float(p["min_frontier_extent"])
+    return ExplorerConfig(
+        strategy=str(p["strategy"]), cost_model=str(p["cost_model"]),
+        region_radius=float(p["region_radius"]),
+        min_frontier_extent=extent if extent >= 0 else float("nan"),
+        weights=UtilityWeights(float(p["info_weight"]), float(p["cost_weight"]),
+                               float(p["team_reduction"])),
+        cost=cost, percolator=perc, follower=follower,
+        team_goal_radius=float(p["team_goal_radius"]),
+        goal_tolerance=float(p["goal_tolerance"]), min_goal_gain=float(p["min_goal_gain"]),
+        replan_period=float(p["replan_period"]), switch_margin=float(p["switch_margin"]),
+        goal_keep_radius=float(p["goal_keep_radius"]),
+        progress_timeout=float(p["progress_timeout"]), progress_min=float(p["progress_min"]),
+        blacklist_radius=float(p["blacklist_radius"]),
+        blacklist_timeout=float(p["blacklist_timeout"]),
+        max_recoveries=int(p["max_recoveries"]),
+        leave_hysteresis=float(p["leave_hysteresis"]),
+        leave_min_distance=float(p["leave_min_distance"]),
+        use_cluster_estimate=bool(p["use_cluster_estimate"]),
+        cluster_radius=float(p["cluster_radius"]), cluster_weight=float(p["cluster_weight"]),
+        victim_approach_distance=float(p["victim_approach_distance"]),
+        percolator_period=float(p["percolator_period"]),
+        global_map_timeout=float(p["global_map_timeout"]),
+        team_goal_timeout=float(p["team_goal_timeout"]),
+        free_below=int(p["free_below"]), occupied_from=int(p["occupied_from"]))
+
+
+def transform_point(x: float, y: float, tx: float, ty: float, theta: float
+                    ) -> tuple[float, float]:
+    """p' = R(theta) p + t."""
+    c, s = math.cos(theta), math.sin(theta)
+    return c * x - s * y + tx, s * x + c * y + ty
+
+
+def goal_into_frame(x: float, y: float, src: tuple[float, float, float],
+                    dst: tuple[float, float, float]) -> tuple[float, float]:
+    """A point in a source map frame into a destination map frame, both given by their
+    transforms (x, y, theta) to the common global frame (MapAlignment convention)."""
+    gx, gy = transform_point(x, y, *src)
+    dx, dy = gx - dst[0], gy - dst[1]
+    c, s = math.cos(-dst[2]), math.sin(-dst[2])
+    return c * dx - s * dy, s * dx + c * dy
+
+
+class ExploreNode(Node):
+    """Frontier explorer of one robot (node name "explore", namespace "/rK")."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("explore", **kwargs)
+        defaults = {k: v[0] for k, v in PARAMETERS.items()}
+        descriptions = {k: v[1] for k, v in PARAMETERS.items()}
+        self.params = declare_parameters_from(self, defaults, descriptions)
+        self.robot_id = self.params["robot_id"] or self.get_namespace().strip("/") or "r1"
+        self.map_frame = self.params["map_frame"] or f"{self.robot_id}/map"
+        self.lockstep = bool(self.params["lockstep"])
+        self.explorer = Explorer(config_from_parameters(self.params))
+        self._warned: set[str] = set()
+        self._scan = None
+        self._pending_victims: list[tuple[float, float, bool]] = []
+        self._alignments: dict[str, tuple[float, float, float]] = {}
+        self._team: dict[str, tuple[float, float, float, float, str]] = {}
+        self._map_shape: tuple[int, int] | None = None
+        self._last_marker_t = -math.inf
+        self.decision: Decision | None = None
+
+        self.cmd_pub = self.create_publisher(Twist, "cmd_vel", RELIABLE_QOS)
+        self.goal_pub = self.create_publisher(PoseStamped, "explore/goal", RELIABLE_QOS)
+        self.status_pub = self.create_publisher(ExplorerStatus, "explore/status", RELIABLE_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, "explore/frontiers", RELIABLE_QOS)
+        self.team_pub = self.create_publisher(TeamGoal, "team_goal", RELIABLE_QOS)
+        self.ack_pub = (self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS)
+                        if self.lockstep else None)
+        self.create_subscription(OccupancyGrid, "map", self.on_map, MAP_QOS)
+        self.create_subscription(OccupancyGrid, "global_map", self.on_global_map, MAP_QOS)
+        self.create_subscription(LaserScan, "scan", self.on_scan, sensor_qos(self.lockstep))
+        self.create_subscription(VictimDetection, "victim", self.on_victim, RELIABLE_QOS)
+        self.create_subscription(TeamGoal, "team_goals", self.on_team_goal, RELIABLE_QOS)
+        self.create_subscription(MapAlignmentArray, "alignments", self.on_alignments, MAP_QOS)
+        # Created last: poses drive the decisions, everything else only updates state.
+        self.create_subscription(PoseWithCovarianceStamped, "pose", self.on_pose, RELIABLE_QOS)
+        self.get_logger().info(
+            f"explorer for {self.robot_id} in {self.map_frame}: strategy "
+            f"{self.explorer.cfg.strategy}, P_find threshold "
+            f"{self.explorer.percolator.cfg.effective_threshold:.6f}, lockstep {self.lockstep}")
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+    # ----- inputs -------------------------------------------------------------------------
+    def on_map(self, msg: OccupancyGrid) -> None:
+        try:
+            occ, meta = msg_to_grid(msg)
+            self.explorer.set_map(occ, meta)
+        except (GridValidationError, ExplorerError) as exc:
+            self._warn_once(f"map:{type(exc).__name__}", f"map dropped: {exc}")
+            return
+        if self._map_shape is not None and self._map_shape != occ.shape:
+            self.get_logger().info(f"map size changed {self._map_shape} -> {occ.shape}")
+        self._map_shape = occ.shape
+
+    def on_global_map(self, msg: OccupancyGrid) -> None:
+        try:
+            occ, meta = msg_to_grid(msg)
+            if meta.frame_id and meta.frame_id != self.map_frame:
+                raise ExplorerError(f"global map in frame '{meta.frame_id}', expected "
+                                    f"'{self.map_frame}'")
+            self.explorer.set_global_map(occ, meta, self._now())
+        except (GridValidationError, ExplorerError) as exc:
+            self._warn_once(f"global:{type(exc).__name__}", f"global map dropped: {exc}")
+
+    def on_scan(self, msg: LaserScan) -> None:
+        try:
+            self._scan = scan_to_clean(msg)
+        except ScanValidationError as exc:
+            self._warn_once("scan", f"scan dropped: {exc}")
+
+    def on_victim(self, msg: VictimDetection) -> None:
+        x, y = float(msg.position.x), float(msg.position.y)
+        if not (math.isfinite(x) and math.isfinite(y)):
+            self._warn_once("victim", "victim detection with a non-finite position dropped")
+            return
+        # Body frame -> map frame with the pose of the same step (converted on that pose).
+        self._pending_victims.append((x, y, bool(msg.reached)))
+
+    def on_alignments(self, msg: MapAlignmentArray) -> None:
+        for a in msg.alignments:
+            vals = (float(a.x), float(a.y), float(a.theta))
+            if a.accepted and all(math.isfinite(v) for v in vals):
+                self._alignments[a.robot_id] = vals
+                self._alignments[a.source_frame] = vals
+
+    def on_team_goal(self, msg: TeamGoal) -> None:
+        rid = msg.robot_id
+        if rid == self.robot_id:
+            return
+        x, y, r = float(msg.goal.x), float(msg.goal.y), float(msg.radius)
+        if not all(math.isfinite(v) for v in (x, y, r)):
+            self._warn_once("team:nan", f"team goal of {rid} is not finite, dropped")
+            return
+        self._team[rid] = (x, y, r, self._now(), msg.header.frame_id)
+
+    # ----- the decision -------------------------------------------------------------------
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _team_goals_here(self) -> np.ndarray:
+        rows = []
+        for rid, (x, y, r, _t, frame) in self._team.items():
+            if frame == self.map_frame:
+                rows.append((x, y, r))
+                continue
+            src = self._alignments.get(frame) or self._alignments.get(rid)
+            dst = self._alignments.get(self.map_frame) or self._alignments.get(self.robot_id)
+            if src is None or dst is None:
+                self._warn_once(f"team:{rid}", f"goal of {rid} in '{frame}' ignored: no "
+                                f"alignment to convert it yet")
+                continue
+            rows.append((*goal_into_frame(x, y, src, dst), r))
+        return np.array(rows, dtype=float).reshape(-1, 3)
+
+    def on_pose(self, msg: PoseWithCovarianceStamped) -> None:
+        frame = msg.header.frame_id
+        if frame and frame != self.map_frame:
+            self._warn_once("pose:frame", f"pose in frame '{frame}', expected "
+                            f"'{self.map_frame}': dropped")
+            return
+        p = msg.pose.pose
+        pose = np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)])
+        t = time_to_sec(msg.header.stamp)
+        if t <= 0.0:
+            t = self._now()
+        if np.all(np.isfinite(pose)):
+            c, s = math.cos(pose[2]), math.sin(pose[2])
+            for bx, by, reached in self._pending_victims:
+                self.explorer.report_victim((pose[0] + c * bx - s * by,
+                                             pose[1] + s * bx + c * by), reached)
+            self._pending_victims.clear()
+        if self._team:
+            fresh = {k: v for k, v in self._team.items()
+                     if t - v[3] <= self.explorer.cfg.team_goal_timeout}
+            self._team = fresh
+            self.explorer.set_team_goals(self._team_goals_here(), t)
+        dec = self.explorer.step(t, pose, self._scan)
+        self.decision = dec
+        for w in dec.status.warnings:
+            self._warn_once(f"status:{w.split('(')[0]}", w)
+        cmd = Twist()
+        cmd.linear.x = float(dec.command.v)
+        cmd.angular.z = float(dec.command.w)
+        self.cmd_pub.publish(cmd)
+        if self.ack_pub is not None:
+            ack = StepAck()
+            ack.node = self.get_fully_qualified_name()
+            ack.step = 0
+            ack.stamp = msg.header.stamp
+            self.ack_pub.publish(ack)
+        self._publish_status(dec, msg.header.stamp)
+        if dec.goal_changed and dec.status.goal is not None:
+            self._publish_goal(dec, msg.header.stamp)
+        if t - self._last_marker_t >= float(self.params["marker_period"]) or \
+                t < self._last_marker_t:
+            self._last_marker_t = t
+            self._publish_markers(dec, msg.header.stamp)
+
+    # ----- outputs ------------------------------------------------------------------------
+    def _publish_status(self, dec: Decision, stamp) -> None:
+        s = dec.status
+        out = ExplorerStatus()
+        out.header.stamp = stamp
+        out.header.frame_id = self.map_frame
+        out.robot_id = self.robot_id
+        out.state = s.state
+        out.strategy = s.strategy
+        out.p_find = float(s.p_find)
+        out.utility = float(s.utility)
+        if s.goal is not None:
+            out.goal = Point(x=float(s.goal[0]), y=float(s.goal[1]), z=0.0)
+        out.frontier_count = int(s.frontier_count)
+        out.distance_travelled = float(s.distance_travelled)
+        out.using_global_map = bool(s.using_global_map)
+        self.status_pub.publish(out)
+
+    def _publish_goal(self, dec: Decision, stamp) -> None:
+        gx, gy = dec.status.goal
+        goal = PoseStamped()
+        goal.header.stamp = stamp
+        goal.header.frame_id = self.map_frame
+        goal.pose.position.x, goal.pose.position.y = float(gx), float(gy)
+        goal.pose.orientation.w = 1.0
+        self.goal_pub.publish(goal)
+        team = TeamGoal()
+        team.header = goal.header
+        team.robot_id = self.robot_id
+        team.goal = Point(x=float(gx), y=float(gy), z=0.0)
+        team.radius = float(self.explorer.cfg.team_goal_radius)
+        self.team_pub.publish(team)
+
+    def _publish_markers(self, dec: Decision, stamp) -> None:
+        arr = MarkerArray()
+        clear = Marker()
+        clear.action = Marker.DELETEALL
+        arr.markers.append(clear)
+        pts = Marker()
+        pts.header.stamp = stamp
+        pts.header.frame_id = self.map_frame
+        pts.ns, pts.id, pts.type, pts.action = "frontiers", 0, Marker.POINTS, Marker.ADD
+        pts.scale.x = pts.scale.y = 0.08
+        pts.color.r, pts.color.g, pts.color.b, pts.color.a = 0.1, 0.4, 1.0, 1.0
+        pts.pose.orientation.w = 1.0
+        for group in dec.frontiers:
+            pts.points.extend(Point(x=float(x), y=float(y), z=0.0) for x, y in group)
+        arr.markers.append(pts)
+        if dec.status.goal is not None:
+            g = Marker()
+            g.header = pts.header
+            g.ns, g.id, g.type, g.action = "goal", 1, Marker.SPHERE, Marker.ADD
+            g.pose.position.x, g.pose.position.y = map(float, dec.status.goal)
+            g.pose.orientation.w = 1.0
+            g.scale.x = g.scale.y = g.scale.z = 0.3
+            g.color.r, g.color.a = 1.0, 1.0
+            arr.markers.append(g)
+        if len(dec.path):
+            path = Marker()
+            path.header = pts.header
+            path.ns, path.id, path.type, path.action = "path", 2, Marker.LINE_STRIP, Marker.ADD
+            path.scale.x = 0.04
+            path.pose.orientation.w = 1.0
+            path.color.g, path.color.a = 0.8, 1.0
+            path.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in dec.path]
+            arr.markers.append(path)
+        self.marker_pub.publish(arr)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ExploreNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:  # a parameter out of range: say which, exit non-zero
+        print(f"explore: bad parameter: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
