@@ -177,3 +177,20 @@ def test_goal_into_frame_roundtrip_and_parameters():
     with pytest.raises(ValueError):
         config_from_parameters(bad)
     assert all(desc for _, desc in PARAMETERS.values())
+
+
+def test_parameter_file_documents_every_parameter_with_its_default():
+    from pathlib import Path
+
+    from sar_common.params import load_parameter_file
+
+    path = Path(__file__).resolve().parents[1] / "config" / "explore.yaml"
+    values = load_parameter_file(path, "explore", "r1")
+    assert set(values) == set(PARAMETERS)
+    for name, (default, _) in PARAMETERS.items():
+        assert values[name] == default, name
+    text = path.read_text()
+    for name in PARAMETERS:           # a comment line precedes each entry
+        lines = text.splitlines()
+        i = next(k for k, line in enumerate(lines) if line.strip().startswith(f"{name}:"))
+        assert lines[i - 1].strip().startswith("#"), name

@@ -1,0 +1,116 @@
+# sar_explore ExploreNode parameters (one robot; the launcher rewrites the root key per
+# namespace, e.g. /r2/explore). Every value here equals the node's declared default;
+# descriptions (with units) are the ParameterDescriptor texts (`ros2 param describe`).
+# Equations refer to the dissertation, section 4.1.
+explore:
+  ros__parameters:
+    # robot id (e.g. 'r1'); empty = the node's namespace
+    robot_id: ""
+    # this robot's map frame; empty = '<robot_id>/map'
+    map_frame: ""
+    # publish a StepAck on /sim/step_ack after each cmd_vel (lockstep sim)
+    lockstep: false
+    # 'percolator' (dissertation 4.1, default), 'nearest_frontier' (its baseline) or 'utility' (eq. 4.8 without the percolator)
+    strategy: "percolator"
+    # U_C: 'wavefront' (path cost on the inflated grid, m) or 'manhattan' (eq. 4.11, m)
+    cost_model: "wavefront"
+    # robot footprint radius (m)
+    robot_radius: 0.2
+    # clearance added to the radius for the lethal zone (m)
+    inflation_margin: 0.05
+    # planning through unknown cells: 'lethal', 'free' or 'cost'
+    unknown_mode: "lethal"
+    # cost multiplier per metre of unknown cells in 'cost' mode
+    unknown_cost_factor: 2.0
+    # obstacle distance below which path cost rises (m)
+    clearance_radius: 0.6
+    # extra cost factor at the lethal edge, linear to 0 at clearance_radius
+    clearance_weight: 4.0
+    # half side of the square region R of eq. 4.9 (m)
+    region_radius: 1.0
+    # frontier groups spanning less are dropped (m); negative = 2 x (robot_radius + inflation_margin)
+    min_frontier_extent: -1.0
+    # weight of U_I (eq. 4.8)
+    info_weight: 1.0
+    # weight of U_C (bits per metre, eq. 4.8)
+    cost_weight: 10.0
+    # share of U_I removed at a team mate's goal (0..1)
+    team_reduction: 0.9
+    # radius announced around this robot's goal (m)
+    team_goal_radius: 3.0
+    # team mates' goals older than this are forgotten (s)
+    team_goal_timeout: 30.0
+    # dt of eq. 4.12 (s)
+    percolator_window: 5.0
+    # S_max of eq. 4.12 (m), the laser's maximum range
+    sensing_range: 6.0
+    # P_find threshold; negative = p_c of percolation_lattice
+    percolator_threshold: -1.0
+    # 'site8' (p_c = 0.407254, 8-neighbour moves as planned) or 'site4' (p_c = 0.592746)
+    percolation_lattice: "site8"
+    # count unknown cells in the swept band as obstacle area
+    unknown_is_obstacle: true
+    # P_find is undefined below this travel in the window (m)
+    percolator_min_travel: 0.3
+    # re-evaluate P_find at most this often (s)
+    percolator_period: 0.5
+    # P_find must exceed threshold + this to stop leaving
+    leave_hysteresis: 0.05
+    # while leaving, prefer frontiers at least this far (m)
+    leave_min_distance: 3.0
+    # scale U_I by the percolation-cluster estimate
+    use_cluster_estimate: false
+    # neighbourhood half side for the cluster estimate (m)
+    cluster_radius: 1.5
+    # weight w of the cluster factor (1 - w + w P), 0..1
+    cluster_weight: 0.5
+    # forward speed limit (m/s)
+    v_max: 0.5
+    # turn rate limit (rad/s)
+    w_max: 1.5
+    # linear acceleration limit (m/s^2)
+    a_max: 1.0
+    # angular acceleration limit (rad/s^2)
+    alpha_max: 3.0
+    # pure-pursuit look-ahead distance (m)
+    lookahead: 0.6
+    # a frontier goal counts as reached within this (m)
+    goal_tolerance: 0.3
+    # gap kept to obstacles ahead in the latest scan (m)
+    safety_distance: 0.15
+    # blocked by the safety stop this long triggers recovery (s)
+    blocked_timeout: 1.5
+    # no path progress for this long triggers recovery (s)
+    stuck_timeout: 5.0
+    # recovery: back-off duration (s)
+    backoff_time: 1.0
+    # recovery: back-off speed (m/s)
+    backoff_speed: 0.15
+    # re-plan and re-evaluate goals at least this often (s)
+    replan_period: 2.0
+    # a new frontier must beat the current goal by this (bits)
+    switch_margin: 50.0
+    # frontier cells this close to the goal are the same target (m)
+    goal_keep_radius: 1.5
+    # a goal with U_I below this is used up (bits)
+    min_goal_gain: 5.0
+    # goal blacklisted if its path cost has not dropped by progress_min within this (s)
+    progress_timeout: 15.0
+    # least path-cost drop counted as progress (m)
+    progress_min: 0.3
+    # blacklisted goals block candidates within this (m)
+    blacklist_radius: 0.5
+    # how long a goal stays blacklisted (s)
+    blacklist_timeout: 60.0
+    # follower recoveries on one goal before it is blacklisted
+    max_recoveries: 2
+    # drive straight at a victim within this (m)
+    victim_approach_distance: 0.6
+    # a merged map older than this is ignored (s)
+    global_map_timeout: 30.0
+    # occupancy below which a cell is free (0..100)
+    free_below: 25
+    # occupancy from which a cell is occupied (0..100)
+    occupied_from: 65
+    # publish explore/frontiers at most this often (s)
+    marker_period: 1.0
