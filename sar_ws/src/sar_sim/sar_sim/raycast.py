@@ -30,19 +30,21 @@ class GridRaycaster:
     1. a free-space skip by the Euclidean distance transform (EDT) at the current point: no
        occupied cell square lies within D - sqrt(2) cells of a point whose cell centre is D
        cells from the nearest occupied cell centre, so the ray jumps by D - 1.5 cells;
-    2. a traversal window of `window` cells: every boundary crossing in it is evaluated at
-       once (two gathers), rays that hit something stop, the rest skip again.
-    Open space therefore costs a few skips, cluttered space a window or two.
+    2. a traversal window: every boundary crossing in it is evaluated at once (one gather),
+       rays that hit something stop, the rest skip again.
+    Windows follow `windows` (cells; 0 = the rest of the range): a short first window settles
+    most rays of a cluttered world cheaply, then the few left go to the end in one pass, so a
+    cast costs a handful of numpy passes whatever the geometry.
 
     Args:
         occupied: (H, W) bool obstacles (grid convention, row along +y).
         meta: resolution (m/cell) and origin (m); origin_yaw must be 0.
         max_range: the longest ray that will be cast (m).
-        window: travel per window (cells).
+        windows: travel per window (cells), the last one repeating; 0 = to the range end.
     """
 
     def __init__(self, occupied: np.ndarray, meta: GridMeta, max_range: float,
-                 window: int = 8) -> None:
+                 windows: tuple[int, ...] = (12,)) -> None:
         if meta.origin_yaw != 0.0:
             raise ValueError("ray casting needs an axis-aligned grid (origin_yaw 0)")
         if not (math.isfinite(max_range) and max_range > 0):
@@ -53,11 +55,12 @@ class GridRaycaster:
         self.meta = meta
         self.res = float(meta.resolution)
         self.max_range = float(max_range)
-        if window < 1:
-            raise ValueError(f"window must be >= 1 cell, got {window}")
-        self.window = float(window)
-        # Crossing indices run up to `window` past the ray's range: pad for both.
-        self.pad = int(math.ceil(self.max_range / self.res)) + int(window) + 3
+        range_cells = int(math.ceil(self.max_range / self.res)) + 1
+        if not windows or any(int(w) < 0 for w in windows):
+            raise ValueError(f"windows must be cell counts >= 0, got {windows}")
+        self.windows = tuple(int(w) if int(w) > 0 else range_cells for w in windows)
+        # Crossing indices run up to one window past the ray's range: pad for both.
+        self.pad = range_cells + max(self.windows) + 3
         h, w = occupied.shape
         padded = np.ones((h + 2 * self.pad, w + 2 * self.pad), dtype=bool)
         padded[self.pad:self.pad + h, self.pad:self.pad + w] = occupied
@@ -68,30 +71,30 @@ class GridRaycaster:
                                     cv2.DIST_MASK_PRECISE)
         # Safe skip (cells) from any point of a cell: D - 1.5 (see the class docstring).
         self.skip = np.maximum(edt - 1.5, 0.0).astype(np.float64).ravel()
-        # Crossings of one axis inside a window of `window` cells: at most window + 1.
-        self._steps = np.arange(int(window) + 1, dtype=np.float64)
+        # Crossings of one axis inside a window of w cells: at most w + 1.
+        self._steps = np.arange(max(self.windows) + 1, dtype=np.float64)[:, None]
 
-    def _window_hits(self, t_start: np.ndarray, t_end: np.ndarray, t0: np.ndarray,
-                     dt: np.ndarray, f: np.ndarray, st: np.ndarray, g_across: np.ndarray,
-                     d_across: np.ndarray, w_across: np.ndarray) -> np.ndarray:
+    def _window_hits(self, n_steps: int, t_start: np.ndarray, t_end: np.ndarray,
+                     t0: np.ndarray, dt: np.ndarray, f: np.ndarray, st: np.ndarray,
+                     g_across: np.ndarray, d_across: np.ndarray,
+                     w_across: np.ndarray) -> np.ndarray:
         """First hit (cells of travel) among one axis' boundary crossings with
-        t_start <= t < t_end, inf if none. One row per (ray, axis): crossing i happens at
+        t_start <= t < t_end, inf if none. One column per (ray, axis): crossing i happens at
         t0 + i * dt and enters the cell with flat index f + i * st + floor(g_across + t *
-        d_across) * w_across (so rows crossing x boundaries step columns, the others rows)."""
-        i0 = np.maximum(np.ceil((t_start - t0) / dt), 0.0).astype(np.float64)
-        i = i0[:, None] + self._steps[None, :]                          # (R, M)
-        t = t0[:, None] + i * dt[:, None]
-        valid = t < t_end[:, None]
-        np.minimum(t, t_end[:, None], out=t)                            # keep indices in pad
-        flat = np.floor(g_across[:, None] + t * d_across[:, None])
-        flat *= w_across[:, None]
-        flat += f[:, None]
-        flat += i * st[:, None]
+        d_across) * w_across (so rays crossing x boundaries step columns, the others rows).
+        Arrays are laid out (crossing, ray) so numpy's inner loops run over the many rays."""
+        i0 = np.maximum(np.ceil((t_start - t0) / dt), 0.0)             # (R,)
+        i = self._steps[:n_steps] + i0                                   # (M, R)
+        t = i * dt + t0
+        valid = t < t_end
+        np.minimum(t, t_end, out=t)                                      # keep indices in pad
+        flat = np.floor(t * d_across + g_across)
+        flat *= w_across
+        flat += f
+        flat += i * st
         hit = self.flat[flat.astype(np.intp)]
         hit &= valid
-        k = np.argmax(hit, axis=1)
-        rows = np.arange(k.shape[0])
-        return np.where(hit[rows, k], t[rows, k], np.float64(np.inf))
+        return np.where(hit, t, np.inf).min(axis=0)
 
     def cast(self, origins: np.ndarray, angles: np.ndarray,
              max_range: np.ndarray | float | None = None) -> np.ndarray:
@@ -147,7 +150,10 @@ class GridRaycaster:
                w_across.astype(np.float64)]
         active = np.nonzero(~start_occ)[0]
         t_lo = np.zeros(n)
+        it = 0
         while active.size:
+            window = self.windows[min(it, len(self.windows) - 1)]
+            it += 1
             r = r_all[active]
             tl = t_lo[active]
             # 1. skip free space by the distance transform at the current point.
@@ -160,13 +166,12 @@ class GridRaycaster:
             if not active.size:
                 break
             # 2. exact traversal of the next window, both axes' crossings in one batch.
-            t_hi = np.minimum(tl + self.window, r)
+            t_hi = np.minimum(tl + window, r)
             m = active.size
             rows = np.concatenate([active, active + n])
-            h2 = self._window_hits(np.concatenate([tl, tl]).astype(np.float64),
-                                   np.concatenate([t_hi, t_hi]).astype(np.float64),
-                                   *(a[rows] for a in fam))
-            h = np.minimum(h2[:m], h2[m:]).astype(np.float64)
+            h2 = self._window_hits(window + 1, np.concatenate([tl, tl]),
+                                   np.concatenate([t_hi, t_hi]), *(a[rows] for a in fam))
+            h = np.minimum(h2[:m], h2[m:])
             done = np.isfinite(h)
             out[active[done]] = h[done] * self.res
             t_lo[active] = t_hi
