@@ -2,8 +2,9 @@
 
 The dissertation's experiments (ch. 5, figs. 5.3-5.5, 5.10, 5.24-5.25) use 250 x 250 cell areas
 with "obstacles of random size, shape and orientation" and an obstacle density from 0 (empty)
-to 1 (most complex). Here the density is made exact: it is the occupied share of the area
-inside the boundary wall. Obstacles (rotated rectangles, long slabs, irregular polygons,
+to 1 (most complex), "evaluated according to the obstacle area, linearly" (sec. 5.5, fig.
+5.26). Here the density is made exact: it is the occupied share of the area inside the
+boundary wall. Obstacles (rotated rectangles, long slabs, irregular polygons,
 discs) are dropped one at a time; an obstacle is kept only if every robot start and every
 victim stay in one connected component of the free configuration space of the robot's
 circular footprint (obstacles inflated by the radius with a distance transform). Density 1.0
