@@ -21,6 +21,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "merge_node = sar_merge.merge_node:main",
+            "merge_cli = sar_merge.merge_cli:_entry",
+            "merge_bench = sar_merge.bench:_entry",
         ],
     },
 )

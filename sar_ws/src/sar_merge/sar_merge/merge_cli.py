@@ -118,7 +118,11 @@ def main(args: argparse.Namespace) -> int:
     return EXIT_ACCEPTED if result.accepted else EXIT_REJECTED
 
 
+def _entry() -> None:
+    parser = argparse.ArgumentParser(prog="sar merge", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    sys.exit(main(parser.parse_args()))
+
+
 if __name__ == "__main__":
-    _p = argparse.ArgumentParser(prog="sar merge")
-    add_arguments(_p)
-    sys.exit(main(_p.parse_args()))
+    _entry()

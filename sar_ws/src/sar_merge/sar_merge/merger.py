@@ -68,7 +68,8 @@ class MergeParams:
         icp_iterations: ICP rounds.
         verification: map-agreement thresholds.
         ambiguity_ratio: reject if a distinct runner-up that passes verification reaches this
-            share of the best candidate's evidence (kappa x occupied overlap cells).
+            share of the best candidate's evidence (kappa x occupied overlap cells) ...
+        ambiguity_kappa_margin: ... and its kappa is within this margin of the best's.
         symmetry_step_deg: before accepting, B is also tried rotated about the overlap's
             centre in steps of this angle [deg] (0 = off): in a symmetric place (a hexagonal
             arena, a square room) one of these explains the maps as well and the merge is
@@ -100,6 +101,7 @@ class MergeParams:
     icp_iterations: int = 15
     verification: VerificationParams = field(default_factory=VerificationParams)
     ambiguity_ratio: float = 0.5
+    ambiguity_kappa_margin: float = 0.15
     symmetry_step_deg: float = 30.0
     max_candidates: int = 6
     max_work_dim: int = 256
@@ -333,8 +335,10 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     best_v, best_H, best_h = scored[0]
     runner = next((s for s in scored[1:] if s[0].kappa >= params.verification.min_kappa
                    and _distinct(s[1], best_H, params)), None)
-    if runner is None and best_v.accepted and params.symmetry_step_deg > 0:
-        runner = _symmetric_rival(best_H, ca, pts_cb, near_ca, agreement, params, rng)
+    if best_v.accepted and params.symmetry_step_deg > 0:
+        sym = _symmetric_rival(best_H, ca, pts_cb, near_ca, agreement, params, rng)
+        if sym is not None and (runner is None or sym[0].evidence > runner[0].evidence):
+            runner = sym
     # fine stage: ICP and verification at full resolution
     if scale < 1.0:
         C2F, F2C = _coarse_to_fine(scale)
@@ -362,7 +366,9 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
         out.reason = best_v.reason
         return done(out)
     coarse_best = scored[0][0]
-    if runner is not None and runner[0].evidence >= params.ambiguity_ratio * coarse_best.evidence:
+    if (runner is not None
+            and runner[0].evidence >= params.ambiguity_ratio * coarse_best.evidence
+            and runner[0].kappa >= coarse_best.kappa - params.ambiguity_kappa_margin):
         Hr = runner[1]
         if scale < 1.0:
             Hr = C2F @ Hr @ F2C

@@ -302,3 +302,21 @@ def pose_error(est: tuple[float, float, float], truth: tuple[float, float, float
     pt = compose(np.asarray(truth, float), np.array([at[0], at[1], 0.0]))
     dth = abs(float((est[2] - truth[2] + np.pi) % (2 * np.pi) - np.pi))
     return float(np.hypot(pe[0] - pt[0], pe[1] - pt[1])), dth
+
+
+def demo_pair(seed: int, density: float = 0.4, overlap: float = 0.6, kind: str = "full",
+              size: int = 260, window: int = 130, noise_a: float = 0.02,
+              noise_b: float = 0.02, resolution: float = 0.1) -> MapPair:
+    """A pair from a fresh random world (``size`` cells, 0.1 m cells) in one call."""
+    rng = np.random.default_rng(seed)
+    world = random_world(size, density, rng)
+    return make_pair(world, GridMeta(resolution), window, overlap, rng, kind=kind,
+                     noise_a=noise_a, noise_b=noise_b)
+
+
+def is_correct(est: tuple[float, float, float], pair: MapPair, cells: float = 3.0,
+               degrees: float = 2.0) -> bool:
+    """The benchmark's success test: translation error (at B's centre) below ``cells`` cells
+    of A and rotation error below ``degrees``."""
+    te, re = pose_error(est, pair.truth, pair.centre_b)
+    return te < cells * pair.meta_a.resolution and re < np.deg2rad(degrees)

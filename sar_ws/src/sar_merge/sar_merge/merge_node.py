@@ -1,0 +1,304 @@
+"""Ground-station map-merging node (``merge``): fuses the maps the radio delivered.
+
+Subscribes ``/ground/rK/map`` for every robot in ``robot_ids`` and every robot discovered
+from the graph (topics matching ``/ground/<id>/map``). Every ``merge_period`` seconds of sim
+time, if a map changed, it re-estimates the pairwise transforms that involve changed maps
+(:func:`sar_merge.merger.estimate_transform`), places every robot in the global frame (the
+reference robot's map frame) via the most confident chain (:mod:`sar_merge.multi_robot`) and
+publishes:
+
+* ``/ground/merged_map`` (OccupancyGrid, frame ``global``, MAP_QOS),
+* ``/ground/alignments`` (sar_interfaces/MapAlignmentArray, with accepted/rejected counters),
+* ``/ground/rK/global_map`` (the merged map in robot K's own frame ``rK/map``, MAP_QOS).
+
+Grids larger than ``max_grid_dim`` / ``max_grid_cells`` are refused (logged once, dropped).
+In lockstep it acknowledges every /clock tick on ``/sim/step_ack`` after handling it,
+including a merge run at that tick.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import OccupancyGrid
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from sar_common.messages import grid_to_msg, msg_to_grid, time_to_sec
+from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
+from sar_common.ros_utils import declare_parameters_from
+from sar_common.validation import GridValidationError, validate_grid_values
+from sar_interfaces.msg import MapAlignment, MapAlignmentArray, StepAck
+from sar_merge.fusion import FusionError
+from sar_merge.merger import MergeInputError, MergeParams, estimate_transform
+from sar_merge.multi_robot import MultiRobotAligner, StabilityParams, fused_map
+from sar_merge.ransac import RansacParams
+from sar_merge.verification import VerificationParams
+
+GROUND_MAP = re.compile(r"^/ground/([A-Za-z][A-Za-z0-9_]*)/map$")
+
+DEFAULTS = {
+    "robot_ids": ["r1"],
+    "reference_robot": "r1",
+    "global_frame": "global",
+    "discover_robots": True,
+    "discovery_period": 2.0,
+    "merge_period": 5.0,
+    "lockstep": False,
+    "max_grid_dim": 4096,
+    "max_grid_cells": 16_000_000,
+    "fusion_mode": "weighted",
+    "keypoints": "hybrid",
+    "unknown_as": "free",
+    "area_binarisation": "filled",
+    "sift_ratio": 0.85,
+    "max_work_dim": 256,
+    "ransac_iterations": 3000,
+    "inlier_tolerance": 3.0,
+    "agreement_tolerance": 1.5,
+    "min_overlap_cells": 400,
+    "min_kappa": 0.55,
+    "ambiguity_ratio": 0.5,
+    "symmetry_step_deg": 30.0,
+    "seed": 0,
+    "same_translation": 0.3,
+    "same_rotation": float(np.deg2rad(3.0)),
+    "replace_margin": 0.1,
+}
+DESCRIPTIONS = {
+    "robot_ids": "robots whose /ground/<id>/map is subscribed from the start",
+    "reference_robot": "robot whose map frame is the global frame",
+    "global_frame": "frame_id of /ground/merged_map and the alignments' target frame",
+    "discover_robots": "also subscribe /ground/<id>/map topics found in the graph",
+    "discovery_period": "seconds (wall clock) between graph scans for new robots",
+    "merge_period": "minimum sim-time seconds between merges (only when a map changed)",
+    "lockstep": "acknowledge every /clock tick on /sim/step_ack after handling it",
+    "max_grid_dim": "incoming grids with a side above this many cells are refused",
+    "max_grid_cells": "incoming grids with more cells than this are refused",
+    "fusion_mode": "eq. 4.49 'weighted' (alpha/beta by robot noise) or 'logodds' (sum)",
+    "keypoints": "'hybrid' (SIFT + area, dissertation 4.2), 'sift' or 'area'",
+    "unknown_as": "how unknown cells are drawn for SIFT: 'free' or 'grey'",
+    "area_binarisation": "'filled' (enclosed not-free regions as blobs) or 'occupied'",
+    "sift_ratio": "Lowe ratio test for SIFT matches (0..1)",
+    "max_work_dim": "keypoints and RANSAC run on grids shrunk to this many cells per side",
+    "ransac_iterations": "two-point RANSAC hypotheses per pair",
+    "inlier_tolerance": "RANSAC inlier distance (cells at working resolution)",
+    "agreement_tolerance": "verification: distance (cells) within which classes agree",
+    "min_overlap_cells": "verification: fewer cells known in both maps = no overlap",
+    "min_kappa": "verification: chance-corrected agreement needed to accept (0..1)",
+    "ambiguity_ratio": "reject when a different transform reaches this share of evidence",
+    "symmetry_step_deg": "rotations (deg steps) tried to detect symmetric places, 0 = off",
+    "seed": "RANSAC/ICP seed (runs repeat exactly)",
+    "same_translation": "stability: new transform within this (m) of the published = same",
+    "same_rotation": "stability: new transform within this (rad) of the published = same",
+    "replace_margin": "stability: a different transform must be this much more confident",
+}
+
+
+class MergeNode(Node):
+    """The ground station's merger (node name ``merge``)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("merge", **kwargs)
+        p = declare_parameters_from(self, DEFAULTS, DESCRIPTIONS)
+        self.declare_parameter(
+            "robot_noise", [0.0],
+            ParameterDescriptor(
+                type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                description="range-noise level per robot, same order as robot_ids, for the "
+                            "eq. 4.49 reliability weights; [0.0] or fewer entries = equal"))
+        self.p = p
+        self.reference = str(p["reference_robot"])
+        self.global_frame = str(p["global_frame"])
+        self.merge_period = float(p["merge_period"])
+        self.lockstep = bool(p["lockstep"])
+        noise = list(self.get_parameter("robot_noise").value)
+        ids = list(p["robot_ids"])
+        self.weights = {}
+        if len(noise) == len(ids) and all(n > 0 for n in noise):
+            inv = 1.0 / np.asarray(noise, float) ** 2
+            self.weights = {rid: float(w) for rid, w in zip(ids, inv / inv.sum(), strict=True)}
+        self.params = MergeParams(
+            keypoints=p["keypoints"], unknown_as=p["unknown_as"],
+            area_binarisation=p["area_binarisation"], sift_ratio=float(p["sift_ratio"]),
+            max_work_dim=int(p["max_work_dim"]), seed=int(p["seed"]),
+            ambiguity_ratio=float(p["ambiguity_ratio"]),
+            symmetry_step_deg=float(p["symmetry_step_deg"]),
+            ransac=RansacParams(iterations=int(p["ransac_iterations"]),
+                                inlier_tolerance=float(p["inlier_tolerance"])),
+            verification=VerificationParams(tolerance=float(p["agreement_tolerance"]),
+                                            min_overlap_cells=int(p["min_overlap_cells"]),
+                                            min_kappa=float(p["min_kappa"])))
+        self.aligner = MultiRobotAligner(self.reference, StabilityParams(
+            same_translation=float(p["same_translation"]),
+            same_rotation=float(p["same_rotation"]),
+            replace_margin=float(p["replace_margin"])))
+        self.maps: dict[str, tuple[np.ndarray, object]] = {}
+        self.changed: set[str] = set()
+        self.last_merge: float | None = None
+        self._logged: set[str] = set()
+        self.merged_pub = self.create_publisher(OccupancyGrid, "/ground/merged_map", MAP_QOS)
+        self.align_pub = self.create_publisher(MapAlignmentArray, "/ground/alignments",
+                                               MAP_QOS)
+        self.global_pubs: dict[str, object] = {}
+        self.map_subs: dict[str, object] = {}
+        for rid in ids + [self.reference]:
+            self._add_robot(rid)
+        if self.lockstep:
+            self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", RELIABLE_QOS)
+            self.clock_sub = self.create_subscription(ClockMsg, "/clock", self.on_clock,
+                                                      CLOCK_QOS)
+        else:
+            self.merge_timer = self.create_timer(0.5, self.on_merge_timer)
+        if p["discover_robots"]:
+            self.discovery_timer = self.create_timer(
+                float(p["discovery_period"]), self.on_discovery_timer,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f"merging maps of {sorted(self.map_subs)} into '{self.global_frame}' "
+            f"(reference {self.reference}, every {self.merge_period} s)")
+
+    # ---- robots and maps -------------------------------------------------------------
+    def _add_robot(self, rid: str) -> None:
+        if rid in self.map_subs:
+            return
+        self.map_subs[rid] = self.create_subscription(
+            OccupancyGrid, f"/ground/{rid}/map", lambda msg, r=rid: self.on_map(r, msg),
+            MAP_QOS)
+
+    def _log_once(self, key: str, text: str) -> None:
+        if key not in self._logged:
+            self._logged.add(key)
+            self.get_logger().warning(text)
+
+    def on_discovery_timer(self) -> None:
+        for name, _types in self.get_topic_names_and_types():
+            m = GROUND_MAP.match(name)
+            if m and m.group(1) not in self.map_subs:
+                self.get_logger().info(f"discovered robot {m.group(1)} ({name})")
+                self._add_robot(m.group(1))
+
+    def on_map(self, rid: str, msg: OccupancyGrid) -> None:
+        try:
+            grid, meta = msg_to_grid(msg, int(self.p["max_grid_dim"]),
+                                     int(self.p["max_grid_cells"]))
+            validate_grid_values(grid)
+        except GridValidationError as e:
+            self._log_once(f"{rid}:{type(e).__name__}:{str(e)[:40]}",
+                           f"dropping map of {rid}: {e}")
+            return
+        old = self.maps.get(rid)
+        if old is not None and old[0].shape == grid.shape and old[1] == meta and \
+                np.array_equal(old[0], grid):
+            return
+        self.maps[rid] = (grid.copy(), meta)
+        self.changed.add(rid)
+
+    # ---- merging ---------------------------------------------------------------------
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_merge_timer(self) -> None:
+        self.maybe_merge(self._now())
+
+    def on_clock(self, msg: ClockMsg) -> None:
+        self.maybe_merge(time_to_sec(msg.clock))
+        self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
+                                     stamp=msg.clock))
+
+    def maybe_merge(self, now: float) -> bool:
+        """Merge if a map changed and ``merge_period`` passed since the last merge."""
+        if not self.changed:
+            return False
+        if self.last_merge is not None and now - self.last_merge < self.merge_period - 1e-9:
+            return False
+        self.last_merge = now
+        self.merge(now)
+        return True
+
+    def merge(self, now: float) -> None:
+        """Re-estimate pairs with changed maps, place robots, publish everything."""
+        t0 = time.perf_counter()
+        changed, self.changed = self.changed, set()
+
+        def estimator(ga, ma, gb, mb):
+            try:
+                return estimate_transform(ga, ma, gb, mb, self.params)
+            except MergeInputError as e:
+                from sar_merge.merger import MergeResult
+                return MergeResult(False, reason=str(e))
+
+        pairs = self.aligner.estimate_pairs(self.maps, changed, estimator)
+        for a, b in pairs:
+            r = self.aligner.pairs[(a, b)]
+            self.get_logger().debug(f"{a}<-{b}: accepted={r.accepted} {r.reason}")
+        ids = sorted(set(self.maps) | set(self.map_subs))
+        alignments = self.aligner.solve(ids)
+        stamp = Time(seconds=now).to_msg()
+        self.publish_alignments(alignments, stamp)
+        placed = {k: a for k, a in alignments.items() if a.accepted and k in self.maps}
+        if placed and self.reference in placed:
+            try:
+                occ, meta = fused_map(self.maps, placed, None, self.weights or None,
+                                      self.global_frame, self.p["fusion_mode"])
+                self.merged_pub.publish(grid_to_msg(occ, meta, stamp))
+                for rid in placed:
+                    occ_k, meta_k = fused_map(self.maps, placed, rid, self.weights or None,
+                                              f"{rid}/map", self.p["fusion_mode"])
+                    if rid not in self.global_pubs:
+                        self.global_pubs[rid] = self.create_publisher(
+                            OccupancyGrid, f"/ground/{rid}/global_map", MAP_QOS)
+                    self.global_pubs[rid].publish(grid_to_msg(occ_k, meta_k, stamp))
+            except FusionError as e:
+                self._log_once(f"fusion:{str(e)[:40]}", f"cannot fuse: {e}")
+        self.get_logger().info(
+            f"merge at t={now:.1f}s: {len(pairs)} pairs, placed {sorted(placed)}, "
+            f"{time.perf_counter() - t0:.2f} s")
+
+    def publish_alignments(self, alignments, stamp) -> None:
+        msg = MapAlignmentArray()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.global_frame
+        for rid in sorted(alignments):
+            a = alignments[rid]
+            m = MapAlignment()
+            m.header.stamp = stamp
+            m.header.frame_id = self.global_frame
+            m.robot_id = rid
+            m.source_frame = f"{rid}/map"
+            m.target_frame = self.global_frame
+            m.x, m.y, m.theta = float(a.x), float(a.y), float(a.theta)
+            m.confidence = float(a.confidence)
+            m.inlier_count = int(a.inliers)
+            m.method = a.method
+            m.accepted = bool(a.accepted)
+            m.reason = a.reason
+            msg.alignments.append(m)
+        msg.merges_accepted = int(self.aligner.accepted_count)
+        msg.merges_rejected = int(self.aligner.rejected_count)
+        self.align_pub.publish(msg)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = MergeNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
