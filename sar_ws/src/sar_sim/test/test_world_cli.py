@@ -1,0 +1,64 @@
+"""`./sar world` and `./sar bench sim` entry points: files, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import cv2
+import pytest
+
+from sar_sim import bench, world_cli
+from sar_sim.scenario import load_scenario
+
+
+def _run(module, argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="sar x")
+    module.add_arguments(parser)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse-level errors (still one line, exit 2)
+        return int(e.code)
+    return module.main(args)
+
+
+def test_world_writes_map_scenario_and_preview(tmp_path, capsys) -> None:
+    out = tmp_path / "worlds" / "d03"
+    assert _run(world_cli, ["-o", str(out), "--density", "0.3", "--seed", "3", "--size", "10",
+                            "--robots", "2", "--noise-pct", "10,15", "--buildings"]) == 0
+    for name in ("d03.pgm", "d03.yaml", "scenario.yaml", "preview.png"):
+        assert (out / name).is_file(), name
+    sc = load_scenario(out / "scenario.yaml")
+    assert [r.laser.noise_uniform_pct for r in sc.robots] == [10.0, 15.0]
+    assert sc.world_info["density_achieved"] == pytest.approx(0.3, abs=0.01)
+    assert "density_achieved" in (out / "d03.yaml").read_text()
+    assert cv2.imread(str(out / "preview.png")).shape[:2] == (300, 300)
+    assert "density 0.30" in capsys.readouterr().out
+
+
+def test_world_from_a_map_server_map(tmp_path, shared_maps) -> None:
+    out = tmp_path / "depot"
+    assert _run(world_cli, ["-o", str(out), "--from-map",
+                            str(shared_maps / "nav2_depot" / "depot.yaml"), "--robots", "2"]) == 0
+    assert len(load_scenario(out / "scenario.yaml").robots) == 2
+
+
+@pytest.mark.parametrize("argv, code", [
+    (["--density", "1.5"], 2), (["--robots", "0"], 2), (["--noise-pct", "5,x"], 2),
+    (["--resolution", "-0.1"], 2), (["--density", "abc"], 2),
+    (["--from-map", "/nonexistent/map.yaml"], 2),
+    (["--density", "0.99", "--size", "6", "--robots", "2"], 1),
+])
+def test_world_bad_input_one_line(tmp_path, capsys, argv, code) -> None:
+    assert _run(world_cli, ["-o", str(tmp_path / "x"), *argv]) == code
+    err = capsys.readouterr().err.strip()
+    assert err and "\n" not in err
+
+
+def test_bench_prints_json_last_line(capsys) -> None:
+    assert _run(bench, ["--sim-seconds", "0.5", "--robots", "1,3", "--no-ros",
+                        "--density", "0.2"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    doc = json.loads(last)
+    assert set(doc["real_time_factor"]) == {"1", "3"}
+    assert all(v > 0 for v in doc["real_time_factor"].values())
