@@ -9,6 +9,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,6 +29,17 @@ from sar_common.messages import grid_to_msg, sec_to_time
 from sar_common.qos import MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import spin_until
 from sar_interfaces.msg import TeamGoal
+
+
+def source_env() -> dict:
+    """The environment for a child process, importing our packages from the source tree (the
+    colcon build copy may lag behind the working tree)."""
+    src = Path(__file__).resolve().parents[2]
+    paths = [str(src / p) for p in ("sar_sim", "sar_bringup", "sar_interfaces")]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
 
 T = 10.0
 
@@ -147,7 +159,7 @@ def test_bad_parameters_and_arguments(rclpy_context, tmp_path, capsys):
 
 def _start(args, tmp_path):
     return subprocess.Popen([sys.executable, "-m", "sar_bringup.recorder", *args],
-                            env=dict(os.environ), cwd=tmp_path, stdout=subprocess.PIPE,
+                            env=source_env(), cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
 
 

@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,6 +29,17 @@ from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg, sec_to_time
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import spin_until
+
+
+def source_env() -> dict:
+    """The environment for a child process, importing our packages from the source tree (the
+    colcon build copy may lag behind the working tree)."""
+    src = Path(__file__).resolve().parents[2]
+    paths = [str(src / p) for p in ("sar_sim", "sar_bringup", "sar_interfaces")]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
 
 T = 10.0
 
@@ -198,7 +210,7 @@ def test_truncated_bag_replays_its_prefix_and_says_where(rclpy_context, tmp_path
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(listener)
     proc = subprocess.Popen([sys.executable, "-m", "sar_bringup.replayer", str(short),
-                             "--rate", "20", "--delay", "5"], env=dict(os.environ),
+                             "--rate", "20", "--delay", "5"], env=source_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         n_scans = sum(m.topic == "/r1/scan" for m in prefix)

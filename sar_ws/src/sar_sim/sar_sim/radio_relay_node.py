@@ -407,6 +407,10 @@ def main(args=None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy can fail to take a message that was pending when Ctrl-C shut the context down
+        if rclpy.ok():
+            raise
     except ValueError as e:   # bad parameters: one line, no traceback
         print(f"radio_relay: {e}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,6 +27,18 @@ from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
 from sar_sim.radio_relay_node import RadioRelayNode, link_graph_to_msg, msg_to_link_graph
 
 ROBOTS = ("r1", "r2", "r3")
+
+
+def source_env() -> dict:
+    """The environment for a child process, importing our packages from the source tree (the
+    colcon build copy may lag behind the working tree)."""
+    src = Path(__file__).resolve().parents[2]
+    paths = [str(src / p) for p in ("sar_sim", "sar_bringup", "sar_interfaces")]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
 T = 5.0  # bounded wait for something that must happen (s)
 
 
@@ -151,7 +164,8 @@ def test_pass_stop_resume(team):
     assert spin_until(ex, lambda: probe.markers("/ground/r1/map")[-1:] == [3], T)
     assert 2 not in probe.markers("/ground/r1/map")
     probe.pubs["/r1/map"].publish(map_msg(4))
-    assert spin_until(ex, lambda: probe.markers("/ground/r1/map")[-1:] == [4], T)
+    assert spin_until(ex, lambda: probe.markers("/ground/r1/map")[-1:] == [4], T), (
+        probe.markers("/ground/r1/map"), relay.counters[key], relay._warned)
     # events are not repeated: goal 6 was published while cut off
     assert [g.goal.x for g in probe.got["/r2/team_goals"]] == [5.0]
     tot = relay.totals()
@@ -235,7 +249,7 @@ def test_relay_as_its_own_process(rclpy_context, ros_domain):
     proc = subprocess.Popen(
         [sys.executable, "-m", "sar_sim.radio_relay_node", "--ros-args",
          "-p", "robot_ids:=[r1]", "-p", "status_period:=0.2"],
-        env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=source_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     probe = Probe(rclpy_context)
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(probe)
@@ -305,3 +319,44 @@ def test_lockstep_acks_every_graph_after_handling_it(team, rclpy_context):
     # by the time the step that restored the link was acknowledged, the map was handed over
     assert relay.counters["/r1/map->/ground/r1/map"]["relayed"] == 1
     assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [5], T)
+
+
+def test_latency_supersede_and_loss_in_flight(team):
+    import time
+
+    ex, relay, probe = team(latency=0.3, bandwidth=10000.0)
+    linked = graph_msg([(GROUND, "r1", 1.0), ("r1", "r2", 1.0)])
+    send_graph(ex, relay, probe, linked)
+    route = next(r for r in relay._routes if r.source == "/r1/map")
+    # delay = 0.3 s per hop + size / bandwidth
+    assert relay._delay(route, "/ground/r1/map", 5000) == pytest.approx(0.3 + 0.5)
+    key = "/r1/map->/ground/r1/map"
+
+    t0 = time.monotonic()
+    probe.pubs["/r1/map"].publish(map_msg(1))
+    assert spin_until(ex, lambda: relay.in_flight() == 1, T)
+    assert probe.got["/ground/r1/map"] == []
+    assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [1], T)
+    assert time.monotonic() - t0 >= 0.3
+
+    # a newer map overtakes one still in flight; only the newer one arrives
+    probe.pubs["/r1/map"].publish(map_msg(2))
+    assert spin_until(ex, lambda: relay.in_flight() == 1, T)
+    probe.pubs["/r1/map"].publish(map_msg(3))
+    assert spin_until(ex, lambda: probe.markers("/ground/r1/map")[-1:] == [3], T)
+    assert probe.markers("/ground/r1/map") == [1, 3]
+    assert relay.counters[key]["dropped"] == 1 and relay.in_flight() == 0
+
+    # the link breaks while a map is in flight: it is lost, and resent when the link returns
+    probe.pubs["/r1/map"].publish(map_msg(4))
+    assert spin_until(ex, lambda: relay.in_flight() == 1, T)
+    send_graph(ex, relay, probe, graph_msg([]))
+    assert spin_until(ex, lambda: relay.in_flight() == 0, T)
+    assert relay.counters[key]["dropped"] == 2 and probe.markers("/ground/r1/map")[-1] == 3
+    send_graph(ex, relay, probe, linked)
+    assert spin_until(ex, lambda: probe.markers("/ground/r1/map")[-1:] == [4], T)
+
+    # team goals are delayed too
+    probe.pubs["/r1/team_goal"].publish(goal(8))
+    assert spin_until(ex, lambda: relay.in_flight() == 1, T)
+    assert spin_until(ex, lambda: len(probe.got["/r2/team_goals"]) == 1, T)
