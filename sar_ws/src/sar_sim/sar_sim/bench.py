@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import tempfile
 import time
@@ -32,8 +33,6 @@ def _one_line_error(self: argparse.ArgumentParser, message: str) -> None:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.error = types.MethodType(_one_line_error, parser)
-    parser.add_argument("target", nargs="?", default="sim", choices=["sim"],
-                        help="what to benchmark (this module: sim)")
     parser.add_argument("--robots", default="1,3,10", help="robot counts, comma separated")
     parser.add_argument("--sim-seconds", type=float, default=60.0,
                         help="simulated seconds per robot count (default 60)")
@@ -151,6 +150,8 @@ def main(args: argparse.Namespace) -> int:
               f"{r['real_time_factor']:.1f} (CPU-time based {r['cpu_real_time_factor']:.1f}), "
               f"{r['collisions']} collisions")
     out = {"benchmark": "sim", "beams": 360, "scan_hz": 10.0, "step_dt": 0.1,
+           # Wall-clock factors depend on what else runs; the load average says how much did.
+           "load_average_1min": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(),
            "mode": "free-running, no consumers", "world_density": round(gen.density_achieved, 3),
            "real_time_factor": {k: v["real_time_factor"] for k, v in core.items()},
            "cpu_real_time_factor": {k: v["cpu_real_time_factor"] for k, v in core.items()},
