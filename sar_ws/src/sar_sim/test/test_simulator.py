@@ -255,3 +255,20 @@ def test_start_in_obstacle_refused() -> None:
     occ[45:55, 45:55] = True
     with pytest.raises(SimulationError, match="obstacle"):
         MultiRobotSimulator(_world(occ), robots=[RobotSpec("r1", 5.0, 5.0)])
+
+
+def test_real_map_never_penetrated(shared_maps) -> None:
+    from sar_sim.world import load_world, place_in_world
+
+    world = load_world(shared_maps / "nav2_tb3_sandbox" / "tb3_sandbox.yaml")
+    starts, _ = place_in_world(world, 3, 0, 0.2, np.random.default_rng(1))
+    specs = [RobotSpec(f"r{i + 1}", *starts[i], laser=LaserSpec(beams=90)) for i in range(3)]
+    sim = MultiRobotSimulator(world, seed=2, robots=specs)
+    rng = np.random.default_rng(3)
+    for _ in range(150):
+        res = sim.step(0.1, {r: (0.5, rng.uniform(-0.8, 0.8)) for r in sim.robot_ids})
+        poses = np.array([o.true_pose[:2] for o in res.robots])
+        assert not discs_collide(world.occupied, world.meta, poses, 0.2).any()
+    assert sum(sim.collisions().values()) >= 1   # the arena is small: they do hit walls
+    scan = res.robots[0].scan
+    assert np.all((scan[np.isfinite(scan)] >= 0.05) & (scan[np.isfinite(scan)] <= 6.0))
