@@ -554,6 +554,7 @@ class CoreMission:
         # True pose of each map frame in the reference's (unlimited mode: the known start poses).
         self.true_rel = {r: compose(inverse(starts[ref]), starts[r]) for r in self.robot_ids}
         self.reference = ref
+        self.trace: list | None = None  # set to [] to record (ns, rid, true pose, est xy, cmd)
         self._pending_ground_out: list = []
         self._last_graph_t: float | None = None
         if comm == "unlimited":
@@ -731,6 +732,10 @@ class CoreMission:
                 ex.on_victim(_wire(det))
             pose_msg, map_msg = self.slam[rid].on_scan(scan)
             (v, w), team = ex.on_pose(_wire(pose_msg), now)
+            if self.trace is not None:
+                p = pose_msg.pose.pose.position
+                self.trace.append((result.time_ns, rid, o.true_pose.tolist(), (p.x, p.y),
+                                   (v, w), bool(map_msg is not None)))
             self.cmds[rid] = (v, w)
             self.cmd_time[rid] = self.sim.time_ns
             if map_msg is not None:
