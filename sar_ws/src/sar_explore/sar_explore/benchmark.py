@@ -1,9 +1,12 @@
-"""Closed-loop benchmark of the explorer on generated rubble worlds (ideal sensor and pose).
+"""Closed-loop benchmark of the explorer on generated rubble worlds (true pose, no SLAM).
 
-Runs `ideal_loop.IdealLoop` on `sar_sim.world.generate_world` worlds for a list of seeds and
-writes one JSON document: per seed success, time, path length, collisions; and the summary
-(success count, mean/std path length). A `sar` subcommand module: `add_arguments(parser)` and
-`main(args) -> int` (0 all runs finished, 1 a run failed to reach the victim, 2 bad input).
+Runs, on `sar_sim.world.generate_world` worlds for a list of seeds, either `ideal_loop`
+(one robot, ideal sensor, this package's own kinematics) or `sim_loop` (the project's
+simulator core sar_sim.simulator: noisy laser, acceleration limits, exact collisions; one or
+more robots sharing goals) and writes one JSON document: per seed success, time, path length,
+collisions; and the summary (success count, mean/std path length). A `sar` subcommand
+module: `add_arguments(parser)` and `main(args) -> int` (0 every run reached the victim,
+1 some run did not, 2 bad input).
 """
 
 from __future__ import annotations
@@ -12,7 +15,6 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -30,6 +32,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="use the percolation-cluster estimate on U_I")
     parser.add_argument("--max-time", type=float, default=900.0, help="sim seconds per run")
     parser.add_argument("--size", type=float, default=25.0, help="world side (m)")
+    parser.add_argument("--loop", choices=("sim", "ideal"), default="sim",
+                        help="sar_sim simulator core (default) or the ideal-sensor loop")
+    parser.add_argument("--robots", type=int, default=1, help="team size (sim loop only)")
+    parser.add_argument("--no-share", action="store_true",
+                        help="robots do not announce goals to each other")
     parser.add_argument("--out", default="", help="write the JSON here (default stdout)")
 
 
@@ -51,6 +58,32 @@ def run_seed(seed: int, density: float, cfg: ExplorerConfig, max_time: float,
             "wall_s": round(wall, 2), "ms_per_step": round(1000 * wall / max(res.steps, 1), 2)}
 
 
+def run_seed_sim(seed: int, density: float, cfg: ExplorerConfig, max_time: float,
+                 size: float = 25.0, robots: int = 1, share: bool = True) -> dict:
+    """One team mission on world `seed` with the sar_sim simulator core."""
+    from sar_explore.sim_loop import SimLoop
+    from sar_sim.scenario import RobotSpec, VictimSpec
+    from sar_sim.simulator import MultiRobotSimulator
+    from sar_sim.world import WorldParams, generate_world
+
+    gen = generate_world(WorldParams(size_x=size, size_y=size, density=density,
+                                     n_robots=robots, n_victims=1), seed)
+    specs = [RobotSpec(f"r{i + 1}", float(p[0]), float(p[1]), float(p[2]))
+             for i, p in enumerate(gen.starts)]
+    vics = [VictimSpec(f"v{i + 1}", float(v[0]), float(v[1])) for i, v in enumerate(gen.victims)]
+    sim = MultiRobotSimulator(gen.world, seed=seed, robots=specs, victims=vics)
+    loop = SimLoop(sim, cfg, share_goals=share)
+    t0 = time.perf_counter()
+    res = loop.run(max_time)
+    wall = time.perf_counter() - t0
+    return {"seed": seed, "density_achieved": round(gen.density_achieved, 4),
+            "success": res.success, "reached_by": res.reached_by, "time_s": round(res.time, 2),
+            "path_length_m": round(res.total_path_length, 3),
+            "path_lengths_m": {k: round(v, 3) for k, v in res.path_lengths.items()},
+            "collisions": res.collisions, "wall_s": round(wall, 2),
+            "ms_per_step": round(1000 * wall / max(res.steps, 1), 2)}
+
+
 def main(args: argparse.Namespace) -> int:
     if not 0.0 <= args.density <= 1.0:
         print(f"density must be in [0, 1], got {args.density}", file=sys.stderr)
@@ -60,10 +93,17 @@ def main(args: argparse.Namespace) -> int:
         return 2
     cfg = ExplorerConfig(strategy=args.strategy, cost_model=args.cost_model,
                          use_cluster_estimate=bool(args.cluster))
-    cfg = replace(cfg)
-    runs = [run_seed(s, args.density, cfg, args.max_time, args.size) for s in args.seeds]
+    if args.robots < 1 or (args.loop == "ideal" and args.robots != 1):
+        print("robots must be >= 1 (and 1 with --loop ideal)", file=sys.stderr)
+        return 2
+    if args.loop == "ideal":
+        runs = [run_seed(s, args.density, cfg, args.max_time, args.size) for s in args.seeds]
+    else:
+        runs = [run_seed_sim(s, args.density, cfg, args.max_time, args.size, args.robots,
+                             not args.no_share) for s in args.seeds]
     lengths = np.array([r["path_length_m"] for r in runs if r["success"]])
-    doc = {"benchmark": "sar_explore ideal-sensor closed loop, one robot",
+    doc = {"benchmark": f"sar_explore closed loop ({args.loop}), true pose, no SLAM",
+           "robots": args.robots, "share_goals": not args.no_share,
            "density": args.density, "strategy": args.strategy, "cost_model": args.cost_model,
            "cluster_estimate": bool(args.cluster), "max_time_s": args.max_time,
            "successes": int(sum(r["success"] for r in runs)), "runs": len(runs),

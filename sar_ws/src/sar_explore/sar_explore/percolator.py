@@ -68,6 +68,8 @@ class PercolatorConfig:
         unknown_is_obstacle: count unknown band cells as obstacle area (module docstring).
         min_travel_m: below this path length in the window P_find is undefined (NaN) -- the
             robot stood still or only turned, so nothing was swept.
+        segment_m: the path is cut into chords at least this long (m) before the band is
+            rasterised (speed; a straight path is unaffected).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
     """
 
@@ -78,6 +80,7 @@ class PercolatorConfig:
     lattice: str = "site8"
     unknown_is_obstacle: bool = True
     min_travel_m: float = 0.3
+    segment_m: float = 0.5
     free_below: int = 25
     occupied_from: int = 65
 
@@ -131,6 +134,19 @@ def swept_band_mask(path_xy: np.ndarray, half_width: float, meta: GridMeta,
     return mask
 
 
+def decimate_path(path_xy: np.ndarray, spacing: float) -> np.ndarray:
+    """Keep the first point, then each point at least `spacing` (m) from the last kept one,
+    and the last point: a straight path is unchanged, a bent one becomes its chords."""
+    if len(path_xy) <= 2 or spacing <= 0:
+        return path_xy
+    keep = [0]
+    for i in range(1, len(path_xy) - 1):
+        if np.hypot(*(path_xy[i] - path_xy[keep[-1]])) >= spacing:
+            keep.append(i)
+    keep.append(len(path_xy) - 1)
+    return path_xy[keep]
+
+
 def p_find(occ: np.ndarray, meta: GridMeta, path_xy: np.ndarray, cfg: PercolatorConfig
            ) -> float:
     """Eq. 4.12 over the band swept along `path_xy` (the poses of the last dt, oldest first).
@@ -146,7 +162,8 @@ def p_find(occ: np.ndarray, meta: GridMeta, path_xy: np.ndarray, cfg: Percolator
     if not np.isfinite(travel) or travel < cfg.min_travel_m:
         return float("nan")
     occ = np.asarray(occ)
-    band = swept_band_mask(path_xy, cfg.robot_radius + cfg.sensing_range, meta, occ.shape)
+    band = swept_band_mask(decimate_path(path_xy, cfg.segment_m),
+                           cfg.robot_radius + cfg.sensing_range, meta, occ.shape)
     n_band = int(band.sum())
     if n_band == 0:
         return float("nan")

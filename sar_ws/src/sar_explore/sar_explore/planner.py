@@ -83,11 +83,17 @@ def prune_path(cells: np.ndarray, traversable: np.ndarray, max_segment_cells: in
     i = 0
     n = len(cells)
     while i < n - 1:
-        j = min(n - 1, i + max_segment_cells)
-        while j > i + 1 and not line_of_sight(traversable, tuple(cells[i]), tuple(cells[j])):
-            j -= 1
-        keep.append(j)
-        i = j
+        # Binary search for the farthest visible cell: every kept segment is verified, so
+        # the result is always collision-free even where visibility is not monotone.
+        lo, hi = i + 1, min(n - 1, i + max_segment_cells)
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if line_of_sight(traversable, tuple(cells[i]), tuple(cells[mid])):
+                lo = mid
+            else:
+                hi = mid - 1
+        keep.append(lo)
+        i = lo
     return cells[keep]
 
 
