@@ -154,6 +154,7 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
     from sar_interfaces.msg import ExplorerStatus, MissionStatus
 
     out_dir = Path(cfg.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     specs = mission_specs(cfg)
     if cfg.record:
         specs.append(NodeSpec("recorder", "sar_bringup.recorder",
