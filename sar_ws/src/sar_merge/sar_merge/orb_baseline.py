@@ -38,7 +38,8 @@ def orb_estimate(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray, meta_
 
     def img(g):  # map_merge renders the raw occupancy: unknown grey, free white, walls black
         out = np.full(g.shape, 127, np.uint8)
-        out[g >= 0] = (255 - np.clip(g[g >= 0], 0, 100) * 255 // 100).astype(np.uint8)
+        k = g >= 0
+        out[k] = (255 - np.clip(g[k].astype(np.int32), 0, 100) * 255 // 100).astype(np.uint8)
         return out
 
     orb = cv2.ORB_create(nfeatures=n_features)
