@@ -60,3 +60,25 @@ def test_two_robots_find_victim_merge_and_record(tmp_path, ros_domain):
     for topic in ("/clock", "/r1/scan", "/r1/odom", "/r1/map", "/r2/scan", "/ground/merged_map",
                   "/mission/status"):
         assert counts.get(topic, 0) > 0, (topic, counts)
+
+
+def test_mission_survives_killed_slam_and_ground_station(tmp_path, ros_domain):
+    """SIGKILL r1's SLAM and the merge node mid-mission: the launcher restarts both (a
+    restarted SLAM starts a new map at the robot's odometry pose, so its frame stays the
+    robot's start frame) and the mission still ends in success."""
+    cfg = small_mission(tmp_path, seed=3, time_limit=300.0)
+    killed: dict[str, float] = {}
+
+    def faults(launcher, status):
+        if status is None:
+            return
+        for label, at in (("r1/slam", 15.0), ("merge", 25.0)):
+            if label not in killed and status.elapsed >= at and launcher.alive(label):
+                launcher.kill(label)
+                killed[label] = status.elapsed
+
+    report = run(cfg, quiet=True, wall_limit=500, faults=faults)
+    assert set(killed) == {"r1/slam", "merge"}, killed
+    restarted = {label for label, _n in report["restarts"]}
+    assert {"r1/slam", "merge"} <= restarted, report["restarts"]
+    assert report["state"] == "success", report
