@@ -19,7 +19,7 @@ import multiprocessing as mp
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +41,8 @@ class ExperimentSpec:
         fixed: settings common to every trial.
         reported: what the dissertation reports for this figure.
         kind: "bar" or "line".
+        shape_check: callable(xs, series) -> (holds: bool, explanation: str).
+        extra_metrics: further result keys tabulated in summary.md (same x and series).
     """
 
     name: str
@@ -60,6 +62,7 @@ class ExperimentSpec:
     reported: str = ""
     kind: str = "bar"
     shape_check: Callable | None = None
+    extra_metrics: tuple = ()
 
 
 def _key(config: dict, seed: int) -> str:
@@ -193,6 +196,14 @@ def write_outputs(spec: ExperimentSpec, rows: list[dict], out: Path, quick: bool
             cells.append(f"{m[i]:.2f} ± {s[i]:.2f} ({len(samp[i])})" if math.isfinite(m[i])
                          else f"- ({len(samp[i])})")
         lines.append("| " + " | ".join(cells) + " |")
+    for extra in spec.extra_metrics:
+        _, ex_series = aggregate(rows, replace(spec, metric=extra))
+        lines += ["", f"`{extra}`:", "", "| " + " | ".join([spec.xlabel] + list(ex_series))
+                  + " |", "|" + "---|" * (len(ex_series) + 1)]
+        for i, label in enumerate(labels):
+            lines.append("| " + " | ".join([label] + [
+                f"{m[i]:.2f} ± {s[i]:.2f} ({len(samp[i])})" if math.isfinite(m[i])
+                else f"- ({len(samp[i])})" for m, s, samp in ex_series.values()]) + " |")
     failed = sum(1 for r in rows if r["result"].get("error"))
     lines += ["", f"Trials: {len(rows)}, failed: {failed}."]
     tests = {}

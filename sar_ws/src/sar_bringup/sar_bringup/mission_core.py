@@ -42,6 +42,8 @@ simulator's ground truth (``mission_metrics.path_length``).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import tempfile
 import time
@@ -860,11 +862,12 @@ def run_core_mission(config: dict, seed: int) -> dict:
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="sar_core_") as tmp:
         try:
-            path = generate_world_files(
-                Path(tmp) / "world", density=float(config.get("density", 0.5)), seed=int(seed),
-                n_robots=n, size=float(config.get("size", 25.0)),
-                radio_range=float(config.get("radio_range", 10.0)),
-                extra=["--noise-pct", _noise_arg(config.get("noise_pct", 0))])
+            with contextlib.redirect_stdout(io.StringIO()):  # `sar world` reports its files
+                path = generate_world_files(
+                    Path(tmp) / "world", density=float(config.get("density", 0.5)),
+                    seed=int(seed), n_robots=n, size=float(config.get("size", 25.0)),
+                    radio_range=float(config.get("radio_range", 10.0)),
+                    extra=["--noise-pct", _noise_arg(config.get("noise_pct", 0))])
         except MissionInputError as e:
             raise CoreMissionError(str(e)) from None
         mission = CoreMission(path, strategy=str(config.get("strategy", "percolator")),
@@ -874,5 +877,12 @@ def run_core_mission(config: dict, seed: int) -> dict:
                               particles=config.get("particles"),
                               overrides=config.get("overrides") or {})
         out = mission.run(wall_limit=config.get("wall_limit"))
+        out["density_achieved"] = float(mission.scenario.world_info.get("density_achieved",
+                                                                        math.nan))
     out["wall_seconds"] = time.monotonic() - t0
+    # Scalars for the CSV: the figures count path length only until the victim is found.
+    for rid, length in zip(mission.robot_ids, out["path_length_per_robot"], strict=True):
+        out[f"path_length_{rid}"] = length
+    out["path_to_victim_total"] = out["path_length_total"] if out["success"] else math.nan
+    out["path_to_victim_mean"] = out["path_length_mean"] if out["success"] else math.nan
     return out
