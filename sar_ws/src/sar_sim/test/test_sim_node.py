@@ -171,6 +171,20 @@ def test_free_running_needs_no_acks_and_survives_bad_commands(graph, scenario_pa
     assert spin_until(ex, lambda: sim.sim.step_index >= 60, 10.0)  # still running
 
 
+def test_free_running_keeps_the_real_time_factor(graph, scenario_path) -> None:
+    import time
+
+    ex, consumer, sim = graph(_params(scenario_path, lockstep=False, real_time_factor=20.0,
+                                      lockstep_consumers=[]), lockstep=False)
+    consumer.acking = False
+    assert spin_until(ex, lambda: sim.sim.step_index >= 1, 5.0)
+    t0, s0 = time.monotonic(), sim.sim.step_index
+    assert spin_until(ex, lambda: sim.sim.step_index >= s0 + 40, 10.0)
+    factor = (sim.sim.step_index - s0) * 0.1 / (time.monotonic() - t0)
+    assert factor <= 20.0 * 1.15   # paced, not as fast as possible
+    assert len(consumer.scans) > 0  # best-effort scans reach a sensor-data subscriber
+
+
 def test_bad_scenario_is_a_one_line_error(rclpy_context, tmp_path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("world: nowhere.yaml\nrobots: [{id: r1, start: {x: 1, y: 1}}]\n")
