@@ -6,6 +6,7 @@ import argparse
 import json
 
 import cv2
+import numpy as np
 import pytest
 
 from sar_sim import bench, world_cli
@@ -47,12 +48,21 @@ def test_world_from_a_map_server_map(tmp_path, shared_maps) -> None:
     (["--density", "1.5"], 2), (["--robots", "0"], 2), (["--noise-pct", "5,x"], 2),
     (["--resolution", "-0.1"], 2), (["--density", "abc"], 2),
     (["--from-map", "/nonexistent/map.yaml"], 2),
-    (["--density", "0.99", "--size", "6", "--robots", "2"], 1),
 ])
 def test_world_bad_input_one_line(tmp_path, capsys, argv, code) -> None:
     assert _run(world_cli, ["-o", str(tmp_path / "x"), *argv]) == code
     err = capsys.readouterr().err.strip()
     assert err and "\n" not in err
+
+
+def test_world_that_cannot_be_populated_exits_1(tmp_path, capsys) -> None:
+    from sar_common.grid import GridMeta
+    from sar_common.map_io import save_map
+
+    solid = save_map(tmp_path / "solid.yaml", np.full((20, 20), 100, np.int8), GridMeta(0.1))
+    assert _run(world_cli, ["-o", str(tmp_path / "x"), "--from-map", str(solid)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "footprint" in err and "\n" not in err
 
 
 def test_bench_prints_json_last_line(capsys) -> None:
