@@ -82,3 +82,12 @@ def test_mission_survives_killed_slam_and_ground_station(tmp_path, ros_domain):
     restarted = {label for label, _n in report["restarts"]}
     assert {"r1/slam", "merge"} <= restarted, report["restarts"]
     assert report["state"] == "success", report
+
+
+def test_single_process_mission(tmp_path, ros_domain):
+    """All nodes in one process on a MultiThreadedExecutor reach the victim too."""
+    cfg = small_mission(tmp_path, seed=1, robots=1, size=10.0, density=0.1, time_limit=60.0,
+                        record=False)
+    report = run(cfg, single_process=True, quiet=True, wall_limit=180)
+    assert report["state"] == "success", report
+    assert report["robots"]["r1"]["path_length_m"] > 1.0
