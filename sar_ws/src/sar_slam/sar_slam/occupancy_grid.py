@@ -17,11 +17,14 @@ Log-odds exactly 0.0 means "never observed" (the prior of eq. 3.14).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable
 
 import numpy as np
 
 from sar_common.grid import GridMeta, logodds_to_occupancy
+
+_CONTENT_IDS = itertools.count(1)
 
 
 class TiledLogOddsGrid:
@@ -42,6 +45,8 @@ class TiledLogOddsGrid:
         self._tiles: dict[tuple[int, int], np.ndarray] = {}
         self._owned: set[tuple[int, int]] = set()
         self.version = 0
+        # Grids with equal content_id hold exactly the same tiles (copies not yet written).
+        self.content_id = next(_CONTENT_IDS)
 
     # -- sharing -------------------------------------------------------------------------
     def copy(self) -> TiledLogOddsGrid:
@@ -52,6 +57,7 @@ class TiledLogOddsGrid:
         g._tiles = dict(self._tiles)
         g._owned = set()
         g.version = self.version
+        g.content_id = self.content_id
         self._owned = set()
         return g
 
@@ -64,11 +70,9 @@ class TiledLogOddsGrid:
         return (id(t) for t in self._tiles.values())
 
     def window_key(self, tr0: int, tc0: int, ntr: int, ntc: int) -> tuple:
-        """A key equal for two grids whose window holds the very same tile buffers."""
-        tiles = self._tiles
-        return (tr0, tc0, ntr, ntc) + tuple(
-            id(tiles.get((tr, tc))) if (tr, tc) in tiles else 0
-            for tr in range(tr0, tr0 + ntr) for tc in range(tc0, tc0 + ntc))
+        """A key equal for two grids whose window holds the same content (one grid and its
+        unwritten copies, e.g. siblings after resampling)."""
+        return (self.content_id, tr0, tc0, ntr, ntc)
 
     # -- windows ---------------------------------------------------------------------------
     def tile_window(self, x: float, y: float, half_extent: float) -> tuple[int, int, int, int]:
@@ -89,15 +93,16 @@ class TiledLogOddsGrid:
         """
         t = self.tile_size
         if out is None:
-            out = np.zeros((ntr * t, ntc * t), dtype=np.float32)
-        else:
-            out[...] = 0.0
+            out = np.empty((ntr * t, ntc * t), dtype=np.float32)
         tiles = self._tiles
         for i in range(ntr):
             for j in range(ntc):
                 tile = tiles.get((tr0 + i, tc0 + j))
-                if tile is not None:
-                    out[i * t:(i + 1) * t, j * t:(j + 1) * t] = tile
+                block = out[i * t:(i + 1) * t, j * t:(j + 1) * t]
+                if tile is None:
+                    block.fill(0.0)
+                else:
+                    block[...] = tile
         return out
 
     def write_window(self, tr0: int, tc0: int, window: np.ndarray, touched: np.ndarray) -> None:
@@ -120,6 +125,7 @@ class TiledLogOddsGrid:
                 self._tiles[key] = block.copy()
                 self._owned.add(key)
         self.version += 1
+        self.content_id = next(_CONTENT_IDS)
 
     # -- export ----------------------------------------------------------------------------
     def bounds(self) -> tuple[int, int, int, int] | None:

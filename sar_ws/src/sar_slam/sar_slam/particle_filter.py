@@ -154,6 +154,14 @@ class ScanEstimate:
     warning: str = ""
 
 
+def _compose_many(poses: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    """poses[i] (+) rel for every row (sar_common.motion.compose, vectorised)."""
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    return np.column_stack([poses[:, 0] + c * rel[0] - s * rel[1],
+                            poses[:, 1] + s * rel[0] + c * rel[1],
+                            wrap_angle(poses[:, 2] + rel[2])])
+
+
 class ParticleFilterSlam:
     """The RBPF. Feed scans in time order with `process`; read `map()`, `trajectory()`.
 
@@ -194,7 +202,8 @@ class ParticleFilterSlam:
         self.n_eff = float(n)
         self.n_updates = 0
         self.warnings: dict[str, int] = {}
-        self.update_times_ms: list[float] = []
+        self.update_times_ms: list[float] = []   # wall time per update
+        self.update_cpu_ms: list[float] = []     # CPU time of this thread per update
         self._update_odom: list[np.ndarray] = []
         self._scan_stamps: list[float] = []
         self._scan_update: list[int] = []
@@ -234,8 +243,8 @@ class ParticleFilterSlam:
         odom = compose(self._odom_offset, odom_pose)
 
         updated, t_ms, resampled = False, 0.0, False
+        t0, c0 = time.perf_counter(), time.thread_time()
         if not self._update_odom:
-            t0 = time.perf_counter()
             self._first_update(scan, odom, stamp)
             updated, t_ms = True, (time.perf_counter() - t0) * 1e3
         else:
@@ -246,11 +255,11 @@ class ParticleFilterSlam:
                    or (self.config.temporal_update > 0
                        and stamp - self._last_update_stamp >= self.config.temporal_update))
             if due:
-                t0 = time.perf_counter()
                 resampled = self._update(scan, odom, (rot1, trans, rot2), stamp)
                 updated, t_ms = True, (time.perf_counter() - t0) * 1e3
         if updated:
             self.update_times_ms.append(t_ms)
+            self.update_cpu_ms.append((time.thread_time() - c0) * 1e3)
         self._scan_stamps.append(float(stamp))
         self._scan_update.append(len(self._update_odom) - 1)
         self._scan_odom.append(odom)
@@ -265,7 +274,7 @@ class ParticleFilterSlam:
             rel = compose(inverse(self._update_odom[-1]), odom)
         pose = compose(self.poses[self.best], rel)
         w = normalized_weights(self.log_weights)
-        moved = np.array([compose(p, rel) for p in self.poses]) if rel.any() else self.poses
+        moved = _compose_many(self.poses, rel) if rel.any() else self.poses
         mean_xy = w @ moved[:, :2]
         mean_th = math.atan2(float(w @ np.sin(moved[:, 2])), float(w @ np.cos(moved[:, 2])))
         d = np.column_stack([moved[:, :2] - mean_xy, wrap_angle(moved[:, 2] - mean_th)])

@@ -86,6 +86,8 @@ def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
     best = score_poses(fields, field_index, origins, cur[:, None, :], points,
                        resolution, lut)[:, 0]
     for _ in range(config.iterations):
+        if lin.max() < 1e-3 and ang.max() < 5e-4:
+            break  # every particle has converged to mm / sub-mrad steps
         steps = np.stack([lin, lin, ang], axis=1)                # (N, 3)
         cand = cur[:, None, :] + _MOVES[None, 1:, :] * steps[:, None, :]
         scores = score_poses(fields, field_index, origins, cand, points, resolution, lut)

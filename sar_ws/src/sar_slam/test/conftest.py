@@ -1,4 +1,4 @@
-"""sar_slam tests: make the test-only simulator helper (slam_testsim) importable."""
+"""sar_slam tests: make the test-only bag writer helper (slam_bag) importable."""
 
 import sys
 from pathlib import Path

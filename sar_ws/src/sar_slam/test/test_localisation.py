@@ -3,8 +3,8 @@ generated world and on Nav2's real tb3_sandbox map."""
 
 import numpy as np
 import pytest
-import slam_testsim as ts
 
+import sar_slam.synthetic as ts
 from sar_common.grid import GridMeta
 from sar_common.map_io import load_map
 from sar_slam.occupancy_grid import TiledLogOddsGrid

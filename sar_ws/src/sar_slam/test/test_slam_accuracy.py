@@ -1,16 +1,17 @@
 """SLAM on simulated runs with ground truth: accuracy, map agreement, determinism, and the
 scan pipeline on data shaped like real laser logs.
 
-The full-size sweep (30 particles, more seeds and densities) is accuracy_sweep.py; these runs
-use 10 particles to keep the unit suite fast -- the criteria are the same.
+The full-size sweep (30 particles, 10 Hz scans, more seeds and densities) is
+accuracy_sweep.py; these runs use 10 particles and 5 Hz scans to keep the unit suite fast --
+the criteria are the same.
 """
 
 import math
 
 import numpy as np
 import pytest
-import slam_testsim as ts
 
+import sar_slam.synthetic as ts
 from sar_common.motion import OdometryNoise
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 
@@ -25,7 +26,7 @@ def run_slam(run: ts.SimRun, config: SlamConfig, seed: int) -> ParticleFilterSla
 
 @pytest.mark.parametrize("seed,density", [(11, 0.2), (12, 0.5)])
 def test_three_minute_run_is_accurate(seed, density):
-    run = ts.simulate(seed=seed, density=density, duration=180.0)
+    run = ts.simulate(seed=seed, density=density, duration=180.0, dt=0.2)
     pf = run_slam(run, SlamConfig(particles=10), seed)
     stamps, est = pf.trajectory()
     assert len(stamps) == len(run.stamps)  # one pose for every input scan
@@ -44,10 +45,10 @@ def test_three_minute_run_is_accurate(seed, density):
 
 
 def test_same_data_and_seed_give_the_same_trajectory():
-    run = ts.simulate(seed=5, density=0.4, duration=25.0)
-    a = run_slam(run, SlamConfig(particles=8), seed=3).trajectory()[1]
-    b = run_slam(run, SlamConfig(particles=8), seed=3).trajectory()[1]
-    c = run_slam(run, SlamConfig(particles=8), seed=4).trajectory()[1]
+    run = ts.simulate(seed=5, density=0.4, duration=15.0)
+    a = run_slam(run, SlamConfig(particles=6), seed=3).trajectory()[1]
+    b = run_slam(run, SlamConfig(particles=6), seed=3).trajectory()[1]
+    c = run_slam(run, SlamConfig(particles=6), seed=4).trajectory()[1]
     assert np.array_equal(a, b)
     assert not np.array_equal(a, c)
 

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-import slam_testsim as ts
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -14,6 +13,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import LaserScan
 
+import sar_slam.synthetic as ts
 from sar_common.messages import sec_to_time, yaw_to_quaternion
 from sar_common.qos import MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import spin_until

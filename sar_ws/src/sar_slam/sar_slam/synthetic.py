@@ -1,9 +1,12 @@
-"""A minimal world + laser + odometry simulator for sar_slam's tests (not the project's sim).
+"""Synthetic SLAM data with ground truth, for sar_slam's tests, benchmark and accuracy sweep.
 
-It exists so SLAM can be tested without sar_sim: a rubble field of random rectangles and
-discs on a fine grid, a closed collision-free path driven at constant speed, a vectorised
-raycaster (first occupied sample along each beam) and wheel odometry corrupted with the
-shared motion model (sar_common.motion), exactly as the project's simulator is specified to.
+Not the project's simulator (sar_sim): a self-contained generator so SLAM can be measured on
+its own -- a rubble field of random rectangles and discs on a fine grid (or any given map), a
+collision-free path (a closed loop, or a clearance-seeking wander through a given map), laser
+ranges by ray casting (sar_sim's exact grid caster when installed, else first occupied sample
+along each beam) with Gaussian range noise, and wheel odometry corrupted with the shared
+motion model (sar_common.motion), as the project's simulator does. Also the evaluation
+metrics: ATE RMSE (TUM-style rigid alignment) and map agreement with the true world.
 """
 
 from __future__ import annotations
@@ -55,31 +58,40 @@ def make_world(rng: np.random.Generator, size: float, resolution: float, density
                path: np.ndarray, clearance: float = 0.7) -> tuple[np.ndarray, GridMeta]:
     """Random rectangles and discs covering about `density` of the area away from the path,
     plus border walls; nothing within `clearance` m of the path."""
+    import cv2
+
     n = int(round(size / resolution))
-    world = np.zeros((n, n), dtype=bool)
-    yy, xx = (np.mgrid[0:n, 0:n] + 0.5) * resolution
-    # Distance of every cell to the path polyline (dense samples are enough here).
-    from scipy.spatial import cKDTree
-    dense = np.concatenate([np.linspace(path[i], path[(i + 1) % len(path)], 20)
-                            for i in range(len(path))])
-    d, _ = cKDTree(dense).query(np.stack([xx.ravel(), yy.ravel()], axis=1))
-    keep_free = (d < clearance).reshape(n, n)
+    canvas = np.zeros((n, n), dtype=np.uint8)
+    # Cells within `clearance` of the path: the path drawn as a thick closed polyline.
+    corridor = np.zeros((n, n), dtype=np.uint8)
+    pts = np.round(np.asarray(path) / resolution - 0.5).astype(np.int32)
+    cv2.polylines(corridor, [pts], True, 1, int(round(2 * clearance / resolution)) + 1)
+    keep_free = corridor > 0
     target = density * (~keep_free).sum()
+    zone = (~keep_free).astype(np.uint8)
     tries = 0
-    while world[~keep_free].sum() < target and tries < 5000:
+    shift = 4  # cv2 sub-pixel bits
+    scale = (1 << shift) / resolution
+    while tries < 5000:
         tries += 1
         cx, cy = rng.uniform(0, size, 2)
         if rng.random() < 0.5:
             w, h = rng.uniform(0.2, 1.2, 2)
             th = rng.uniform(0, math.pi)
-            dx, dy = xx - cx, yy - cy
-            u = np.abs(math.cos(th) * dx + math.sin(th) * dy)
-            v = np.abs(-math.sin(th) * dx + math.cos(th) * dy)
-            shape = (u < w / 2) & (v < h / 2)
+            c, s_ = math.cos(th), math.sin(th)
+            corners = np.array([[cx + c * u - s_ * v, cy + s_ * u + c * v]
+                                for u, v in ((-w / 2, -h / 2), (w / 2, -h / 2),
+                                             (w / 2, h / 2), (-w / 2, h / 2))])
+            pts = np.round(corners * scale - (1 << shift) * 0.5).astype(np.int32)
+            cv2.fillPoly(canvas, [pts], 1, cv2.LINE_8, shift)
         else:
             r = rng.uniform(0.1, 0.5)
-            shape = (xx - cx) ** 2 + (yy - cy) ** 2 < r * r
-        world |= shape & ~keep_free
+            centre = (int(round(cx * scale - (1 << shift) * 0.5)),
+                      int(round(cy * scale - (1 << shift) * 0.5)))
+            cv2.circle(canvas, centre, int(round(r * scale)), 1, -1, cv2.LINE_8, shift)
+        if tries % 10 == 0 and cv2.countNonZero(cv2.bitwise_and(canvas, zone)) >= target:
+            break
+    world = (canvas > 0) & ~keep_free
     b = max(1, int(0.2 / resolution))
     world[:b, :] = world[-b:, :] = True
     world[:, :b] = world[:, -b:] = True
@@ -179,9 +191,11 @@ def simulate(seed: int = 0, density: float = 0.3, duration: float = 180.0, dt: f
              beams: int = 360, fov: float = 2 * math.pi, max_range: float = 6.0,
              range_sigma: float = 0.01, noise: OdometryNoise | None = None,
              laser_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
-             t0: float = 0.0, world: tuple[np.ndarray, GridMeta] | None = None) -> SimRun:
+             t0: float = 0.0, world: tuple[np.ndarray, GridMeta] | None = None,
+             path: np.ndarray | None = None) -> SimRun:
     """Record scans, truth and noisy odometry for `duration` s: along a loop through a random
-    rubble field, or wandering through a given (occupied mask, GridMeta) world."""
+    rubble field, or through a given (occupied mask, GridMeta) world -- along `path` (a
+    polyline, driven as a closed loop) when given, else wandering."""
     rng = np.random.default_rng(seed)
     noise = noise or OdometryNoise()
     steps = int(round(duration / dt)) + 1
@@ -191,7 +205,8 @@ def simulate(seed: int = 0, density: float = 0.3, duration: float = 180.0, dt: f
         truth = loop_truth(path, steps, dt, speed)
     else:
         occupied, meta = world
-        truth = wander_truth(occupied, meta, rng, steps, dt, speed)
+        truth = (loop_truth(path, steps, dt, speed) if path is not None
+                 else wander_truth(occupied, meta, rng, steps, dt, speed))
     if fov >= 2 * math.pi - 1e-9:
         angles = -math.pi + np.arange(beams) * (2 * math.pi / beams)
     else:
