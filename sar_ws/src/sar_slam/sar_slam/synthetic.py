@@ -135,9 +135,10 @@ def loop_truth(path: np.ndarray, steps: int, dt: float, speed: float) -> np.ndar
 
 
 def wander_truth(world: np.ndarray, meta: GridMeta, rng: np.random.Generator, steps: int,
-                 dt: float, speed: float = 0.3, clearance: float = 0.45) -> np.ndarray:
+                 dt: float, speed: float = 0.3, clearance: float = 0.3) -> np.ndarray:
     """A collision-free wander through any map: steer toward the heading whose look-ahead
-    point has the most clearance (distance transform of the free space)."""
+    point has the most clearance (distance transform of the free space); spin in place when
+    nothing ahead is clear. Starts in the cell with the most room of a random sample."""
     import cv2
     free = (~world).astype(np.uint8)
     dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * meta.resolution
@@ -149,23 +150,33 @@ def wander_truth(world: np.ndarray, meta: GridMeta, rng: np.random.Generator, st
         return np.where(ok, dist[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)], 0.0)
 
     cand = np.flatnonzero(dist.ravel() > clearance + 0.3)
-    r0, c0 = np.unravel_index(cand[rng.integers(cand.size)], dist.shape)
+    if cand.size == 0:
+        raise ValueError("no free space with enough clearance to start a wander")
+    pick = rng.choice(cand, size=min(50, cand.size), replace=False)
+    r0, c0 = np.unravel_index(pick[np.argmax(dist.ravel()[pick])], dist.shape)
     x, y = meta.cell_to_world(r0, c0)
     pose = np.array([float(x), float(y), rng.uniform(-math.pi, math.pi)])
     out = np.empty((steps, 3))
     offsets = np.linspace(-1.2, 1.2, 13)
+    spin = 1.0
     for k in range(steps):
         out[k] = pose
         heads = pose[2] + offsets
-        look = clear(pose[0] + 0.8 * np.cos(heads), pose[1] + 0.8 * np.sin(heads))
+        look = np.minimum(clear(pose[0] + 0.4 * np.cos(heads), pose[1] + 0.4 * np.sin(heads)),
+                          clear(pose[0] + 0.8 * np.cos(heads), pose[1] + 0.8 * np.sin(heads)))
         score = np.minimum(look, 1.5) - 0.15 * np.abs(offsets) + rng.normal(0, 0.02, 13)
         j = int(np.argmax(score))
-        w = np.clip((heads[j] - pose[2]) / dt, -1.0, 1.0)
-        v = speed if clear(pose[0], pose[1]) > clearance and look[j] > clearance else 0.0
+        if look[j] > clearance:
+            w = float(np.clip(offsets[j] / (4 * dt), -1.0, 1.0))
+            v = speed
+        else:
+            w, v = spin, 0.0
         nx = pose[0] + v * dt * math.cos(pose[2])
         ny = pose[1] + v * dt * math.sin(pose[2])
-        if clear(nx, ny) < clearance * 0.8:
-            nx, ny, w = pose[0], pose[1], 1.0
+        if clear(nx, ny) < 0.8 * clearance:
+            nx, ny, w = pose[0], pose[1], spin
+        elif v > 0 and rng.random() < 0.002:
+            spin = -spin  # vary the turning direction now and then
         pose = np.array([nx, ny, (pose[2] + w * dt + math.pi) % (2 * math.pi) - math.pi])
     return out
 
