@@ -84,6 +84,11 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "percolator_period": (0.5, "re-evaluate P_find at most this often (s)"),
     "leave_hysteresis": (0.05, "P_find must exceed threshold + this to stop leaving"),
     "leave_min_distance": (3.0, "while leaving, prefer frontiers at least this far (m)"),
+    "crowded_radius": (-1.0, "radius of the region remembered as crowded where the "
+                       "percolator fired (m); negative = sensing_range"),
+    "crowded_memory": (120.0, "how long a crowded region is remembered (s)"),
+    "crowded_gain_factor": (0.25, "U_I multiplier for frontiers inside a crowded region "
+                            "(0..1)"),
     "use_cluster_estimate": (False, "scale U_I by the percolation-cluster estimate"),
     "cluster_radius": (1.5, "neighbourhood half side for the cluster estimate (m)"),
     "cluster_weight": (0.5, "weight w of the cluster factor (1 - w + w P), 0..1"),
@@ -167,6 +172,10 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         max_recoveries=int(p["max_recoveries"]),
         leave_hysteresis=float(p["leave_hysteresis"]),
         leave_min_distance=float(p["leave_min_distance"]),
+        crowded_radius=(float(p["crowded_radius"]) if float(p["crowded_radius"]) >= 0
+                        else float("nan")),
+        crowded_memory=float(p["crowded_memory"]),
+        crowded_gain_factor=float(p["crowded_gain_factor"]),
         use_cluster_estimate=bool(p["use_cluster_estimate"]),
         cluster_radius=float(p["cluster_radius"]), cluster_weight=float(p["cluster_weight"]),
         victim_approach_distance=float(p["victim_approach_distance"]),

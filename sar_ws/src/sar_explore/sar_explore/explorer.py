@@ -97,6 +97,12 @@ class ExplorerConfig:
         leave_hysteresis: P_find must exceed threshold + this to stop leaving.
         leave_min_distance [m]: while leaving, candidates closer than this are skipped when
             farther ones exist (leave the crowded region, not circle in it).
+        crowded_radius [m], crowded_memory [s], crowded_gain_factor: where the percolator
+            fired, a disc of this radius (NaN = the sensing range S_max, the half-width of
+            the band eq. 4.12 judged) is remembered as crowded for `crowded_memory`
+            seconds; frontier gains inside it are multiplied by the factor (0..1) and the
+            robot stops leaving only once outside every such disc -- so it does not turn
+            straight back into the region it just decided to leave.
         use_cluster_estimate, cluster_radius [m], cluster_weight: the optional percolation-
             cluster factor on U_I (`percolation_cluster`).
         percolator_period [s]: P_find is re-evaluated at most this often.
@@ -129,6 +135,9 @@ class ExplorerConfig:
     max_recoveries: int = 2
     leave_hysteresis: float = 0.05
     leave_min_distance: float = 3.0
+    crowded_radius: float = float("nan")
+    crowded_memory: float = 120.0
+    crowded_gain_factor: float = 0.25
     use_cluster_estimate: bool = False
     cluster_radius: float = 1.5
     cluster_weight: float = 0.5
@@ -151,14 +160,25 @@ class ExplorerConfig:
                      "leave_min_distance", "cluster_radius", "victim_approach_distance",
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
                      "jump_distance", "min_goal_gain", "switch_margin", "goal_keep_radius",
-                     "progress_min", "leave_hysteresis"):
+                     "progress_min", "leave_hysteresis", "crowded_memory"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
+        if not (np.isnan(self.crowded_radius) or self.crowded_radius >= 0):
+            raise ExplorerError(f"crowded_radius must be >= 0 or NaN, got {self.crowded_radius}")
+        if not 0.0 <= self.crowded_gain_factor <= 1.0:
+            raise ExplorerError(f"crowded_gain_factor must be in [0, 1], got "
+                                f"{self.crowded_gain_factor}")
         if not 0.0 <= self.cluster_weight <= 1.0:
             raise ExplorerError(f"cluster_weight must be in [0, 1], got {self.cluster_weight}")
         if not (0 <= self.free_below <= self.occupied_from <= 100):
             raise ExplorerError("need 0 <= free_below <= occupied_from <= 100")
+
+    @property
+    def crowded_extent(self) -> float:
+        if np.isfinite(self.crowded_radius):
+            return float(self.crowded_radius)
+        return float(self.percolator.sensing_range)
 
     @property
     def frontier_extent(self) -> float:
@@ -271,6 +291,7 @@ class Explorer:
         self._goal_recoveries = 0
         self._recoveries_base = 0
         self._leaving = False
+        self._crowded: list[tuple[float, float, float]] = []  # (x, y, expiry time)
         self._p_find = float("nan")
         self._last_pfind_t = -np.inf
         self._last_plan_t = -np.inf
@@ -482,12 +503,27 @@ class Explorer:
         if self.cfg.strategy != "percolator" or not np.isfinite(self._p_find):
             return
         thr = self.percolator.cfg.effective_threshold
+        self._crowded = [z for z in self._crowded if z[2] > t]
+        here = self._last_pose
         if not self._leaving and self._p_find < thr:
             self._leaving = True
+            self._crowded.append((float(here[0]), float(here[1]), t + self.cfg.crowded_memory))
             self._clear_goal(t)  # reselect by information gain alone
-        elif self._leaving and self._p_find >= thr + self.cfg.leave_hysteresis:
+        elif self._leaving and self._p_find >= thr + self.cfg.leave_hysteresis and \
+                not self._in_crowded(here[:2]):
             self._leaving = False
             self._clear_goal(t)
+
+    def _in_crowded(self, xy: np.ndarray) -> bool:
+        return any(np.hypot(xy[0] - x, xy[1] - y) < self.cfg.crowded_extent
+                   for x, y, _ in self._crowded)
+
+    def _crowded_factor(self, xy: np.ndarray) -> np.ndarray:
+        """Gain multiplier per candidate: crowded_gain_factor inside remembered zones."""
+        inside = np.zeros(len(xy), dtype=bool)
+        for x, y, _ in self._crowded:
+            inside |= np.hypot(xy[:, 0] - x, xy[:, 1] - y) < self.cfg.crowded_extent
+        return np.where(inside, self.cfg.crowded_gain_factor, 1.0)
 
     def _candidates(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
                     grid: CostGrid, fld: CostField) -> dict | None:
@@ -519,6 +555,8 @@ class Explorer:
             pc = self.percolator.cfg.effective_threshold
             gain = gain * cluster_weight_factor(cluster_probability(dens, pc),
                                                 cfg.cluster_weight)
+        if self._crowded and cfg.strategy == "percolator":
+            gain = gain * self._crowded_factor(xy)
         if cfg.cost_model == "manhattan":
             cost = manhattan_cost(fld.start, rows, cols, meta.resolution)
         coverage = None
