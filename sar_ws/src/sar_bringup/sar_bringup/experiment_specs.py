@@ -176,7 +176,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         seeds=20, quick_seeds=1, quick_factors={"robots": [1, 2]},
         fixed={"comm": "unlimited", "density": 0.5, "size": 20.0, "time_limit": 300.0,
                "merge": True},
-        quick_fixed={"size": 10.0, "time_limit": 40.0},
+        quick_fixed={"size": 10.0, "time_limit": 30.0, "particles": 5},
         reported="5.2 / fig. 5.9: one, two and three robots, 20 runs each; more robots give "
                  "shorter paths to the victim, and with three robots the percolator's path is "
                  "about half the nearest-frontier strategy's.",
@@ -191,7 +191,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         seeds=10, quick_seeds=1, quick_factors={"density": [0.25, 0.75]},
         fixed={"comm": "unlimited", "robots": 2, "size": 20.0, "time_limit": 300.0,
                "merge": True},
-        quick_fixed={"size": 10.0, "time_limit": 40.0},
+        quick_fixed={"size": 10.0, "time_limit": 30.0, "particles": 5},
         reported="5.5 / figs. 5.24-5.26: two robots; percolator and closest frontier are "
                  "similar at complexity 0 and 0.25, the percolator is clearly better at 0.5 and "
                  "0.75, and the gap shrinks at 1.",
@@ -204,7 +204,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         seeds=10, quick_seeds=1, quick_factors={"robots": [2]},
         fixed={"comm": "radio", "radio_range": 8.0, "density": 0.5, "size": 20.0,
                "time_limit": 300.0, "strategy": "percolator"},
-        quick_fixed={"size": 10.0, "radio_range": 6.0, "time_limit": 40.0},
+        quick_fixed={"size": 10.0, "radio_range": 6.0, "time_limit": 30.0, "particles": 5},
         reported="5.4 / fig. 5.21: with a limited radio range, two and three robots; merging "
                  "the maps at the ground station shortens the paths (assuming >= 35 % overlap "
                  "and <= 40 % noise-bound difference).",
@@ -229,8 +229,9 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         factors={"overlap": [0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0]},
         x_factor="overlap", series_factor=None, metric="error_pct", seeds=10, quick_seeds=1,
         quick_factors={"overlap": [0.0, 0.5, 1.0]},
-        fixed={"density": 0.6, "noise_a": 5.0, "noise_diff": 0.0},
-        quick_fixed={"world_cells": 160, "window_cells": 100},
+        # Windows of 12 m fit side by side (zero overlap) in the 25 m world.
+        fixed={"density": 0.6, "noise_a": 5.0, "noise_diff": 0.0, "window_cells": 120},
+        quick_fixed={"world_cells": 160, "window_cells": 70},
         reported="5.5 / fig. 5.22: about 100 % error at zero overlap, under 5 % from about "
                  "30 % overlap, tending to 0 at full overlap.", kind="line",
         shape_check=check_fig5_22,
