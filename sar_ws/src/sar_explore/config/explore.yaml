@@ -1,7 +1,9 @@
 # sar_explore ExploreNode parameters (one robot; the launcher rewrites the root key per
 # namespace, e.g. /r2/explore). Every value here equals the node's declared default;
 # descriptions (with units) are the ParameterDescriptor texts (`ros2 param describe`).
-# Equations refer to the dissertation, section 4.1.
+# Equations refer to the dissertation, section 4.1. The P_find threshold default (-1)
+# means p_c of the lattice: 0.407254 for 8-neighbour moves (the planner's), the
+# share of free sites above which a spanning free cluster exists (Newman & Ziff 2000).
 explore:
   ros__parameters:
     # robot id (e.g. 'r1'); empty = the node's namespace
@@ -58,6 +60,12 @@ explore:
     leave_hysteresis: 0.05
     # while leaving, prefer frontiers at least this far (m)
     leave_min_distance: 3.0
+    # radius of the region remembered as crowded where the percolator fired (m); negative = sensing_range
+    crowded_radius: -1.0
+    # how long a crowded region is remembered (s)
+    crowded_memory: 120.0
+    # U_I multiplier for frontiers inside a crowded region (0..1)
+    crowded_gain_factor: 0.25
     # scale U_I by the percolation-cluster estimate
     use_cluster_estimate: false
     # neighbourhood half side for the cluster estimate (m)

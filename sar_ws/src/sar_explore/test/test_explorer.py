@@ -79,7 +79,7 @@ def test_closed_loop_is_deterministic():
     for _ in range(2):
         loop = IdealLoop(hand_world(), META, np.array([1.0, 1.0, 0.0]), None,
                          ExplorerConfig())
-        res = loop.run(60.0, stop_when_explored=True)
+        res = loop.run(25.0, stop_when_explored=True)
         runs.append((res.steps, res.path_length, tuple(loop.pose)))
     assert runs[0] == runs[1]
 

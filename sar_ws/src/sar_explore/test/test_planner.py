@@ -131,12 +131,16 @@ def test_planner_on_real_maps(shared_maps, name):
     grid = build_cost_grid(occ, meta.resolution, cfg)
     rows, cols = np.nonzero(grid.traversable)
     assert rows.size > 0
-    # Start at the traversable cell with the most clearance, goal = farthest reachable cell.
+    # Start at the traversable cell with the most clearance; goal = the cell of the same
+    # connected free region farthest from it (so a path must exist).
+    import cv2
+
     best = int(np.argmax(grid.obstacle_distance[rows, cols]))
     start = (int(rows[best]), int(cols[best]))
-    field = wavefront(grid, start)
-    reach = np.isfinite(field.cost)
-    far = np.unravel_index(np.argmax(np.where(reach, field.cost, -1)), reach.shape)
+    _, labels = cv2.connectedComponents(grid.traversable.astype(np.uint8), connectivity=4)
+    rr, cc = np.nonzero(labels == labels[start])
+    far_i = int(np.argmax((rr - start[0]) ** 2 + (cc - start[1]) ** 2))
+    far = (int(rr[far_i]), int(cc[far_i]))
     sx, sy = meta.cell_to_world(*start)
     gx, gy = meta.cell_to_world(*far)
     path = plan_path(occ, meta, (sx, sy), (gx, gy), cfg)
