@@ -172,7 +172,9 @@ class TiledLogOddsGrid:
                        logodds_free: float = -4.0) -> TiledLogOddsGrid:
         """A grid holding a known map (for localisation): occupied >= 65, free <= 25.
 
-        The map's origin must lie on a cell corner of this grid's lattice (origin / r whole).
+        The grid's lattice has a cell corner at the frame origin, so the map's origin is
+        rounded to the nearest lattice corner (a shift below half a cell when origin / r is
+        not whole, e.g. Nav2's warehouse at -15.1 m / 0.03 m).
         """
         if meta.origin_yaw != 0.0:
             raise ValueError("only axis-aligned maps (origin yaw 0) are supported")

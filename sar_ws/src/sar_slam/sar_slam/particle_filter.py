@@ -105,7 +105,7 @@ class SlamConfig:
     temporal_update: float = 3.0
     resample_threshold: float = 0.5
     likelihood_gain: float = 0.1
-    window_margin: float = 0.8
+    window_margin: float = 0.45
     max_odom_jump: float = 1.0
     update_map: bool = True
     sensor: InverseSensorModel = field(default_factory=InverseSensorModel)

@@ -1,5 +1,5 @@
 """Localisation on a known map converges from a wrong initial guess (map updates off), on a
-generated world and on Nav2's real tb3_sandbox map."""
+generated world and on Nav2's real depot, warehouse and tb3_sandbox maps."""
 
 import numpy as np
 import pytest
@@ -17,7 +17,8 @@ def localise(run: ts.SimRun, known: TiledLogOddsGrid, proposal: str, seed: int,
     n = 60
     guess = run.truth[0] + np.asarray(offset)
     cloud = guess + rng.normal(size=(n, 3)) * np.array([0.2, 0.2, 0.08])
-    cfg = SlamConfig(particles=n, proposal=proposal, update_map=False)
+    cfg = SlamConfig(particles=n, proposal=proposal, update_map=False,
+                     resolution=known.resolution)
     pf = ParticleFilterSlam(cfg, rng, initial_map=known, initial_pose=cloud)
     errors = []
     for k in range(len(run.stamps)):
@@ -39,9 +40,11 @@ def test_converges_on_generated_world(proposal):
     assert np.median(err[-50:]) < (0.05 if proposal == "scan_match" else 0.1), err[-50:]
 
 
-def test_converges_on_real_nav2_map(shared_maps):
-    occ, meta = load_map(shared_maps / "nav2_tb3_sandbox" / "tb3_sandbox.yaml")
-    world = occ >= 65
+@pytest.mark.parametrize("name", ["nav2_tb3_sandbox/tb3_sandbox", "nav2_depot/depot",
+                                  "nav2_warehouse/warehouse"])
+def test_converges_on_real_nav2_maps(shared_maps, name):
+    occ, meta = load_map(shared_maps / f"{name}.yaml")
+    world = occ != 0  # unknown space counts as solid: the robot stays in the mapped arena
     run = ts.simulate(seed=3, duration=20.0, world=(world, GridMeta(meta.resolution,
                                                                     meta.origin_x,
                                                                     meta.origin_y)))
