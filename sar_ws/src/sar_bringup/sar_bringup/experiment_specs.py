@@ -204,7 +204,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         seeds=10, quick_seeds=1, quick_factors={"robots": [2]},
         fixed={"comm": "radio", "radio_range": 8.0, "density": 0.5, "size": 20.0,
                "time_limit": 300.0, "strategy": "percolator"},
-        quick_fixed={"size": 10.0, "radio_range": 6.0, "time_limit": 30.0, "particles": 5},
+        quick_fixed={"size": 10.0, "radio_range": 6.0, "time_limit": 40.0, "particles": 5},
         reported="5.4 / fig. 5.21: with a limited radio range, two and three robots; merging "
                  "the maps at the ground station shortens the paths (assuming >= 35 % overlap "
                  "and <= 40 % noise-bound difference).",

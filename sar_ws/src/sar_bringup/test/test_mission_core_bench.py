@@ -1,0 +1,50 @@
+"""`./sar bench mission`'s measuring parts: peak RSS from /proc, summed over a launcher's
+children, and the steady real-time factor from mission-status samples."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import types
+
+from sar_bringup.bench_mission import MemorySampler, add_arguments, main, vm_hwm_kb
+
+
+def test_vm_hwm_of_this_process_and_of_a_gone_one():
+    assert vm_hwm_kb(os.getpid()) > 1000   # a Python interpreter holds more than 1 MB
+    assert vm_hwm_kb(2 ** 22 + 12345) == 0
+
+
+def test_sampler_sums_children_and_keeps_their_peaks():
+    # A child that allocates ~40 MB, then waits for us to read it.
+    child = subprocess.Popen([sys.executable, "-c",
+                              "import sys; b = bytearray(40 * 2**20); b[::4096] = b'x' * "
+                              "len(b[::4096]); print('ready', flush=True); sys.stdin.read()"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        launcher = types.SimpleNamespace(pids=lambda: {"node": child.pid})
+        sampler = MemorySampler()
+        status = types.SimpleNamespace(state="running", elapsed=1.0)
+        sampler(launcher, status)
+        assert sampler.total_mb() > 40.0
+        peak = sampler.total_mb()
+    finally:
+        child.communicate("")
+    sampler(types.SimpleNamespace(pids=dict), None)   # the process is gone: peak kept
+    assert sampler.total_mb() == peak
+    assert math.isnan(sampler.steady_rtf())           # a single sample gives no rate
+    sampler.samples = [(10.0, 0.0), (20.0, 5.0)]
+    assert sampler.steady_rtf() == 0.5
+
+
+def test_bad_robot_list_is_one_line_exit_2(capsys):
+    parser = argparse.ArgumentParser(prog="sar bench mission")
+    add_arguments(parser)
+    assert main(parser.parse_args(["--robots", "1,x"])) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--robots" in err[0]
+    assert main(parser.parse_args(["--robots", "0"])) == 2
