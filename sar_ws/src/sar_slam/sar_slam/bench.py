@@ -5,9 +5,10 @@ drive through a rubble field (sar_slam.synthetic, density 0.35, 20 m x 20 m, 6 m
 default odometry noise). Reported per particle count: median and p95 wall time of a filter
 update (ms), updates, map-tile memory at the end (MB, shared tiles counted once), and the peak
 of Python-traced allocations during a separate traced pass over the first 30 s (MB,
-tracemalloc; numpy buffers included). With ``--area`` the 30-particle filter also maps a
-``--area`` m square world along a lawnmower path at 0.05 m to show the copy-on-write memory
-on a large map. The last line printed is JSON.
+tracemalloc; numpy buffers included). Wall time depends on what else the machine runs; the
+CPU time of the filter's thread (time.thread_time) is reported beside it. With ``--area``
+the 30-particle filter also maps an ``--area`` m square world along a lawnmower path at
+0.05 m to show the copy-on-write memory on a large map. The last line printed is JSON.
 """
 
 from __future__ import annotations
@@ -68,20 +69,24 @@ def main(args: argparse.Namespace) -> int:
     for n in args.particles:
         pf = _run(run, n, args.seed)
         times = np.asarray(pf.update_times_ms[1:])  # the first update only inserts a scan
+        cpu = np.asarray(pf.update_cpu_ms[1:])
         tracemalloc.start()
-        _run(run, n, args.seed, steps=int(30.0 / 0.1))
+        _run(run, n, args.seed, steps=int(min(30.0, args.duration) / 0.1))
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         results[str(n)] = {
             "update_ms_median": round(float(np.median(times)), 2),
             "update_ms_p95": round(float(np.percentile(times, 95)), 2),
+            "update_cpu_ms_median": round(float(np.median(cpu)), 2),
+            "update_cpu_ms_p95": round(float(np.percentile(cpu, 95)), 2),
             "updates": int(times.size),
             "map_tiles_mb": round(pf.memory_bytes() / 1e6, 2),
             "peak_traced_mb": round(peak / 1e6, 2),
         }
         r = results[str(n)]
         print(f"  {n:4d} particles: update median {r['update_ms_median']} ms, "
-              f"p95 {r['update_ms_p95']} ms over {r['updates']} updates; map tiles "
+              f"p95 {r['update_ms_p95']} ms (CPU {r['update_cpu_ms_median']} / "
+              f"{r['update_cpu_ms_p95']} ms) over {r['updates']} updates; map tiles "
               f"{r['map_tiles_mb']} MB, traced peak {r['peak_traced_mb']} MB")
     out = {"benchmark": "slam", "beams": int(run.ranges.shape[1]), "resolution": 0.05,
            "particles": results}
