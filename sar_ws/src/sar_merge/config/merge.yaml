@@ -30,7 +30,7 @@ merge:
     # --- verification before accepting ---
     agreement_tolerance: 1.5        # cells: a class within this distance counts as agreeing
     min_overlap_cells: 400          # fewer cells known in both maps = "no overlap"
-    min_kappa: 0.55                 # chance-corrected agreement (Cohen's kappa) to accept, 0..1
+    min_kappa: 0.8                  # chance-corrected agreement (Cohen kappa) to accept, 0..1
     ambiguity_ratio: 0.5            # reject if a different transform has this share of evidence
     symmetry_step_deg: 30.0         # rotations tried to detect symmetric places (0 = off)
     seed: 0                         # RANSAC / ICP seed: runs repeat exactly

@@ -38,7 +38,7 @@ OVERLAPS = (0.1, 0.2, 0.35, 0.6, 1.0)
 NOISE_DIFFS = (0, 10, 20, 40, 60, 100)   # noise-bound difference, percentage points
 REAL_MAPS = {"depot": ("nav2_depot/depot.yaml", 180), "warehouse":
              ("nav2_warehouse/warehouse.yaml", 400),
-             "tb3_sandbox": ("nav2_tb3_sandbox/tb3_sandbox.yaml", 110)}
+             "tb3_sandbox": ("nav2_tb3_sandbox/tb3_sandbox.yaml", 90)}
 
 
 @dataclass(frozen=True)
@@ -111,9 +111,9 @@ def _real_world(name: str, maps_dir: Path, cache: dict):
     if name not in cache:
         occ, meta = load_map(maps_dir / REAL_MAPS[name][0])
         if name == "tb3_sandbox":  # the arena is the middle of a mostly unknown file
-            occ = occ[120:270, 120:270]
-            meta = GridMeta(meta.resolution, meta.origin_x + 120 * meta.resolution,
-                            meta.origin_y + 120 * meta.resolution)
+            occ = occ[110:280, 110:280]
+            meta = GridMeta(meta.resolution, meta.origin_x + 110 * meta.resolution,
+                            meta.origin_y + 110 * meta.resolution)
         cache[name] = (occ, meta)
     return cache[name]
 
@@ -128,11 +128,34 @@ def default_maps_dir() -> Path:
     return Path.cwd() / ".." / "shared" / "maps"
 
 
-def build_pair(c: Condition, trial: int, seed: int, maps_dir: Path, cache: dict) -> MapPair:
+def _sim_world(c: Condition, seed: int, cache: dict):
+    """One sar_sim.world rubble field per (density, size), reused by every pair cut from it
+    (the simulator's generator checks reachability and is too slow for one world per pair).
+    Returns None when it cannot reach the density."""
+    from sar_sim.world import WorldGenerationError, WorldParams, generate_world
+
+    key = ("sim", c.density, c.world)
+    if key not in cache:
+        size = c.world * 0.1
+        try:
+            g = generate_world(WorldParams(size_x=size, size_y=size, density=c.density,
+                                           n_robots=2, n_victims=0), seed=seed)
+            cache[key] = (g.world.occupancy(), g.world.meta)
+        except WorldGenerationError:
+            cache[key] = None
+    return cache[key]
+
+
+def build_pair(c: Condition, trial: int, seed: int, maps_dir: Path, cache: dict,
+               sim_worlds: bool = False) -> MapPair:
     rng = np.random.default_rng([seed, zlib.crc32(c.label.encode()), trial])
     if c.real:
         world, meta = _real_world(c.real, maps_dir, cache)
         return make_pair(world, meta, REAL_MAPS[c.real][1], c.overlap, rng, kind="full")
+    sim = _sim_world(c, seed, cache) if sim_worlds else None
+    if sim is not None:
+        return make_pair(sim[0], sim[1], c.window, c.overlap, rng, kind=c.kind,
+                         noise_a=c.noise_a, noise_b=c.noise_b)
     world = random_world(c.world, c.density, rng)
     return make_pair(world, GridMeta(0.1), c.window, c.overlap, rng, kind=c.kind,
                      noise_a=c.noise_a, noise_b=c.noise_b)
@@ -140,7 +163,7 @@ def build_pair(c: Condition, trial: int, seed: int, maps_dir: Path, cache: dict)
 
 def run(quick: bool = False, trials: int | None = None, seed: int = 0,
         methods: tuple[str, ...] = METHODS, maps_dir: Path | None = None,
-        out=None) -> dict:
+        out=None, sim_worlds: bool = False) -> dict:
     """Run the benchmark; returns the summary dict that is also printed as JSON."""
     out = out or sys.stdout
     maps_dir = (maps_dir or default_maps_dir()).resolve()
@@ -162,7 +185,7 @@ def run(quick: bool = False, trials: int | None = None, seed: int = 0,
         stats = {m: {"ok": 0, "false": 0, "times": [], "cpu": []} for m in methods}
         overlaps = []
         for t in range(trials):
-            pr = build_pair(c, t, seed, maps_dir, cache)
+            pr = build_pair(c, t, seed, maps_dir, cache, sim_worlds)
             overlaps.append(pr.overlap)
             for m in methods:
                 c0 = time.process_time()
@@ -188,6 +211,8 @@ def run(quick: bool = False, trials: int | None = None, seed: int = 0,
         print(f"{c.label:40s} {row['overlap_measured']:7.2f} {cells}", file=out, flush=True)
     summary = summarise(rows, methods)
     summary["seconds_total"] = round(time.perf_counter() - t_start, 1)
+    summary["generator"] = "sar_sim.world" if sim_worlds else "sar_merge.synthetic.random_world"
+    summary["success_definition"] = "accepted, translation error < 3 cells, rotation < 2 deg"
     summary["rows"] = rows
     return summary
 
@@ -250,6 +275,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--maps", default=None, help="folder of the real maps "
                         "(default ../shared/maps)")
     parser.add_argument("--json", default=None, help="also write the JSON summary here")
+    parser.add_argument("--sim-worlds", action="store_true",
+                        help="cut the generated pairs from sar_sim.world rubble fields (one "
+                             "per density, slow to generate) instead of this package's "
+                             "random-obstacle generator")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -263,7 +292,7 @@ def main(args: argparse.Namespace) -> int:
         print("sar bench merge: --trials must be >= 1", file=sys.stderr)
         return 2
     summary = run(args.quick, args.trials, args.seed, methods,
-                  Path(args.maps) if args.maps else None)
+                  Path(args.maps) if args.maps else None, sim_worlds=args.sim_worlds)
     line = json.dumps({k: v for k, v in summary.items() if k != "rows"})
     if args.json:
         Path(args.json).write_text(json.dumps(summary, indent=1))

@@ -65,13 +65,19 @@ def detect_sift(image: np.ndarray, mask: np.ndarray | None = None, max_features:
 
 
 def match_ratio(fa: IntensityFeatures, fb: IntensityFeatures, ratio: float = 0.8,
-                max_matches: int = 600) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                max_matches: int = 600, second_ratio: float = 0.0
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Ratio-test nearest-neighbour matching, B -> A.
 
     Args:
         fa, fb: features of map A and map B.
         ratio: accept when d1 < ratio * d2 (Lowe's test).
         max_matches: keep the best this many by ratio.
+        second_ratio: when > 0, a B keypoint that fails the ratio test still contributes
+            both its nearest and second-nearest A keypoints if d1 < second_ratio * d2...
+            i.e. always (second_ratio >= 1) in repetitive places (identical pillars, boxes),
+            where the ratio test discards exactly the correct matches; RANSAC's geometric
+            consistency then picks the right one.
 
     Returns:
         (idx_a, idx_b, score) arrays of matched indices and a quality in (0, 1]
@@ -87,10 +93,16 @@ def match_ratio(fa: IntensityFeatures, fb: IntensityFeatures, ratio: float = 0.8
         if len(pair) < 2:
             continue
         m, n = pair
+        q = 1.0 - m.distance / max(n.distance, 1e-9)
         if m.distance < ratio * n.distance:
             ia.append(m.trainIdx)
             ib.append(m.queryIdx)
-            sc.append(1.0 - m.distance / max(n.distance, 1e-9))
+            sc.append(q)
+        elif second_ratio > 0 and m.distance < second_ratio * n.distance:
+            # ambiguous: keep both candidates, ranked below every unambiguous match
+            ia += [m.trainIdx, n.trainIdx]
+            ib += [m.queryIdx, n.queryIdx]
+            sc += [0.01 * q, 0.005 * q]
     ia_a, ib_a, sc_a = np.array(ia, dtype=int), np.array(ib, dtype=int), np.array(sc)
     order = np.argsort(-sc_a, kind="stable")[:max_matches]
     return ia_a[order], ib_a[order], sc_a[order]

@@ -64,7 +64,7 @@ DEFAULTS = {
     "inlier_tolerance": 3.0,
     "agreement_tolerance": 1.5,
     "min_overlap_cells": 400,
-    "min_kappa": 0.55,
+    "min_kappa": 0.8,
     "ambiguity_ratio": 0.5,
     "symmetry_step_deg": 30.0,
     "seed": 0,

@@ -53,6 +53,8 @@ class MergeParams:
         sift_max_features: SIFT keypoints kept per map.
         sift_contrast: DoG contrast threshold (4.2.1 uses 0.02).
         sift_ratio: Lowe ratio for descriptor matches.
+        sift_second_ratio: > 0 keeps the two nearest candidates of keypoints failing the
+            ratio test when d1 < this * d2 (repetitive places); 0 = off.
         occupied_threshold: occupancy from which a cell is an obstacle [percent].
         free_threshold: occupancy below which a known cell is free [percent].
         area_binarisation: "occupied" (threshold, as in 4.2.2) or "filled" (enclosed
@@ -70,6 +72,9 @@ class MergeParams:
         ambiguity_ratio: reject if a distinct runner-up that passes verification reaches this
             share of the best candidate's evidence (kappa x occupied overlap cells) ...
         ambiguity_kappa_margin: ... and its kappa is within this margin of the best's.
+        consistent_rival_ratio: also ambiguous: a rival with at least this share of the
+            evidence ...
+        consistent_rival_margin: ... whose kappa is within this (small) margin of the best's.
         symmetry_step_deg: before accepting, B is also tried rotated about the overlap's
             centre in steps of this angle [deg] (0 = off): in a symmetric place (a hexagonal
             arena, a square room) one of these explains the maps as well and the merge is
@@ -87,6 +92,7 @@ class MergeParams:
     sift_max_features: int = 800
     sift_contrast: float = 0.02
     sift_ratio: float = 0.85
+    sift_second_ratio: float = 0.0
     occupied_threshold: int = 65
     free_threshold: int = 25
     area_binarisation: str = "filled"
@@ -102,8 +108,10 @@ class MergeParams:
     verification: VerificationParams = field(default_factory=VerificationParams)
     ambiguity_ratio: float = 0.5
     ambiguity_kappa_margin: float = 0.15
+    consistent_rival_ratio: float = 0.2
+    consistent_rival_margin: float = 0.05
     symmetry_step_deg: float = 30.0
-    max_candidates: int = 6
+    max_candidates: int = 10
     max_work_dim: int = 256
     seed: int = 0
 
@@ -181,7 +189,8 @@ def _intensity_correspondences(img_a, img_b, known_a, known_b, params: MergePara
                                ) -> Correspondences:
     fa = detect_sift(img_a, None, params.sift_max_features, params.sift_contrast)
     fb = detect_sift(img_b, None, params.sift_max_features, params.sift_contrast)
-    ia, ib, sc = match_ratio(fa, fb, params.sift_ratio, params.ransac.pair_pool * 2)
+    ia, ib, sc = match_ratio(fa, fb, params.sift_ratio, params.ransac.pair_pool * 2,
+                             params.sift_second_ratio)
     n = ia.size
     nan = np.full(n, np.nan)
     return Correspondences(fa.points[ia], fb.points[ib], np.full(n, INTENSITY), sc, nan, nan,
@@ -218,10 +227,29 @@ def _distinct(H1: np.ndarray, H2: np.ndarray, params: MergeParams) -> bool:
     return dth >= params.ransac.distinct_rotation or dt >= params.ransac.distinct_translation
 
 
+def _translation_vote(corr: Correspondences, theta: float, tol: float) -> np.ndarray | None:
+    """For a fixed rotation, the translation most correspondences agree on (a Hough vote
+    over t_i = a_i - R b_i in bins of ``tol`` pixels), or None without 3 votes."""
+    if len(corr) < 3:
+        return None
+    c, s = np.cos(theta), np.sin(theta)
+    t = corr.pts_a - corr.pts_b @ np.array([[c, -s], [s, c]]).T
+    keys = np.floor(t / tol).astype(np.int64)
+    _, inv, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    best = int(np.argmax(counts))
+    if counts[best] < 3:
+        return None
+    tt = np.median(t[inv.ravel() == best], axis=0)
+    return np.array([[c, -s, tt[0]], [s, c, tt[1]], [0.0, 0.0, 1.0]])
+
+
 def _symmetric_rival(best_H, wa, pts_b, nearest_a: NearestOccupied, agreement: MapAgreement,
-                     params: MergeParams, rng: np.random.Generator):
-    """The strongest distinct alternative among rotations of the best transform about the
-    overlap's centre (each refined by ICP), or None. Returns (Verification, H, None)."""
+                     params: MergeParams, rng: np.random.Generator,
+                     corr: Correspondences | None = None):
+    """The strongest distinct alternative among rotations of the best transform by multiples
+    of ``symmetry_step_deg``: each rotation is tried about the overlap's centre and with the
+    translation the keypoint correspondences vote for, then refined by ICP and verified.
+    Returns (Verification, H, None) or None."""
     moved = pts_b @ best_H[:2, :2].T + best_H[:2, 2]
     u = np.rint(moved[:, 0]).astype(np.int64)
     v = np.rint(moved[:, 1]).astype(np.int64)
@@ -236,16 +264,22 @@ def _symmetric_rival(best_H, wa, pts_b, nearest_a: NearestOccupied, agreement: M
         cs, sn = np.cos(phi), np.sin(phi)
         Rc = np.array([[cs, -sn, c[0] - cs * c[0] + sn * c[1]],
                        [sn, cs, c[1] - sn * c[0] - cs * c[1]], [0.0, 0.0, 1.0]])
-        H = Rc @ best_H
-        if params.icp:
-            H = icp_rigid(nearest_a, pts_b, H, rng, 2.0 * params.icp_max_distance,
-                          max(4, params.icp_iterations // 2), max_points=1000).H
-        if not _distinct(H, best_H, params):
-            continue
-        ver = agreement.score(H)
-        if ver.kappa >= params.verification.min_kappa and (
-                best is None or ver.evidence > best[0].evidence):
-            best = (ver, H, None)
+        starts = [Rc @ best_H]
+        if corr is not None:
+            theta = float(np.arctan2(best_H[1, 0], best_H[0, 0])) + phi
+            Hv = _translation_vote(corr, theta, params.ransac.inlier_tolerance)
+            if Hv is not None:
+                starts.append(Hv)
+        for H in starts:
+            if params.icp:
+                H = icp_rigid(nearest_a, pts_b, H, rng, 2.0 * params.icp_max_distance,
+                              max(4, params.icp_iterations // 2), max_points=1000).H
+            if not _distinct(H, best_H, params):
+                continue
+            ver = agreement.score(H)
+            if ver.kappa >= params.verification.min_kappa and (
+                    best is None or ver.evidence > best[0].evidence):
+                best = (ver, H, None)
     return best
 
 
@@ -333,11 +367,17 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     # Rank by evidence among candidates that pass; a failing candidate only leads if none pass.
     scored.sort(key=lambda s: (not s[0].accepted, -s[0].evidence))
     best_v, best_H, best_h = scored[0]
-    runner = next((s for s in scored[1:] if s[0].kappa >= params.verification.min_kappa
-                   and _distinct(s[1], best_H, params)), None)
+    rivals = [s for s in scored[1:] if s[0].kappa >= params.verification.min_kappa
+              and _distinct(s[1], best_H, params)]
+    # the rival that comes closest to making the merge ambiguous (highest kappa-weighted
+    # evidence is first in the list already; prefer an equally consistent one if present)
+    runner = max(rivals, key=lambda s: (s[0].kappa >= best_v.kappa
+                                        - params.consistent_rival_margin, s[0].evidence),
+                 default=None)
     if best_v.accepted and params.symmetry_step_deg > 0:
-        sym = _symmetric_rival(best_H, ca, pts_cb, near_ca, agreement, params, rng)
-        if sym is not None and (runner is None or sym[0].evidence > runner[0].evidence):
+        sym = _symmetric_rival(best_H, ca, pts_cb, near_ca, agreement, params, rng, corr)
+        if sym is not None and (runner is None or sym[0].evidence > runner[0].evidence
+                                or sym[0].kappa > runner[0].kappa):
             runner = sym
     # fine stage: ICP and verification at full resolution
     if scale < 1.0:
@@ -354,6 +394,7 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
                     "inlier_idx": best_h.inliers, "evidence": best_v.evidence,
                     "runner_up_kappa": runner[0].kappa if runner else None,
                     "runner_up_evidence": runner[0].evidence if runner else None,
+                    "coarse_kappa": scored[0][0].kappa, "coarse_evidence": scored[0][0].evidence,
                     "candidates": len(scored)})
     T = pixel_to_frame_transform(best_H, meta_a, meta_b, res)
     x, y, theta = matrix_to_xytheta(T)
@@ -366,9 +407,15 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
         out.reason = best_v.reason
         return done(out)
     coarse_best = scored[0][0]
-    if (runner is not None
-            and runner[0].evidence >= params.ambiguity_ratio * coarse_best.evidence
-            and runner[0].kappa >= coarse_best.kappa - params.ambiguity_kappa_margin):
+    strong_rival = runner is not None and (
+        runner[0].evidence >= params.ambiguity_ratio * coarse_best.evidence
+        and runner[0].kappa >= coarse_best.kappa - params.ambiguity_kappa_margin)
+    # an equally consistent placement with less overlap: the symmetric-arena case, where the
+    # larger (wrong) overlap fits perfectly too
+    consistent_rival = runner is not None and (
+        runner[0].evidence >= params.consistent_rival_ratio * coarse_best.evidence
+        and runner[0].kappa >= coarse_best.kappa - params.consistent_rival_margin)
+    if strong_rival or consistent_rival:
         Hr = runner[1]
         if scale < 1.0:
             Hr = C2F @ Hr @ F2C

@@ -83,7 +83,7 @@ class RansacParams:
     length_tolerance: float = 3.0
     min_separation: float = 8.0
     pair_pool: int = 400
-    top_k: int = 6
+    top_k: int = 10
     distinct_translation: float = 6.0
     distinct_rotation: float = np.deg2rad(4.0)
     min_inliers: int = 3

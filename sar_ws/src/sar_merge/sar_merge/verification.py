@@ -35,9 +35,9 @@ class VerificationParams:
 
     tolerance: float = 1.5
     min_overlap_cells: int = 400
-    min_overlap_fraction: float = 0.03
+    min_overlap_fraction: float = 0.08
     min_occupied: int = 30
-    min_kappa: float = 0.55
+    min_kappa: float = 0.8
     occupied_threshold: int = 65
     free_threshold: int = 25
 
@@ -52,8 +52,9 @@ class Verification:
         agreement: raw agreement share (0..1).
         reason: why it was rejected ("" if accepted).
         occupied_cells: occupied cells of both maps inside the overlap.
-        evidence: kappa * occupied_cells, how much structure the alignment explains (a
-            perfect fit of a sliver of wall says little); used to rank candidates.
+        evidence: kappa^4 * occupied_cells, how much structure the alignment explains (a
+            perfect fit of a sliver of wall says little, a big overlap that partly
+            contradicts says less than its size); used to rank candidates.
     """
 
     accepted: bool
@@ -66,7 +67,10 @@ class Verification:
 
     @property
     def evidence(self) -> float:
-        return max(self.kappa, 0.0) * self.occupied_cells
+        # kappa^4: disagreement costs far more than extra overlap earns, so a larger but
+        # partly contradicting placement (symmetric or repetitive places) does not outrank
+        # a smaller consistent one
+        return max(self.kappa, 0.0) ** 4 * self.occupied_cells
 
 
 def encode(occ: np.ndarray) -> np.ndarray:
