@@ -165,6 +165,11 @@ def check_fig5_23(xs: list, series: dict) -> tuple[bool, str]:
                 f" of noise-bound difference, {_fmt(worst)} % at {max(xs):g} points")
 
 
+# Full-size mission settings: a 15 m x 15 m field (150 x 150 cells of 0.1 m; the dissertation
+# used 250 x 250 cells), 150 s of sim time, 5 SLAM particles (the filter dominates the cost;
+# with the scan-matching proposal 5 particles keep these short missions' maps consistent) so
+# that fig5_9's 120 missions finish on a 2-core machine in under two hours.
+_MISSION_FIXED = {"size": 15.0, "time_limit": 150.0, "particles": 5, "merge": True}
 _MISSION_EXTRA = ("path_to_victim_mean", "time_to_victim", "success", "coverage", "collisions")
 
 EXPERIMENTS: dict[str, ExperimentSpec] = {
@@ -174,8 +179,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         factors={"robots": [1, 2, 3], "strategy": ["percolator", "nearest_frontier"]},
         x_factor="robots", series_factor="strategy", metric="path_to_victim_total",
         seeds=20, quick_seeds=1, quick_factors={"robots": [1, 2]},
-        fixed={"comm": "unlimited", "density": 0.5, "size": 20.0, "time_limit": 300.0,
-               "merge": True},
+        fixed={"comm": "unlimited", "density": 0.5, **_MISSION_FIXED},
         quick_fixed={"size": 10.0, "time_limit": 30.0, "particles": 5},
         reported="5.2 / fig. 5.9: one, two and three robots, 20 runs each; more robots give "
                  "shorter paths to the victim, and with three robots the percolator's path is "
@@ -189,8 +193,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
                  "strategy": ["percolator", "nearest_frontier"]},
         x_factor="density", series_factor="strategy", metric="path_to_victim_total",
         seeds=10, quick_seeds=1, quick_factors={"density": [0.25, 0.75]},
-        fixed={"comm": "unlimited", "robots": 2, "size": 20.0, "time_limit": 300.0,
-               "merge": True},
+        fixed={"comm": "unlimited", "robots": 2, **_MISSION_FIXED},
         quick_fixed={"size": 10.0, "time_limit": 30.0, "particles": 5},
         reported="5.5 / figs. 5.24-5.26: two robots; percolator and closest frontier are "
                  "similar at complexity 0 and 0.25, the percolator is clearly better at 0.5 and "
@@ -202,8 +205,8 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         factors={"robots": [2, 3], "merge": [True, False]},
         x_factor="robots", series_factor="merge", metric="path_to_victim_total",
         seeds=10, quick_seeds=1, quick_factors={"robots": [2]},
-        fixed={"comm": "radio", "radio_range": 8.0, "density": 0.5, "size": 20.0,
-               "time_limit": 300.0, "strategy": "percolator"},
+        fixed={"comm": "radio", "radio_range": 8.0, "density": 0.5, "strategy": "percolator",
+               **_MISSION_FIXED},
         quick_fixed={"size": 10.0, "radio_range": 6.0, "time_limit": 40.0, "particles": 5},
         reported="5.4 / fig. 5.21: with a limited radio range, two and three robots; merging "
                  "the maps at the ground station shortens the paths (assuming >= 35 % overlap "
