@@ -5,12 +5,14 @@
 
 Per run: ATE RMSE (rigid alignment, TUM style) of the final corrected trajectory (one pose per
 scan) and of dead reckoning, their ratio, the path length, and the share of observed map cells
-that agree with the true world (free cells at the cell centre; occupied cells within one cell,
-since a return marks a surface that lies on a cell boundary as often as not; the strict
-centre-only figure is reported too). Worlds: "loop" = sar_slam.synthetic's rubble field driven
-along a closed loop; "sar_sim" = sar_sim.world.generate_world (25 m x 25 m at 0.1 m, the
-project's default) driven by a clearance-seeking wander. Default odometry noise, 360 beams,
-6 m range, 10 Hz. The last line printed is JSON with every run and the aggregate.
+that agree with the true world, in the frame the ATE is measured in (the map taken through the
+same trajectory alignment; free cells at the cell centre, occupied cells within one cell, since
+a return marks a surface that lies on a cell boundary as often as not). The strict centre-only
+figure and the figure without alignment (map frame = true start pose) are reported too.
+Worlds: "loop" = sar_slam.synthetic's rubble field driven along a closed loop; "sar_sim" =
+sar_sim.world.generate_world (25 m x 25 m at 0.1 m, the project's default) driven by a
+clearance-seeking wander. Default odometry noise, 360 beams, 6 m range, 10 Hz. The last line
+printed is JSON with every run and the aggregate.
 """
 
 from __future__ import annotations
@@ -46,13 +48,17 @@ def one_run(world: str, density: float, seed: int, duration: float, particles: i
     gt = ts.relative_to_start(run.truth)
     ate, ate_dr = ts.ate_rmse(est, gt), ts.ate_rmse(run.odom, gt)
     occ, meta = pf.map()
-    agree, cells = ts.map_agreement(occ, meta, run.world, run.meta, run.truth[0], 1)
-    strict, _ = ts.map_agreement(occ, meta, run.world, run.meta, run.truth[0], 0)
+    al = ts.rigid_alignment(est, gt)
+    agree, cells = ts.map_agreement(occ, meta, run.world, run.meta, run.truth[0], 1, al)
+    strict, _ = ts.map_agreement(occ, meta, run.world, run.meta, run.truth[0], 0, al)
+    unaligned, _ = ts.map_agreement(occ, meta, run.world, run.meta, run.truth[0], 1)
     return {"world": world, "density": density, "seed": seed,
             "path_m": round(float(np.sum(np.hypot(*np.diff(gt[:, :2], axis=0).T))), 1),
             "ate_m": round(ate, 4), "ate_dead_reckoning_m": round(ate_dr, 4),
             "ratio": round(ate_dr / max(ate, 1e-9), 1), "map_agree": round(agree, 4),
-            "map_agree_strict": round(strict, 4), "observed_cells": cells,
+            "map_agree_strict": round(strict, 4), "map_agree_unaligned": round(unaligned, 4),
+            "ate_unaligned_m": round(ts.ate_rmse(est, gt, align=False), 4),
+            "observed_cells": cells,
             "updates": pf.n_updates, "update_ms_median": round(float(np.median(
                 pf.update_times_ms[1:])), 1), "wall_s": round(wall, 1)}
 

@@ -244,28 +244,42 @@ def relative_to_start(poses: np.ndarray) -> np.ndarray:
     return np.array([compose(inv0, p) for p in poses])
 
 
+def rigid_alignment(est: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Best rigid 2-D transform (R, t) taking estimated positions onto ground truth in the
+    least-squares sense (Horn/Umeyama without scale, as the TUM benchmark aligns)."""
+    a, b = est[:, :2], gt[:, :2]
+    ma, mb = a.mean(axis=0), b.mean(axis=0)
+    h = (a - ma).T @ (b - mb)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    r = vt.T @ np.diag([1.0, d]) @ u.T
+    return r, mb - r @ ma
+
+
 def ate_rmse(est: np.ndarray, gt: np.ndarray, align: bool = True) -> float:
     """Absolute trajectory error RMSE (m) of positions, optionally after the best rigid 2-D
-    alignment (Horn/Umeyama without scale, as the TUM benchmark does)."""
+    alignment (rigid_alignment)."""
     a, b = est[:, :2], gt[:, :2]
     if align:
-        ma, mb = a.mean(axis=0), b.mean(axis=0)
-        h = (a - ma).T @ (b - mb)
-        u, _, vt = np.linalg.svd(h)
-        d = np.sign(np.linalg.det(vt.T @ u.T))
-        r = vt.T @ np.diag([1.0, d]) @ u.T
-        a = (a - ma) @ r.T + mb
+        r, t = rigid_alignment(est, gt)
+        a = a @ r.T + t
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
 
 
 def map_agreement(occ: np.ndarray, meta: GridMeta, world: np.ndarray, world_meta: GridMeta,
-                  start_pose: np.ndarray, tolerance_cells: int = 0) -> tuple[float, int]:
+                  start_pose: np.ndarray, tolerance_cells: int = 0,
+                  alignment: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[float, int]:
     """Share of observed SLAM cells (free <= 25, occupied >= 65) whose class matches the
     true world at the cell centre (occupied cells may match within `tolerance_cells` world
-    cells). Returns (agreement, number of observed cells)."""
+    cells). The map frame is the estimate's frame: `alignment` (R, t) from rigid_alignment
+    of the trajectory takes it onto the ground truth's start frame (as for the ATE; None =
+    identity), `start_pose` then into the world. Returns (agreement, observed cells)."""
     known = (occ >= 0) & ((occ <= 25) | (occ >= 65))
     rows, cols = np.nonzero(known)
     x, y = meta.cell_to_world(rows, cols)
+    if alignment is not None:
+        r, t = alignment
+        x, y = r[0, 0] * x + r[0, 1] * y + t[0], r[1, 0] * x + r[1, 1] * y + t[1]
     c, s = math.cos(start_pose[2]), math.sin(start_pose[2])
     wx = start_pose[0] + c * x - s * y
     wy = start_pose[1] + s * x + c * y

@@ -38,8 +38,11 @@ def test_three_minute_run_is_accurate(seed, density):
     assert ate <= 0.10, (ate, ate_dr)
     assert ate * 3.0 <= ate_dr, (ate, ate_dr)
     occ, meta = pf.map()
+    # In the frame the ATE is measured in (trajectory alignment), occupied cells within one
+    # cell of a true obstacle: a return marks a surface lying on a cell boundary.
     agree, n_cells = ts.map_agreement(occ, meta, run.world, run.meta, run.truth[0],
-                                      tolerance_cells=1)
+                                      tolerance_cells=1,
+                                      alignment=ts.rigid_alignment(est, gt))
     assert n_cells > 20000
     assert agree >= 0.95, agree
 
