@@ -13,7 +13,7 @@ merge:
     lockstep: false                 # true: ack every /clock tick on /sim/step_ack after handling it
     # --- safety: a faulty or hostile robot must not exhaust the station's memory ---
     max_grid_dim: 4096              # cells per side; larger grids are refused (logged once)
-    max_grid_cells: 16000000        # cells; larger grids are refused
+    max_cells: 16000000        # cells; larger grids are refused
     # --- fusion (4.2.4) ---
     fusion_mode: "weighted"         # "weighted": eq. 4.49 alpha/beta; "logodds": sum of log-odds
     robot_noise: [0.0]              # range-noise level per robot (order of robot_ids); gives the

@@ -11,7 +11,7 @@ publishes:
 * ``/ground/alignments`` (sar_interfaces/MapAlignmentArray, with accepted/rejected counters),
 * ``/ground/rK/global_map`` (the merged map in robot K's own frame ``rK/map``, MAP_QOS).
 
-Grids larger than ``max_grid_dim`` / ``max_grid_cells`` are refused (logged once, dropped).
+Grids larger than ``max_grid_dim`` / ``max_cells`` are refused (logged once, dropped).
 In lockstep it acknowledges every /clock tick on ``/sim/step_ack`` after handling it,
 including a merge run at that tick.
 """
@@ -53,7 +53,7 @@ DEFAULTS = {
     "merge_period": 5.0,
     "lockstep": False,
     "max_grid_dim": 4096,
-    "max_grid_cells": 16_000_000,
+    "max_cells": 16_000_000,
     "fusion_mode": "weighted",
     "keypoints": "hybrid",
     "unknown_as": "free",
@@ -81,7 +81,7 @@ DESCRIPTIONS = {
     "merge_period": "minimum sim-time seconds between merges (only when a map changed)",
     "lockstep": "acknowledge every /clock tick on /sim/step_ack after handling it",
     "max_grid_dim": "incoming grids with a side above this many cells are refused",
-    "max_grid_cells": "incoming grids with more cells than this are refused",
+    "max_cells": "incoming grids with more cells than this are refused",
     "fusion_mode": "eq. 4.49 'weighted' (alpha/beta by robot noise) or 'logodds' (sum)",
     "keypoints": "'hybrid' (SIFT + area, dissertation 4.2), 'sift' or 'area'",
     "unknown_as": "how unknown cells are drawn for SIFT: 'free' or 'grey'",
@@ -188,7 +188,7 @@ class MergeNode(Node):
     def on_map(self, rid: str, msg: OccupancyGrid) -> None:
         try:
             grid, meta = msg_to_grid(msg, int(self.p["max_grid_dim"]),
-                                     int(self.p["max_grid_cells"]))
+                                     int(self.p["max_cells"]))
             validate_grid_values(grid)
         except GridValidationError as e:
             self._log_once(f"{rid}:{type(e).__name__}:{str(e)[:40]}",
@@ -245,13 +245,16 @@ class MergeNode(Node):
         self.publish_alignments(alignments, stamp)
         placed = {k: a for k, a in alignments.items() if a.accepted and k in self.maps}
         if placed and self.reference in placed:
+            # the fused grid may hold every robot's map, but no more (a wrong far transform
+            # must not allocate a huge canvas)
+            limit = int(self.p["max_cells"]) * max(1, len(placed))
             try:
                 occ, meta = fused_map(self.maps, placed, None, self.weights or None,
-                                      self.global_frame, self.p["fusion_mode"])
+                                      self.global_frame, self.p["fusion_mode"], limit)
                 self.merged_pub.publish(grid_to_msg(occ, meta, stamp))
                 for rid in placed:
                     occ_k, meta_k = fused_map(self.maps, placed, rid, self.weights or None,
-                                              f"{rid}/map", self.p["fusion_mode"])
+                                              f"{rid}/map", self.p["fusion_mode"], limit)
                     if rid not in self.global_pubs:
                         self.global_pubs[rid] = self.create_publisher(
                             OccupancyGrid, f"/ground/{rid}/global_map", MAP_QOS)
