@@ -325,13 +325,17 @@ class ParticleFilterSlam:
 
     def _first_update(self, scan: CleanScan, odom: np.ndarray, stamp: float) -> None:
         if self.config.update_map:
-            # All particles start at the same pose with the same first scan: integrate it once
-            # and share the tiles.
             rays = self._rays(scan)
-            g = self.grids[0]
-            windows, origins, tiles, _, _ = self._read_windows(self.poses[:1], rays, [g])
-            self._integrate(windows, origins, tiles, self.poses[:1], rays, [g])
-            self.grids = [g.copy() for _ in range(self.config.particles)]
+            if np.allclose(self.poses, self.poses[0]):
+                # All particles start at one pose with the same first scan: integrate it once
+                # and share the tiles.
+                g = self.grids[0]
+                windows, origins, tiles, _, _ = self._read_windows(self.poses[:1], rays, [g])
+                self._integrate(windows, origins, tiles, self.poses[:1], rays, [g])
+                self.grids = [g.copy() for _ in range(self.config.particles)]
+            else:  # a prior cloud: each particle maps the first scan from its own pose
+                windows, origins, tiles, _, _ = self._read_windows(self.poses, rays, self.grids)
+                self._integrate(windows, origins, tiles, self.poses, rays, self.grids)
         self._update_odom.append(odom.copy())
         self._last_update_stamp = float(stamp)
         self.n_updates = 1

@@ -259,20 +259,27 @@ class SlamNode(Node):
                 self.get_logger().warning(
                     f"scan stamped {t:.3f} s has {scan.n_invalid} NaN/negative/short ranges; "
                     "they are ignored (counted in slam/status)")
+        warned = scan is None
+        updated = False
         if scan is not None:
-            est = self.filter.process(t, odom, scan)
-            if est.warning:
-                self._warn(est.warning, f"scan stamped {t:.3f} s: {est.warning}")
-            pose, cov, updated = est.pose, est.covariance, est.updated
-        else:
+            try:
+                est = self.filter.process(t, odom, scan)
+            except (ValueError, FloatingPointError) as e:  # never let one scan stop the node
+                self._warn("filter_error", f"scan stamped {t:.3f} s could not be used: {e}")
+                scan, warned = None, True
+            else:
+                if est.warning:
+                    self._warn(est.warning, f"scan stamped {t:.3f} s: {est.warning}")
+                    warned = True
+                pose, cov, updated = est.pose, est.covariance, est.updated
+        if scan is None:
             pose, cov = self.filter.odometry_estimate(odom)
-            updated = False
         self.publish_pose(msg, pose, cov)
         if updated and (t - self._last_map_t >= self.map_period
                         or self._last_map_t == -math.inf):
             self.publish_map(msg)
             self._last_map_t = t
-        if updated or scan is None or (scan is not None and est.warning):
+        if updated or warned:
             self.publish_status()
         if self.ack_pub is not None:
             ack = StepAck()

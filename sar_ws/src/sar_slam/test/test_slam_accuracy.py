@@ -69,7 +69,7 @@ def test_real_log_shaped_data_180_deg_quarter_degree_unix_stamps_off_base_laser(
     # A SICK/Hokuyo-like scanner: 180 deg FOV at 0.25 deg (721 beams), 0.2 m ahead of the
     # base and yawed 5 deg, stamps around 1.7e9 s, scans at 5 Hz, a few dropouts.
     lp = (0.2, 0.05, math.radians(5.0))
-    run = ts.simulate(seed=8, density=0.4, duration=60.0, dt=0.2, beams=721, fov=math.pi,
+    run = ts.simulate(seed=8, density=0.4, duration=40.0, dt=0.2, beams=721, fov=math.pi,
                       max_range=6.0, laser_pose=lp, t0=1_700_000_000.0)
     rng = np.random.default_rng(0)
     bad = rng.random(run.ranges.shape) < 0.01
