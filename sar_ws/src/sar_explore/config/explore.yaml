@@ -84,6 +84,8 @@ explore:
     lookahead: 0.6
     # a frontier goal counts as reached within this (m)
     goal_tolerance: 0.3
+    # a frontier cell is reachable if a reachable cell lies this close (m)
+    frontier_reach: 0.5
     # gap kept to obstacles ahead in the latest scan (m)
     safety_distance: 0.15
     # blocked by the safety stop this long triggers recovery (s)

@@ -98,6 +98,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "alpha_max": (3.0, "angular acceleration limit (rad/s^2)"),
     "lookahead": (0.6, "pure-pursuit look-ahead distance (m)"),
     "goal_tolerance": (0.3, "a frontier goal counts as reached within this (m)"),
+    "frontier_reach": (0.5, "a frontier cell is reachable if a reachable cell lies this close "
+                       "(m)"),
     "safety_distance": (0.15, "gap kept to obstacles ahead in the latest scan (m)"),
     "blocked_timeout": (1.5, "blocked by the safety stop this long triggers recovery (s)"),
     "stuck_timeout": (5.0, "no path progress for this long triggers recovery (s)"),
@@ -163,7 +165,8 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
                                float(p["team_reduction"])),
         cost=cost, percolator=perc, follower=follower,
         team_goal_radius=float(p["team_goal_radius"]),
-        goal_tolerance=float(p["goal_tolerance"]), min_goal_gain=float(p["min_goal_gain"]),
+        goal_tolerance=float(p["goal_tolerance"]), frontier_reach=float(p["frontier_reach"]),
+        min_goal_gain=float(p["min_goal_gain"]),
         replan_period=float(p["replan_period"]), switch_margin=float(p["switch_margin"]),
         goal_keep_radius=float(p["goal_keep_radius"]),
         progress_timeout=float(p["progress_timeout"]), progress_min=float(p["progress_min"]),

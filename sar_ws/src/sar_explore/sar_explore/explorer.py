@@ -40,6 +40,7 @@ from sar_explore.path_cost import (
     PathCostError,
     build_cost_grid,
     manhattan_cost,
+    near_cost,
     wavefront,
 )
 from sar_explore.path_follower import (
@@ -83,6 +84,9 @@ class ExplorerConfig:
         weights: U_I / U_C weights and team reduction (eq. 4.8).
         team_goal_radius [m]: radius this robot announces around its own goal.
         goal_tolerance [m]: a frontier goal is reached within this distance.
+        frontier_reach [m]: a frontier cell counts as reachable when a reachable
+            traversable cell lies within this distance (frontiers beside obstacles or in
+            gaps narrower than the robot are looked into from there).
         min_goal_gain [bits]: a goal whose U_I fell below this is used up (seen), reselect.
         replan_period [s]: re-plan the path and re-evaluate goals at least this often.
         switch_margin [bits]: a new frontier replaces the current goal only if its utility
@@ -124,6 +128,7 @@ class ExplorerConfig:
     follower: FollowerConfig = field(default_factory=FollowerConfig)
     team_goal_radius: float = 3.0
     goal_tolerance: float = 0.3
+    frontier_reach: float = 0.5
     min_goal_gain: float = 5.0
     replan_period: float = 2.0
     switch_margin: float = 50.0
@@ -155,7 +160,8 @@ class ExplorerConfig:
         if self.cost_model not in COST_MODELS:
             raise ExplorerError(f"cost_model must be one of {COST_MODELS}, got "
                                 f"{self.cost_model!r}")
-        for name in ("region_radius", "team_goal_radius", "goal_tolerance", "replan_period",
+        for name in ("region_radius", "team_goal_radius", "goal_tolerance", "frontier_reach",
+                     "replan_period",
                      "progress_timeout", "blacklist_radius", "blacklist_timeout",
                      "leave_min_distance", "cluster_radius", "victim_approach_distance",
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
@@ -396,7 +402,8 @@ class Explorer:
         key = (self._map_version, cell, meta)
         if self._cache.get("key") != key:
             grid = build_cost_grid(occ, meta.resolution, self.cfg.cost)
-            fld = wavefront(grid, cell, escape_radius_m=self.cfg.cost.lethal_radius + 0.3)
+            fld = wavefront(grid, cell, escape_radius_m=self.cfg.cost.lethal_radius + 0.3,
+                            occupied=occ >= self.cfg.occupied_from)
             self._cache = {"key": key, "grid": grid, "field": fld}
         return self._cache["grid"], self._cache["field"]
 
@@ -536,7 +543,7 @@ class Explorer:
         rows, cols, _ = frontier_cells(groups)
         if rows.size == 0:
             return None
-        cost = fld.cost[rows, cols]
+        cost = near_cost(fld, cfg.frontier_reach, meta.resolution)[rows, cols]
         ok = np.isfinite(cost)
         rows, cols, cost = rows[ok], cols[ok], cost[ok]
         if rows.size == 0:
@@ -614,7 +621,7 @@ class Explorer:
                 if score[best] <= score[cur] + margin:
                     best = cur
         goal_cell = (int(cand["rows"][best]), int(cand["cols"][best]))
-        cells = plan_on_field(grid, fld, goal_cell, 0.0)
+        cells = plan_on_field(grid, fld, goal_cell, cfg.frontier_reach + meta.resolution)
         if cells is None:
             self._blacklist.append((float(cand["xy"][best, 0]), float(cand["xy"][best, 1]),
                                     t + cfg.blacklist_timeout))

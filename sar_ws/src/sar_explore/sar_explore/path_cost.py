@@ -180,19 +180,21 @@ def _graph(grid: CostGrid) -> csr_matrix:
     return csr_matrix((wt, (src, dst)), shape=(h * w, h * w))
 
 
-def nearest_traversable(grid: CostGrid, cell: tuple[int, int], max_dist_m: float
-                        ) -> tuple[int, int] | None:
-    """The traversable cell closest to `cell` within `max_dist_m` (ties: lowest flat index)."""
+def nearest_traversable(grid: CostGrid, cell: tuple[int, int], max_dist_m: float,
+                        reachable: np.ndarray | None = None) -> tuple[int, int] | None:
+    """The traversable cell closest to `cell` within `max_dist_m` (ties: lowest flat index),
+    restricted to `reachable` (bool mask, e.g. finite wavefront cost) when given."""
     r, c = cell
     h, w = grid.shape
-    if 0 <= r < h and 0 <= c < w and grid.traversable[r, c]:
+    ok = grid.traversable if reachable is None else (grid.traversable & reachable)
+    if 0 <= r < h and 0 <= c < w and ok[r, c]:
         return int(r), int(c)
     k = int(np.ceil(max_dist_m / grid.resolution))
     r0, r1 = max(0, r - k), min(h, r + k + 1)
     c0, c1 = max(0, c - k), min(w, c + k + 1)
     if r0 >= r1 or c0 >= c1:
         return None
-    sub = grid.traversable[r0:r1, c0:c1]
+    sub = ok[r0:r1, c0:c1]
     if not sub.any():
         return None
     rr, cc = np.nonzero(sub)
@@ -203,13 +205,41 @@ def nearest_traversable(grid: CostGrid, cell: tuple[int, int], max_dist_m: float
     return int(rr[best] + r0), int(cc[best] + c0)
 
 
+def _seeds(grid: CostGrid, occupied: np.ndarray, cell: tuple[int, int], radius_m: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Traversable cells within `radius_m` of `cell` that the robot can see in a straight
+    line through non-occupied cells, with their distances (m): where the wave may start."""
+    r, c = cell
+    h, w = grid.shape
+    k = int(np.ceil(radius_m / grid.resolution))
+    rr, cc = np.mgrid[max(0, r - k):min(h, r + k + 1), max(0, c - k):min(w, c + k + 1)]
+    d = np.hypot(rr - r, cc - c) * grid.resolution
+    ok = (d <= radius_m) & grid.traversable[rr, cc]
+    rr, cc, d = rr[ok], cc[ok], d[ok]
+    if rr.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    # Straight-line visibility through free cells, sampled at quarter cells.
+    n = 4 * k + 1
+    f = np.linspace(0.0, 1.0, n)[None, :]
+    sr = np.rint(r + (rr[:, None] - r) * f).astype(np.int64)
+    sc = np.rint(c + (cc[:, None] - c) * f).astype(np.int64)
+    visible = ~occupied[sr, sc].any(axis=1)
+    return (rr[visible] * w + cc[visible]).astype(np.int64), d[visible]
+
+
 def wavefront(grid: CostGrid, start: tuple[int, int], escape_radius_m: float = 0.5,
-              limit_m: float = np.inf) -> CostField:
+              limit_m: float = np.inf, occupied: np.ndarray | None = None) -> CostField:
     """Dijkstra travel cost from `start` to every cell (m, weighted by the cost factors).
 
-    If the start cell is not traversable (SLAM noise put the robot inside the inflated zone),
-    the wave is seeded from the nearest traversable cell within `escape_radius_m`, so the
-    robot can still plan its way out (as Nav2 planners do for a start in the inflation).
+    The wave starts from the start cell and from every traversable cell within
+    `escape_radius_m` in straight-line sight of it (through non-occupied cells), each at its
+    distance. So a robot whose cell is inside the inflated zone, or in a pocket of the
+    traversable set cut off by the inflation (SLAM noise, a corner cut by the controller),
+    can still plan its way out -- as Nav2 planners do for a start in the inflation.
+
+    Args:
+        occupied: bool mask of occupied cells for the sight test (default: cells with no
+            traversable neighbourhood are not tested -- every seed is trusted).
 
     Raises:
         PathCostError: start outside the grid, or no traversable cell within the escape radius.
@@ -218,15 +248,44 @@ def wavefront(grid: CostGrid, start: tuple[int, int], escape_radius_m: float = 0
     r, c = int(start[0]), int(start[1])
     if not (0 <= r < h and 0 <= c < w):
         raise PathCostError(f"start cell {start} is outside the {h} x {w} grid")
-    seed = nearest_traversable(grid, (r, c), escape_radius_m)
-    if seed is None:
+    occ = occupied if occupied is not None else np.zeros(grid.shape, dtype=bool)
+    seeds, dist0 = _seeds(grid, occ, (r, c), escape_radius_m)
+    if grid.traversable[r, c]:
+        # A usable start cell: the other seeds only matter when it sits in a pocket, so
+        # they cost more than the grid moves to them would (paths start at the start).
+        dist0 = np.where(seeds == r * w + c, 0.0, 2.0 * dist0 + 0.2)
+        if not np.any(seeds == r * w + c):
+            seeds, dist0 = np.append(seeds, r * w + c), np.append(dist0, 0.0)
+    if seeds.size == 0:
         raise PathCostError(f"start cell {start} is blocked and no traversable cell lies "
                             f"within {escape_radius_m} m")
+    n = h * w
     graph = _graph(grid)
-    flat = seed[0] * w + seed[1]
-    dist, pred = dijkstra(graph, directed=True, indices=flat, return_predecessors=True,
+    # A virtual source node n linked to every seed at its distance (csgraph drops explicit
+    # zeros, hence the tiny floor).
+    src = csr_matrix((np.maximum(dist0, 1e-9), (np.full(seeds.size, n), seeds)),
+                     shape=(n + 1, n + 1))
+    graph = csr_matrix((graph.data, graph.indices, graph.indptr), shape=(n, n))
+    graph.resize((n + 1, n + 1))
+    full = (graph + src).tocsr()
+    dist, pred = dijkstra(full, directed=True, indices=n, return_predecessors=True,
                           limit=limit_m)
-    return CostField(dist.reshape(h, w), pred.reshape(h, w), seed)
+    pred = pred[:n].copy()
+    pred[pred == n] = -1  # seeds start their paths
+    return CostField(dist[:n].reshape(h, w), pred.reshape(h, w), (r, c))
+
+
+def near_cost(field: CostField, radius_m: float, resolution: float) -> np.ndarray:
+    """Least wavefront cost within `radius_m` of each cell (a min filter over a disc): the
+    cost of getting close to a cell that itself is blocked, e.g. a frontier cell beside an
+    obstacle or in a gap narrower than the robot, from which the sensor still sees beyond."""
+    k = int(np.ceil(radius_m / resolution))
+    if k <= 0:
+        return field.cost
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
+    cost = np.where(np.isfinite(field.cost), field.cost, np.float32(3e38)).astype(np.float32)
+    out = cv2.erode(cost, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=3e38)
+    return np.where(out >= 3e38, np.inf, out.astype(np.float64))
 
 
 def manhattan_cost(start_cell: tuple[int, int], rows: np.ndarray, cols: np.ndarray,

@@ -28,23 +28,21 @@ class PlanningError(ValueError):
 
 
 def extract_path(field: CostField, goal: tuple[int, int]) -> np.ndarray | None:
-    """Cells from the wavefront's start to `goal` as an (K, 2) int array of (row, col), or
+    """Cells from the wavefront's seed to `goal` as an (K, 2) int array of (row, col), or
     None if the goal is unreachable."""
     h, w = field.cost.shape
     r, c = int(goal[0]), int(goal[1])
     if not (0 <= r < h and 0 <= c < w) or not np.isfinite(field.cost[r, c]):
         return None
-    start_flat = field.start[0] * w + field.start[1]
     pred = field.predecessors.ravel()
     node = r * w + c
     out = [node]
     # A path never revisits a cell, so h*w bounds the walk even on a corrupt predecessor map.
     for _ in range(h * w):
-        if node == start_flat:
+        nxt = int(pred[node])
+        if nxt < 0:
             break
-        node = int(pred[node])
-        if node < 0:
-            return None
+        node = nxt
         out.append(node)
     else:
         return None
@@ -117,9 +115,11 @@ def _cell_of(meta: GridMeta, shape: tuple[int, int], xy, what: str) -> tuple[int
 
 def plan_on_field(grid: CostGrid, field: CostField, goal_cell: tuple[int, int],
                   goal_tolerance_m: float = 0.0, prune: bool = True) -> np.ndarray | None:
-    """Cell path on an existing wavefront to `goal_cell`, or to the nearest traversable cell
-    within `goal_tolerance_m` of it when the goal itself is blocked; None if unreachable."""
-    goal = nearest_traversable(grid, goal_cell, goal_tolerance_m)
+    """Cell path on an existing wavefront to `goal_cell`, or to the nearest reachable
+    traversable cell within `goal_tolerance_m` of it when the goal itself is blocked; None if
+    there is none."""
+    goal = nearest_traversable(grid, goal_cell, goal_tolerance_m,
+                               reachable=np.isfinite(field.cost))
     if goal is None:
         return None
     cells = extract_path(field, goal)
@@ -155,7 +155,8 @@ def plan_path(occ: np.ndarray, meta: GridMeta, start_xy, goal_xy, cfg: CostConfi
     goal = _cell_of(meta, occ.shape, goal_xy, "goal")
     try:
         grid = build_cost_grid(occ, meta.resolution, cfg)
-        field = wavefront(grid, start, escape_radius_m=cfg.lethal_radius + meta.resolution)
+        field = wavefront(grid, start, escape_radius_m=cfg.lethal_radius + meta.resolution,
+                          occupied=occ >= cfg.occupied_from)
     except PathCostError as exc:
         if "blocked" in str(exc):
             return None
