@@ -7,8 +7,8 @@ map rotated, different origins), over obstacle density 0.1-0.9, overlap 0-100 %,
 differences 0-100 points, random rotations and translations; then runs, on the very same
 pairs, the hybrid method (SIFT + area keypoints, RANSAC, verification), the same pipeline
 with SIFT only and with area keypoints only, the hybrid method with unknown cells drawn grey
-instead of free, and an ORB + RANSAC similarity pipeline (what common ROS map-merge packages
-do). Success = accepted with translation error < 3 cells (at B's centre) and rotation error
+instead of free and with SIFT on both renderings pooled, and an ORB + RANSAC similarity
+pipeline (what common ROS map-merge packages do). Success = accepted with translation error < 3 cells (at B's centre) and rotation error
 < 2 degrees; false accept = accepted but wrong. Prints one table row per condition and, as
 the last line, JSON with every number and the targets. Runtime is measured as process CPU
 time with one OpenCV thread (robust on a shared machine) and as wall time.
@@ -32,7 +32,7 @@ from sar_merge.merger import MergeParams, estimate_transform
 from sar_merge.orb_baseline import orb_estimate
 from sar_merge.synthetic import MapPair, is_correct, make_pair, random_world
 
-METHODS = ("hybrid", "hybrid_grey", "sift", "area", "orb")
+METHODS = ("hybrid", "hybrid_grey", "hybrid_both", "sift", "area", "orb")
 DENSITIES = (0.1, 0.2, 0.35, 0.5, 0.65, 0.75, 0.85, 0.9)
 OVERLAPS = (0.1, 0.2, 0.35, 0.6, 1.0)
 NOISE_DIFFS = (0, 10, 20, 40, 60, 100)   # noise-bound difference, percentage points
@@ -62,6 +62,8 @@ def _estimators(params: MergeParams) -> dict:
         "hybrid": lambda a, ma, b, mb: estimate_transform(a, ma, b, mb, params),
         "hybrid_grey": lambda a, ma, b, mb: estimate_transform(
             a, ma, b, mb, replace(params, unknown_as="grey")),
+        "hybrid_both": lambda a, ma, b, mb: estimate_transform(
+            a, ma, b, mb, replace(params, unknown_as="both")),
         "sift": lambda a, ma, b, mb: estimate_transform(a, ma, b, mb,
                                                         replace(params, keypoints="sift")),
         "area": lambda a, ma, b, mb: estimate_transform(a, ma, b, mb,

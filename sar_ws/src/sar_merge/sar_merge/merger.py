@@ -48,7 +48,8 @@ class MergeParams:
 
     Attributes:
         keypoints: "hybrid" (both kinds, the dissertation's method), "sift" or "area".
-        unknown_as: how unknown cells are rendered for SIFT, "free" or "grey".
+        unknown_as: how unknown cells are rendered for SIFT, "free", "grey" or "both"
+            (SIFT on each rendering, matches pooled).
         blur_sigma: Gaussian blur before SIFT [cells].
         sift_max_features: SIFT keypoints kept per map.
         sift_contrast: DoG contrast threshold (4.2.1 uses 0.02).
@@ -119,8 +120,9 @@ class MergeParams:
         if self.keypoints not in KEYPOINT_MODES:
             raise MergeInputError(
                 f"keypoints must be one of {KEYPOINT_MODES}, got {self.keypoints!r}")
-        if self.unknown_as not in ("free", "grey"):
-            raise MergeInputError(f"unknown_as must be 'free' or 'grey', got {self.unknown_as!r}")
+        if self.unknown_as not in ("free", "grey", "both"):
+            raise MergeInputError(
+                f"unknown_as must be 'free', 'grey' or 'both', got {self.unknown_as!r}")
         if not 0.0 < self.ambiguity_ratio <= 1.0:
             raise MergeInputError(f"ambiguity_ratio must be in (0, 1], got {self.ambiguity_ratio}")
 
@@ -333,11 +335,16 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     rng = np.random.default_rng(params.seed)
     parts = []
     if params.keypoints in ("hybrid", "sift"):
-        img_a = render_intensity(ca, params.unknown_as, params.blur_sigma,
-                                 params.occupied_threshold, params.free_threshold)
-        img_b = render_intensity(cb, params.unknown_as, params.blur_sigma,
-                                 params.occupied_threshold, params.free_threshold)
-        parts.append(_intensity_correspondences(img_a, img_b, ca >= 0, cb >= 0, params))
+        # "both": SIFT on either rendering, correspondences pooled (free-rendered images see
+        # obstacles only; grey-rendered ones also the explored region's shape, which
+        # survives range noise better but is more symmetric)
+        modes = ("free", "grey") if params.unknown_as == "both" else (params.unknown_as,)
+        for mode in modes:
+            img_a = render_intensity(ca, mode, params.blur_sigma,
+                                     params.occupied_threshold, params.free_threshold)
+            img_b = render_intensity(cb, mode, params.blur_sigma,
+                                     params.occupied_threshold, params.free_threshold)
+            parts.append(_intensity_correspondences(img_a, img_b, ca >= 0, cb >= 0, params))
     if params.keypoints in ("hybrid", "area"):
         parts.append(_area_correspondences(ca, cb, params))
     corr = Correspondences.concatenate(parts)
