@@ -9,9 +9,10 @@ pairs, the hybrid method (SIFT + area keypoints, RANSAC, verification), the same
 with SIFT only and with area keypoints only, the hybrid method with unknown cells drawn grey
 instead of free and with SIFT on both renderings pooled, and an ORB + RANSAC similarity
 pipeline (what common ROS map-merge packages do). Success = accepted with translation error
-< 3 cells (at B's centre) and rotation error < 2 degrees; false accept = accepted but wrong. Prints one table row per condition and, as
-the last line, JSON with every number and the targets. Runtime is measured as process CPU
-time with one OpenCV thread (robust on a shared machine) and as wall time.
+< 3 cells (at B's centre) and rotation error < 2 degrees; false accept = accepted but wrong.
+Prints one table row per condition and, as the last line, JSON with every number and the
+targets. Runtime is measured as process CPU time with one OpenCV thread (robust on a shared
+machine) and as wall time.
 """
 
 from __future__ import annotations
