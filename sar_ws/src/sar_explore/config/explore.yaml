@@ -86,8 +86,10 @@ explore:
     goal_tolerance: 0.3
     # a frontier cell is reachable if a reachable cell lies this close (m)
     frontier_reach: 0.5
-    # gap kept to obstacles ahead in the latest scan (m)
-    safety_distance: 0.15
+    # look-ahead shrinks to the nearest scan return, not below this (m)
+    min_lookahead: 0.25
+    # gap kept between footprint and obstacles in the latest scan, ahead and along the predicted arc (m)
+    safety_distance: 0.05
     # blocked by the safety stop this long triggers recovery (s)
     blocked_timeout: 1.5
     # no path progress for this long triggers recovery (s)
@@ -114,6 +116,8 @@ explore:
     blacklist_timeout: 60.0
     # follower recoveries on one goal before it is blacklisted
     max_recoveries: 2
+    # with no reachable frontier, retry without the inflation margin before reporting 'explored'
+    narrow_fallback: true
     # drive straight at a victim within this (m)
     victim_approach_distance: 0.6
     # a merged map older than this is ignored (s)

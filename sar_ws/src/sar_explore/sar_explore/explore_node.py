@@ -100,7 +100,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "goal_tolerance": (0.3, "a frontier goal counts as reached within this (m)"),
     "frontier_reach": (0.5, "a frontier cell is reachable if a reachable cell lies this close "
                        "(m)"),
-    "safety_distance": (0.15, "gap kept to obstacles ahead in the latest scan (m)"),
+    "min_lookahead": (0.25, "look-ahead shrinks to the nearest scan return, not below this (m)"),
+    "safety_distance": (0.05, "gap kept between footprint and obstacles in the latest scan, "
+                        "ahead and along the predicted arc (m)"),
     "blocked_timeout": (1.5, "blocked by the safety stop this long triggers recovery (s)"),
     "stuck_timeout": (5.0, "no path progress for this long triggers recovery (s)"),
     "backoff_time": (1.0, "recovery: back-off duration (s)"),
@@ -115,6 +117,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "blacklist_radius": (0.5, "blacklisted goals block candidates within this (m)"),
     "blacklist_timeout": (60.0, "how long a goal stays blacklisted (s)"),
     "max_recoveries": (2, "follower recoveries on one goal before it is blacklisted"),
+    "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "
+                        "before reporting 'explored'"),
     "victim_approach_distance": (0.6, "drive straight at a victim within this (m)"),
     "global_map_timeout": (30.0, "a merged map older than this is ignored (s)"),
     "free_below": (25, "occupancy below which a cell is free (0..100)"),
@@ -149,6 +153,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
     follower = FollowerConfig(v_max=float(p["v_max"]), w_max=float(p["w_max"]),
                               a_max=float(p["a_max"]), alpha_max=float(p["alpha_max"]),
                               lookahead=float(p["lookahead"]),
+                              min_lookahead=float(p["min_lookahead"]),
                               goal_tolerance=float(p["goal_tolerance"]),
                               robot_radius=float(p["robot_radius"]),
                               safety_distance=float(p["safety_distance"]),
@@ -172,7 +177,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         progress_timeout=float(p["progress_timeout"]), progress_min=float(p["progress_min"]),
         blacklist_radius=float(p["blacklist_radius"]),
         blacklist_timeout=float(p["blacklist_timeout"]),
-        max_recoveries=int(p["max_recoveries"]),
+        max_recoveries=int(p["max_recoveries"]), narrow_fallback=bool(p["narrow_fallback"]),
         leave_hysteresis=float(p["leave_hysteresis"]),
         leave_min_distance=float(p["leave_min_distance"]),
         crowded_radius=(float(p["crowded_radius"]) if float(p["crowded_radius"]) >= 0

@@ -98,6 +98,8 @@ class ExplorerConfig:
         blacklist_radius [m], blacklist_timeout [s]: blacklisted goals block candidates
             within the radius for the timeout.
         max_recoveries: follower recoveries on one goal before it is blacklisted.
+        narrow_fallback: with no reachable frontier, plan once more without the inflation
+            margin (passages just wider than the robot) before reporting "explored".
         leave_hysteresis: P_find must exceed threshold + this to stop leaving.
         leave_min_distance [m]: while leaving, candidates closer than this are skipped when
             farther ones exist (leave the crowded region, not circle in it).
@@ -138,6 +140,7 @@ class ExplorerConfig:
     blacklist_radius: float = 0.5
     blacklist_timeout: float = 60.0
     max_recoveries: int = 2
+    narrow_fallback: bool = True
     leave_hysteresis: float = 0.05
     leave_min_distance: float = 3.0
     crowded_radius: float = float("nan")
@@ -407,6 +410,18 @@ class Explorer:
             self._cache = {"key": key, "grid": grid, "field": fld}
         return self._cache["grid"], self._cache["field"]
 
+    def _narrow_field(self, occ: np.ndarray, meta: GridMeta, pose: np.ndarray
+                      ) -> tuple[CostGrid, CostField] | None:
+        r, c = meta.world_to_cell(pose[0], pose[1])
+        cost = replace(self.cfg.cost, inflation_margin=0.0)
+        try:
+            grid = build_cost_grid(occ, meta.resolution, cost)
+            return grid, wavefront(grid, (int(r), int(c)),
+                                   escape_radius_m=cost.lethal_radius + 0.3,
+                                   occupied=occ >= self.cfg.occupied_from)
+        except PathCostError:
+            return None
+
     def _stop(self, t: float, state: str, warnings: tuple[str, ...] = (),
               using_global: bool = False) -> Decision:
         self._state = state
@@ -533,7 +548,7 @@ class Explorer:
         return np.where(inside, self.cfg.crowded_gain_factor, 1.0)
 
     def _candidates(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
-                    grid: CostGrid, fld: CostField) -> dict | None:
+                    reach_cost: np.ndarray, fld: CostField) -> dict | None:
         cfg = self.cfg
         groups: list[Frontier] = detect_frontiers(occ, meta.resolution, cfg.frontier_extent,
                                                   cfg.free_below, cfg.occupied_from)
@@ -543,7 +558,7 @@ class Explorer:
         rows, cols, _ = frontier_cells(groups)
         if rows.size == 0:
             return None
-        cost = near_cost(fld, cfg.frontier_reach, meta.resolution)[rows, cols]
+        cost = reach_cost[rows, cols]
         ok = np.isfinite(cost)
         rows, cols, cost = rows[ok], cols[ok], cost[ok]
         if rows.size == 0:
@@ -575,18 +590,27 @@ class Explorer:
     def _select_goal(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
                      grid: CostGrid, fld: CostField) -> None:
         cfg = self.cfg
+        reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
         # Progress watchdog on the current goal.
         if self._goal is not None:
             gr, gc = meta.world_to_cell(*self._goal)
             gr, gc = int(gr), int(gc)
             inside = 0 <= gr < occ.shape[0] and 0 <= gc < occ.shape[1]
-            cost_now = fld.cost[gr, gc] if inside else np.inf
+            cost_now = reach_cost[gr, gc] if inside else np.inf
             if cost_now < self._goal_best_cost - cfg.progress_min:
                 self._goal_best_cost, self._goal_best_t = cost_now, t
             if (not np.isfinite(cost_now) or t - self._goal_best_t > cfg.progress_timeout or
                     self._goal_recoveries >= cfg.max_recoveries):
                 self._blacklist_goal(t)
-        cand = self._candidates(t, pose, occ, meta, grid, fld)
+        cand = self._candidates(t, pose, occ, meta, reach_cost, fld)
+        if cand is None and cfg.narrow_fallback and cfg.cost.inflation_margin > 0:
+            # Nothing reachable with the safety margin: try passages just wider than the
+            # robot itself before declaring the area explored.
+            narrow = self._narrow_field(occ, meta, pose)
+            if narrow is not None:
+                grid, fld = narrow
+                reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
+                cand = self._candidates(t, pose, occ, meta, reach_cost, fld)
         if cand is None:
             self._clear_goal(t)
             return

@@ -30,12 +30,14 @@ class FollowerConfig:
     """Attributes (units in brackets):
         v_max [m/s], w_max [rad/s]: command limits.
         a_max [m/s^2], alpha_max [rad/s^2]: acceleration limits between commands.
-        lookahead [m]: pure-pursuit look-ahead distance L_d.
+        lookahead [m]: pure-pursuit look-ahead distance L_d in open space.
+        min_lookahead [m]: L_d shrinks to the nearest scan return, not below this.
         goal_tolerance [m]: the goal is reached within this distance.
         rotate_in_place_angle [rad]: heading errors above this are turned on the spot.
         heading_gain [1/s]: w = gain * error while rotating in place.
         robot_radius [m]: footprint radius for the scan corridor.
-        safety_distance [m]: free gap kept between footprint and the nearest obstacle ahead.
+        safety_distance [m]: free gap kept between the footprint and obstacles, straight
+            ahead (braking law) and along the predicted arc of the command.
         blocked_timeout [s]: blocked by the safety stop this long = stuck.
         stuck_timeout [s], stuck_progress [m]: no progress of this much in this long = stuck.
         backoff_time [s], backoff_speed [m/s], recovery_turn_time [s]: the recovery manoeuvre.
@@ -46,11 +48,12 @@ class FollowerConfig:
     a_max: float = 1.0
     alpha_max: float = 3.0
     lookahead: float = 0.6
+    min_lookahead: float = 0.25
     goal_tolerance: float = 0.25
     rotate_in_place_angle: float = 0.8
     heading_gain: float = 2.5
     robot_radius: float = 0.2
-    safety_distance: float = 0.15
+    safety_distance: float = 0.05
     blocked_timeout: float = 1.5
     stuck_timeout: float = 5.0
     stuck_progress: float = 0.15
@@ -88,6 +91,33 @@ def scan_points(scan: CleanScan) -> np.ndarray:
     return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
 
 
+def arc_positions(v: float, w: float, horizon: float, n: int = 8) -> np.ndarray:
+    """(n, 2) body-frame positions along the unicycle arc of (v, w) for t in (0, horizon]."""
+    t = np.linspace(horizon / n, horizon, n)
+    if abs(w) < 1e-6:
+        return np.stack([v * t, np.zeros_like(t)], axis=1)
+    r = v / w
+    return np.stack([r * np.sin(w * t), r * (1.0 - np.cos(w * t))], axis=1)
+
+
+def arc_is_clear(points: np.ndarray, v: float, w: float, horizon: float, clearance: float
+                 ) -> bool:
+    """Whether driving the arc (v, w) for `horizon` seconds keeps every scan point at least
+    `clearance` (m) from the body origin -- or, where a point is already closer, does not
+    bring the robot any closer to it (so it can always drive out of a tight spot)."""
+    if points.size == 0 or v == 0.0:
+        return True
+    pos = arc_positions(v, w, horizon)
+    d0 = np.hypot(points[:, 0], points[:, 1])
+    near = d0 < clearance + abs(v) * horizon + 1e-9
+    if not near.any():
+        return True
+    p = points[near]
+    d = np.hypot(p[None, :, 0] - pos[:, None, 0], p[None, :, 1] - pos[:, None, 1])
+    ok = (d >= clearance) | (d >= d0[near][None, :] - 1e-9)
+    return bool(ok.all())
+
+
 def corridor_clearance(points: np.ndarray, half_width: float, forward: bool = True) -> float:
     """Free distance (m) along +x (or -x) before a point enters the corridor |y| <= half_width,
     measured from the body origin; inf if the corridor is empty."""
@@ -120,6 +150,7 @@ class PathFollower:
         self.recoveries = 0
         self._blocked_since: float | None = None
         self.remaining = float("inf")
+        self._ld = cfg.lookahead
         self._idx = 0
 
     @property
@@ -184,7 +215,7 @@ class PathFollower:
         rest = np.hypot(*np.diff(p[self._idx + 1:], axis=0).T).sum() if \
             len(p) - self._idx > 2 else 0.0
         self.remaining = float(np.hypot(*(p[self._idx + 1] - point)) + rest)
-        remaining = self.cfg.lookahead
+        remaining = self._ld
         for i in range(self._idx, len(p) - 1):
             nxt = p[i + 1]
             d = float(np.hypot(*(nxt - point)))
@@ -212,8 +243,12 @@ class PathFollower:
         if dist_goal <= cfg.goal_tolerance:
             return self.stop(t), REACHED
         points = scan_points(scan) if scan is not None else np.zeros((0, 2))
-        half = cfg.robot_radius + 0.02
+        half = cfg.robot_radius + 0.01
         front = corridor_clearance(points, half) - cfg.robot_radius if scan is not None else 0.0
+        # Shorter look-ahead in tight space: pure pursuit cuts corners by about L_d^2 / 8R, so
+        # near obstacles the robot must track the planned (clearance-keeping) path closely.
+        near = float(np.hypot(points[:, 0], points[:, 1]).min()) if len(points) else np.inf
+        self._ld = float(np.clip(near, cfg.min_lookahead, cfg.lookahead))
         target = self._lookahead_point(xy)
         # Progress bookkeeping for stuck detection: remaining length along the path.
         if self.remaining < self._best_dist - cfg.stuck_progress:
@@ -253,6 +288,18 @@ class PathFollower:
         if abs(w) > cfg.w_max:  # keep the arc: slow down rather than cut the corner
             v *= cfg.w_max / abs(w)
             w = float(np.sign(w)) * cfg.w_max
+        # The arc actually driven must keep the footprint clear: predict it over the
+        # stopping time plus a reaction margin and slow down (same curvature) until it does.
+        if state != BLOCKED and scan is not None:
+            clearance = cfg.robot_radius + cfg.safety_distance
+            for scale in (1.0, 0.5, 0.25, 0.0):
+                vs, ws = v * scale, w * scale
+                horizon = abs(vs) / max(cfg.a_max, 1e-6) + 0.3
+                if scale == 0.0 or arc_is_clear(points, vs, ws, horizon, clearance):
+                    break
+            if scale == 0.0:
+                state = BLOCKED
+            v, w = vs, ws
         if state == BLOCKED:
             w = float(np.clip(cfg.heading_gain * alpha, -cfg.w_max, cfg.w_max))
             if self._blocked_since is None:
@@ -271,7 +318,7 @@ class PathFollower:
     def _recover(self, t: float, points: np.ndarray) -> Command:
         cfg = self.cfg
         if t < self._backoff_until:
-            rear = corridor_clearance(points, cfg.robot_radius + 0.02, forward=False)
+            rear = corridor_clearance(points, cfg.robot_radius + 0.01, forward=False)
             if rear - cfg.robot_radius > cfg.safety_distance:
                 return self._limit(Command(-cfg.backoff_speed, 0.0), t)
         return self._limit(Command(0.0, self._turn_dir * 0.5 * cfg.w_max), t)

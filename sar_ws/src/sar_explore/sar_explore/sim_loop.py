@@ -86,6 +86,8 @@ class SimLoop:
         self.commands = {rid: (0.0, 0.0) for rid in self.ids}
         self.last = {}
         self.reached_by = ""
+        self.explored_patience = 10.0  # s every robot must report "explored" to give up
+        self._explored_steps = 0
 
     def step(self) -> None:
         res = self.sim.step(self.dt, self.commands)
@@ -134,7 +136,11 @@ class SimLoop:
                 self.reached_by = self.reached_by or next(
                     r for r in self.ids if self.last[r].status.state == VICTIM_REACHED)
             if all(self.last[r].status.state == "explored" for r in self.ids):
-                break
+                self._explored_steps += 1
+                if self._explored_steps * self.dt >= self.explored_patience:
+                    break
+            else:
+                self._explored_steps = 0
         return TeamResult(bool(self.reached_by), self.reached_by, self.sim.time_ns * 1e-9,
                           dict(self.lengths), int(sum(self.sim.collisions().values())),
                           self.sim.step_index)
