@@ -112,7 +112,7 @@ def likelihood_field(logodds: np.ndarray, resolution: float,
 
 def score_poses(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
                 poses: np.ndarray, points: np.ndarray, resolution: float,
-                lut: np.ndarray) -> np.ndarray:
+                lut: np.ndarray, interpolate: bool = True) -> np.ndarray:
     """Summed log-likelihood of body-frame end points for many poses on many fields at once.
 
     Args:
@@ -125,6 +125,9 @@ def score_poses(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray
         points: (B, 2) end points in the body frame (m).
         resolution: cell size (m).
         lut: float32[256] from lookup_table; points outside the window score lut[255].
+        interpolate: bilinear interpolation of the per-beam log-likelihood between the four
+            nearest cell centres (Hector-SLAM style), so the score varies smoothly below the
+            cell size and the matcher is not blind inside a cell; False = the cell's value.
 
     Returns:
         (N, K) float64 log-likelihood sums.
@@ -137,10 +140,28 @@ def score_poses(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray
     py = (points[:, 1] * inv).astype(np.float32)
     ox = (poses[..., 0] * inv - origins[:, 1, None]).astype(np.float32)[..., None]
     oy = (poses[..., 1] * inv - origins[:, 0, None]).astype(np.float32)[..., None]
-    # The 255 border makes clipping equivalent to "outside scores far"; truncation of the
-    # clipped (non-negative) value is the floor.
-    gx = np.clip(ox + c * px - s * py, 0, w - 1).astype(np.int32)
-    gy = np.clip(oy + s * px + c * py, 0, h - 1).astype(np.int32)
-    idx = (field_index.astype(np.int32) * (h * w))[:, None, None] + gy * w + gx
-    q = fields.reshape(-1)[idx]
-    return lut[q].sum(axis=-1, dtype=np.float64)
+    gx = ox + c * px - s * py
+    gy = oy + s * px + c * py
+    base = (field_index.astype(np.int32) * (h * w))[:, None, None]
+    flat = fields.reshape(-1)
+    if not interpolate:
+        # The 255 border makes clipping equivalent to "outside scores far"; truncation of the
+        # clipped (non-negative) value is the floor.
+        col = np.clip(gx, 0, w - 1).astype(np.int32)
+        row = np.clip(gy, 0, h - 1).astype(np.int32)
+        return lut[flat[base + row * w + col]].sum(axis=-1, dtype=np.float64)
+    # Relative to cell centres: cell i's centre sits at i + 0.5.
+    u = np.clip(gx - 0.5, 0, w - 1.001)
+    v = np.clip(gy - 0.5, 0, h - 1.001)
+    c0 = u.astype(np.int32)
+    r0 = v.astype(np.int32)
+    fu = u - c0
+    fv = v - r0
+    i00 = base + r0 * w + c0
+    l00 = lut[flat[i00]]
+    l01 = lut[flat[i00 + 1]]
+    l10 = lut[flat[i00 + w]]
+    l11 = lut[flat[i00 + w + 1]]
+    top = l00 + fu * (l01 - l00)
+    bottom = l10 + fu * (l11 - l10)
+    return (top + fv * (bottom - top)).sum(axis=-1, dtype=np.float64)
