@@ -258,7 +258,9 @@ class _ExploreAdapter:
 
 
 class _MergeStation:
-    """merge_node.MergeNode's map store and merge tick (without discovery)."""
+    """merge_node.MergeNode's map store and merge tick (without discovery). The node has no
+    parameters-to-core function, so this mirrors MergeNode.__init__/on_map/merge; keep it in
+    step with merge_node.py (a renamed parameter fails here with a KeyError, not silently)."""
 
     def __init__(self, params: dict, noise: list[float]) -> None:
         from sar_merge.merger import MergeParams
@@ -304,7 +306,7 @@ class _MergeStation:
 
         try:
             grid, meta = msg_to_grid(msg, int(self.p["max_grid_dim"]),
-                                     int(self.p["max_grid_cells"]))
+                                     int(self.p["max_cells"]))
             validate_grid_values(grid)
         except GridValidationError:
             return
@@ -365,10 +367,12 @@ class _MergeStation:
         globals_: dict = {}
         placed = {k: a for k, a in alignments.items() if a.accepted and k in self.maps}
         if placed and self.reference in placed:
+            # As the node: the fused grid may hold every robot's map, but no more.
+            limit = int(self.p["max_cells"]) * max(1, len(placed))
             try:
                 for rid in placed:
                     occ_k, meta_k = fused_map(self.maps, placed, rid, self.weights or None,
-                                              f"{rid}/map", self.p["fusion_mode"])
+                                              f"{rid}/map", self.p["fusion_mode"], limit)
                     globals_[rid] = grid_to_msg(occ_k, meta_k, stamp)
             except FusionError:
                 globals_ = {}
