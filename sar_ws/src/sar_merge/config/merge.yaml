@@ -11,6 +11,7 @@ merge:
     discovery_period: 2.0           # s, wall clock, between graph scans
     merge_period: 5.0               # s of sim time, minimum between merges (only if a map changed)
     lockstep: false                 # true: ack every /clock tick on /sim/step_ack after handling it
+    input_lag: 0.3                  # lockstep: maps are merged from the first tick >= their stamp + input_lag (s), independent of delivery timing
     # --- safety: a faulty or hostile robot must not exhaust the station's memory ---
     max_grid_dim: 4096              # cells per side; larger grids are refused (logged once)
     max_cells: 16000000        # cells; larger grids are refused

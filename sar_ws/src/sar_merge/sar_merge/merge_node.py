@@ -31,9 +31,10 @@ from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg, msg_to_grid, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
-from sar_common.ros_utils import declare_parameters_from
+from sar_common.ros_utils import declare_parameters_from, report_unknown_parameters
 from sar_common.validation import GridValidationError, validate_grid_values
 from sar_interfaces.msg import MapAlignment, MapAlignmentArray, StepAck
 from sar_merge.fusion import FusionError
@@ -52,6 +53,7 @@ DEFAULTS = {
     "discovery_period": 2.0,
     "merge_period": 5.0,
     "lockstep": False,
+    "input_lag": 0.3,
     "max_grid_dim": 4096,
     "max_cells": 16_000_000,
     "fusion_mode": "weighted",
@@ -80,6 +82,8 @@ DESCRIPTIONS = {
     "discovery_period": "seconds (wall clock) between graph scans for new robots",
     "merge_period": "minimum sim-time seconds between merges (only when a map changed)",
     "lockstep": "acknowledge every /clock tick on /sim/step_ack after handling it",
+    "input_lag": "lockstep: a map stamped t is merged at the first tick >= t + input_lag (s); "
+                 "makes the result independent of message delivery times",
     "max_grid_dim": "incoming grids with a side above this many cells are refused",
     "max_cells": "incoming grids with more cells than this are refused",
     "fusion_mode": "eq. 4.49 'weighted' (alpha/beta by robot noise) or 'logodds' (sum)",
@@ -114,11 +118,15 @@ class MergeNode(Node):
                 type=ParameterType.PARAMETER_DOUBLE_ARRAY,
                 description="range-noise level per robot, same order as robot_ids, for the "
                             "eq. 4.49 reliability weights; [0.0] or fewer entries = equal"))
+        report_unknown_parameters(self)
         self.p = p
         self.reference = str(p["reference_robot"])
         self.global_frame = str(p["global_frame"])
         self.merge_period = float(p["merge_period"])
         self.lockstep = bool(p["lockstep"])
+        self.input_lag = float(p["input_lag"])
+        # lockstep: maps wait here until their stamp is input_lag behind the clock
+        self._pending: list[tuple[float, str, np.ndarray, GridMeta]] = []
         noise = list(self.get_parameter("robot_noise").value)
         ids = list(p["robot_ids"])
         self.weights = {}
@@ -194,12 +202,28 @@ class MergeNode(Node):
             self._log_once(f"{rid}:{type(e).__name__}:{str(e)[:40]}",
                            f"dropping map of {rid}: {e}")
             return
+        if self.lockstep:
+            self._pending.append((time_to_sec(msg.header.stamp), rid, grid.copy(), meta))
+            return
+        self._store_map(rid, grid, meta)
+
+    def _store_map(self, rid: str, grid: np.ndarray, meta: GridMeta) -> None:
         old = self.maps.get(rid)
         if old is not None and old[0].shape == grid.shape and old[1] == meta and \
                 np.array_equal(old[0], grid):
             return
         self.maps[rid] = (grid.copy(), meta)
         self.changed.add(rid)
+
+    def _release_pending(self, now: float) -> None:
+        """Lockstep: take maps stamped at least input_lag before `now`, oldest first, so the
+        merge at a tick sees the same maps whenever the relay happened to deliver them."""
+        due = sorted((e for e in self._pending if e[0] <= now - self.input_lag + 1e-9),
+                     key=lambda e: (e[0], e[1]))
+        if due:
+            self._pending = [e for e in self._pending if e[0] > now - self.input_lag + 1e-9]
+            for _t, rid, grid, meta in due:
+                self._store_map(rid, grid, meta)
 
     # ---- merging ---------------------------------------------------------------------
     def _now(self) -> float:
@@ -209,7 +233,9 @@ class MergeNode(Node):
         self.maybe_merge(self._now())
 
     def on_clock(self, msg: ClockMsg) -> None:
-        self.maybe_merge(time_to_sec(msg.clock))
+        now = time_to_sec(msg.clock)
+        self._release_pending(now)
+        self.maybe_merge(now)
         self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
                                      stamp=msg.clock))
 

@@ -117,16 +117,19 @@ def test_lockstep_acks_every_clock_tick(rclpy_context):
         maps = io.create_publisher(OccupancyGrid, "/ground/r1/map", MAP_QOS)
         pr = demo_pair(42)
         maps.publish(grid_to_msg(pr.occ_a, GridMeta(0.1, 0.0, 0.0, 0.0, "r1/map")))
-        assert spin_until(ex, lambda: "r1" in node.maps, timeout=10.0)
+        # lockstep: the map (stamped 0) waits until it is input_lag (0.3 s) old
+        assert spin_until(ex, lambda: len(node._pending) == 1, timeout=10.0)
+        assert "r1" not in node.maps
         assert spin_until(ex, lambda: clock.get_subscription_count() > 0, timeout=10.0)
-        for k in (1, 2, 3):
+        for k in (1, 2, 3, 4):
             clock.publish(Clock(clock=sec_to_time(0.1 * k)))
             assert spin_until(ex, lambda k=k: len(acks) >= k, timeout=10.0)
-        assert [a.node for a in acks] == ["/merge"] * 3
-        assert [a.stamp.nanosec for a in acks] == [100_000_000, 200_000_000, 300_000_000]
-        # the merge triggered by the changed map ran at tick 0.1, before that tick's ack
-        assert merges_at_ack[0] == pytest.approx(0.1)
-        assert merges_at_ack[1] == pytest.approx(0.1) and merges_at_ack[2] == pytest.approx(0.1)
+        assert [a.node for a in acks] == ["/merge"] * 4
+        assert [a.stamp.nanosec for a in acks] == [100_000_000, 200_000_000, 300_000_000,
+                                                   400_000_000]
+        # the merge triggered by the released map ran at tick 0.3, before that tick's ack
+        assert merges_at_ack[:2] == [None, None]
+        assert merges_at_ack[2] == pytest.approx(0.3) and merges_at_ack[3] == pytest.approx(0.3)
     finally:
         ex.shutdown()
         io.destroy_node()
