@@ -95,6 +95,18 @@ def prune_path(cells: np.ndarray, traversable: np.ndarray, max_segment_cells: in
     return cells[keep]
 
 
+def comfortable_mask(grid: CostGrid, cells: np.ndarray) -> np.ndarray:
+    """Cells a pruned segment may cross: the planned cells themselves, plus traversable cells
+    in the outer half of the clearance band or beyond. Shortcuts may not hug obstacles closer
+    than the cost-weighted path chose to (line of sight alone would cut every corner at the
+    lethal distance, leaving no room for tracking error)."""
+    extra = grid.factor - 1.0
+    limit = 0.5 * float(extra.max()) if extra.size else 0.0
+    mask = grid.traversable & (extra <= limit + 1e-9)
+    mask[cells[:, 0], cells[:, 1]] = True
+    return mask
+
+
 def cells_to_points(cells: np.ndarray, meta: GridMeta) -> np.ndarray:
     """(K, 2) (row, col) -> (K, 2) (x, y) cell centres in the grid's frame (m)."""
     x, y = meta.cell_to_world(cells[:, 0], cells[:, 1])
@@ -125,7 +137,7 @@ def plan_on_field(grid: CostGrid, field: CostField, goal_cell: tuple[int, int],
     cells = extract_path(field, goal)
     if cells is None:
         return None
-    return prune_path(cells, grid.traversable) if prune else cells
+    return prune_path(cells, comfortable_mask(grid, cells)) if prune else cells
 
 
 def plan_path(occ: np.ndarray, meta: GridMeta, start_xy, goal_xy, cfg: CostConfig,
