@@ -122,3 +122,17 @@ def test_bad_config_and_path():
         FollowerConfig(a_max=float("nan"))
     with pytest.raises(FollowerError):
         PathFollower(CFG).set_path(np.array([[0.0, np.nan]]), 0.0)
+
+
+def test_arc_check_slows_for_obstacles_beside_the_arc():
+    from sar_explore.path_follower import arc_is_clear, arc_positions
+
+    pos = arc_positions(0.5, 0.0, 1.0, 4)
+    np.testing.assert_allclose(pos[:, 0], [0.125, 0.25, 0.375, 0.5])
+    quarter = arc_positions(1.0, 1.0, np.pi / 2, 2)
+    np.testing.assert_allclose(quarter[-1], [1.0, 1.0], atol=1e-12)
+    post = np.array([[0.4, 0.2]])                  # beside the straight path ahead
+    assert not arc_is_clear(post, 0.5, 0.0, 1.0, 0.25)
+    assert arc_is_clear(post, 0.5, -1.5, 1.0, 0.25)  # turning away clears it
+    touching = np.array([[0.0, 0.22]])             # already closer than the clearance
+    assert arc_is_clear(touching, 0.3, 0.0, 0.5, 0.25)   # moving along/away is allowed

@@ -148,3 +148,45 @@ def test_planner_on_real_maps(shared_maps, name):
     assert_path_clear(occ, meta, path, cfg)
     length = float(np.hypot(*np.diff(path, axis=0).T).sum())
     assert length >= np.hypot(gx - sx, gy - sy) - 1e-6
+
+
+def test_start_in_a_pocket_of_the_inflated_grid_escapes():
+    occ = np.zeros((40, 40), dtype=np.int8)
+    occ[18:23, 15] = occ[18:23, 25] = 100      # two posts close to the start cell
+    occ[15, 18:23] = 100
+    grid = build_cost_grid(occ, 0.1, CFG)
+    start = (20, 20)
+    assert grid.traversable[start]
+    field = wavefront(grid, start, escape_radius_m=0.6, occupied=occ >= 65)
+    # The whole free area is reachable (from the start or a seed in sight of it).
+    free = grid.traversable & (occ < 65)
+    assert np.isfinite(field.cost[free]).mean() > 0.95
+    cells = extract_path(field, (2, 2))
+    assert cells is not None and grid.traversable[cells[:, 0], cells[:, 1]].all()
+
+
+def test_near_cost_reaches_frontier_beside_obstacle():
+    from sar_explore.path_cost import near_cost
+
+    occ = np.zeros((30, 30), dtype=np.int8)
+    occ[:, 20] = 100
+    grid = build_cost_grid(occ, 0.1, CFG)
+    field = wavefront(grid, (15, 5))
+    assert not np.isfinite(field.cost[15, 19])          # beside the wall: blocked
+    reach = near_cost(field, 0.5, 0.1)
+    assert np.isfinite(reach[15, 19]) and reach[15, 19] < field.cost[15, 5] + 2.0
+
+
+def test_pruned_path_keeps_clearance_through_a_door():
+    occ = np.zeros((60, 60), dtype=np.int8)
+    occ[:, 30] = 100
+    occ[40:48, 30] = 0                          # 0.8 m door
+    cfg = CostConfig()
+    path = plan_path(occ, META, (1.0, 1.0), (5.0, 1.0), cfg)
+    assert path is not None
+    pts = densify(path)
+    grid = build_cost_grid(occ, 0.1, cfg)
+    r, c = META.world_to_cell(pts[:, 0], pts[:, 1])
+    at_door = np.abs(pts[:, 0] - 3.05) < 0.06
+    # Through the door the path keeps more than the bare lethal distance from the jambs.
+    assert (grid.obstacle_distance[r[at_door], c[at_door]] - 0.05 > cfg.lethal_radius + 0.05).all()
