@@ -8,10 +8,11 @@ refined by scan matching against that particle's map, and the new pose is drawn 
 Gaussian around the match.
 
 Matching here is GMapping's hill climbing, vectorised over all particles at once: every
-iteration scores, for each particle, its current pose and the six moves +-dx, +-dy, +-dtheta
-on its likelihood field (measurement_model.score_poses), moves to the best, and halves the
-step sizes of particles that could not improve. A fixed number of iterations keeps the cost
-(and lockstep runs) predictable.
+iteration scores, for each particle, the six moves +-dx, +-dy, +-dtheta from its current
+pose on its likelihood field (measurement_model.score_poses), moves to the best if it beats
+the current score, and halves the step sizes of particles that could not improve; particles
+whose steps have shrunk below 1 mm / 0.5 mrad drop out. A bounded number of iterations keeps
+the cost (and lockstep runs) predictable.
 """
 
 from __future__ import annotations
@@ -86,17 +87,22 @@ def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
     best = score_poses(fields, field_index, origins, cur[:, None, :], points,
                        resolution, lut)[:, 0]
     for _ in range(config.iterations):
-        if lin.max() < 1e-3 and ang.max() < 5e-4:
-            break  # every particle has converged to mm / sub-mrad steps
-        steps = np.stack([lin, lin, ang], axis=1)                # (N, 3)
-        cand = cur[:, None, :] + _MOVES[None, 1:, :] * steps[:, None, :]
-        scores = score_poses(fields, field_index, origins, cand, points, resolution, lut)
+        # Particles whose steps fell to mm / sub-mrad are done; only the others are scored.
+        active = np.flatnonzero((lin >= 1e-3) | (ang >= 5e-4))
+        if active.size == 0:
+            break
+        steps = np.stack([lin[active], lin[active], ang[active]], axis=1)       # (A, 3)
+        cand = cur[active, None, :] + _MOVES[None, 1:, :] * steps[:, None, :]
+        scores = score_poses(fields, field_index[active], origins[active], cand, points,
+                             resolution, lut)
         k = np.argmax(scores, axis=1)
-        sbest = scores[np.arange(n), k]
-        better = sbest > best
-        cur[better] = cand[np.arange(n), k][better]
-        best = np.where(better, sbest, best)
-        lin = np.where(better, lin, lin * 0.5)
-        ang = np.where(better, ang, ang * 0.5)
+        sbest = scores[np.arange(active.size), k]
+        better = sbest > best[active]
+        moved = active[better]
+        cur[moved] = cand[np.arange(active.size), k][better]
+        best[moved] = sbest[better]
+        stuck = active[~better]
+        lin[stuck] *= 0.5
+        ang[stuck] *= 0.5
     cur[:, 2] = wrap_angle(cur[:, 2])
     return cur, best
