@@ -350,7 +350,13 @@ class ExploreNode(Node):
                      if t - v[3] <= self.explorer.cfg.team_goal_timeout}
             self._team = fresh
             self.explorer.set_team_goals(self._team_goals_here(), t)
-        dec = self.explorer.step(t, pose, self._scan)
+        try:
+            dec = self.explorer.step(t, pose, self._scan)
+        except (ValueError, IndexError) as exc:  # a defect, not bad input: stop, stay alive
+            self._warn_once(f"step:{type(exc).__name__}", f"explorer step failed: {exc}")
+            self.cmd_pub.publish(Twist())
+            self._ack(msg.header.stamp)
+            return
         self.decision = dec
         for w in dec.status.warnings:
             self._warn_once(f"status:{w.split('(')[0]}", w)
@@ -358,12 +364,7 @@ class ExploreNode(Node):
         cmd.linear.x = float(dec.command.v)
         cmd.angular.z = float(dec.command.w)
         self.cmd_pub.publish(cmd)
-        if self.ack_pub is not None:
-            ack = StepAck()
-            ack.node = self.get_fully_qualified_name()
-            ack.step = 0
-            ack.stamp = msg.header.stamp
-            self.ack_pub.publish(ack)
+        self._ack(msg.header.stamp)
         self._publish_status(dec, msg.header.stamp)
         if dec.goal_changed and dec.status.goal is not None:
             self._publish_goal(dec, msg.header.stamp)
