@@ -374,6 +374,15 @@ class ExploreNode(Node):
             self._publish_markers(dec, msg.header.stamp)
 
     # ----- outputs ------------------------------------------------------------------------
+    def _ack(self, stamp) -> None:
+        """Lockstep: the step stamped `stamp` is fully handled (cmd_vel already sent)."""
+        if self.ack_pub is not None:
+            ack = StepAck()
+            ack.node = self.get_fully_qualified_name()
+            ack.step = 0
+            ack.stamp = stamp
+            self.ack_pub.publish(ack)
+
     def _publish_status(self, dec: Decision, stamp) -> None:
         s = dec.status
         out = ExplorerStatus()
