@@ -69,6 +69,8 @@
     seed: 0
     # reliable scan/odom QoS and a StepAck after every handled scan
     lockstep: false
+    # begin at the odometry pose of the first scan (a restarted node keeps the map frame)
+    start_at_odometry: true
     # minimum scan-time interval between map publications (s)
     map_publish_period: 1.0
     # odometry kept for interpolation (s)

@@ -64,6 +64,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--alphas", nargs=4, type=float, default=None,
                         metavar=("A1", "A2", "A3", "A4"), help="odometry noise alphas")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.add_argument("--params-file", default=None,
+                        help="the SLAM node's ROS 2 parameter file (e.g. share/sar_slam/config/"
+                             "slam.yaml): use exactly the node's settings, so a recorded run's "
+                             "map is reproduced; --seed still applies")
+    parser.add_argument("--namespace", default="",
+                        help="robot namespace for entries like /r1/slam in --params-file")
 
 
 # -- decoding ------------------------------------------------------------------------------------
@@ -175,6 +181,28 @@ def _interp_path(t: np.ndarray, poses: np.ndarray, q: float) -> np.ndarray:
     return out
 
 
+def _node_config(args: argparse.Namespace) -> tuple[SlamConfig, bool] | None:
+    """(SlamConfig, start_at_odometry) the node would use with --params-file (None without)."""
+    if not getattr(args, "params_file", None):
+        return None
+    from sar_common.params import ParameterFileError, load_parameter_file
+    from sar_slam.slam_node import PARAMETERS, config_from_parameters
+
+    try:
+        given = load_parameter_file(args.params_file, "slam", getattr(args, "namespace", ""))
+    except ParameterFileError as e:
+        raise OfflineInputError(str(e)) from None
+    unknown = sorted(set(given) - set(PARAMETERS) - {"use_sim_time"})
+    if unknown:
+        raise OfflineInputError(f"{args.params_file}: unknown SLAM parameter(s) {unknown}")
+    values = {name: default for name, (default, _text) in PARAMETERS.items()}
+    values.update({k: v for k, v in given.items() if k in PARAMETERS})
+    try:
+        return config_from_parameters(values), bool(values["start_at_odometry"])
+    except (TypeError, ValueError) as e:
+        raise OfflineInputError(f"{args.params_file}: {e}") from None
+
+
 def run(args: argparse.Namespace) -> dict:
     """Do the work; raises OfflineInputError for bad input. Returns the summary."""
     bag = Path(args.bag)
@@ -204,7 +232,13 @@ def run(args: argparse.Namespace) -> dict:
     def warn(kind: str) -> None:
         warnings[kind] = warnings.get(kind, 0) + 1
 
-    def make_filter(msg) -> ParticleFilterSlam:
+    node_config = _node_config(args)
+
+    def make_filter(msg, odom_pose: np.ndarray) -> ParticleFilterSlam:
+        if node_config is not None:   # exactly as slam_node builds it at its first scan
+            config, at_odom = node_config
+            return ParticleFilterSlam(config, np.random.default_rng(args.seed),
+                                      initial_pose=odom_pose.copy() if at_odom else None)
         max_range = args.max_range or min(float(msg.range_max) - 1e-3, 10.0)
         noise = OdometryNoise(*args.alphas) if args.alphas else OdometryNoise()
         cfg = SlamConfig(particles=args.particles, proposal=args.proposal, noise=noise,
@@ -229,7 +263,7 @@ def run(args: argparse.Namespace) -> dict:
         if clean.n_invalid:
             warnings["invalid_beams"] = warnings.get("invalid_beams", 0) + clean.n_invalid
         if pf is None:
-            pf = make_filter(msg)
+            pf = make_filter(msg, o)
         est = pf.process(t, o, clean)
         records.append((ns, t, est.accepted))
 

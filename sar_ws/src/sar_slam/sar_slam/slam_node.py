@@ -86,6 +86,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "max_odom_jump": (1.0, "odometry moving more than this between scans is ignored (m)"),
     "seed": (0, "seed of the filter's random generator (>= 0)"),
     "lockstep": (False, "reliable scan/odom QoS and a StepAck after every handled scan"),
+    "start_at_odometry": (True, "begin at the odometry pose of the first scan: the odometry "
+                                "frame starts at the robot's start pose, so a node restarted "
+                                "mid-mission keeps the map frame (with a new, empty map)"),
     "map_publish_period": (1.0, "minimum scan-time interval between map publications (s)"),
     "odom_buffer": (5.0, "odometry kept for interpolation (s)"),
     "max_odom_wait": (0.3, "how long (s, scan time) a scan may wait for odometry at its stamp"),
@@ -179,7 +182,9 @@ class SlamNode(Node):
         self.lockstep = bool(values["lockstep"])
         self.map_period = float(values["map_publish_period"])
         self.max_odom_wait = float(values["max_odom_wait"])
-        self.filter = ParticleFilterSlam(self.config, np.random.default_rng(seed))
+        self.start_at_odometry = bool(values["start_at_odometry"])
+        self._rng = np.random.default_rng(seed)
+        self.filter: ParticleFilterSlam | None = None   # built at the first scan
         self.odom = OdometryBuffer(float(values["odom_buffer"]))
         ns = self.get_namespace().strip("/")
         self.frame = f"{ns}/map" if ns else "map"
@@ -261,6 +266,13 @@ class SlamNode(Node):
                     "they are ignored (counted in slam/status)")
         warned = scan is None
         updated = False
+        if self.filter is None and scan is not None:
+            start = odom.copy() if self.start_at_odometry else None
+            if start is not None and np.hypot(start[0], start[1]) > 0.05:
+                self.get_logger().info(
+                    f"starting at odometry pose ({start[0]:.2f}, {start[1]:.2f}, "
+                    f"{start[2]:.2f}): keeping the {self.frame} frame, new map")
+            self.filter = ParticleFilterSlam(self.config, self._rng, initial_pose=start)
         if scan is not None:
             try:
                 est = self.filter.process(t, odom, scan)
@@ -273,7 +285,10 @@ class SlamNode(Node):
                     warned = True
                 pose, cov, updated = est.pose, est.covariance, est.updated
         if scan is None:
-            pose, cov = self.filter.odometry_estimate(odom)
+            if self.filter is None:
+                pose, cov = odom, np.zeros((3, 3))
+            else:
+                pose, cov = self.filter.odometry_estimate(odom)
         self.publish_pose(msg, pose, cov)
         if updated and (t - self._last_map_t >= self.map_period
                         or self._last_map_t == -math.inf):
@@ -308,6 +323,13 @@ class SlamNode(Node):
 
     def publish_status(self) -> None:
         f = self.filter
+        if f is None:  # no usable scan yet: only the node's own counters
+            st = DiagnosticStatus(level=DiagnosticStatus.WARN, name=self.get_fully_qualified_name(),
+                                  message="waiting for a usable scan")
+            st.values = [KeyValue(key=f"warn_{k}", value=str(v))
+                         for k, v in sorted(self.counts.items())]
+            self.status_pub.publish(st)
+            return
         warnings = dict(self.counts)
         for k, v in f.warnings.items():
             warnings[k] = max(warnings.get(k, 0), v)
