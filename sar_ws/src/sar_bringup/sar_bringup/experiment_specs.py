@@ -232,8 +232,8 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         factors={"overlap": [0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0]},
         x_factor="overlap", series_factor=None, metric="error_pct", seeds=10, quick_seeds=1,
         quick_factors={"overlap": [0.0, 0.5, 1.0]},
-        # Windows of 12 m fit side by side (zero overlap) in the 25 m world.
-        fixed={"density": 0.6, "noise_a": 5.0, "noise_diff": 0.0, "window_cells": 120},
+        # Zero overlap puts the windows 1.1 sides apart: 2.1 x 11 m fits the 25 m world.
+        fixed={"density": 0.6, "noise_a": 5.0, "noise_diff": 0.0, "window_cells": 110},
         quick_fixed={"world_cells": 160, "window_cells": 70},
         reported="5.5 / fig. 5.22: about 100 % error at zero overlap, under 5 % from about "
                  "30 % overlap, tending to 0 at full overlap.", kind="line",
