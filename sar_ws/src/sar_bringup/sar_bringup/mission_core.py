@@ -98,7 +98,13 @@ class _SlamAdapter:
         from sar_slam.slam_node import OdometryBuffer, config_from_parameters
 
         self.config = config_from_parameters(params)
-        self.filter = ParticleFilterSlam(self.config, np.random.default_rng(int(params["seed"])))
+        self._rng = np.random.default_rng(int(params["seed"]))
+        self._make_filter = lambda start: ParticleFilterSlam(self.config, self._rng,
+                                                              initial_pose=start)
+        # As the node: the filter is built at the first usable scan, starting at its odometry
+        # pose when start_at_odometry is set.
+        self.start_at_odometry = bool(params.get("start_at_odometry", False))
+        self.filter = None
         self.odom = OdometryBuffer(float(params["odom_buffer"]))
         self.frame = f"{rid}/map"
         self.map_period = float(params["map_publish_period"])
@@ -123,17 +129,24 @@ class _SlamAdapter:
         if odom is None:
             odom = np.zeros(3)
         scan = scan_to_clean(msg)
-        est = self.filter.process(t, odom, scan)
-        if est.warning:
-            self.warnings[est.warning] = self.warnings.get(est.warning, 0) + 1
+        if self.filter is None:
+            self.filter = self._make_filter(odom.copy() if self.start_at_odometry else None)
+        try:
+            est = self.filter.process(t, odom, scan)
+            pose_xyt, updated = est.pose, est.updated
+            if est.warning:
+                self.warnings[est.warning] = self.warnings.get(est.warning, 0) + 1
+        except (ValueError, FloatingPointError):  # the node drops such a scan, as here
+            self.warnings["filter_error"] = self.warnings.get("filter_error", 0) + 1
+            pose_xyt, updated = self.filter.odometry_estimate(odom)[0], False
         pose = PoseWithCovarianceStamped()
         pose.header.stamp = msg.header.stamp
         pose.header.frame_id = self.frame
-        pose.pose.pose.position.x = float(est.pose[0])
-        pose.pose.pose.position.y = float(est.pose[1])
-        pose.pose.pose.orientation = yaw_to_quaternion(float(est.pose[2]))
+        pose.pose.pose.position.x = float(pose_xyt[0])
+        pose.pose.pose.position.y = float(pose_xyt[1])
+        pose.pose.pose.orientation = yaw_to_quaternion(float(pose_xyt[2]))
         map_msg = None
-        if est.updated and (t - self.last_map_t >= self.map_period
+        if updated and (t - self.last_map_t >= self.map_period
                             or self.last_map_t == -math.inf):
             occ, meta = self.filter.map(self.frame)
             map_msg = grid_to_msg(occ, meta, msg.header.stamp)
