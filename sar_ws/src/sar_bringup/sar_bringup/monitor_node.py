@@ -9,6 +9,7 @@ report.json and report.png into `report_dir`.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -306,13 +307,16 @@ class MonitorNode(Node):
         if not self.report_dir or self.report_written:
             return
         out = Path(self.report_dir)
-        write_report_json(out / "report.json", self.report())
+        report = self.report()
         if self.world is not None:
             trajs = {rid: np.array(r.trajectory + ([r.last_gt] if r.last_gt is not None else []))
                      for rid, r in self.robots.items() if r.trajectory}
             render_report(out / "report.png", self.world[0], self.world[1], self.cov.seen_count
                           if self.cov.seen_count.size else None, trajs, self.victims,
                           self.merged)
+        # report.json last, atomically: its appearance tells `sar run` the report is complete
+        write_report_json(out / "report.json.tmp", report)
+        os.replace(out / "report.json.tmp", out / "report.json")
         self.report_written = True
         self.get_logger().info(f"mission {self.state}: report written to {out}")
 
