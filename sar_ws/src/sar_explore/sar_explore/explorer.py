@@ -99,7 +99,7 @@ class ExplorerConfig:
             within the radius for the timeout.
         max_recoveries: follower recoveries on one goal before it is blacklisted.
         narrow_fallback: with no reachable frontier, plan once more without the inflation
-            margin (passages just wider than the robot) before reporting "explored".
+            margin and with unknown cells passable at a cost before reporting "explored".
         leave_hysteresis: P_find must exceed threshold + this to stop leaving.
         leave_min_distance [m]: while leaving, candidates closer than this are skipped when
             farther ones exist (leave the crowded region, not circle in it).
@@ -299,6 +299,7 @@ class Explorer:
         self._goal_best_t = 0.0
         self._goal_recoveries = 0
         self._recoveries_base = 0
+        self._narrow_mode = False
         self._leaving = False
         self._crowded: list[tuple[float, float, float]] = []  # (x, y, expiry time)
         self._p_find = float("nan")
@@ -384,6 +385,7 @@ class Explorer:
 
     def _clear_goal(self, t: float) -> None:
         self._goal = None
+        self._narrow_mode = False
         self._goal_utility = float("nan")
         self._goal_recoveries = 0
         self.follower.set_path(None, t)
@@ -413,7 +415,11 @@ class Explorer:
     def _narrow_field(self, occ: np.ndarray, meta: GridMeta, pose: np.ndarray
                       ) -> tuple[CostGrid, CostField] | None:
         r, c = meta.world_to_cell(pose[0], pose[1])
-        cost = replace(self.cfg.cost, inflation_margin=0.0)
+        # Unknown cells become passable at a cost: a gap not fully seen yet (beam spacing,
+        # noise) must not wall the robot in for good; the scan safety check guards the rest.
+        cost = replace(self.cfg.cost, inflation_margin=0.0,
+                       unknown_mode="cost" if self.cfg.cost.unknown_mode == "lethal"
+                       else self.cfg.cost.unknown_mode)
         try:
             grid = build_cost_grid(occ, meta.resolution, cost)
             return grid, wavefront(grid, (int(r), int(c)),
@@ -497,8 +503,10 @@ class Explorer:
             return self._decision(self.follower.stop(t), "", tuple(warnings), using_global)
         cmd, fstate = self.follower.compute(t, pose, scan)
         if fstate == REACHED:
-            # Goal reached: choose the next one right away.
-            self._clear_goal(t)
+            # Goal reached: choose the next one right away. The reached spot is blacklisted:
+            # a frontier still there once the robot stands as close as it can get cannot be
+            # observed from there (otherwise it would be chosen again at once, a deadlock).
+            self._blacklist_goal(t)
             try:
                 grid, fld = self._field(occ, meta, cell)
             except PathCostError:
@@ -590,6 +598,12 @@ class Explorer:
     def _select_goal(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
                      grid: CostGrid, fld: CostField) -> None:
         cfg = self.cfg
+        narrow_mode = self._narrow_mode and self._goal is not None
+        if narrow_mode:
+            # The current goal was found on the narrow (fallback) grid: judge it there.
+            narrow = self._narrow_field(occ, meta, pose)
+            if narrow is not None:
+                grid, fld = narrow
         reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
         # Progress watchdog on the current goal.
         if self._goal is not None:
@@ -603,14 +617,15 @@ class Explorer:
                     self._goal_recoveries >= cfg.max_recoveries):
                 self._blacklist_goal(t)
         cand = self._candidates(t, pose, occ, meta, reach_cost, fld)
-        if cand is None and cfg.narrow_fallback and cfg.cost.inflation_margin > 0:
+        if cand is None and cfg.narrow_fallback and not narrow_mode:
             # Nothing reachable with the safety margin: try passages just wider than the
-            # robot itself before declaring the area explored.
+            # robot itself, through unknown cells at a cost, before declaring "explored".
             narrow = self._narrow_field(occ, meta, pose)
             if narrow is not None:
                 grid, fld = narrow
                 reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
                 cand = self._candidates(t, pose, occ, meta, reach_cost, fld)
+                narrow_mode = cand is not None
         if cand is None:
             self._clear_goal(t)
             return
@@ -655,6 +670,7 @@ class Explorer:
         same = self._goal is not None and np.hypot(xy[0] - self._goal[0],
                                                    xy[1] - self._goal[1]) < 1e-6
         self._set_goal((float(xy[0]), float(xy[1])), float(u_all[best]), t)
+        self._narrow_mode = narrow_mode
         pts = cells_to_points(cells, meta)
         pts[0] = pose[:2]
         self.follower.set_path(pts, t, keep_progress=same)
