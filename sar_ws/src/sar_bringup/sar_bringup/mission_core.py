@@ -256,7 +256,11 @@ class _ExploreAdapter:
             self.team = {k: v for k, v in self.team.items()
                          if t - v[3] <= self.explorer.cfg.team_goal_timeout}
             self.explorer.set_team_goals(self._team_goals_here(), t)
-        dec = self.explorer.step(t, pose, self.scan)
+        try:
+            dec = self.explorer.step(t, pose, self.scan)
+        except (ValueError, IndexError):  # as the node: a failed step stops the robot
+            self.dropped += 1
+            return (0.0, 0.0), None
         self.decision = dec
         team = None
         if dec.goal_changed and dec.status.goal is not None:
@@ -286,6 +290,9 @@ class _MergeStation:
         self.reference = str(p["reference_robot"])
         self.global_frame = str(p["global_frame"])
         self.merge_period = float(p["merge_period"])
+        self.lockstep = bool(p.get("lockstep", False))
+        self.input_lag = float(p.get("input_lag", 0.0))
+        self._pending: list[tuple[float, str, np.ndarray, GridMeta]] = []
         ids = list(p["robot_ids"])
         self.weights: dict[str, float] = {}
         if len(noise) == len(ids) and all(n > 0 for n in noise):
@@ -323,6 +330,14 @@ class _MergeStation:
             validate_grid_values(grid)
         except GridValidationError:
             return
+        if self.lockstep:
+            from sar_common.messages import time_to_sec
+
+            self._pending.append((time_to_sec(msg.header.stamp), rid, grid.copy(), meta))
+            return
+        self._store_map(rid, grid, meta)
+
+    def _store_map(self, rid: str, grid: np.ndarray, meta: GridMeta) -> None:
         old = self.maps.get(rid)
         if old is not None and old[0].shape == grid.shape and old[1] == meta and \
                 np.array_equal(old[0], grid):
@@ -330,8 +345,20 @@ class _MergeStation:
         self.maps[rid] = (grid.copy(), meta)
         self.changed.add(rid)
 
+    def _release_pending(self, now: float) -> None:
+        """Lockstep: maps stamped at least input_lag before now, oldest first (the node's
+        delivery-time independent rule)."""
+        cut = now - self.input_lag + 1e-9
+        due = sorted((e for e in self._pending if e[0] <= cut), key=lambda e: (e[0], e[1]))
+        if due:
+            self._pending = [e for e in self._pending if e[0] > cut]
+            for _t, rid, grid, meta in due:
+                self._store_map(rid, grid, meta)
+
     def tick(self, now: float):
         """The /clock handler: returns (alignments msg, {rid: global map msg}) or None."""
+        if self.lockstep:
+            self._release_pending(now)
         if not self.changed:
             return None
         if self.last_merge is not None and now - self.last_merge < self.merge_period - 1e-9:
