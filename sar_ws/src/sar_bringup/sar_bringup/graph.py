@@ -87,6 +87,7 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
         parameters={"scenario": cfg.scenario, "lockstep": cfg.lockstep,
                     "real_time_factor": float(cfg.real_time_factor),
                     "lockstep_consumers": lockstep_consumers(cfg) if cfg.lockstep else [""],
+                    "require_ready": cfg.lockstep,
                     "seed": cfg.seed, **extra("sim")},
         restart="never", env=logs)]
     specs.append(NodeSpec(

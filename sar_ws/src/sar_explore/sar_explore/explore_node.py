@@ -31,7 +31,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from sar_common.messages import msg_to_grid, quaternion_to_yaw, scan_to_clean, time_to_sec
 from sar_common.qos import MAP_QOS, RELIABLE_QOS, sensor_qos
-from sar_common.ros_utils import declare_parameters_from
+from sar_common.ros_utils import LockstepReady, declare_parameters_from
 from sar_common.validation import GridValidationError, ScanValidationError
 from sar_explore.explorer import Decision, Explorer, ExplorerConfig, ExplorerError
 from sar_explore.path_cost import CostConfig
@@ -55,6 +55,11 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "robot_id": ("", "robot id (e.g. 'r1'); empty = the node's namespace"),
     "map_frame": ("", "this robot's map frame; empty = '<robot_id>/map'"),
     "lockstep": (False, "publish a StepAck on /sim/step_ack after each cmd_vel (lockstep sim)"),
+    "input_lag": (0.3, "lockstep: maps, team goals, alignments and victim detections stamped t "
+                       "are used from the first pose stamped >= t + input_lag (s), so decisions "
+                       "do not depend on message delivery times"),
+    "scan_lag": (0.1, "lockstep: the safety check uses the newest scan stamped <= pose stamp - "
+                      "scan_lag (s)"),
     "strategy": ("percolator", "'percolator' (dissertation 4.1, default), 'nearest_frontier' "
                  "(its baseline) or 'utility' (eq. 4.8 without the percolator)"),
     "cost_model": ("wavefront", "U_C: 'wavefront' (path cost on the inflated grid, m) or "
@@ -225,6 +230,12 @@ class ExploreNode(Node):
         self._warned: set[str] = set()
         self._scan = None
         self._pending_victims: list[tuple[float, float, bool]] = []
+        # Lockstep: inputs wait here, keyed (stamp, kind, tie), until input_lag old.
+        self.input_lag = float(self.params["input_lag"])
+        self.scan_lag = float(self.params["scan_lag"])
+        self._deferred: list[tuple[float, int, str, object]] = []
+        self._scans: list[tuple[float, object]] = []
+        self._poses: list[tuple[float, np.ndarray]] = []
         self._alignments: dict[str, tuple[float, float, float]] = {}
         self._team: dict[str, tuple[float, float, float, float, str]] = {}
         self._map_shape: tuple[int, int] | None = None
@@ -238,6 +249,8 @@ class ExploreNode(Node):
         self.team_pub = self.create_publisher(TeamGoal, "team_goal", RELIABLE_QOS)
         self.ack_pub = (self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS)
                         if self.lockstep else None)
+        self.ready = (LockstepReady(self, self.ack_pub, ["pose", "map"])
+                      if self.lockstep else None)
         self.create_subscription(OccupancyGrid, "map", self.on_map, MAP_QOS)
         self.create_subscription(OccupancyGrid, "global_map", self.on_global_map, MAP_QOS)
         self.create_subscription(LaserScan, "scan", self.on_scan, sensor_qos(self.lockstep))
@@ -257,7 +270,33 @@ class ExploreNode(Node):
             self.get_logger().warning(text)
 
     # ----- inputs -------------------------------------------------------------------------
+    def _defer(self, stamp, kind: int, tie: str, apply) -> None:
+        """Apply now (free-running) or when input_lag old (lockstep, see _release)."""
+        if not self.lockstep:
+            apply()
+            return
+        self._deferred.append((time_to_sec(stamp), kind, tie, apply))
+
+    def _release(self, t: float) -> None:
+        due = [e for e in self._deferred if e[0] <= t - self.input_lag + 1e-9]
+        if not due:
+            return
+        self._deferred = [e for e in self._deferred if e[0] > t - self.input_lag + 1e-9]
+        for _stamp, _kind, _tie, apply in sorted(due, key=lambda e: e[:3]):
+            apply()
+
+    def _pose_at(self, t: float) -> np.ndarray | None:
+        """The newest pose stamped <= t (poses arrive every step)."""
+        best = None
+        for tp, pose in self._poses:
+            if tp <= t + 1e-9:
+                best = pose
+        return best
+
     def on_map(self, msg: OccupancyGrid) -> None:
+        self._defer(msg.header.stamp, 0, "", lambda: self._apply_map(msg))
+
+    def _apply_map(self, msg: OccupancyGrid) -> None:
         try:
             occ, meta = msg_to_grid(msg)
             self.explorer.set_map(occ, meta)
@@ -269,30 +308,60 @@ class ExploreNode(Node):
         self._map_shape = occ.shape
 
     def on_global_map(self, msg: OccupancyGrid) -> None:
+        self._defer(msg.header.stamp, 1, "", lambda: self._apply_global_map(msg))
+
+    def _apply_global_map(self, msg: OccupancyGrid) -> None:
         try:
             occ, meta = msg_to_grid(msg)
             if meta.frame_id and meta.frame_id != self.map_frame:
                 raise ExplorerError(f"global map in frame '{meta.frame_id}', expected "
                                     f"'{self.map_frame}'")
-            self.explorer.set_global_map(occ, meta, self._now())
+            self.explorer.set_global_map(occ, meta, self._input_time(msg.header.stamp))
         except (GridValidationError, ExplorerError) as exc:
             self._warn_once(f"global:{type(exc).__name__}", f"global map dropped: {exc}")
 
     def on_scan(self, msg: LaserScan) -> None:
         try:
-            self._scan = scan_to_clean(msg)
+            clean = scan_to_clean(msg)
         except ScanValidationError as exc:
             self._warn_once("scan", f"scan dropped: {exc}")
+            return
+        if self.lockstep:
+            self._scans = self._scans[-20:] + [(time_to_sec(msg.header.stamp), clean)]
+        else:
+            self._scan = clean
+
+    def _input_time(self, stamp) -> float:
+        """A message's stamp as its time (the node clock if unstamped)."""
+        t = time_to_sec(stamp)
+        return t if t > 0.0 else self._now()
 
     def on_victim(self, msg: VictimDetection) -> None:
         x, y = float(msg.position.x), float(msg.position.y)
         if not (math.isfinite(x) and math.isfinite(y)):
             self._warn_once("victim", "victim detection with a non-finite position dropped")
             return
-        # Body frame -> map frame with the pose of the same step (converted on that pose).
-        self._pending_victims.append((x, y, bool(msg.reached)))
+        # Body frame -> map frame with the pose of the detection's step.
+        tv = time_to_sec(msg.header.stamp)
+        if self.lockstep:
+            self._defer(msg.header.stamp, 4, msg.victim_id,
+                        lambda: self._apply_victim(tv, x, y, bool(msg.reached)))
+        else:
+            self._pending_victims.append((x, y, bool(msg.reached)))
+
+    def _apply_victim(self, tv: float, bx: float, by: float, reached: bool) -> None:
+        pose = self._pose_at(tv)
+        if pose is None:
+            self._pending_victims.append((bx, by, reached))
+            return
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        self.explorer.report_victim((pose[0] + c * bx - s * by, pose[1] + s * bx + c * by),
+                                    reached)
 
     def on_alignments(self, msg: MapAlignmentArray) -> None:
+        self._defer(msg.header.stamp, 2, "", lambda: self._apply_alignments(msg))
+
+    def _apply_alignments(self, msg: MapAlignmentArray) -> None:
         for a in msg.alignments:
             vals = (float(a.x), float(a.y), float(a.theta))
             if a.accepted and all(math.isfinite(v) for v in vals):
@@ -307,7 +376,10 @@ class ExploreNode(Node):
         if not all(math.isfinite(v) for v in (x, y, r)):
             self._warn_once("team:nan", f"team goal of {rid} is not finite, dropped")
             return
-        self._team[rid] = (x, y, r, self._now(), msg.header.frame_id)
+        frame = msg.header.frame_id
+        stamp = msg.header.stamp
+        self._defer(stamp, 3, rid, lambda: self._team.__setitem__(
+            rid, (x, y, r, self._input_time(stamp), frame)))
 
     # ----- the decision -------------------------------------------------------------------
     def _now(self) -> float:
@@ -339,6 +411,14 @@ class ExploreNode(Node):
         t = time_to_sec(msg.header.stamp)
         if t <= 0.0:
             t = self._now()
+        if self.lockstep:
+            if self.ready is not None:
+                self.ready.stop()
+            if np.all(np.isfinite(pose)):
+                self._poses = self._poses[-50:] + [(t, pose.copy())]
+            self._release(t)
+            usable = [sc for ts, sc in self._scans if ts <= t - self.scan_lag + 1e-9]
+            self._scan = usable[-1] if usable else None
         if np.all(np.isfinite(pose)):
             c, s = math.cos(pose[2]), math.sin(pose[2])
             for bx, by, reached in self._pending_victims:

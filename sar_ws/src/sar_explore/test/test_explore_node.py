@@ -59,12 +59,19 @@ def scan_msg(t):
     return s
 
 
+def received_map(node) -> bool:
+    """Lockstep: a map waits in the node until a pose old enough to use it arrives."""
+    return node.explorer._own is not None or len(node._deferred) > 0
+
+
 @pytest.fixture
 def harness(rclpy_context):
     from rclpy.node import Node
 
     node = ExploreNode(context=rclpy_context, namespace="r1",
                        parameter_overrides=[Parameter("lockstep", value=True),
+                                            Parameter("input_lag", value=0.0),
+                                            Parameter("scan_lag", value=0.0),
                                             Parameter("marker_period", value=0.0)])
     peer = Node("peer", context=rclpy_context)
     got = {"cmd": [], "status": [], "ack": [], "markers": [], "team": []}
@@ -97,9 +104,9 @@ def harness(rclpy_context):
 def test_map_and_pose_give_cmd_vel_status_and_ack(harness):
     node, _, pubs, got, ex = harness
     pubs["map"].publish(grid_to_msg(corridor(), GridMeta(0.1, frame_id="r1/map")))
-    assert spin_until(ex, lambda: node.explorer._own is not None, 10.0)
+    assert spin_until(ex, lambda: received_map(node), 10.0)
     pubs["scan"].publish(scan_msg(0.1))
-    assert spin_until(ex, lambda: node._scan is not None, 10.0)
+    assert spin_until(ex, lambda: len(node._scans) > 0, 10.0)
     for k in range(1, 4):
         pubs["pose"].publish(pose_msg(5.05, 2.05, 0.0, 0.1 * k))
         assert spin_until(ex, lambda k=k: len(got["ack"]) >= k and len(got["status"]) >= k,
@@ -129,7 +136,7 @@ def test_bad_input_dropped_without_crash(harness):
     assert got["status"][-1].state == "idle"          # no map accepted
     assert got["cmd"][-1].linear.x == 0.0
     pubs["map"].publish(grid_to_msg(corridor(), GridMeta(0.1, frame_id="r1/map")))
-    assert spin_until(ex, lambda: node.explorer._own is not None, 10.0)
+    assert spin_until(ex, lambda: received_map(node), 10.0)
     pubs["pose"].publish(pose_msg(99.0, 1.0, 0.0, 0.2))           # outside the map
     assert spin_until(ex, lambda: len(got["status"]) >= 2, 10.0)
     assert got["status"][-1].state == "idle"
@@ -140,8 +147,9 @@ def test_bad_input_dropped_without_crash(harness):
     big = np.full((60, 120), -1, dtype=np.int8)        # the map grows between messages
     big[:, 30:71] = 0
     pubs["map"].publish(grid_to_msg(big, GridMeta(0.1, frame_id="r1/map")))
-    assert spin_until(ex, lambda: node._map_shape == (60, 120), 10.0)
+    assert spin_until(ex, lambda: len(node._deferred) > 0, 10.0)
     pubs["pose"].publish(pose_msg(5.05, 2.05, 0.0, 0.5))
+    assert spin_until(ex, lambda: node._map_shape == (60, 120), 10.0)
     assert spin_until(ex, lambda: len(got["status"]) >= 4, 10.0)
     assert got["status"][-1].state == "exploring"
 
@@ -158,7 +166,9 @@ def test_team_goal_converted_with_alignments(harness):
     tg.header.frame_id = "r2/map"
     tg.goal.x, tg.goal.y = 1.0, 2.0
     pubs["team"].publish(tg)
-    assert spin_until(ex, lambda: "r2" in node._team and "r2/map" in node._alignments, 10.0)
+    assert spin_until(ex, lambda: len(node._deferred) == 2, 10.0)
+    node._release(0.0)       # lockstep: both are applied at the next (old enough) pose
+    assert "r2" in node._team and "r2/map" in node._alignments
     goals = node._team_goals_here()
     # r2's (1, 2) rotated by 90 deg -> (-2, 1), shifted by (10, 0) -> (8, 1) in r1/map.
     np.testing.assert_allclose(goals, [[8.0, 1.0, 3.0]], atol=1e-9)
@@ -194,3 +204,22 @@ def test_parameter_file_documents_every_parameter_with_its_default():
         lines = text.splitlines()
         i = next(k for k, line in enumerate(lines) if line.strip().startswith(f"{name}:"))
         assert lines[i - 1].strip().startswith("#"), name
+
+
+def test_lockstep_inputs_wait_for_input_lag(rclpy_context):
+    """A map stamped t is used only from the first pose stamped >= t + input_lag: what the
+    explorer decides on does not depend on when the map happened to arrive."""
+    node = ExploreNode(context=rclpy_context, namespace="r1",
+                       parameter_overrides=[Parameter("lockstep", value=True),
+                                            Parameter("input_lag", value=0.3)])
+    try:
+        msg = grid_to_msg(corridor(), GridMeta(0.1, frame_id="r1/map"))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 1, 0
+        node.on_map(msg)
+        assert node.explorer._own is None
+        node.on_pose(pose_msg(5.05, 2.05, 0.0, 1.2))
+        assert node.explorer._own is None and len(node._deferred) == 1
+        node.on_pose(pose_msg(5.05, 2.05, 0.0, 1.3))
+        assert node.explorer._own is not None and not node._deferred
+    finally:
+        node.destroy_node()

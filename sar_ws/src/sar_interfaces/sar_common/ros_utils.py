@@ -59,3 +59,32 @@ def report_unknown_parameters(node) -> list[str]:
             f"unknown parameter(s) ignored: {', '.join(unknown)} (not declared by "
             f"{node.get_fully_qualified_name()}; check the parameter file)")
     return unknown
+
+
+class LockstepReady:
+    """Announce a lockstep consumer as ready: until the first step arrives, publish a
+    StepAck stamped 0 (the "ready" ack) every `period` wall seconds once every topic in
+    `inputs` has a publisher, so the simulator does not start before this node can hear its
+    first step (a missed first step would cost a lockstep timeout)."""
+
+    def __init__(self, node, ack_pub, inputs: list[str], period: float = 0.2):
+        from rclpy.clock import Clock, ClockType
+
+        self._node = node
+        self._pub = ack_pub
+        self._inputs = list(inputs)
+        self._timer = node.create_timer(period, self._tick,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _tick(self) -> None:
+        from sar_interfaces.msg import StepAck
+
+        if all(self._node.count_publishers(t) > 0 for t in self._inputs):
+            self._pub.publish(StepAck(node=self._node.get_fully_qualified_name(), step=0))
+
+    def stop(self) -> None:
+        """Call on the first real step: the simulator has started."""
+        if self._timer is not None:
+            self._timer.cancel()
+            self._node.destroy_timer(self._timer)
+            self._timer = None

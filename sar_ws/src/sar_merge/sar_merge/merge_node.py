@@ -34,7 +34,11 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg, msg_to_grid, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
-from sar_common.ros_utils import declare_parameters_from, report_unknown_parameters
+from sar_common.ros_utils import (
+    LockstepReady,
+    declare_parameters_from,
+    report_unknown_parameters,
+)
 from sar_common.validation import GridValidationError, validate_grid_values
 from sar_interfaces.msg import MapAlignment, MapAlignmentArray, StepAck
 from sar_merge.fusion import FusionError
@@ -161,6 +165,7 @@ class MergeNode(Node):
             self._add_robot(rid)
         if self.lockstep:
             self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", RELIABLE_QOS)
+            self.ready = LockstepReady(self, self.ack_pub, ["/clock"])
             self.clock_sub = self.create_subscription(ClockMsg, "/clock", self.on_clock,
                                                       CLOCK_QOS)
         else:
@@ -233,6 +238,7 @@ class MergeNode(Node):
         self.maybe_merge(self._now())
 
     def on_clock(self, msg: ClockMsg) -> None:
+        self.ready.stop()
         now = time_to_sec(msg.clock)
         self._release_pending(now)
         self.maybe_merge(now)

@@ -11,6 +11,7 @@ sim:
     #   left out here because rcl cannot type an empty list (default: none)
     lockstep_timeout: 5.0        # wall s per step before advancing without the missing ones
     startup_timeout: 30.0        # wall s to wait for consumers to be discovered
+    require_ready: false         # lockstep: also wait for a "ready" ack (stamp 0) from each consumer before step 1
     command_settle: 0.002        # wall s between the last ack and the step (cmd_vel in flight)
     cmd_timeout: 1.0             # sim s without cmd_vel after which a robot is stopped; 0 = never
     publish_ground_truth: true   # /rK/ground_truth (evaluation only)

@@ -57,6 +57,7 @@ DEFAULTS = {
     "step_dt": 0.1,
     "lockstep_timeout": 5.0,
     "startup_timeout": 30.0,
+    "require_ready": False,
     "command_settle": 0.002,
     "cmd_timeout": 1.0,
     "publish_ground_truth": True,
@@ -78,6 +79,8 @@ DESCRIPTIONS = {
                         "without the missing consumers (> 0)",
     "startup_timeout": "wall seconds to wait for every lockstep consumer to be discovered "
                        "before the first step",
+    "require_ready": "lockstep: also wait, before step 1, for a 'ready' ack (StepAck stamped "
+                     "0) from every consumer, sent once its own inputs are connected",
     "command_settle": "wall seconds between the last ack and the step, letting a cmd_vel "
                       "sent just before its ack arrive (lockstep only)",
     "cmd_timeout": "sim seconds after the last cmd_vel at which a robot is stopped; 0 = never",
@@ -163,6 +166,8 @@ class SimNode(Node):
 
         # Lockstep state.
         self.alive = {c: True for c in self.consumers}
+        self.require_ready = bool(p["require_ready"])
+        self.ready: set[str] = set()
         self.acked: set[str] = set()
         self.waiting_since = 0.0
         self.started = False
@@ -236,7 +241,11 @@ class SimNode(Node):
 
     def _on_ack(self, msg: StepAck) -> None:
         name = msg.node if msg.node.startswith("/") else "/" + msg.node
-        if name not in self.alive or self.last_result is None:
+        if name not in self.alive:
+            return
+        if self.last_result is None:
+            if msg.stamp.sec == 0 and msg.stamp.nanosec == 0:
+                self.ready.add(name)  # a "ready" ack before step 1
             return
         if not self.alive[name]:
             # Any ack from a consumer given up on: wait for it again from the next step.
@@ -271,6 +280,8 @@ class SimNode(Node):
         now = time.monotonic()
         if not self.started:
             missing = self._consumers_discovered()
+            if self.require_ready:
+                missing += [c for c in self.consumers if c not in self.ready and c not in missing]
             if missing and now - self.created_at < self.startup_timeout:
                 return
             if missing:

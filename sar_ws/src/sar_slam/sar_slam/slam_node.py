@@ -39,6 +39,7 @@ from sar_common.messages import (
 )
 from sar_common.motion import OdometryNoise, wrap_angle
 from sar_common.qos import MAP_QOS, RELIABLE_QOS, sensor_qos
+from sar_common.ros_utils import LockstepReady
 from sar_common.validation import CleanScan, ScanValidationError
 from sar_interfaces.msg import StepAck
 from sar_slam.inverse_sensor_model import InverseSensorModel
@@ -200,6 +201,8 @@ class SlamNode(Node):
         self.status_pub = self.create_publisher(DiagnosticStatus, "slam/status", RELIABLE_QOS)
         self.ack_pub = (self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS)
                         if self.lockstep else None)
+        self.ready = (LockstepReady(self, self.ack_pub, ["scan", "odom"])
+                      if self.lockstep else None)
         self.create_subscription(Odometry, "odom", self.on_odom, qos)
         self.create_subscription(LaserScan, "scan", self.on_scan, qos)
         self.get_logger().info(
@@ -249,6 +252,8 @@ class SlamNode(Node):
             self.handle_scan(t, msg)
 
     def handle_scan(self, t: float, msg: LaserScan) -> None:
+        if self.ready is not None:
+            self.ready.stop()
         odom = self.odom.at(t)
         if odom is None:
             odom = np.zeros(3)
