@@ -170,8 +170,29 @@ class _ExploreAdapter:
         self.team: dict[str, tuple[float, float, float, float, str]] = {}
         self.decision = None
         self.dropped = 0
+        # explore_node's lockstep input gating (always on here: the core is lockstep)
+        self.input_lag = float(params.get("input_lag", 0.0))
+        self.scan_lag = float(params.get("scan_lag", 0.0))
+        self.deferred: list = []
+        self.scans: list = []
+        self.poses: list = []
+
+    def _defer(self, stamp, kind: int, tie: str, apply) -> None:
+        from sar_common.messages import time_to_sec
+
+        self.deferred.append((time_to_sec(stamp), kind, tie, apply))
+
+    def _release(self, t: float) -> None:
+        due = [e for e in self.deferred if e[0] <= t - self.input_lag + 1e-9]
+        if due:
+            self.deferred = [e for e in self.deferred if e[0] > t - self.input_lag + 1e-9]
+            for _s, _k, _tie, apply in sorted(due, key=lambda e: e[:3]):
+                apply()
 
     def on_map(self, msg) -> None:
+        self._defer(msg.header.stamp, 0, "", lambda: self._apply_map(msg))
+
+    def _apply_map(self, msg) -> None:
         from sar_common.messages import msg_to_grid
         from sar_common.validation import GridValidationError
         from sar_explore.explorer import ExplorerError
@@ -183,7 +204,10 @@ class _ExploreAdapter:
             self.dropped += 1
 
     def on_global_map(self, msg, now: float) -> None:
-        from sar_common.messages import msg_to_grid
+        self._defer(msg.header.stamp, 1, "", lambda: self._apply_global_map(msg))
+
+    def _apply_global_map(self, msg) -> None:
+        from sar_common.messages import msg_to_grid, time_to_sec
         from sar_common.validation import GridValidationError
         from sar_explore.explorer import ExplorerError
 
@@ -191,21 +215,40 @@ class _ExploreAdapter:
             occ, meta = msg_to_grid(msg)
             if meta.frame_id and meta.frame_id != self.map_frame:
                 raise ExplorerError(f"global map in frame '{meta.frame_id}'")
-            self.explorer.set_global_map(occ, meta, now)
+            self.explorer.set_global_map(occ, meta, time_to_sec(msg.header.stamp))
         except (GridValidationError, ExplorerError):
             self.dropped += 1
 
     def on_scan(self, msg) -> None:
-        from sar_common.messages import scan_to_clean
+        from sar_common.messages import scan_to_clean, time_to_sec
 
-        self.scan = scan_to_clean(msg)
+        self.scans = self.scans[-20:] + [(time_to_sec(msg.header.stamp), scan_to_clean(msg))]
 
     def on_victim(self, msg) -> None:
+        from sar_common.messages import time_to_sec
+
         x, y = float(msg.position.x), float(msg.position.y)
         if math.isfinite(x) and math.isfinite(y):
-            self.pending_victims.append((x, y, bool(msg.reached)))
+            tv, reached = time_to_sec(msg.header.stamp), bool(msg.reached)
+            self._defer(msg.header.stamp, 4, msg.victim_id,
+                        lambda: self._apply_victim(tv, x, y, reached))
+
+    def _apply_victim(self, tv: float, bx: float, by: float, reached: bool) -> None:
+        pose = None
+        for tp, p in self.poses:
+            if tp <= tv + 1e-9:
+                pose = p
+        if pose is None:
+            self.pending_victims.append((bx, by, reached))
+            return
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        self.explorer.report_victim((pose[0] + c * bx - s * by, pose[1] + s * bx + c * by),
+                                    reached)
 
     def on_alignments(self, msg) -> None:
+        self._defer(msg.header.stamp, 2, "", lambda: self._apply_alignments(msg))
+
+    def _apply_alignments(self, msg) -> None:
         for a in msg.alignments:
             vals = (float(a.x), float(a.y), float(a.theta))
             if a.accepted and all(math.isfinite(v) for v in vals):
@@ -215,9 +258,14 @@ class _ExploreAdapter:
     def on_team_goal(self, msg, now: float) -> None:
         if msg.robot_id == self.robot_id:
             return
+        from sar_common.messages import time_to_sec
+
         x, y, r = float(msg.goal.x), float(msg.goal.y), float(msg.radius)
         if all(math.isfinite(v) for v in (x, y, r)):
-            self.team[msg.robot_id] = (x, y, r, now, msg.header.frame_id)
+            rid, frame = msg.robot_id, msg.header.frame_id
+            ts = time_to_sec(msg.header.stamp) or now
+            self._defer(msg.header.stamp, 3, rid,
+                        lambda: self.team.__setitem__(rid, (x, y, r, ts, frame)))
 
     def _team_goals_here(self) -> np.ndarray:
         from sar_explore.explore_node import goal_into_frame
@@ -246,6 +294,11 @@ class _ExploreAdapter:
         t = time_to_sec(msg.header.stamp)
         if t <= 0.0:
             t = now
+        if np.all(np.isfinite(pose)):
+            self.poses = self.poses[-50:] + [(t, pose.copy())]
+        self._release(t)
+        usable = [sc for ts, sc in self.scans if ts <= t - self.scan_lag + 1e-9]
+        self.scan = usable[-1] if usable else None
         if np.all(np.isfinite(pose)):
             c, s = math.cos(pose[2]), math.sin(pose[2])
             for bx, by, reached in self.pending_victims:
