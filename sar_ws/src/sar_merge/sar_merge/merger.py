@@ -20,6 +20,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_merge.area_keypoints import extract_components, match_components
+from sar_merge.correlation_search import CorrelationParams, correlation_candidates
 from sar_merge.geometry import matrix_to_xytheta, pixel_to_frame_transform
 from sar_merge.icp_refine import NearestOccupied, icp_rigid
 from sar_merge.intensity_keypoints import detect_sift, match_ratio
@@ -27,6 +28,7 @@ from sar_merge.ransac import (
     AREA,
     INTENSITY,
     Correspondences,
+    Hypothesis,
     RansacParams,
     empty_correspondences,
     ransac_rigid,
@@ -81,6 +83,12 @@ class MergeParams:
             arena, a square room) one of these explains the maps as well and the merge is
             rejected as ambiguous even if RANSAC never proposed the rival.
         max_candidates: RANSAC candidates verified.
+        correlation: in "hybrid" mode, also search rotation x translation exhaustively by map
+            correlation
+            (correlation_search.py) and verify its best peaks like RANSAC's candidates; on
+            missions' SLAM maps (one-cell walls, unknown obstacle interiors) keypoint
+            matches are often too few for RANSAC.
+        correlation_params: settings of that search.
         max_work_dim: keypoints and RANSAC run on grids shrunk to at most this many cells
             per side (walls kept, ``render.downsample_grid``); ICP and the final check use
             full resolution.
@@ -113,6 +121,8 @@ class MergeParams:
     consistent_rival_margin: float = 0.05
     symmetry_step_deg: float = 30.0
     max_candidates: int = 10
+    correlation: bool = True
+    correlation_params: CorrelationParams = field(default_factory=CorrelationParams)
     max_work_dim: int = 256
     seed: int = 0
 
@@ -136,7 +146,8 @@ class MergeResult:
         x, y: translation [m]; theta: rotation [rad]; p_A = R(theta) p_B + (x, y).
         confidence: 0..1, the verification kappa of the chosen transform.
         inliers: RANSAC inliers supporting it.
-        method: "sift", "area" or "hybrid" (which keypoint kinds supported it).
+        method: "sift", "area" or "hybrid" (which keypoint kinds supported it), or
+            "correlation" (the exhaustive search found it).
         reason: why it was rejected ("" if accepted).
         seconds: wall time of the estimate [s].
         details: diagnostics (overlap, runner-up kappa, matches for drawing).
@@ -222,10 +233,16 @@ def _occupied_points(occ: np.ndarray, threshold: int) -> np.ndarray:
     return np.column_stack([cols, rows]).astype(float)
 
 
-def _distinct(H1: np.ndarray, H2: np.ndarray, params: MergeParams) -> bool:
+def _distinct(H1: np.ndarray, H2: np.ndarray, params: MergeParams,
+              centre: np.ndarray | None = None) -> bool:
+    """Whether two pixel transforms place B differently: rotation apart by the RANSAC
+    threshold, or B's ``centre`` (pixels; default the pixel origin) moved by the translation
+    threshold. Measured at B's centre, a 1 degree difference is not mistaken for a shift of
+    the grid corner far from the map's content."""
     dth = abs(np.arctan2(H1[1, 0], H1[0, 0]) - np.arctan2(H2[1, 0], H2[0, 0]))
     dth = min(dth, 2 * np.pi - dth)
-    dt = np.hypot(*(H1[:2, 2] - H2[:2, 2]))
+    c = np.zeros(2) if centre is None else np.asarray(centre, float)
+    dt = np.hypot(*((H1[:2, :2] - H2[:2, :2]) @ c + H1[:2, 2] - H2[:2, 2]))
     return dth >= params.ransac.distinct_rotation or dt >= params.ransac.distinct_translation
 
 
@@ -276,7 +293,7 @@ def _symmetric_rival(best_H, wa, pts_b, nearest_a: NearestOccupied, agreement: M
             if params.icp:
                 H = icp_rigid(nearest_a, pts_b, H, rng, 2.0 * params.icp_max_distance,
                               max(4, params.icp_iterations // 2), max_points=1000).H
-            if not _distinct(H, best_H, params):
+            if not _distinct(H, best_H, params, pts_b.mean(axis=0)):
                 continue
             ver = agreement.score(H)
             if ver.kappa >= params.verification.min_kappa and (
@@ -351,13 +368,18 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     details: dict = {"n_intensity": int((corr.kind == INTENSITY).sum()),
                      "n_area": int((corr.kind == AREA).sum()), "resolution": res,
                      "work_scale": scale, "corr": corr}
-    if len(corr) < 1:
-        return done(MergeResult(False, reason="no keypoint correspondences", details=details))
-    hyps = ransac_rigid(corr, params.ransac, rng,
-                        use_two_point=True, use_one_area=params.keypoints != "sift")
+    hyps = ransac_rigid(corr, params.ransac, rng, use_two_point=True,
+                        use_one_area=params.keypoints != "sift") if len(corr) else []
+    hyps = hyps[: params.max_candidates]
+    if params.correlation and params.keypoints == "hybrid":
+        hyps += [Hypothesis(pk.theta, pk.tx, pk.ty, pk.score, source="correlation")
+                 for pk in correlation_candidates(ca, cb, params.correlation_params,
+                                                  params.occupied_threshold,
+                                                  params.free_threshold)]
     if not hyps:
-        return done(MergeResult(False, reason="RANSAC found no consistent transform",
-                                details=details))
+        why = ("no keypoint correspondences" if len(corr) < 1
+               else "RANSAC found no consistent transform")
+        return done(MergeResult(False, reason=why, details=details))
     # coarse stage: refine, verify and compare the candidates
     cver = MapAgreement(ca, cb, params.verification) if scale < 1.0 else None
     fver = MapAgreement(wa, wb, params.verification)
@@ -365,7 +387,7 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     pts_cb = _occupied_points(cb, params.occupied_threshold)
     near_ca = NearestOccupied(ca >= params.occupied_threshold, ca >= 0)
     scored = []
-    for h in hyps[: params.max_candidates]:
+    for h in hyps:
         H = h.matrix()
         if params.icp:
             H = icp_rigid(near_ca, pts_cb, H, rng, params.icp_max_distance,
@@ -375,7 +397,7 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     scored.sort(key=lambda s: (not s[0].accepted, -s[0].evidence))
     best_v, best_H, best_h = scored[0]
     rivals = [s for s in scored[1:] if s[0].kappa >= params.verification.min_kappa
-              and _distinct(s[1], best_H, params)]
+              and _distinct(s[1], best_H, params, pts_cb.mean(axis=0))]
     # the rival that comes closest to making the merge ambiguous (highest kappa-weighted
     # evidence is first in the list already; prefer an equally consistent one if present)
     runner = max(rivals, key=lambda s: (s[0].kappa >= best_v.kappa
@@ -403,13 +425,21 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
                     "runner_up_evidence": runner[0].evidence if runner else None,
                     "coarse_kappa": scored[0][0].kappa, "coarse_evidence": scored[0][0].evidence,
                     "candidates": len(scored)})
+    inliers = best_h.inliers
+    if best_h.source == "correlation" and len(corr):
+        # no sample behind it: report the keypoint matches the chosen transform explains
+        Hc = scored[0][1]
+        resid = np.hypot(*(corr.pts_b @ Hc[:2, :2].T + Hc[:2, 2] - corr.pts_a).T)
+        inliers = np.nonzero(resid < params.ransac.inlier_tolerance)[0]
+        details["inlier_idx"] = inliers
     T = pixel_to_frame_transform(best_H, meta_a, meta_b, res)
     x, y, theta = matrix_to_xytheta(T)
     src = best_h.source
-    method = params.keypoints if params.keypoints != "hybrid" else (
-        "hybrid" if src == "mixed" else ("area" if src == "area" else "sift"))
+    method = "correlation" if src == "correlation" else (
+        params.keypoints if params.keypoints != "hybrid" else (
+            "hybrid" if src == "mixed" else ("area" if src == "area" else "sift")))
     out = MergeResult(False, x, y, theta, float(np.clip(best_v.kappa, 0.0, 1.0)),
-                      int(best_h.inliers.size), method, "", 0.0, details)
+                      int(inliers.size), method, "", 0.0, details)
     if not best_v.accepted:
         out.reason = best_v.reason
         return done(out)

@@ -23,7 +23,7 @@ def test_hybrid_recovers_known_transform(seed):
     r = estimate_transform(pr.occ_a, pr.meta_a, pr.occ_b, pr.meta_b)
     assert r.accepted, r.reason
     assert is_correct(r, pr), (r.x, r.y, r.theta, pr.truth)
-    assert r.method in ("hybrid", "sift", "area")
+    assert r.method in ("hybrid", "sift", "area", "correlation")
     assert 0.5 < r.confidence <= 1.0 and r.inliers >= 3 and r.seconds > 0
 
 
