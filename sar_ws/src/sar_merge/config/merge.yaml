@@ -34,6 +34,10 @@ merge:
     min_kappa: 0.8                  # chance-corrected agreement (Cohen kappa) to accept, 0..1
     ambiguity_ratio: 0.5            # reject if a different transform has this share of evidence
     symmetry_step_deg: 30.0         # rotations tried to detect symmetric places (0 = off)
+    # --- exhaustive correlation search (extra candidates, verified like RANSAC's) ---
+    correlation: true               # hybrid only; missions' SLAM maps need it (keypoints rarely match)
+    correlation_step_deg: 2.0       # deg between rotations of B tried
+    correlation_max_dim: 128        # cells per side of the grids the search runs on
     seed: 0                         # RANSAC / ICP seed: runs repeat exactly
     # --- stability of published alignments ---
     same_translation: 0.3           # m: a re-estimate this close to the published one is "the same"

@@ -56,6 +56,15 @@ class CorrelationParams:
     min_separation: float = 4.0
     min_separation_deg: float = 10.0
 
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.rotation_step_deg) and 0.0 < self.rotation_step_deg <= 90.0):
+            raise ValueError(
+                f"rotation_step_deg must be in (0, 90], got {self.rotation_step_deg}")
+        if self.max_dim < 16:
+            raise ValueError(f"max_dim must be >= 16 cells, got {self.max_dim}")
+        if self.candidates < 1 or self.peaks_per_rotation < 1:
+            raise ValueError("candidates and peaks_per_rotation must be >= 1")
+
 
 @dataclass(frozen=True)
 class CorrelationPeak:

@@ -41,6 +41,7 @@ from sar_common.ros_utils import (
 )
 from sar_common.validation import GridValidationError, validate_grid_values
 from sar_interfaces.msg import MapAlignment, MapAlignmentArray, StepAck
+from sar_merge.correlation_search import CorrelationParams
 from sar_merge.fusion import FusionError
 from sar_merge.merger import MergeInputError, MergeParams, estimate_transform
 from sar_merge.multi_robot import MultiRobotAligner, StabilityParams, fused_map
@@ -73,6 +74,9 @@ DEFAULTS = {
     "min_kappa": 0.8,
     "ambiguity_ratio": 0.5,
     "symmetry_step_deg": 30.0,
+    "correlation": True,
+    "correlation_step_deg": 2.0,
+    "correlation_max_dim": 128,
     "seed": 0,
     "same_translation": 0.3,
     "same_rotation": float(np.deg2rad(3.0)),
@@ -103,6 +107,10 @@ DESCRIPTIONS = {
     "min_kappa": "verification: chance-corrected agreement needed to accept (0..1)",
     "ambiguity_ratio": "reject when a different transform reaches this share of evidence",
     "symmetry_step_deg": "rotations (deg steps) tried to detect symmetric places, 0 = off",
+    "correlation": "hybrid: also search rotation x translation by map correlation for "
+                   "candidates (needed on missions' SLAM maps, where keypoints rarely match)",
+    "correlation_step_deg": "correlation search: rotation step (deg)",
+    "correlation_max_dim": "correlation search runs on grids shrunk to this many cells per side",
     "seed": "RANSAC/ICP seed (runs repeat exactly)",
     "same_translation": "stability: new transform within this (m) of the published = same",
     "same_rotation": "stability: new transform within this (rad) of the published = same",
@@ -143,6 +151,10 @@ class MergeNode(Node):
             max_work_dim=int(p["max_work_dim"]), seed=int(p["seed"]),
             ambiguity_ratio=float(p["ambiguity_ratio"]),
             symmetry_step_deg=float(p["symmetry_step_deg"]),
+            correlation=bool(p["correlation"]),
+            correlation_params=CorrelationParams(
+                rotation_step_deg=float(p["correlation_step_deg"]),
+                max_dim=int(p["correlation_max_dim"])),
             ransac=RansacParams(iterations=int(p["ransac_iterations"]),
                                 inlier_tolerance=float(p["inlier_tolerance"])),
             verification=VerificationParams(tolerance=float(p["agreement_tolerance"]),

@@ -56,3 +56,23 @@ def test_maps_from_two_different_worlds_are_rejected():
         r = estimate_transform(oa, ma, ob, mb)
         assert not r.accepted, r.summary()
         assert r.reason
+
+
+def test_correlation_search_finds_the_truth_first_and_rejects_bad_settings():
+    from sar_merge.correlation_search import CorrelationParams, correlation_candidates
+    from sar_merge.geometry import matrix_to_xytheta, pixel_to_frame_transform
+
+    oa, ma = _load(PAIRS[0], "r1")
+    ob, mb = _load(PAIRS[0], "r2")
+    t = json.loads((DATA / f"{PAIRS[0]}_truth.json").read_text())
+    peaks = correlation_candidates(oa, ob)
+    assert 1 <= len(peaks) <= CorrelationParams().candidates
+    assert all(a.score >= b.score for a, b in zip(peaks, peaks[1:], strict=False))
+    est = matrix_to_xytheta(pixel_to_frame_transform(peaks[0].matrix(), ma, mb,
+                                                     ma.resolution))
+    te, re = _errors(est, (t["x"], t["y"], t["theta"]), ob, mb)
+    # before ICP: within about one search cell (0.125 m here) and one rotation step
+    assert te < 0.4 and re < 3.0, (te, re)
+    for bad in ({"rotation_step_deg": 0.0}, {"max_dim": 4}, {"candidates": 0}):
+        with pytest.raises(ValueError):
+            CorrelationParams(**bad)
