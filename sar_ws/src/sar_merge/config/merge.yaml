@@ -36,7 +36,7 @@ merge:
     symmetry_step_deg: 30.0         # rotations tried to detect symmetric places (0 = off)
     # --- exhaustive correlation search (extra candidates, verified like RANSAC's) ---
     correlation: true               # hybrid only; missions' SLAM maps need it (keypoints rarely match)
-    correlation_step_deg: 2.0       # deg between rotations of B tried
+    correlation_step_deg: 3.0       # deg between rotations of B tried
     correlation_max_dim: 128        # cells per side of the grids the search runs on
     seed: 0                         # RANSAC / ICP seed: runs repeat exactly
     # --- stability of published alignments ---

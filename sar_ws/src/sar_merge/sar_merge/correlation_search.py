@@ -46,7 +46,7 @@ class CorrelationParams:
         min_separation_deg: see ``min_separation`` [deg].
     """
 
-    rotation_step_deg: float = 2.0
+    rotation_step_deg: float = 3.0
     max_dim: int = 128
     blur_sigma: float = 1.0
     w_free: float = 0.1

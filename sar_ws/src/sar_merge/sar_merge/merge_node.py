@@ -75,7 +75,7 @@ DEFAULTS = {
     "ambiguity_ratio": 0.5,
     "symmetry_step_deg": 30.0,
     "correlation": True,
-    "correlation_step_deg": 2.0,
+    "correlation_step_deg": 3.0,
     "correlation_max_dim": 128,
     "seed": 0,
     "same_translation": 0.3,
