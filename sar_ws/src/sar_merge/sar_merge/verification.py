@@ -154,9 +154,14 @@ class MapAgreement:
                                 f"overlap (need {p.min_occupied})", n_occ)
         near_occ_b = _near(occ_b, p.tolerance)
         near_free_b = _near(free_b, p.tolerance)
-        k1, a1, n1 = self._kappa(occ_b, free_b, self.near_occ_a, self.near_free_a, both)
+        # agreement is scored only where both maps commit to a class: a cell between the
+        # free and occupied thresholds (a SLAM map's partly observed cells, often large
+        # areas on real missions) is no evidence, so a free cell of one map over an
+        # uncertain cell of the other must not count as a disagreement
+        classed = both & (occ_b | free_b) & (self.occ_mask_a | self.free_mask_a)
+        k1, a1, n1 = self._kappa(occ_b, free_b, self.near_occ_a, self.near_free_a, classed)
         k2, a2, n2 = self._kappa(self.occ_mask_a, self.free_mask_a, near_occ_b, near_free_b,
-                                 both)
+                                 classed)
         kappa = (k1 * n1 + k2 * n2) / max(n1 + n2, 1)
         agree = (a1 * n1 + a2 * n2) / max(n1 + n2, 1)
         if frac < p.min_overlap_fraction:

@@ -97,3 +97,22 @@ def test_verification_accepts_truth_and_rejects_wrong_transform():
     far = frame_to_pixel_transform(rigid_matrix(500.0, 0.0, 0.0), pr.meta_a, pr.meta_b, 0.1)
     none = agreement.score(far)
     assert not none.accepted and "no overlap" in none.reason
+
+
+def test_uncertain_cells_are_no_evidence_in_the_agreement():
+    """Cells between the free and occupied thresholds (partly observed on real SLAM maps)
+    must not count against a correct alignment, and must not make a wrong one pass."""
+    rng = np.random.default_rng(4)
+    occ = np.zeros((120, 120), np.int8)
+    occ[[0, -1], :] = 100
+    occ[:, [0, -1]] = 100
+    for r, c in rng.integers(10, 110, (25, 2)):
+        occ[r:r + 4, c:c + 6] = 100
+    b = occ.copy()
+    band = b[40:90, 20:100]
+    band[band == 0] = 40  # a large partly observed region in B
+    ag = MapAgreement(occ, b, VerificationParams())
+    right = ag.score(np.eye(3))
+    assert right.accepted and right.kappa > 0.95, right
+    shifted = np.array([[1.0, 0, 9.0], [0, 1.0, 5.0], [0, 0, 1.0]])
+    assert not ag.score(shifted).accepted

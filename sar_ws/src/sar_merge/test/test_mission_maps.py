@@ -1,6 +1,8 @@
 """Merging the maps robots actually build in missions (fixtures in test/data, recorded from
 ``./sar run`` bags: each robot's SLAM /rK/map at 0.05 m/cell, one-cell walls, unknown
-obstacle interiors, each in its own start frame, about 40 % of the smaller map overlapping).
+obstacle interiors, each in its own start frame, about 40 % of the smaller map overlapping;
+"mission_ground" is what the merge node received in a mission with merging, with large
+areas of partly observed cells between the free and occupied thresholds).
 
 The truth is the transform between the two SLAM map frames in the world, each fitted to the
 robot's ground-truth trajectory (see the *_truth.json files)."""
@@ -18,7 +20,7 @@ from sar_merge.geometry import pixel_to_frame, rigid_matrix
 from sar_merge.merger import estimate_transform
 
 DATA = Path(__file__).parent / "data"
-PAIRS = ("mission_w10_s2", "mission_w14_s3")
+PAIRS = ("mission_w10_s2", "mission_w14_s3", "mission_ground_w14_s3")
 
 
 def _load(name: str, rid: str):

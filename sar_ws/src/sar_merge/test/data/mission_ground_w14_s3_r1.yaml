@@ -1,0 +1,10 @@
+image: mission_ground_w14_s3_r1.png
+mode: trinary
+resolution: 0.05000000074505806
+origin:
+- -9.600000000000001
+- -3.2
+- 0.0
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
