@@ -83,8 +83,8 @@ class MergeParams:
             arena, a square room) one of these explains the maps as well and the merge is
             rejected as ambiguous even if RANSAC never proposed the rival.
         max_candidates: RANSAC candidates verified.
-        correlation: in "hybrid" mode, also search rotation x translation exhaustively by map
-            correlation
+        correlation: in "hybrid" mode, when no RANSAC candidate passes verification, also
+            search rotation x translation exhaustively by map correlation
             (correlation_search.py) and verify its best peaks like RANSAC's candidates; on
             missions' SLAM maps (one-cell walls, unknown obstacle interiors) keypoint
             matches are often too few for RANSAC.
@@ -371,28 +371,37 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     hyps = ransac_rigid(corr, params.ransac, rng, use_two_point=True,
                         use_one_area=params.keypoints != "sift") if len(corr) else []
     hyps = hyps[: params.max_candidates]
-    if params.correlation and params.keypoints == "hybrid":
-        hyps += [Hypothesis(pk.theta, pk.tx, pk.ty, pk.score, source="correlation")
-                 for pk in correlation_candidates(ca, cb, params.correlation_params,
-                                                  params.occupied_threshold,
-                                                  params.free_threshold)]
-    if not hyps:
-        why = ("no keypoint correspondences" if len(corr) < 1
-               else "RANSAC found no consistent transform")
-        return done(MergeResult(False, reason=why, details=details))
     # coarse stage: refine, verify and compare the candidates
     cver = MapAgreement(ca, cb, params.verification) if scale < 1.0 else None
     fver = MapAgreement(wa, wb, params.verification)
     agreement = cver or fver
     pts_cb = _occupied_points(cb, params.occupied_threshold)
     near_ca = NearestOccupied(ca >= params.occupied_threshold, ca >= 0)
-    scored = []
-    for h in hyps:
-        H = h.matrix()
-        if params.icp:
-            H = icp_rigid(near_ca, pts_cb, H, rng, params.icp_max_distance,
-                          params.icp_iterations, max_points=2000).H
-        scored.append((agreement.score(H), H, h))
+
+    def refine_and_score(candidates: list[Hypothesis]) -> list:
+        out = []
+        for h in candidates:
+            H = h.matrix()
+            if params.icp:
+                H = icp_rigid(near_ca, pts_cb, H, rng, params.icp_max_distance,
+                              params.icp_iterations, max_points=2000).H
+            out.append((agreement.score(H), H, h))
+        return out
+
+    scored = refine_and_score(hyps)
+    if (params.correlation and params.keypoints == "hybrid"
+            and not any(s[0].accepted for s in scored)):
+        # keypoints gave no verified candidate (the usual case on missions' SLAM maps): add
+        # the exhaustive search's peaks; they also compete as rivals in the ambiguity test
+        scored += refine_and_score([
+            Hypothesis(pk.theta, pk.tx, pk.ty, pk.score, source="correlation")
+            for pk in correlation_candidates(ca, cb, params.correlation_params,
+                                             params.occupied_threshold,
+                                             params.free_threshold)])
+    if not scored:
+        why = ("no keypoint correspondences" if len(corr) < 1
+               else "RANSAC found no consistent transform")
+        return done(MergeResult(False, reason=why, details=details))
     # Rank by evidence among candidates that pass; a failing candidate only leads if none pass.
     scored.sort(key=lambda s: (not s[0].accepted, -s[0].evidence))
     best_v, best_H, best_h = scored[0]
