@@ -13,6 +13,8 @@ BENCHMARKS = {
     "sim": ("sar_sim.bench", "simulator real-time factor for 1, 3 and 10 robots"),
     "slam": ("sar_slam.bench", "SLAM update time and memory for 10, 30 and 100 particles"),
     "merge": ("sar_merge.bench", "merge success, false accepts and runtime per condition"),
+    "explore": ("sar_explore.benchmark", "explorer closed loop on the simulator core: victims "
+                "reached, collisions, path length per strategy"),
     "mission": ("sar_bringup.bench_mission", "whole-graph real-time factor and memory"),
 }
 
