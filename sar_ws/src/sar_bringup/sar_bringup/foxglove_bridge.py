@@ -8,15 +8,15 @@ Open the Foxglove app, "Open connection", ``ws://127.0.0.1:8765`` (subprotocol
 
 from __future__ import annotations
 
-import rclpy
+import sys
+
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from sar_bringup.bag import BagError, QosOffer, import_message_type, message_definition
 from sar_bringup.recorder import is_hidden, request_qos
-from sar_common.ros_utils import report_unknown_parameters
+from sar_common.ros_utils import report_unknown_parameters, run_node
 
 
 class FoxgloveBridge(Node):
@@ -85,17 +85,9 @@ class FoxgloveBridge(Node):
             super().destroy_node()
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = FoxgloveBridge()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(FoxgloveBridge, "foxglove_bridge", args)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

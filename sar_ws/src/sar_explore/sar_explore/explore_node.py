@@ -20,18 +20,15 @@ import math
 import sys
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped, Twist
 from nav_msgs.msg import OccupancyGrid
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import LaserScan
 from visualization_msgs.msg import Marker, MarkerArray
 
 from sar_common.messages import msg_to_grid, quaternion_to_yaw, scan_to_clean, time_to_sec
-from sar_common.qos import MAP_QOS, RELIABLE_QOS, sensor_qos
-from sar_common.ros_utils import LockstepReady, declare_parameters_from
+from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS, sensor_qos
+from sar_common.ros_utils import LockstepReady, declare_parameters_from, run_node
 from sar_common.validation import GridValidationError, ScanValidationError
 from sar_explore.explorer import Decision, Explorer, ExplorerConfig, ExplorerError
 from sar_explore.path_cost import CostConfig
@@ -45,10 +42,6 @@ from sar_interfaces.msg import (
     TeamGoal,
     VictimDetection,
 )
-
-ACK_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
 
 # name -> (default, description). Negative values mean "derive" where stated.
 PARAMETERS: dict[str, tuple[object, str]] = {
@@ -531,22 +524,9 @@ class ExploreNode(Node):
         self.marker_pub.publish(arr)
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ExploreNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:  # a parameter out of range: say which, exit non-zero
-        print(f"explore: bad parameter: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(ExploreNode, "explore", args)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -29,6 +29,14 @@ RELIABLE_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+# Lockstep acknowledgements (/sim/step_ack): one per consumer and step, none may be lost.
+ACK_QOS = QoSProfile(
+    depth=100,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 # /clock as rclpy's time source subscribes to it.
 CLOCK_QOS = QoSProfile(
     depth=1,

@@ -88,3 +88,39 @@ class LockstepReady:
             self._timer.cancel()
             self._node.destroy_timer(self._timer)
             self._timer = None
+
+
+def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (ValueError,)) -> int:
+    """The `main()` of every SAR node: init, build, spin until Ctrl-C or shutdown, clean up.
+
+    A constructor that raises one of `bad_input` (a parameter out of range, an unreadable
+    scenario) prints one line ``label: reason`` and returns 2 instead of a traceback.
+
+    Returns:
+        The process exit code.
+    """
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except bad_input as e:
+        print(f"{label}: {e}", file=sys.stderr)
+        code = 2
+    except RuntimeError:
+        # rclpy may fail to take a message still pending when Ctrl-C shut the context down
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

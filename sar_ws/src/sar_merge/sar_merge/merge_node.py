@@ -19,14 +19,13 @@ including a merge run at that tick.
 from __future__ import annotations
 
 import re
+import sys
 import time
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -38,6 +37,7 @@ from sar_common.ros_utils import (
     LockstepReady,
     declare_parameters_from,
     report_unknown_parameters,
+    run_node,
 )
 from sar_common.validation import GridValidationError, validate_grid_values
 from sar_interfaces.msg import MapAlignment, MapAlignmentArray, StepAck
@@ -333,19 +333,9 @@ class MergeNode(Node):
         self.align_pub.publish(msg)
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MergeNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(MergeNode, "merge", args)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

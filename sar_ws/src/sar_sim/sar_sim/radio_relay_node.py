@@ -30,22 +30,20 @@ import math
 import sys
 from dataclasses import dataclass, field
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from sar_common.messages import time_to_sec
-from sar_common.qos import MAP_QOS, RELIABLE_QOS
+from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
+from sar_common.ros_utils import run_node
 from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, StepAck, TeamGoal
 from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
 
 STATUS_QOS = QoSProfile(depth=10)
-ACK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # as the sim expects
 
 
 def _compatible(sub: QoSProfile, offer: QoSProfile) -> bool:
@@ -399,26 +397,9 @@ class RadioRelayNode(Node):
         self.status_pub.publish(st)
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RadioRelayNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # rclpy can fail to take a message that was pending when Ctrl-C shut the context down
-        if rclpy.ok():
-            raise
-    except ValueError as e:   # bad parameters: one line, no traceback
-        print(f"radio_relay: {e}", file=sys.stderr)
-        raise SystemExit(2) from None
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(RadioRelayNode, "radio_relay", args)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -27,28 +27,21 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 
 from sar_common.messages import grid_to_msg, yaw_to_quaternion
-from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS, sensor_qos
-from sar_common.ros_utils import declare_parameters_from
+from sar_common.qos import ACK_QOS, CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS, sensor_qos
+from sar_common.ros_utils import declare_parameters_from, run_node
 from sar_interfaces.msg import RadioGraph, RadioLink, StepAck, VictimDetection
 from sar_sim.scenario import ScenarioError, load_scenario
 from sar_sim.simulator import MultiRobotSimulator, StepResult
-
-ACK_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
 
 DEFAULTS = {
     "scenario": "",
@@ -434,23 +427,8 @@ class SimNode(Node):
         self.status_pub.publish(st)
 
 
-def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ScenarioError, ValueError) as e:
-        print(f"sim: {e}", file=sys.stderr)
-        code = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+def main(args=None) -> int:
+    return run_node(SimNode, "sim", args, bad_input=(ValueError, ScenarioError))
 
 
 if __name__ == "__main__":

@@ -18,16 +18,14 @@ from __future__ import annotations
 
 import bisect
 import math
+import sys
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import LaserScan
 
 from sar_common.messages import (
@@ -38,18 +36,14 @@ from sar_common.messages import (
     yaw_to_quaternion,
 )
 from sar_common.motion import OdometryNoise, wrap_angle
-from sar_common.qos import MAP_QOS, RELIABLE_QOS, sensor_qos
-from sar_common.ros_utils import LockstepReady
+from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS, sensor_qos
+from sar_common.ros_utils import LockstepReady, run_node
 from sar_common.validation import CleanScan, ScanValidationError
 from sar_interfaces.msg import StepAck
 from sar_slam.inverse_sensor_model import InverseSensorModel
 from sar_slam.measurement_model import LikelihoodFieldModel
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 from sar_slam.scan_matcher import ScanMatcherConfig
-
-ACK_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
 
 # name -> (default, description). Read once at start (read-only): the filter is built from them.
 PARAMETERS: dict[str, tuple[object, str]] = {
@@ -353,19 +347,9 @@ class SlamNode(Node):
         self.status_pub.publish(st)
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SlamNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(SlamNode, "slam", args)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
