@@ -160,6 +160,10 @@ class SimNode(Node):
         # Lockstep state.
         self.alive = {c: True for c in self.consumers}
         self.require_ready = bool(p["require_ready"])
+        self.cmd_seen: set[str] = set()
+        # robot id -> its explorer's consumer name, when that explorer is a lockstep consumer
+        self.explorers = {rid: f"/{rid}/explore" for rid in self.sim.robot_ids
+                          if f"/{rid}/explore" in self.consumers}
         self.ready: set[str] = set()
         self.acked: set[str] = set()
         self.waiting_since = 0.0
@@ -231,6 +235,13 @@ class SimNode(Node):
         # Non-finite commands go to the core, which ignores them (robot stops) and warns.
         self.cmds[rid] = (v, w)
         self.cmd_time[rid] = self.sim.time_ns
+        self.cmd_seen.add(rid)
+        if self.lockstep and self.started and self._all_acked():
+            # the command came after its explorer's ack: the step can go now
+            if self.settle > 0:
+                self.settle_timer.reset()
+            else:
+                self._advance()
 
     def _on_ack(self, msg: StepAck) -> None:
         name = msg.node if msg.node.startswith("/") else "/" + msg.node
@@ -255,7 +266,13 @@ class SimNode(Node):
                 self._advance()
 
     def _all_acked(self) -> bool:
-        return all(c in self.acked for c, up in self.alive.items() if up)
+        """Every live consumer acked the step, and every robot whose explorer acked has had
+        its command for the step arrive (cmd_vel goes out before the ack, but on another
+        topic, so it may arrive after it)."""
+        if not all(c in self.acked for c, up in self.alive.items() if up):
+            return False
+        return all(rid in self.cmd_seen for rid, c in self.explorers.items()
+                   if self.alive.get(c) and c in self.acked)
 
     def _consumers_discovered(self) -> list[str]:
         """Consumers not yet seen as /sim/step_ack publishers and /clock subscribers."""
@@ -320,6 +337,7 @@ class SimNode(Node):
         if self.finished:
             return
         self.acked = set()
+        self.cmd_seen = set()
         self._step()
         self.waiting_since = time.monotonic()
         if not self.finished and self._all_acked():
