@@ -39,6 +39,7 @@ from sar_bringup.bag import (
     import_message_type,
     normalize_type,
 )
+from sar_common.ros_utils import parse_tool_args
 
 
 def request_qos(offers: list[QosOffer], depth: int) -> QoSProfile:
@@ -218,13 +219,7 @@ def main(args: argparse.Namespace | None = None) -> int:
     """Record until Ctrl-C / SIGTERM or --duration. 0 ok, 2 bad input (one line on stderr)."""
     ros_args: list[str] = []
     if args is None:   # console script / python -m: our options, then optional --ros-args
-        argv = sys.argv[1:]
-        if "--ros-args" in argv:
-            i = argv.index("--ros-args")
-            argv, ros_args = argv[:i], argv[i:]
-        parser = argparse.ArgumentParser(prog="recorder")
-        add_arguments(parser)
-        args = parser.parse_args(argv)
+        args, ros_args = parse_tool_args(add_arguments, "recorder", sys.argv[1:])
     if not args.topics and not args.all:
         return _bad("give --topics TOPIC ... or --all")
     bad = [t for t in args.topics if not t.startswith("/")]

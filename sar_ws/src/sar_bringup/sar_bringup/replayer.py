@@ -40,6 +40,7 @@ from sar_bringup.bag import (
     type_hash,
 )
 from sar_common.qos import CLOCK_QOS
+from sar_common.ros_utils import parse_tool_args
 
 CLOCK_TOPIC = "/clock"
 VOLATILE_DEPTH = 100   # deep enough that a fast replay does not overrun reliable readers
@@ -232,13 +233,7 @@ def main(args: argparse.Namespace | None = None) -> int:
     """Replay; 0 if anything was replayed, 2 (one line on stderr) for bad input / nothing."""
     ros_args: list[str] = []
     if args is None:
-        argv = sys.argv[1:]
-        if "--ros-args" in argv:
-            i = argv.index("--ros-args")
-            argv, ros_args = argv[:i], argv[i:]
-        parser = argparse.ArgumentParser(prog="replayer")
-        add_arguments(parser)
-        args = parser.parse_args(argv)
+        args, ros_args = parse_tool_args(add_arguments, "replayer", sys.argv[1:])
     if not (math.isfinite(args.rate) and args.rate > 0):
         return _bad(f"--rate must be a finite number > 0, got {args.rate}")
     if not (math.isfinite(args.delay) and args.delay >= 0):

@@ -124,3 +124,21 @@ def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (Value
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def parse_tool_args(add_arguments: Callable, prog: str, argv: list[str]) -> tuple:
+    """For a node that is also a command (recorder, replayer): parse its own options, which
+    come before an optional ``--ros-args ...`` tail that is kept for rclpy.init.
+
+    Returns:
+        (argparse.Namespace, the ``--ros-args`` tail, possibly empty).
+    """
+    import argparse
+
+    ros_args: list[str] = []
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i:]
+    parser = argparse.ArgumentParser(prog=prog)
+    add_arguments(parser)
+    return parser.parse_args(argv), ros_args
