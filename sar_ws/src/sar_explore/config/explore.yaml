@@ -54,8 +54,11 @@ explore:
     percolator_threshold: -1.0
     # 'site8' (p_c = 0.407254, 8-neighbour moves as planned) or 'site4' (p_c = 0.592746)
     percolation_lattice: "site8"
-    # count unknown cells in the swept band as obstacle area
-    unknown_is_obstacle: true
+    # unknown cells in the swept band of eq. 4.12: 'exclude' (free share of the observed band cells), 'obstacle' or 'free'.
+    # Measured against the band's true free share (results/pfind_estimators.json): at densities 0.3-0.5 'exclude' errs by
+    # 0.07-0.17 and is under p_c as often as the truth (0-14 %), 'obstacle' is 0.19-0.29 low and under p_c in 12-100 % of
+    # the evaluations (the robot 'left' regions that were not crowded). At 0.7 'exclude' is high by ~0.3 (fires too rarely).
+    band_unknown: "exclude"
     # P_find is undefined below this travel in the window (m)
     percolator_min_travel: 0.3
     # re-evaluate P_find at most this often (s)
@@ -124,6 +127,9 @@ explore:
     narrow_fallback: true
     # drive straight at a victim within this (m)
     victim_approach_distance: 0.6
+    # cells the robot's centre has passed through stay traversable for the planner even where the inflation closes them
+    # (a robot that slipped through a gap just wider than itself is not walled in by the inflation afterwards)
+    trail_traversable: true
     # a merged map older than this is ignored (s)
     global_map_timeout: 30.0
     # occupancy below which a cell is free (0..100)

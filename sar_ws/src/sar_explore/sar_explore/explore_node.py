@@ -77,7 +77,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "percolator_threshold": (-1.0, "P_find threshold; negative = p_c of percolation_lattice"),
     "percolation_lattice": ("site8", "'site8' (p_c = 0.407254, 8-neighbour moves as planned) "
                             "or 'site4' (p_c = 0.592746)"),
-    "unknown_is_obstacle": (True, "count unknown cells in the swept band as obstacle area"),
+    "band_unknown": ("exclude", "unknown cells in the swept band of eq. 4.12: 'exclude' (free "
+                     "share of the observed band cells), 'obstacle' or 'free'"),
     "percolator_min_travel": (0.3, "P_find is undefined below this travel in the window (m)"),
     "percolator_period": (0.5, "re-evaluate P_find at most this often (s)"),
     "leave_hysteresis": (0.05, "P_find must exceed threshold + this to stop leaving"),
@@ -118,6 +119,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "
                         "before reporting 'explored'"),
     "victim_approach_distance": (0.6, "drive straight at a victim within this (m)"),
+    "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
+                          "for the planner even where the inflation closes them"),
     "global_map_timeout": (30.0, "a merged map older than this is ignored (s)"),
     "free_below": (25, "occupancy below which a cell is free (0..100)"),
     "occupied_from": (65, "occupancy from which a cell is occupied (0..100)"),
@@ -144,7 +147,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
                             sensing_range=float(p["sensing_range"]),
                             threshold=thr if thr >= 0 else float("nan"),
                             lattice=str(p["percolation_lattice"]),
-                            unknown_is_obstacle=bool(p["unknown_is_obstacle"]),
+                            band_unknown=str(p["band_unknown"]),
                             min_travel_m=float(p["percolator_min_travel"]),
                             free_below=int(p["free_below"]),
                             occupied_from=int(p["occupied_from"]))
@@ -185,6 +188,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         use_cluster_estimate=bool(p["use_cluster_estimate"]),
         cluster_radius=float(p["cluster_radius"]), cluster_weight=float(p["cluster_weight"]),
         victim_approach_distance=float(p["victim_approach_distance"]),
+        trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),
         team_goal_timeout=float(p["team_goal_timeout"]),

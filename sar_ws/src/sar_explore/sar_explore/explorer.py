@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+import cv2
 import numpy as np
 
 from sar_common.grid import GridMeta
@@ -109,6 +110,11 @@ class ExplorerConfig:
             seconds; frontier gains inside it are multiplied by the factor (0..1) and the
             robot stops leaving only once outside every such disc -- so it does not turn
             straight back into the region it just decided to leave.
+        trail_traversable: cells the robot's centre has passed through (its own trail,
+            estimated poses) stay traversable for the planner even where the inflated
+            obstacles close them: the robot demonstrably fits there. Without it a robot
+            that slipped through a gap just wider than itself, which the inflation (radius
+            + margin) then closes, is walled into a pocket and reports "explored".
         use_cluster_estimate, cluster_radius [m], cluster_weight: the optional percolation-
             cluster factor on U_I (`percolation_cluster`).
         percolator_period [s]: P_find is re-evaluated at most this often.
@@ -150,6 +156,7 @@ class ExplorerConfig:
     cluster_radius: float = 1.5
     cluster_weight: float = 0.5
     victim_approach_distance: float = 0.6
+    trail_traversable: bool = True
     percolator_period: float = 0.5
     global_map_timeout: float = 30.0
     team_goal_timeout: float = 30.0
@@ -307,6 +314,7 @@ class Explorer:
         self._last_plan_t = -np.inf
         self._planned_version = -1
         self._last_pose: np.ndarray | None = None
+        self._trail: list[list[tuple[float, float]]] = []  # polylines of visited positions
         self._distance = 0.0
         self._state = IDLE
         self._frontier_count = 0
@@ -406,11 +414,52 @@ class Explorer:
                ) -> tuple[CostGrid, CostField]:
         key = (self._map_version, cell, meta)
         if self._cache.get("key") != key:
-            grid = build_cost_grid(occ, meta.resolution, self.cfg.cost)
+            grid = self._with_trail(build_cost_grid(occ, meta.resolution, self.cfg.cost),
+                                    occ, meta)
             fld = wavefront(grid, cell, escape_radius_m=self.cfg.cost.lethal_radius + 0.3,
                             occupied=occ >= self.cfg.occupied_from)
             self._cache = {"key": key, "grid": grid, "field": fld}
         return self._cache["grid"], self._cache["field"]
+
+    def _record_trail(self, pose: np.ndarray, jump: float) -> None:
+        """Append the position to the trail (a new polyline after a pose jump); points closer
+        than 5 cm to the last one add nothing."""
+        xy = (float(pose[0]), float(pose[1]))
+        if not self._trail:
+            self._trail.append([xy])
+            return
+        last = self._trail[-1][-1]
+        d = float(np.hypot(xy[0] - last[0], xy[1] - last[1]))
+        if d > jump:
+            self._trail.append([xy])
+        elif d >= 0.05:
+            self._trail[-1].append(xy)
+
+    def trail_mask(self, occ: np.ndarray, meta: GridMeta) -> np.ndarray:
+        """Cells of `occ`'s grid the robot's centre passed through, 4-connected (so the
+        planner's no-corner-cutting diagonal rule keeps the trail one connected corridor)."""
+        mask = np.zeros(occ.shape, dtype=np.uint8)
+        for line in self._trail:
+            pts = np.array(line, dtype=float)
+            r, c = meta.world_to_cell(pts[:, 0], pts[:, 1])
+            poly = np.stack([np.asarray(c), np.asarray(r)], axis=1).astype(np.int32)
+            if len(poly) == 1:
+                poly = np.vstack([poly, poly])
+            cv2.polylines(mask, [poly.reshape(-1, 1, 2)], False, 1, 1, lineType=4)
+        return mask.astype(bool)
+
+    def _with_trail(self, grid: CostGrid, occ: np.ndarray, meta: GridMeta) -> CostGrid:
+        """`grid` with the trail traversable where the map shows no obstacle within the
+        bare robot radius (a trail cell the map now puts in an obstacle -- pose error, a
+        late return -- stays blocked)."""
+        if not self.cfg.trail_traversable or not self._trail:
+            return grid
+        trail = self.trail_mask(occ, meta)
+        ok = trail & (occ < self.cfg.occupied_from) & \
+            (grid.obstacle_distance >= self.cfg.cost.robot_radius)
+        if not (ok & ~grid.traversable).any():
+            return grid
+        return replace(grid, traversable=grid.traversable | ok)
 
     def _narrow_field(self, occ: np.ndarray, meta: GridMeta, pose: np.ndarray
                       ) -> tuple[CostGrid, CostField] | None:
@@ -421,7 +470,7 @@ class Explorer:
                        unknown_mode="cost" if self.cfg.cost.unknown_mode == "lethal"
                        else self.cfg.cost.unknown_mode)
         try:
-            grid = build_cost_grid(occ, meta.resolution, cost)
+            grid = self._with_trail(build_cost_grid(occ, meta.resolution, cost), occ, meta)
             return grid, wavefront(grid, (int(r), int(c)),
                                    escape_radius_m=cost.lethal_radius + 0.3,
                                    occupied=occ >= self.cfg.occupied_from)
@@ -459,6 +508,7 @@ class Explorer:
             d = float(np.hypot(*(pose[:2] - self._last_pose[:2])))
             if d <= cfg.jump_distance:
                 self._distance += d
+        self._record_trail(pose, cfg.jump_distance)
         self._last_pose = pose.copy()
         self.percolator.add_pose(t, pose[0], pose[1])
         if self._victim_reached:

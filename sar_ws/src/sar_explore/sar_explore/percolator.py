@@ -19,10 +19,21 @@ with 8-neighbour moves (what the planner here uses) a free cluster spans once th
 exceeds 1 - 0.592746 = 0.407254 (the matching lattice). The default threshold is therefore
 `percolation_threshold("site8")`; the 4-neighbour value is selectable.
 
-What counts as obstacle area. The band lies within sensing range of the path, so a cell in it
-that is still unknown after the robot passed was hidden from the sensor -- by an obstacle.
-Counting unknown band cells as obstacle-related area (the default) measures the rubble's real
-share instead of only its visible surface, which the mapped occupied cells alone would be.
+What counts as obstacle area (`band_unknown`). A laser sees an obstacle's surface, never its
+inside, and a band cell still unknown after the robot passed lies in some obstacle's shadow --
+inside it, or free space behind it. Three readings of A_obstacle:
+"obstacle" counts every unknown band cell as obstacle (the shadow's full area), "free" counts
+only the mapped occupied cells (the visible surface), "exclude" (the default) leaves unknown
+cells out of the band and takes the free share of the band cells the sensor did observe.
+Measured against the true free share of the band (the simulator's world occupancy, along
+closed-loop runs at densities 0.3 / 0.5 / 0.7, seeds 0-1; results/pfind_estimators.json):
+"obstacle" is biased low by 0.19-0.29 at densities 0.3-0.5 -- at 0.3 it put P_find under p_c
+in 12-36 % of the evaluations although the true free share never was, and at 0.5 in all of
+them (true: 0-14 %), so the robot "left" regions that were not crowded; "exclude" errs by
+0.07-0.17 there and fires exactly as rarely as the truth does. "free" is the worst
+(0.13-0.65). At density 0.7 "exclude" is biased high (0.28-0.37): the true free share is
+under p_c in ~90 % of the evaluations and "exclude" never is -- a known limit of the default
+(the sensor sees too little of a dense band to estimate it); "obstacle" fires there.
 
 Area. The band is rasterised as the union of rectangles of half-width r_robot + S_max along
 the segments of the path in the window (no end caps, as in fig. 4.12), and its own cell area
@@ -42,6 +53,7 @@ from sar_common.grid import GridMeta, trinary
 # Site percolation thresholds of the square lattice (Newman & Ziff 2000, eq. 4.4).
 P_C_SITE_4 = 0.592746
 P_C_SITE_8 = 1.0 - P_C_SITE_4  # 0.407254, the matching (8-neighbour) lattice
+BAND_UNKNOWN = ("exclude", "obstacle", "free")
 
 
 class PercolatorError(ValueError):
@@ -65,7 +77,8 @@ class PercolatorConfig:
         sensing_range: S_max (m), > 0.
         threshold: P_find below which the robot leaves; NaN = p_c of `lattice`.
         lattice: "site8" or "site4", see module docstring.
-        unknown_is_obstacle: count unknown band cells as obstacle area (module docstring).
+        band_unknown: unknown band cells are "exclude"d from the band (default), counted as
+            "obstacle" area, or as "free" (module docstring).
         min_travel_m: below this path length in the window P_find is undefined (NaN) -- the
             robot stood still or only turned, so nothing was swept.
         segment_m: the path is cut into chords at least this long (m) before the band is
@@ -78,7 +91,7 @@ class PercolatorConfig:
     sensing_range: float = 6.0
     threshold: float = float("nan")
     lattice: str = "site8"
-    unknown_is_obstacle: bool = True
+    band_unknown: str = "exclude"
     min_travel_m: float = 0.3
     segment_m: float = 0.5
     free_below: int = 25
@@ -92,6 +105,9 @@ class PercolatorConfig:
         if not (np.isfinite(self.robot_radius) and self.robot_radius >= 0):
             raise PercolatorError(f"robot_radius must be >= 0, got {self.robot_radius}")
         percolation_threshold(self.lattice)
+        if self.band_unknown not in BAND_UNKNOWN:
+            raise PercolatorError(f"band_unknown must be one of {BAND_UNKNOWN}, got "
+                                  f"{self.band_unknown!r}")
         if np.isfinite(self.threshold) and not 0.0 <= self.threshold <= 1.0:
             raise PercolatorError(f"threshold must be in [0, 1] or NaN, got {self.threshold}")
 
@@ -152,8 +168,8 @@ def p_find(occ: np.ndarray, meta: GridMeta, path_xy: np.ndarray, cfg: Percolator
     """Eq. 4.12 over the band swept along `path_xy` (the poses of the last dt, oldest first).
 
     Returns:
-        P_find in [0, 1], or NaN when the path is shorter than `cfg.min_travel_m` or the band
-        misses the grid entirely.
+        P_find in [0, 1], or NaN when the path is shorter than `cfg.min_travel_m`, the band
+        misses the grid entirely, or (band_unknown "exclude") no band cell is known.
     """
     path_xy = np.asarray(path_xy, dtype=float)
     if path_xy.ndim != 2 or path_xy.shape[0] < 2 or path_xy.shape[1] != 2:
@@ -168,7 +184,15 @@ def p_find(occ: np.ndarray, meta: GridMeta, path_xy: np.ndarray, cfg: Percolator
     if n_band == 0:
         return float("nan")
     tri = trinary(occ, cfg.free_below, cfg.occupied_from)[band]
-    obstacle = (tri == 100) | ((tri < 0) if cfg.unknown_is_obstacle else False)
+    if cfg.band_unknown == "exclude":
+        n_band = int((tri >= 0).sum())  # the observed part of the band
+        if n_band == 0:
+            return float("nan")
+        obstacle = tri == 100
+    elif cfg.band_unknown == "obstacle":
+        obstacle = (tri == 100) | (tri < 0)
+    else:
+        obstacle = tri == 100
     return float(np.clip(1.0 - obstacle.sum() / n_band, 0.0, 1.0))
 
 

@@ -243,3 +243,32 @@ def test_global_map_overlay_and_use():
     # A stale merged map is ignored.
     late = exp.step(1000.0, np.array([5.05, 2.05, 0.0]), no_scan())
     assert not late.status.using_global_map
+
+
+def _pocket_map():
+    """A closed room (x < 5 m) whose only exit, a 0.4 m gap in the wall at x = 5.0-5.2 m,
+    is narrower than the inflated robot (2 x 0.25 m); beyond it a frontier at x = 7.95 m."""
+    occ = np.zeros((40, 100), dtype=np.int8)
+    occ[0, :] = occ[39, :] = 100
+    occ[:, 0] = 100
+    occ[:, 50:52] = 100
+    occ[20:24, 50:52] = 0             # the gap: rows 20-23, y in [2.0, 2.4) m
+    occ[:, 80:] = -1
+    return occ
+
+
+@pytest.mark.parametrize("trail", [True, False])
+def test_own_trail_keeps_a_gap_the_inflation_closes_traversable(trail):
+    exp = Explorer(ExplorerConfig(strategy="nearest_frontier", trail_traversable=trail))
+    exp.set_map(_pocket_map(), META)
+    dec = None
+    for k in range(41):               # the robot came in through the gap: x 7.0 -> 3.0 m
+        dec = exp.step(0.1 * k, np.array([7.0 - 0.1 * k, 2.15, np.pi]), no_scan())
+    if trail:
+        assert dec.status.state == EXPLORING
+        assert dec.status.goal[0] > 7.5
+        assert dec.path[:, 0].max() > 5.5   # the path leads back out through the gap
+    else:
+        assert dec.status.state == EXPLORED and dec.status.goal is None
+    mask = exp.trail_mask(_pocket_map(), META)
+    assert mask[21, 30:71].all() and mask.sum() == 41

@@ -40,12 +40,20 @@ def test_p_find_known_obstacle_share():
     assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - 200 / 800)
 
 
-def test_unknown_counts_as_obstacle_only_when_asked():
+def test_unknown_band_cells_excluded_counted_or_free():
     occ = np.zeros((100, 100), dtype=np.int8)
-    occ[50:60, 20:60] = -1       # 400 hidden cells in the band
+    occ[50:60, 20:60] = -1       # 400 hidden cells in the 800-cell band
+    occ[40:45, 20:60] = 100      # 200 occupied cells in the band
     path = np.array([[2.0, 5.0], [6.0, 5.0]])
-    assert p_find(occ, META, path, cfg()) == pytest.approx(0.5)
-    assert p_find(occ, META, path, cfg(unknown_is_obstacle=False)) == pytest.approx(1.0)
+    # default: the free share of the 400 observed band cells
+    assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - 200 / 400)
+    assert p_find(occ, META, path, cfg(band_unknown="obstacle")) == \
+        pytest.approx(1.0 - 600 / 800)
+    assert p_find(occ, META, path, cfg(band_unknown="free")) == pytest.approx(1.0 - 200 / 800)
+    occ[:] = -1                  # nothing observed: undefined when excluded
+    assert np.isnan(p_find(occ, META, path, cfg()))
+    with pytest.raises(PercolatorError):
+        cfg(band_unknown="maybe")
 
 
 def test_standing_still_is_undefined():
