@@ -169,13 +169,19 @@ def update_logodds(window: np.ndarray, free: np.ndarray, occupied: np.ndarray,
                    model: InverseSensorModel) -> None:
     """Eq. 3.14 in place: l += l(P) - l_0 on the covered cells, clamped; others untouched.
 
-    `window` (float32, C-contiguous) and the boolean masks share one shape (any, e.g. a flat
-    stack of windows). OpenCV's masked add does the work (several times faster than numpy's
-    `where=` ufuncs on millions of cells).
+    `window` is float32, either C-contiguous (any shape, e.g. a flat stack of windows) or a
+    2-D view with contiguous rows (e.g. one particle's footprint inside its larger window);
+    the boolean masks have its shape. OpenCV's masked add does the work (several times
+    faster than numpy's `where=` ufuncs on millions of cells).
     """
-    if window.dtype != np.float32 or not window.flags.c_contiguous:
-        raise ValueError("window must be a C-contiguous float32 array")
-    w2 = window.reshape(1, -1) if window.ndim == 1 else window.reshape(-1, window.shape[-1])
+    if window.dtype != np.float32:
+        raise ValueError("window must be float32")
+    if window.flags.c_contiguous:
+        w2 = window.reshape(1, -1) if window.ndim == 1 else window.reshape(-1, window.shape[-1])
+    elif window.ndim == 2 and window.strides[1] == window.itemsize:
+        w2 = window  # OpenCV takes the row stride as the step: the update lands in the view
+    else:
+        raise ValueError("window must be C-contiguous or a 2-D view with contiguous rows")
     f2 = np.ascontiguousarray(free).view(np.uint8).reshape(w2.shape)
     o2 = np.ascontiguousarray(occupied).view(np.uint8).reshape(w2.shape)
     cv2.add(w2, model.l_free, dst=w2, mask=f2)
@@ -183,11 +189,12 @@ def update_logodds(window: np.ndarray, free: np.ndarray, occupied: np.ndarray,
     # Untouched cells already lie inside the clamp, so clipping everything changes only these.
     cv2.max(w2, model.logodds_min, dst=w2)
     cv2.min(w2, model.logodds_max, dst=w2)
-    # Exactly 0.0 means "never observed" (sar_common.grid); keep covered cells off it.
+    # Exactly 0.0 means "never observed" (sar_common.grid); keep covered cells off it (they
+    # are exactly 0.0, so adding 1e-6 sets them to it).
     zero = cv2.compare(w2, 0.0, cv2.CMP_EQ)
-    if cv2.countNonZero(zero):
-        hit = (zero > 0) & ((f2 | o2) > 0)
-        w2[hit] = np.float32(1e-6)
+    hit = cv2.bitwise_and(zero, cv2.bitwise_or(f2, o2))
+    if cv2.countNonZero(hit):
+        cv2.add(w2, 1e-6, dst=w2, mask=hit)
 
 
 def batch_cell_masks(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,

@@ -9,9 +9,10 @@ is scored by its distance d to the nearest occupied cell,
 
 and beams are summed in log space. The distance transform of the occupied cells
 (cv2.distanceTransform) is computed once per map window and turned into a per-cell log-
-likelihood table; callers cache it per map content (see particle_filter), so scoring a pose is
-one gather over the end points. Cells never observed are not obstacles: an end point in
-unknown space gets the "far" score, which is what makes exploration of new areas possible.
+likelihood table (likelihood_fields); callers cache it per map content (see particle_filter),
+so scoring a pose is one bilinear read per end point (cv2.remap). Cells never observed are not
+obstacles: an end point in unknown space gets the "far" score, which is what makes exploration
+of new areas possible.
 """
 
 from __future__ import annotations
@@ -102,66 +103,106 @@ def distance_fields(windows: np.ndarray, resolution: float,
     return out
 
 
+def likelihood_fields(windows: np.ndarray, resolution: float, model: LikelihoodFieldModel,
+                      lut: np.ndarray) -> np.ndarray:
+    """Per-cell beam log-likelihood fields (float32) of a stack of log-odds windows.
+
+    distance_fields turned into log-likelihoods through `lut` once per field (cv2.LUT, one
+    pass), so that scoring a pose is a bilinear read of the field and no longer a gather of
+    distances followed by a gather in the table for each of the four neighbours.
+
+    Args:
+        windows: (U, H, W) float32 log-odds.
+        resolution: cell size (m).
+        model: field parameters.
+        lut: float32[256] from lookup_table(model, resolution).
+
+    Returns:
+        (U, H + 2, W + 2) float32 per-beam log-likelihood, the one-cell border at the far
+        value lut[255] (see distance_fields).
+    """
+    q = distance_fields(windows, resolution, model)
+    u, h, w = q.shape
+    return cv2.LUT(q.reshape(u * h, w), lut).reshape(u, h, w)
+
+
 def likelihood_field(logodds: np.ndarray, resolution: float,
                      model: LikelihoodFieldModel) -> np.ndarray:
     """Per-cell beam log-likelihood (float32, same shape) of one log-odds window (for
-    inspection and tests; the filter scores through distance_fields + lookup_table)."""
-    q = distance_fields(logodds[None].astype(np.float32), resolution, model)[0, 1:-1, 1:-1]
-    return lookup_table(model, resolution)[q]
+    inspection and tests; the filter scores through likelihood_fields + score_poses)."""
+    lut = lookup_table(model, resolution)
+    return likelihood_fields(logodds[None].astype(np.float32), resolution, model,
+                             lut)[0, 1:-1, 1:-1]
+
+
+# cv2.remap addresses its source with 16-bit coordinates (SHRT_MAX rows / columns).
+_REMAP_MAX = 32767
 
 
 def score_poses(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
                 poses: np.ndarray, points: np.ndarray, resolution: float,
-                lut: np.ndarray, interpolate: bool = True) -> np.ndarray:
+                interpolate: bool = True) -> np.ndarray:
     """Summed log-likelihood of body-frame end points for many poses on many fields at once.
 
     Args:
-        fields: (U, H, W) uint8 quantised distance fields with their 255 border
-            (distance_fields).
+        fields: (U, H, W) float32 per-beam log-likelihood fields with their far border
+            (likelihood_fields).
         field_index: (N,) which field each particle uses (particles with identical map
             windows share one).
         origins: (N, 2) int global (row0, col0) of each field's cell (0, 0) (border).
         poses: (N, K, 3) candidate poses per particle (x, y, theta).
         points: (B, 2) end points in the body frame (m).
         resolution: cell size (m).
-        lut: float32[256] from lookup_table; points outside the window score lut[255].
         interpolate: bilinear interpolation of the per-beam log-likelihood between the four
             nearest cell centres (Hector-SLAM style), so the score varies smoothly below the
             cell size and the matcher is not blind inside a cell; False = the cell's value.
+            Points outside a field are clipped onto its far border, so they score far.
 
     Returns:
         (N, K) float64 log-likelihood sums.
     """
-    _, h, w = fields.shape
+    u_fields, h, w = fields.shape
+    n, k, _ = poses.shape
     c = np.cos(poses[..., 2]).astype(np.float32)[..., None]
     s = np.sin(poses[..., 2]).astype(np.float32)[..., None]
     inv = 1.0 / resolution
     px = (points[:, 0] * inv).astype(np.float32)
     py = (points[:, 1] * inv).astype(np.float32)
-    ox = (poses[..., 0] * inv - origins[:, 1, None]).astype(np.float32)[..., None]
-    oy = (poses[..., 1] * inv - origins[:, 0, None]).astype(np.float32)[..., None]
-    gx = ox + c * px - s * py
-    gy = oy + s * px + c * py
-    base = (field_index.astype(np.int32) * (h * w))[:, None, None]
-    flat = fields.reshape(-1)
     if not interpolate:
-        # The 255 border makes clipping equivalent to "outside scores far"; truncation of the
-        # clipped (non-negative) value is the floor.
-        col = np.clip(gx, 0, w - 1).astype(np.int32)
-        row = np.clip(gy, 0, h - 1).astype(np.int32)
-        return lut[flat[base + row * w + col]].sum(axis=-1, dtype=np.float64)
-    # Relative to cell centres: cell i's centre sits at i + 0.5.
-    u = np.clip(gx - 0.5, 0, w - 1.001)
-    v = np.clip(gy - 0.5, 0, h - 1.001)
-    c0 = u.astype(np.int32)
-    r0 = v.astype(np.int32)
-    fu = u - c0
-    fv = v - r0
-    i00 = base + r0 * w + c0
-    l00 = lut[flat[i00]]
-    l01 = lut[flat[i00 + 1]]
-    l10 = lut[flat[i00 + w]]
-    l11 = lut[flat[i00 + w + 1]]
+        ox = (poses[..., 0] * inv - origins[:, 1, None]).astype(np.float32)[..., None]
+        oy = (poses[..., 1] * inv - origins[:, 0, None]).astype(np.float32)[..., None]
+        # The far border makes clipping equivalent to "outside scores far"; truncation of
+        # the clipped (non-negative) value is the floor.
+        col = np.clip(ox + c * px - s * py, 0, w - 1).astype(np.int32)
+        row = np.clip(oy + s * px + c * py, 0, h - 1).astype(np.int32)
+        base = (field_index.astype(np.int32) * (h * w))[:, None, None]
+        return fields.reshape(-1)[base + row * w + col].sum(axis=-1, dtype=np.float64)
+    # Coordinates relative to cell centres (cell i's centre sits at i + 0.5), clipped so the
+    # four neighbours stay inside the particle's own field.
+    ox = (poses[..., 0] * inv - origins[:, 1, None] - 0.5).astype(np.float32)[..., None]
+    oy = (poses[..., 1] * inv - origins[:, 0, None] - 0.5).astype(np.float32)[..., None]
+    gu = ox + c * px - s * py
+    gv = oy + s * px + c * py
+    np.clip(gu, 0, w - 1.001, out=gu)
+    np.clip(gv, 0, h - 1.001, out=gv)
+    if u_fields * h < _REMAP_MAX and w < _REMAP_MAX and n * k < _REMAP_MAX:
+        # One cv2.remap over the fields stacked vertically does every bilinear read in C
+        # (several times faster than four numpy gathers); its 1/32-cell weight
+        # quantisation (1.6 mm at 0.05 m) is below the matcher's final steps' effect.
+        gv += (field_index.astype(np.float32) * h)[:, None, None]
+        vals = cv2.remap(fields.reshape(u_fields * h, w), gu.reshape(n * k, -1),
+                         gv.reshape(n * k, -1), cv2.INTER_LINEAR)
+        return vals.reshape(n, k, -1).sum(axis=-1, dtype=np.float64)
+    c0 = gu.astype(np.int32)
+    r0 = gv.astype(np.int32)
+    fu = gu - c0
+    fv = gv - r0
+    i00 = (field_index.astype(np.int32) * (h * w))[:, None, None] + r0 * w + c0
+    flat = fields.reshape(-1)
+    l00 = flat[i00]
+    l01 = flat[i00 + 1]
+    l10 = flat[i00 + w]
+    l11 = flat[i00 + w + 1]
     top = l00 + fu * (l01 - l00)
     bottom = l10 + fu * (l11 - l10)
     return (top + fv * (bottom - top)).sum(axis=-1, dtype=np.float64)

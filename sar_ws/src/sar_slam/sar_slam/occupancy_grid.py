@@ -115,7 +115,17 @@ class TiledLogOddsGrid:
         """
         t = self.tile_size
         ntr, ntc = window.shape[0] // t, window.shape[1] // t
-        changed = touched.reshape(ntr, t, ntc, t).any(axis=(1, 3))
+        self.write_tiles(tr0, tc0, window, touched.reshape(ntr, t, ntc, t).any(axis=(1, 3)))
+
+    def write_tiles(self, tr0: int, tc0: int, window: np.ndarray, changed: np.ndarray) -> None:
+        """Store back the tiles of `window` flagged in `changed` (copy on write).
+
+        Args:
+            tr0, tc0: tile index of the window's first tile.
+            window: (ntr*T, ntc*T) float32 log-odds, as from read_window, after updating.
+            changed: (ntr, ntc) bool, the tiles to store.
+        """
+        t = self.tile_size
         for i, j in zip(*np.nonzero(changed), strict=True):
             key = (tr0 + int(i), tc0 + int(j))
             block = window[i * t:(i + 1) * t, j * t:(j + 1) * t]
@@ -126,6 +136,14 @@ class TiledLogOddsGrid:
                 self._owned.add(key)
         self.version += 1
         self.content_id = next(_CONTENT_IDS)
+
+    def new_tile_bytes(self, tr0: int, tc0: int, changed: np.ndarray) -> int:
+        """Bytes write_tiles(tr0, tc0, ..., changed) would newly allocate (tiles this grid
+        does not own yet), for memory accounting of pending writes."""
+        owned = self._owned
+        n = sum((tr0 + int(i), tc0 + int(j)) not in owned
+                for i, j in zip(*np.nonzero(changed), strict=True))
+        return n * self.tile_size * self.tile_size * 4
 
     # -- export ----------------------------------------------------------------------------
     def bounds(self) -> tuple[int, int, int, int] | None:

@@ -52,7 +52,7 @@ from sar_slam.inverse_sensor_model import (
 )
 from sar_slam.measurement_model import (
     LikelihoodFieldModel,
-    distance_fields,
+    likelihood_fields,
     lookup_table,
     score_poses,
 )
@@ -62,6 +62,12 @@ from sar_slam.scan_matcher import ScanMatcherConfig, hill_climb, subsample_point
 from sar_slam.trajectory import TrajectoryTree, interpolate_scan_poses
 
 PROPOSALS = ("scan_match", "odometry")
+
+# How far the scan matcher's end points may move from those of the motion sample: up to this
+# translation (m) plus this rotation (rad) times the point's range. Hill climbing moves ~0.1 m
+# and a few hundredths of a radian; end points beyond a field's crop just score "far".
+_MATCH_TRAVEL = 0.3
+_MATCH_TURN = 0.05
 
 
 @dataclass(frozen=True)
@@ -214,6 +220,16 @@ class ParticleFilterSlam:
         self._last_update_stamp = -math.inf
         self._field_cache: dict[tuple, np.ndarray] = {}
         self._window_keys: list[tuple] = []
+        # Persistent map windows (see _windows): buffer, side in tiles, tile origin (tr0, tc0),
+        # tiles changed since the last write-back, buffer holds the particle's map, content
+        # token (equal tokens + equal origins = equal window content).
+        self._win: np.ndarray | None = None
+        self._wn = 0
+        self._wtile = np.zeros((n, 2), dtype=np.int64)
+        self._wdirty = np.zeros((n, 0, 0), dtype=bool)
+        self._wvalid = np.zeros(n, dtype=bool)
+        self._wtok = np.zeros(n, dtype=np.int64)
+        self._next_tok = 1
         self._lut = lookup_table(config.likelihood, config.resolution)
         self.match_rate = 1.0
 
@@ -287,6 +303,7 @@ class ParticleFilterSlam:
 
     def map(self, frame_id: str = "") -> tuple[np.ndarray, GridMeta]:
         """Best particle's map as int8 occupancy and its GridMeta."""
+        self._flush(self.best)
         return self.grids[self.best].to_occupancy(frame_id)
 
     def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
@@ -304,8 +321,21 @@ class ParticleFilterSlam:
                                               np.asarray(self._scan_odom))
 
     def memory_bytes(self) -> int:
-        """Bytes held by all particles' map tiles (shared tiles counted once)."""
-        return shared_memory_bytes(self.grids)
+        """Bytes held by all particles' map tiles (shared tiles counted once), including the
+        tiles that pending window write-backs will copy (the windows themselves, one per
+        particle, are working buffers and not counted)."""
+        pending = 0
+        for i in np.flatnonzero(self._wvalid).tolist():
+            if self._wdirty[i].any():
+                pending += self.grids[i].new_tile_bytes(int(self._wtile[i, 0]),
+                                                        int(self._wtile[i, 1]), self._wdirty[i])
+        return shared_memory_bytes(self.grids) + pending
+
+    def flush(self) -> None:
+        """Write every particle's pending window updates back into its tiles, so that
+        `grids` is current (map() and memory_bytes() do not need this)."""
+        for i in range(self.config.particles):
+            self._flush(i)
 
     # -- internals ---------------------------------------------------------------------------
     def _count(self, key: str) -> None:
@@ -330,12 +360,10 @@ class ParticleFilterSlam:
                 # All particles start at one pose with the same first scan: integrate it once
                 # and share the tiles.
                 g = self.grids[0]
-                windows, origins, tiles, _, _ = self._read_windows(self.poses[:1], rays, [g])
-                self._integrate(windows, origins, tiles, self.poses[:1], rays, [g])
+                self._integrate_direct(self.poses[:1], rays, [g])
                 self.grids = [g.copy() for _ in range(self.config.particles)]
             else:  # a prior cloud: each particle maps the first scan from its own pose
-                windows, origins, tiles, _, _ = self._read_windows(self.poses, rays, self.grids)
-                self._integrate(windows, origins, tiles, self.poses, rays, self.grids)
+                self._integrate_direct(self.poses, rays, self.grids)
         self._update_odom.append(odom.copy())
         self._last_update_stamp = float(stamp)
         self.n_updates = 1
@@ -343,93 +371,191 @@ class ParticleFilterSlam:
     def _half_extent(self, rays: ScanRays) -> float:
         return max(ray_extent(rays), 1.0) + self.config.window_margin
 
-    def _read_windows(self, poses: np.ndarray, rays: ScanRays,
-                      grids: list[TiledLogOddsGrid]) -> tuple:
-        """Equal-sized tile-aligned windows around every pose, read from each particle's grid.
-
-        Returns:
-            (windows (N, H, W) float32, origins (N, 2) global (row0, col0), tile ranges,
-             field_index (N,), representative particle of each distinct window).
-        """
-        t = self.config.tile_size
+    def _integrate_direct(self, poses: np.ndarray, rays: ScanRays,
+                          grids: list[TiledLogOddsGrid]) -> None:
+        """Eqs. 3.14/3.15 straight into the grids (read window, update, write back)."""
+        c = self.config
+        t = c.tile_size
         half = self._half_extent(rays)
-        n = poses.shape[0]
-        tiles = [grids[i].tile_window(poses[i, 0], poses[i, 1], half) for i in range(n)]
+        tiles = [g.tile_window(p[0], p[1], half) for g, p in zip(grids, poses, strict=True)]
         side = tiles[0][2] * t
-        windows = np.empty((n, side, side), dtype=np.float32)
-        origins = np.empty((n, 2), dtype=np.int64)
-        field_index = np.empty(n, dtype=np.int64)
-        first: dict[tuple, int] = {}
-        reps: list[int] = []
+        windows = np.empty((len(grids), side, side), dtype=np.float32)
         for i, (tr0, tc0, a, b) in enumerate(tiles):
-            origins[i] = (tr0 * t, tc0 * t)
-            key = grids[i].window_key(tr0, tc0, a, b)
-            j = first.get(key)
-            if j is None:
-                # Particles that share every tile of the window (siblings after resampling)
-                # share one likelihood field too.
-                first[key] = len(reps)
-                field_index[i] = len(reps)
-                reps.append(i)
-                grids[i].read_window(tr0, tc0, a, b, out=windows[i])
-            else:
-                field_index[i] = j
-                windows[i] = windows[reps[j]]
-        self._window_keys = list(first.keys())
-        return windows, origins, tiles, field_index, reps
-
-    def _fields(self, windows: np.ndarray, origins: np.ndarray, findex: np.ndarray,
-                reps: list[int], poses: np.ndarray, rays: ScanRays
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """Distance fields of the distinct windows, cropped to where end points can fall.
-
-        The map windows also hold the free space carved by no-return beams; the field only
-        needs the end points' reach (hits plus the matcher's travel), which is often much
-        smaller, and the distance transform is the filter's largest single cost.
-
-        Returns:
-            (fields (U, F, F) uint8, field origins (N, 2) global (row0, col0)).
-        """
-        c = self.config
-        n, h, w = windows.shape
-        hit_ext = float(np.sqrt((rays.hits ** 2).sum(axis=1).max())) if rays.hits.size else 0.0
-        # End points of candidate poses stay within the matcher's travel (< 0.3 m) of the
-        # motion sample; beyond the field they score "far", so a tight crop is safe.
-        f = min(2 * int(np.ceil((max(hit_ext, 1.0) + 0.3) / c.resolution)), h, w)
-        offs = np.empty((len(reps), 2), dtype=np.int64)
-        for u, i in enumerate(reps):
-            r = int(np.floor(poses[i, 1] / c.resolution)) - int(origins[i, 0]) - f // 2
-            q = int(np.floor(poses[i, 0] / c.resolution)) - int(origins[i, 1]) - f // 2
-            offs[u] = (min(max(r, 0), h - f), min(max(q, 0), w - f))
-        forigins = origins + offs[findex] - 1  # the fields' one-cell border
-        if c.update_map:
-            crops = np.stack([windows[i, r:r + f, q:q + f]
-                              for i, (r, q) in zip(reps, offs, strict=True)])
-            return distance_fields(crops, c.resolution, c.likelihood), forigins
-        # Localisation on a fixed map: a window's field never changes, cache it by content key.
-        out = []
-        for key, i, (r, q) in zip(self._window_keys, reps, offs, strict=True):
-            k = (key, int(r), int(q), f)
-            fld = self._field_cache.get(k)
-            if fld is None:
-                fld = distance_fields(windows[i:i + 1, r:r + f, q:q + f], c.resolution,
-                                      c.likelihood)[0]
-                if len(self._field_cache) > 256:
-                    self._field_cache.clear()
-                self._field_cache[k] = fld
-            out.append(fld)
-        return np.stack(out), forigins
-
-    def _integrate(self, windows: np.ndarray, origins: np.ndarray, tiles: list,
-                   poses: np.ndarray, rays: ScanRays, grids: list[TiledLogOddsGrid]) -> None:
-        """Eqs. 3.14/3.15 for every particle at once, then copy-on-write the touched tiles."""
-        c = self.config
+            grids[i].read_window(tr0, tc0, a, b, out=windows[i])
+        origins = np.array([(tr0 * t, tc0 * t) for tr0, tc0, _, _ in tiles], dtype=np.int64)
         free, occ = batch_cell_masks(rays, poses, origins, windows.shape, c.resolution)
         update_logodds(windows, free.reshape(windows.shape), occ.reshape(windows.shape),
                        c.sensor)
         touched = (free | occ).reshape(windows.shape)
         for i, (tr0, tc0, _, _) in enumerate(tiles):
             grids[i].write_window(tr0, tc0, windows[i], touched[i])
+
+    def _flush(self, i: int) -> None:
+        """Write particle i's window tiles changed since the last write-back (copy on write)."""
+        if self._wvalid[i] and self._wdirty[i].any():
+            self.grids[i].write_tiles(int(self._wtile[i, 0]), int(self._wtile[i, 1]),
+                                      self._win[i], self._wdirty[i])
+            self._wdirty[i] = False
+
+    def _windows(self, poses: np.ndarray, rays: ScanRays
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
+        """Every particle's persistent, tile-aligned map window, placed to hold the scan.
+
+        Each particle integrates its scans into its own window buffer. A window is read from
+        the particle's tiles only when the pose's scan reach (+- half extent) leaves it -- a
+        window of m tiles, re-centred when it is left, serves ~(m - 1) / 2 tiles of travel --
+        and its changed tiles are written back (copy on write) only then, when the map is
+        exported (map()) or on flush(). Reading and writing ~25 tiles per particle and update
+        otherwise cost about a fifth of an update. Resampling copies the buffers with the
+        particles (siblings then write back their own copies).
+
+        Returns:
+            (windows (N, H, W) float32 -- the buffers themselves, origins (N, 2) global
+             (row0, col0), field_index (N,), representative particle of each distinct
+             window).
+        """
+        c = self.config
+        t = c.tile_size
+        span = t * c.resolution
+        half = self._half_extent(rays)
+        need = int(np.ceil(2.0 * half / span)) + 1
+        n = poses.shape[0]
+        if self._win is None or need > self._wn or need < self._wn - 1:
+            # The scan's reach changed (first update, another sensor range): new buffers.
+            self.flush()
+            self._wn = need
+            self._win = np.empty((n, need * t, need * t), dtype=np.float32)
+            self._wdirty = np.zeros((n, need, need), dtype=bool)
+            self._wvalid[:] = False
+        m = self._wn
+        lo = self._wtile * span                      # (N, 2) window corner (y, x), m
+        fits = (self._wvalid
+                & (lo[:, 1] <= poses[:, 0] - half) & (lo[:, 1] + m * span >= poses[:, 0] + half)
+                & (lo[:, 0] <= poses[:, 1] - half) & (lo[:, 0] + m * span >= poses[:, 1] + half))
+        move = np.flatnonzero(~fits)
+        if move.size:
+            # Centred placement: m >= 2 * half / span + 1 tiles always hold x +- half.
+            tcs = np.round(poses[move, 0] / span - 0.5 * m).astype(np.int64).tolist()
+            trs = np.round(poses[move, 1] / span - 0.5 * m).astype(np.int64).tolist()
+            read: dict[tuple, int] = {}
+            for i, tr0, tc0 in zip(move.tolist(), trs, tcs, strict=True):
+                self._flush(i)
+                g = self.grids[i]
+                key = (g.content_id, tr0, tc0)
+                j = read.get(key)
+                if j is None:  # siblings with unwritten, shared tiles read them once
+                    g.read_window(tr0, tc0, m, m, out=self._win[i])
+                    read[key] = i
+                else:
+                    self._win[i] = self._win[j]
+                self._wtile[i] = (tr0, tc0)
+                self._wtok[i] = -g.content_id
+                self._wvalid[i] = True
+        first: dict[tuple, int] = {}
+        reps: list[int] = []
+        field_index = np.empty(n, dtype=np.int64)
+        for i, (tok, tr0, tc0) in enumerate(zip(self._wtok.tolist(), self._wtile[:, 0].tolist(),
+                                                self._wtile[:, 1].tolist(), strict=True)):
+            key = (tok, tr0, tc0)
+            j = first.get(key)
+            if j is None:
+                # Particles whose windows hold the same content (siblings after resampling)
+                # share one likelihood field.
+                first[key] = len(reps)
+                field_index[i] = len(reps)
+                reps.append(i)
+            else:
+                field_index[i] = j
+        self._window_keys = list(first.keys())
+        return self._win, self._wtile * t, field_index, reps
+
+    def _integrate_windows(self, poses: np.ndarray, rays: ScanRays) -> None:
+        """Eqs. 3.14/3.15 for every particle at once into its window; the tiles holding a
+        touched cell are marked for write-back.
+
+        Only the scan's footprint (pose +- ray extent) can change, ~55 % of a 5 x 5-tile
+        window at 0.05 m and a 6 m laser: the ray masks are built for a stack of footprints
+        and the update runs on each footprint's view of its window.
+        """
+        c = self.config
+        win = self._win
+        n, side, t = win.shape[0], win.shape[1], c.tile_size
+        f = min(2 * int(np.ceil(ray_extent(rays) / c.resolution)) + 4, side)
+        centre = np.floor(poses[:, 1::-1] / c.resolution).astype(np.int64)  # (row, col)
+        offs = np.clip(centre - self._wtile * t - f // 2, 0, side - f)
+        free, occ = batch_cell_masks(rays, poses, self._wtile * t + offs, (n, f, f),
+                                     c.resolution)
+        free = free.reshape(n, f, f)
+        occ = occ.reshape(n, f, f)
+        touched = free | occ
+        for i, (r, q) in enumerate(offs.tolist()):
+            update_logodds(win[i, r:r + f, q:q + f], free[i], occ[i], c.sensor)
+            # Tiles of the window holding a touched cell: bands of footprint rows / columns
+            # cut at the tile boundaries.
+            rs = np.arange(-(r % t), f, t)
+            cs = np.arange(-(q % t), f, t)
+            rs[0] = cs[0] = 0
+            hit = np.logical_or.reduceat(np.logical_or.reduceat(touched[i], rs, axis=0),
+                                         cs, axis=1)
+            self._wdirty[i, r // t:r // t + rs.size, q // t:q // t + cs.size] |= hit
+        self._wtok = np.arange(self._next_tok, self._next_tok + n, dtype=np.int64)
+        self._next_tok += n
+
+    def _fields(self, windows: np.ndarray, origins: np.ndarray, findex: np.ndarray,
+                reps: list[int], poses: np.ndarray, points: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Likelihood fields of the distinct windows, cropped to where end points can fall.
+
+        The field is only ever read at the matched end points `points` of poses near the
+        motion sample, so each distinct window's field covers the bounding box of those
+        points rotated by its representative's heading, widened by the matcher's reach
+        (travel plus the sweep of a turn at the farthest point). A square around the
+        farthest point would be up to ~1.5x larger: the distance transform over these crops
+        is the filter's largest single cost. End points beyond a crop score "far", like
+        points in unknown space.
+
+        Returns:
+            (fields (U, FH, FW) float32 log-likelihood (likelihood_fields), field origins
+             (N, 2) global (row0, col0)).
+        """
+        c = self.config
+        n, h, w = windows.shape
+        res = c.resolution
+        rp = np.asarray(reps)
+        th = poses[rp, 2]
+        cs, sn = np.cos(th)[:, None], np.sin(th)[:, None]
+        gx = cs * points[:, 0] - sn * points[:, 1]     # (U, B) map-frame offsets from the pose (m)
+        gy = sn * points[:, 0] + cs * points[:, 1]
+        r_max = float(np.sqrt((points ** 2).sum(axis=1).max()))
+        reach = _MATCH_TRAVEL + _MATCH_TURN * r_max
+        x0, x1 = gx.min(axis=1) - reach, gx.max(axis=1) + reach
+        y0, y1 = gy.min(axis=1) - reach, gy.max(axis=1) + reach
+        # One crop shape for all (stacked); each crop is centred on its own box.
+        fw = min(int(np.ceil(float((x1 - x0).max()) / res)) + 2, w)
+        fh = min(int(np.ceil(float((y1 - y0).max()) / res)) + 2, h)
+        qc = np.floor((poses[rp, 0] + 0.5 * (x0 + x1)) / res).astype(np.int64)
+        rc = np.floor((poses[rp, 1] + 0.5 * (y0 + y1)) / res).astype(np.int64)
+        offs = np.empty((rp.size, 2), dtype=np.int64)
+        offs[:, 0] = np.clip(rc - origins[rp, 0] - fh // 2, 0, h - fh)
+        offs[:, 1] = np.clip(qc - origins[rp, 1] - fw // 2, 0, w - fw)
+        forigins = origins + offs[findex] - 1  # the fields' one-cell border
+        if c.update_map:
+            crops = np.stack([windows[i, r:r + fh, q:q + fw]
+                              for i, (r, q) in zip(reps, offs.tolist(), strict=True)])
+            return likelihood_fields(crops, res, c.likelihood, self._lut), forigins
+        # Localisation on a fixed map: a window's field never changes, cache it by content key.
+        out = []
+        for key, i, (r, q) in zip(self._window_keys, reps, offs.tolist(), strict=True):
+            k = (key, r, q, fh, fw)
+            fld = self._field_cache.get(k)
+            if fld is None:
+                fld = likelihood_fields(windows[i:i + 1, r:r + fh, q:q + fw], res,
+                                        c.likelihood, self._lut)[0]
+                if len(self._field_cache) > 256:
+                    self._field_cache.clear()
+                self._field_cache[k] = fld
+            out.append(fld)
+        return np.stack(out), forigins
 
     def _update(self, scan: CleanScan, odom: np.ndarray, delta: tuple[float, float, float],
                 stamp: float) -> bool:
@@ -438,17 +564,17 @@ class ParticleFilterSlam:
         predicted = sample_odometry_motion(self.poses, delta, c.noise, self.rng)
         points = subsample_points(rays.hits, c.matcher.max_beams)
         lut = self._lut
-        windows, origins, tiles, findex, reps = self._read_windows(predicted, rays, self.grids)
+        windows, origins, findex, reps = self._windows(predicted, rays)
         if points.shape[0] == 0:
             # Nothing to match or weigh against: trust odometry, keep weights.
             new_poses, ll = predicted, np.zeros(c.particles)
         else:
-            fields, forig = self._fields(windows, origins, findex, reps, predicted, rays)
+            fields, forig = self._fields(windows, origins, findex, reps, predicted, points)
             ll_p = score_poses(fields, findex, forig, predicted[:, None, :], points,
-                               c.resolution, lut)[:, 0]
+                               c.resolution)[:, 0]
             if c.proposal == "scan_match":
                 matched, ll_m = hill_climb(fields, findex, forig, predicted, points,
-                                           c.resolution, lut, c.matcher)
+                                           c.resolution, c.matcher)
                 far = float(lut[255])
                 gain_per_beam = (ll_m - far * points.shape[0]) / points.shape[0]
                 good = gain_per_beam >= c.matcher.min_score_per_beam
@@ -471,7 +597,7 @@ class ParticleFilterSlam:
         self.log_weights = lw - lw.max()
         self.best = int(np.argmax(self.log_weights))
         if c.update_map:
-            self._integrate(windows, origins, tiles, self.poses, rays, self.grids)
+            self._integrate_windows(self.poses, rays)
         self.nodes = self.tree.add(self.nodes, self.poses, len(self._update_odom))
         self._update_odom.append(odom.copy())
         self._last_update_stamp = float(stamp)
@@ -490,6 +616,12 @@ class ParticleFilterSlam:
             # The first child keeps the parent's grid object; the others share its tiles.
             grids.append(self.grids[j] if counts[j] == 1 else self.grids[j].copy())
         self.grids = grids
+        # The window buffers (with their pending write-backs) go with the particles.
+        self._win = self._win[idx] if self._win is not None else None
+        self._wtile = self._wtile[idx]
+        self._wdirty = self._wdirty[idx]
+        self._wvalid = self._wvalid[idx]
+        self._wtok = self._wtok[idx]
         self.log_weights = np.zeros(c.particles)
         self.best = int(np.flatnonzero(idx == best_old)[0])
         self.n_eff = float(c.particles)

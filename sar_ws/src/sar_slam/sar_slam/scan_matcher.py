@@ -63,18 +63,18 @@ def subsample_points(points: np.ndarray, max_points: int) -> np.ndarray:
 
 
 def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
-               poses: np.ndarray, points: np.ndarray, resolution: float, lut: np.ndarray,
+               poses: np.ndarray, points: np.ndarray, resolution: float,
                config: ScanMatcherConfig) -> tuple[np.ndarray, np.ndarray]:
     """Refine every particle's pose on its own likelihood field.
 
     Args:
-        fields: (U, H, W) uint8 quantised distance fields (measurement_model).
+        fields: (U, H, W) float32 per-beam log-likelihood fields
+            (measurement_model.likelihood_fields).
         field_index: (N,) field of each particle.
         origins: (N, 2) global (row0, col0) of the windows.
         poses: (N, 3) start poses (the motion samples).
         points: (B, 2) body-frame end points (already subsampled).
         resolution: cell size (m).
-        lut: per-beam log-likelihood by quantised distance (measurement_model.lookup_table).
         config: steps and iterations.
 
     Returns:
@@ -85,7 +85,7 @@ def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
     lin = np.full(n, config.linear_step)
     ang = np.full(n, config.angular_step)
     best = score_poses(fields, field_index, origins, cur[:, None, :], points,
-                       resolution, lut)[:, 0]
+                       resolution)[:, 0]
     for _ in range(config.iterations):
         # Particles whose steps fell to mm / sub-mrad are done; only the others are scored.
         active = np.flatnonzero((lin >= 1e-3) | (ang >= 5e-4))
@@ -94,7 +94,7 @@ def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
         steps = np.stack([lin[active], lin[active], ang[active]], axis=1)       # (A, 3)
         cand = cur[active, None, :] + _MOVES[None, 1:, :] * steps[:, None, :]
         scores = score_poses(fields, field_index[active], origins[active], cand, points,
-                             resolution, lut)
+                             resolution)
         k = np.argmax(scores, axis=1)
         sbest = scores[np.arange(active.size), k]
         better = sbest > best[active]
