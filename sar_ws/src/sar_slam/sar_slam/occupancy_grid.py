@@ -137,14 +137,6 @@ class TiledLogOddsGrid:
         self.version += 1
         self.content_id = next(_CONTENT_IDS)
 
-    def new_tile_bytes(self, tr0: int, tc0: int, changed: np.ndarray) -> int:
-        """Bytes write_tiles(tr0, tc0, ..., changed) would newly allocate (tiles this grid
-        does not own yet), for memory accounting of pending writes."""
-        owned = self._owned
-        n = sum((tr0 + int(i), tc0 + int(j)) not in owned
-                for i, j in zip(*np.nonzero(changed), strict=True))
-        return n * self.tile_size * self.tile_size * 4
-
     # -- export ----------------------------------------------------------------------------
     def bounds(self) -> tuple[int, int, int, int] | None:
         """(tr_min, tc_min, tr_max, tc_max) of existing tiles, or None when empty."""
@@ -215,10 +207,31 @@ class TiledLogOddsGrid:
         return g
 
 
-def shared_memory_bytes(grids: Iterable[TiledLogOddsGrid]) -> int:
-    """Bytes of tile storage held by a set of grids, counting each shared tile once."""
+def shared_memory_bytes(grids: Iterable[TiledLogOddsGrid],
+                        pending: Iterable[tuple[int, int, np.ndarray] | None] | None = None
+                        ) -> int:
+    """Bytes of tile storage held by a set of grids, counting each shared tile once.
+
+    Args:
+        grids: the grids.
+        pending: optionally, per grid, a write_tiles(tr0, tc0, ..., changed) still to come
+            (or None): the count is then the one after those writes -- a tile the grid does
+            not own is replaced by its own copy, owned tiles are written in place.
+    """
+    grids = list(grids)
+    pend = [None] * len(grids) if pending is None else list(pending)
     seen: dict[int, int] = {}
-    for g in grids:
-        for tile in g._tiles.values():
-            seen[id(tile)] = tile.nbytes
-    return int(sum(seen.values()))
+    new = 0
+    for g, p in zip(grids, pend, strict=True):
+        replaced: set[tuple[int, int]] = set()
+        if p is not None:
+            tr0, tc0, changed = p
+            for i, j in zip(*np.nonzero(changed), strict=True):
+                key = (tr0 + int(i), tc0 + int(j))
+                if key not in g._owned:
+                    replaced.add(key)
+            new += len(replaced) * g.tile_size * g.tile_size * 4
+        for key, tile in g._tiles.items():
+            if key not in replaced:
+                seen[id(tile)] = tile.nbytes
+    return int(sum(seen.values())) + new

@@ -324,18 +324,22 @@ class ParticleFilterSlam:
         """Bytes held by all particles' map tiles (shared tiles counted once), including the
         tiles that pending window write-backs will copy (the windows themselves, one per
         particle, are working buffers and not counted)."""
-        pending = 0
-        for i in np.flatnonzero(self._wvalid).tolist():
-            if self._wdirty[i].any():
-                pending += self.grids[i].new_tile_bytes(int(self._wtile[i, 0]),
-                                                        int(self._wtile[i, 1]), self._wdirty[i])
-        return shared_memory_bytes(self.grids) + pending
+        pending = [(int(self._wtile[i, 0]), int(self._wtile[i, 1]), self._wdirty[i])
+                   if self._wvalid[i] else None for i in range(self.config.particles)]
+        return shared_memory_bytes(self.grids, pending)
 
-    def flush(self) -> None:
+    def flush(self, release: bool = False) -> None:
         """Write every particle's pending window updates back into its tiles, so that
-        `grids` is current (map() and memory_bytes() do not need this)."""
+        `grids` is current (map() and memory_bytes() do not need this).
+
+        Args:
+            release: also drop the windows: the next update reads them from the tiles again
+                (same results; for handing `grids` to code that changes them).
+        """
         for i in range(self.config.particles):
             self._flush(i)
+        if release:
+            self._wvalid[:] = False
 
     # -- internals ---------------------------------------------------------------------------
     def _count(self, key: str) -> None:
@@ -528,16 +532,26 @@ class ParticleFilterSlam:
         gy = sn * points[:, 0] + cs * points[:, 1]
         r_max = float(np.sqrt((points ** 2).sum(axis=1).max()))
         reach = _MATCH_TRAVEL + _MATCH_TURN * r_max
-        x0, x1 = gx.min(axis=1) - reach, gx.max(axis=1) + reach
-        y0, y1 = gy.min(axis=1) - reach, gy.max(axis=1) + reach
-        # One crop shape for all (stacked); each crop is centred on its own box.
+        # ... but never beyond the square +-(r_max + travel) around the pose (a turn keeps a
+        # point within its range), which the map window always holds: the field then does not
+        # depend on where the window lies.
+        sq = r_max + _MATCH_TRAVEL
+        x0 = np.maximum(gx.min(axis=1) - reach, -sq)
+        x1 = np.minimum(gx.max(axis=1) + reach, sq)
+        y0 = np.maximum(gy.min(axis=1) - reach, -sq)
+        y1 = np.minimum(gy.max(axis=1) + reach, sq)
+        # One crop shape for all (stacked); each crop is centred on its own box, kept inside
+        # its square, and (a guard) inside the window.
         fw = min(int(np.ceil(float((x1 - x0).max()) / res)) + 2, w)
         fh = min(int(np.ceil(float((y1 - y0).max()) / res)) + 2, h)
-        qc = np.floor((poses[rp, 0] + 0.5 * (x0 + x1)) / res).astype(np.int64)
-        rc = np.floor((poses[rp, 1] + 0.5 * (y0 + y1)) / res).astype(np.int64)
         offs = np.empty((rp.size, 2), dtype=np.int64)
-        offs[:, 0] = np.clip(rc - origins[rp, 0] - fh // 2, 0, h - fh)
-        offs[:, 1] = np.clip(qc - origins[rp, 1] - fw // 2, 0, w - fw)
+        for k, (p, lo_, hi_, size, lim) in enumerate(((poses[rp, 1], y0, y1, fh, h),
+                                                      (poses[rp, 0], x0, x1, fw, w))):
+            start = np.floor((p + 0.5 * (lo_ + hi_)) / res).astype(np.int64) - size // 2
+            first = np.floor((p - sq) / res).astype(np.int64)
+            last = np.maximum(np.ceil((p + sq) / res).astype(np.int64) - size, first)
+            start = np.minimum(np.maximum(start, first), last)
+            offs[:, k] = np.clip(start - origins[rp, k], 0, lim - size)
         forigins = origins + offs[findex] - 1  # the fields' one-cell border
         if c.update_map:
             crops = np.stack([windows[i, r:r + fh, q:q + fw]
