@@ -1,7 +1,8 @@
 """Accuracy sweep of the SLAM filter on simulated runs with ground truth.
 
     ./sar exec -- python -m sar_slam.accuracy_sweep [--world loop|sar_sim] [--densities ...]
-        [--seeds ...] [--duration 180] [--particles 30] [--proposal scan_match] [--out F]
+        [--seeds ...] [--duration 180] [--particles 30] [--proposal scan_match]
+        [--linear-update M] [--angular-update RAD] [--out F]
 
 Per run: ATE RMSE (rigid alignment, TUM style) of the final corrected trajectory (one pose per
 scan) and of dead reckoning, their ratio, the path length, and the share of observed map cells
@@ -29,7 +30,10 @@ from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 
 
 def one_run(world: str, density: float, seed: int, duration: float, particles: int,
-            proposal: str) -> dict:
+            proposal: str, linear_update: float | None = None,
+            angular_update: float | None = None) -> dict:
+    """One simulated run; linear_update (m) / angular_update (rad) override the filter's
+    update thresholds (None: SlamConfig defaults)."""
     if world == "sar_sim":
         from sar_sim.world import WorldParams, generate_world
 
@@ -39,7 +43,12 @@ def one_run(world: str, density: float, seed: int, duration: float, particles: i
     else:
         run = ts.simulate(seed=seed, density=density, duration=duration)
     t0 = time.monotonic()
-    pf = ParticleFilterSlam(SlamConfig(particles=particles, proposal=proposal),
+    gating = {}
+    if linear_update is not None:
+        gating["linear_update"] = linear_update
+    if angular_update is not None:
+        gating["angular_update"] = angular_update
+    pf = ParticleFilterSlam(SlamConfig(particles=particles, proposal=proposal, **gating),
                             np.random.default_rng(seed))
     for k in range(len(run.stamps)):
         pf.process(float(run.stamps[k]), run.odom[k], run.clean(k))
@@ -60,7 +69,10 @@ def one_run(world: str, density: float, seed: int, duration: float, particles: i
             "ate_unaligned_m": round(ts.ate_rmse(est, gt, align=False), 4),
             "observed_cells": cells,
             "updates": pf.n_updates, "update_ms_median": round(float(np.median(
-                pf.update_times_ms[1:])), 1), "wall_s": round(wall, 1)}
+                pf.update_times_ms[1:])), 1),
+            "update_cpu_ms_median": round(float(np.median(pf.update_cpu_ms[1:])), 1),
+            "filter_cpu_s": round(float(np.sum(pf.update_cpu_ms)) / 1e3, 2),
+            "wall_s": round(wall, 1)}
 
 
 def main() -> int:
@@ -71,12 +83,17 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=180.0)
     p.add_argument("--particles", type=int, default=30)
     p.add_argument("--proposal", default="scan_match")
+    p.add_argument("--linear-update", type=float, default=None,
+                   help="filter update after this translation (m; default SlamConfig's)")
+    p.add_argument("--angular-update", type=float, default=None,
+                   help="filter update after this rotation (rad; default SlamConfig's)")
     p.add_argument("--out", default="", help="also write the JSON here")
     a = p.parse_args()
     rows = []
     for d in a.densities:
         for s in a.seeds:
-            r = one_run(a.world, d, s, a.duration, a.particles, a.proposal)
+            r = one_run(a.world, d, s, a.duration, a.particles, a.proposal, a.linear_update,
+                        a.angular_update)
             rows.append(r)
             print(" ".join(f"{k}={v}" for k, v in r.items()), flush=True)
     ate = np.array([r["ate_m"] for r in rows])
@@ -84,6 +101,7 @@ def main() -> int:
                "ate_mean_m": round(float(ate.mean()), 4),
                "ratio_min": min(r["ratio"] for r in rows),
                "map_agree_min": min(r["map_agree"] for r in rows),
+               "filter_cpu_s_mean": round(float(np.mean([r["filter_cpu_s"] for r in rows])), 2),
                "all_pass": all(r["ate_m"] <= 0.10 and r["ratio"] >= 3.0
                                and r["map_agree"] >= 0.95 for r in rows)}
     text = json.dumps(summary)

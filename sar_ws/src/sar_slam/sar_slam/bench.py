@@ -6,9 +6,10 @@ default odometry noise). Reported per particle count: median and p95 wall time o
 update (ms), updates, map-tile memory at the end (MB, shared tiles counted once), and the peak
 of Python-traced allocations during a separate traced pass over the first 30 s (MB,
 tracemalloc; numpy buffers included). Wall time depends on what else the machine runs; the
-CPU time of the filter's thread (time.thread_time) is reported beside it. With ``--area``
-the 30-particle filter also maps an ``--area`` m square world along a lawnmower path at
-0.05 m to show the copy-on-write memory on a large map. The last line printed is JSON.
+CPU time of the process (time.process_time: OpenCV's worker threads included) is reported
+beside it. With ``--area`` the 30-particle filter also maps an ``--area`` m square world
+along a lawnmower path at 0.05 m to show the copy-on-write memory on a large map. The last
+line printed is JSON.
 """
 
 from __future__ import annotations

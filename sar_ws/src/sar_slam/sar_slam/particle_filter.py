@@ -209,7 +209,8 @@ class ParticleFilterSlam:
         self.n_updates = 0
         self.warnings: dict[str, int] = {}
         self.update_times_ms: list[float] = []   # wall time per update
-        self.update_cpu_ms: list[float] = []     # CPU time of this thread per update
+        # CPU time of the process per update (all threads: OpenCV may run workers)
+        self.update_cpu_ms: list[float] = []
         self._update_odom: list[np.ndarray] = []
         self._scan_stamps: list[float] = []
         self._scan_update: list[int] = []
@@ -259,7 +260,7 @@ class ParticleFilterSlam:
         odom = compose(self._odom_offset, odom_pose)
 
         updated, t_ms, resampled = False, 0.0, False
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0 = time.perf_counter(), time.process_time()
         if not self._update_odom:
             self._first_update(scan, odom, stamp)
             updated, t_ms = True, (time.perf_counter() - t0) * 1e3
@@ -275,7 +276,7 @@ class ParticleFilterSlam:
                 updated, t_ms = True, (time.perf_counter() - t0) * 1e3
         if updated:
             self.update_times_ms.append(t_ms)
-            self.update_cpu_ms.append((time.thread_time() - c0) * 1e3)
+            self.update_cpu_ms.append((time.process_time() - c0) * 1e3)
         self._scan_stamps.append(float(stamp))
         self._scan_update.append(len(self._update_odom) - 1)
         self._scan_odom.append(odom)
