@@ -24,6 +24,10 @@ explore:
     robot_radius: 0.2
     # clearance added to the radius for the lethal zone (m)
     inflation_margin: 0.05
+    # extra cost factor of passages wider than the robot but narrower than robot_radius + inflation_margin (0 = lethal).
+    # sar_sim's generator guarantees the victim only a route for the bare radius and mapped obstacles come out a cell
+    # thicker, so the way on often leads through such a gap (sim loop, seed 2: the victim's side of the map was cut off)
+    narrow_cost: 5.0
     # planning through unknown cells: 'lethal', 'free' or 'cost'
     unknown_mode: "lethal"
     # cost multiplier per metre of unknown cells in 'cost' mode

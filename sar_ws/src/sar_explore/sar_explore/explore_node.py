@@ -59,6 +59,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                    "'manhattan' (eq. 4.11, m)"),
     "robot_radius": (0.2, "robot footprint radius (m)"),
     "inflation_margin": (0.05, "clearance added to the radius for the lethal zone (m)"),
+    "narrow_cost": (5.0, "extra cost factor of passages wider than the robot but narrower than "
+                    "robot_radius + inflation_margin (0 = lethal)"),
     "unknown_mode": ("lethal", "planning through unknown cells: 'lethal', 'free' or 'cost'"),
     "unknown_cost_factor": (2.0, "cost multiplier per metre of unknown cells in 'cost' mode"),
     "clearance_radius": (0.6, "obstacle distance below which path cost rises (m)"),
@@ -140,6 +142,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
                       unknown_cost_factor=float(p["unknown_cost_factor"]),
                       clearance_radius=float(p["clearance_radius"]),
                       clearance_weight=float(p["clearance_weight"]),
+                      narrow_cost=float(p["narrow_cost"]),
                       free_below=int(p["free_below"]), occupied_from=int(p["occupied_from"]))
     thr = float(p["percolator_threshold"])
     perc = PercolatorConfig(window_s=float(p["percolator_window"]),

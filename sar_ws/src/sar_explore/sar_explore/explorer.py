@@ -300,6 +300,7 @@ class Explorer:
         self._victim_reached = False
         self._blacklist: list[tuple[float, float, float]] = []  # (x, y, expiry time)
         self._goal: tuple[float, float] | None = None
+        self._goal_anchor: tuple[float, float] | None = None
         self._goal_utility = float("nan")
         self._goal_set_t = 0.0
         self._goal_best_cost = np.inf
@@ -393,6 +394,7 @@ class Explorer:
 
     def _clear_goal(self, t: float) -> None:
         self._goal = None
+        self._goal_anchor = None
         self._narrow_mode = False
         self._goal_utility = float("nan")
         self._goal_recoveries = 0
@@ -695,10 +697,16 @@ class Explorer:
         u_all = utility(cand["gain"], cand["cost"], cfg.weights, cand["coverage"])
         best = int(np.argmax(score))  # first maximum: deterministic tie-break by cell order
         # Keep the current goal if it is still a live candidate and not clearly worse.
+        kept = False
         if self._goal is not None:
-            d = np.hypot(cand["xy"][:, 0] - self._goal[0], cand["xy"][:, 1] - self._goal[1])
-            # The frontier recedes as the robot approaches: its cells near the old goal
-            # still stand for the same target.
+            # The frontier recedes as the robot approaches: its cells near the goal still
+            # stand for the same target. "Near" is measured from where the target was first
+            # chosen (the anchor), not from the last kept cell: otherwise each re-evaluation
+            # may move the goal by up to goal_keep_radius and a chain of such steps walks it
+            # across the map (measured: a 10 m world, the goal crept 5 m away from the
+            # frontier beside the victim in 5 s).
+            ax, ay = self._goal_anchor if self._goal_anchor is not None else self._goal
+            d = np.hypot(cand["xy"][:, 0] - ax, cand["xy"][:, 1] - ay)
             near = d <= cfg.goal_keep_radius
             gr, gc = meta.world_to_cell(*self._goal)
             k = int(round(cfg.region_radius / meta.resolution))
@@ -708,7 +716,7 @@ class Explorer:
                 cur = int(np.flatnonzero(near)[np.argmax(score[near])])
                 margin = cfg.switch_margin if cfg.strategy != "nearest_frontier" else 1e-9
                 if score[best] <= score[cur] + margin:
-                    best = cur
+                    best, kept = cur, True
         goal_cell = (int(cand["rows"][best]), int(cand["cols"][best]))
         cells = plan_on_field(grid, fld, goal_cell, cfg.frontier_reach + meta.resolution)
         if cells is None:
@@ -720,6 +728,8 @@ class Explorer:
         same = self._goal is not None and np.hypot(xy[0] - self._goal[0],
                                                    xy[1] - self._goal[1]) < 1e-6
         self._set_goal((float(xy[0]), float(xy[1])), float(u_all[best]), t)
+        if not kept or self._goal_anchor is None:
+            self._goal_anchor = self._goal
         self._narrow_mode = narrow_mode
         pts = cells_to_points(cells, meta)
         pts[0] = pose[:2]

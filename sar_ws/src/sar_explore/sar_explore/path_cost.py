@@ -45,6 +45,13 @@ class CostConfig:
             extra, so paths keep away from walls (m); <= lethal radius disables it.
         clearance_weight: extra cost factor at the lethal edge, falling linearly to 0 at
             `clearance_radius` (dimensionless).
+        narrow_cost: cells whose obstacle clearance lies between the bare robot radius and
+            the lethal radius (radius + margin) -- passages the robot fits through but the
+            margin closes -- are traversable with this extra cost factor (each metre there
+            costs 1 + clearance weight + narrow_cost metres); 0 keeps them lethal. The world
+            generator guarantees the victim only a route for the bare radius, and the
+            mapped obstacles are a cell thicker than the true ones, so on many worlds the
+            only way on is such a passage; the cost keeps the wide route preferred.
         free_below, occupied_from: occupancy thresholds (see sar_common.grid.trinary).
     """
 
@@ -54,12 +61,13 @@ class CostConfig:
     unknown_cost_factor: float = 2.0
     clearance_radius: float = 0.6
     clearance_weight: float = 4.0
+    narrow_cost: float = 5.0
     free_below: int = 25
     occupied_from: int = 65
 
     def __post_init__(self) -> None:
         for name in ("robot_radius", "inflation_margin", "clearance_radius",
-                     "clearance_weight"):
+                     "clearance_weight", "narrow_cost"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise PathCostError(f"{name} must be finite and >= 0, got {v}")
@@ -85,12 +93,15 @@ class CostGrid:
         factor: float cost multiplier per cell (>= 1 where traversable).
         obstacle_distance: distance of each cell centre to the nearest occupied cell (m).
         resolution: cell size (m).
+        narrow: bool mask of the traversable cells inside radius + margin (see
+            `CostConfig.narrow_cost`), or None.
     """
 
     traversable: np.ndarray
     factor: np.ndarray
     obstacle_distance: np.ndarray
     resolution: float
+    narrow: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -138,6 +149,10 @@ def build_cost_grid(occ: np.ndarray, resolution: float, cfg: CostConfig) -> Cost
     dist = obstacle_distance(occ, resolution, cfg.occupied_from)
     # The footprint may not reach the obstacle cell's edge, half a cell from its centre.
     traversable = dist - 0.5 * resolution >= cfg.lethal_radius
+    narrow = None
+    if cfg.narrow_cost > 0 and cfg.inflation_margin > 0:
+        narrow = ~traversable & (dist - 0.5 * resolution >= cfg.robot_radius)
+        traversable = traversable | narrow
     unknown = tri < 0
     if cfg.unknown_mode == "lethal":
         traversable &= ~unknown
@@ -149,7 +164,9 @@ def build_cost_grid(occ: np.ndarray, resolution: float, cfg: CostConfig) -> Cost
         edge = dist - 0.5 * resolution
         closeness = np.clip((cfg.clearance_radius - edge) / band, 0.0, 1.0)
         factor += (cfg.clearance_weight * closeness).astype(np.float32)
-    return CostGrid(traversable, factor, dist, float(resolution))
+    if narrow is not None:
+        factor[narrow] += np.float32(cfg.narrow_cost)
+    return CostGrid(traversable, factor, dist, float(resolution), narrow)
 
 
 def _graph(grid: CostGrid) -> csr_matrix:

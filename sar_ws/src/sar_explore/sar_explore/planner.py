@@ -99,10 +99,12 @@ def comfortable_mask(grid: CostGrid, cells: np.ndarray) -> np.ndarray:
     """Cells a pruned segment may cross: the planned cells themselves, plus traversable cells
     in the outer half of the clearance band or beyond. Shortcuts may not hug obstacles closer
     than the cost-weighted path chose to (line of sight alone would cut every corner at the
-    lethal distance, leaving no room for tracking error)."""
+    lethal distance, leaving no room for tracking error). Narrow-passage cells (radius +
+    margin closes them) are never shortcuts."""
     extra = grid.factor - 1.0
-    limit = 0.5 * float(extra.max()) if extra.size else 0.0
-    mask = grid.traversable & (extra <= limit + 1e-9)
+    wide = grid.traversable if grid.narrow is None else grid.traversable & ~grid.narrow
+    limit = 0.5 * float(extra[wide].max()) if wide.any() else 0.0
+    mask = wide & (extra <= limit + 1e-9)
     mask[cells[:, 0], cells[:, 1]] = True
     return mask
 

@@ -190,3 +190,18 @@ def test_pruned_path_keeps_clearance_through_a_door():
     at_door = np.abs(pts[:, 0] - 3.05) < 0.06
     # Through the door the path keeps more than the bare lethal distance from the jambs.
     assert (grid.obstacle_distance[r[at_door], c[at_door]] - 0.05 > cfg.lethal_radius + 0.05).all()
+
+
+def test_narrow_passage_traversable_only_at_its_cost():
+    """A 0.45 m gap at 0.05 m cells: the robot (0.4 m) fits, radius + margin (0.5 m) does not."""
+    occ = np.zeros((40, 60), dtype=np.int8)
+    occ[:, 30] = 100
+    occ[16:25, 30] = 0                          # rows 16-24: 9 cells = 0.45 m
+    closed = build_cost_grid(occ, 0.05, CostConfig(narrow_cost=0.0))
+    assert not np.isfinite(wavefront(closed, (20, 10)).cost[20, 50])
+    grid = build_cost_grid(occ, 0.05, CostConfig(narrow_cost=5.0))
+    assert grid.narrow is not None and grid.narrow[20, 30] and not grid.narrow[18, 30]
+    assert not grid.traversable[18, 30]         # closer than the bare radius: still lethal
+    cost = wavefront(grid, (20, 10)).cost[20, 50]
+    # through: 2 m of path, of which the narrow cells cost 1 + 4 + 5 per metre at least
+    assert np.isfinite(cost) and cost > 2.0 + 9.0 * grid.narrow[20].sum() * 0.05 - 1e-6
