@@ -70,6 +70,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--explore", action="append", default=[], metavar="NAME=VALUE",
                         help="explorer parameter override (repeatable), e.g. "
                              "--explore unknown_is_obstacle=false")
+    parser.add_argument("--baseline", default="",
+                        help="JSON document of an earlier run of this bench: its teams are "
+                             "reused instead of re-run (same seeds, density, size, strategy, "
+                             "comm, particles, time limit and overrides required)")
     parser.add_argument("--out", default="", help="also write the JSON document here")
 
 
@@ -160,7 +164,28 @@ def main(args: argparse.Namespace) -> int:
         overrides[name.strip()] = _parse_value(value.strip())
     world_robots = max(teams) if args.same_world else None
     results: dict[str, dict] = {}
+    if args.baseline:
+        try:
+            with open(args.baseline, encoding="utf-8") as fh:
+                prev = json.loads(fh.read().strip().splitlines()[-1])
+        except (OSError, json.JSONDecodeError, IndexError) as e:
+            print(f"bench explore-slam: cannot read --baseline {args.baseline}: {e}",
+                  file=sys.stderr)
+            return 2
+        want = {"density": args.density, "size": args.size, "strategy": args.strategy,
+                "comm": args.comm, "particles": args.particles,
+                "time_limit_s": args.time_limit, "seeds": list(args.seeds),
+                "same_world": bool(args.same_world), "explore_overrides": overrides}
+        bad = [k for k, v in want.items() if prev.get(k) != v]
+        if bad:
+            print(f"bench explore-slam: --baseline differs in {bad}", file=sys.stderr)
+            return 2
+        results.update({k: v for k, v in prev.get("teams", {}).items()
+                        if int(k) in teams})
     for n in teams:
+        if str(n) in results:
+            print(f"robots {n}: reused from {args.baseline}", flush=True)
+            continue
         config = {"robots": n, "density": float(args.density), "size": float(args.size),
                   "strategy": args.strategy, "comm": args.comm,
                   "time_limit": float(args.time_limit), "particles": args.particles,
@@ -194,7 +219,8 @@ def main(args: argparse.Namespace) -> int:
            "strategy": args.strategy, "comm": args.comm, "particles": args.particles,
            "time_limit_s": args.time_limit, "seeds": list(args.seeds),
            "same_world": bool(args.same_world), "explore_overrides": overrides,
-           "teams": results}
+           "baseline": args.baseline or None,
+           "teams": {str(n): results[str(n)] for n in teams}}
     base = str(min(teams))
     if len(teams) > 1:
         doc["comparison"] = {str(n): _comparison(results[base], results[str(n)], args.seeds)
