@@ -18,6 +18,7 @@ of new areas possible.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -71,7 +72,7 @@ def lookup_table(model: LikelihoodFieldModel, resolution: float) -> np.ndarray:
     return lut.astype(np.float32)
 
 
-def distance_fields(windows: np.ndarray, resolution: float,
+def distance_fields(windows: np.ndarray | Sequence[np.ndarray], resolution: float,
                     model: LikelihoodFieldModel) -> np.ndarray:
     """Quantised distance to the nearest obstacle for a stack of log-odds windows.
 
@@ -81,7 +82,8 @@ def distance_fields(windows: np.ndarray, resolution: float,
     the distance, well under sigma at the distances that matter.
 
     Args:
-        windows: (U, H, W) float32 log-odds.
+        windows: (U, H, W) float32 log-odds, or a sequence of U (H, W) float32 views (e.g.
+            crops of larger windows: they are thresholded in place, never copied).
         resolution: cell size (m).
         model: field parameters (occupied threshold, max_dist).
 
@@ -90,10 +92,16 @@ def distance_fields(windows: np.ndarray, resolution: float,
         one-cell border of 255 ("far") around each window: the field's cell (0, 0) is the
         window's cell (-1, -1), so scoring can clip instead of testing bounds.
     """
-    u, h, w = windows.shape
+    u = len(windows)
+    h, w = windows[0].shape
     pad = int(np.ceil(model.max_dist / resolution)) + 2
     img = np.ones((u, h + pad, w), dtype=np.uint8)
-    np.less_equal(windows, np.float32(model.occupied_logodds), out=img[:, :h, :].view(bool))
+    thr = np.float32(model.occupied_logodds)
+    if isinstance(windows, np.ndarray):
+        np.less_equal(windows, thr, out=img[:, :h, :].view(bool))
+    else:
+        for k, win in enumerate(windows):
+            np.less_equal(win, thr, out=img[k, :h, :].view(bool))
     flat = img.reshape(u * (h + pad), w)
     out = np.full((u, h + 2, w + 2), 255, dtype=np.uint8)
     if not flat.all():
@@ -103,8 +111,8 @@ def distance_fields(windows: np.ndarray, resolution: float,
     return out
 
 
-def likelihood_fields(windows: np.ndarray, resolution: float, model: LikelihoodFieldModel,
-                      lut: np.ndarray) -> np.ndarray:
+def likelihood_fields(windows: np.ndarray | Sequence[np.ndarray], resolution: float,
+                      model: LikelihoodFieldModel, lut: np.ndarray) -> np.ndarray:
     """Per-cell beam log-likelihood fields (float32) of a stack of log-odds windows.
 
     distance_fields turned into log-likelihoods through `lut` once per field (cv2.LUT, one
@@ -112,7 +120,7 @@ def likelihood_fields(windows: np.ndarray, resolution: float, model: LikelihoodF
     distances followed by a gather in the table for each of the four neighbours.
 
     Args:
-        windows: (U, H, W) float32 log-odds.
+        windows: (U, H, W) float32 log-odds, or U (H, W) views (distance_fields).
         resolution: cell size (m).
         model: field parameters.
         lut: float32[256] from lookup_table(model, resolution).

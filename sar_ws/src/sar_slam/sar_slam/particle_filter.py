@@ -485,7 +485,8 @@ class ParticleFilterSlam:
         c = self.config
         win = self._win
         n, side, t = win.shape[0], win.shape[1], c.tile_size
-        f = min(2 * int(np.ceil(ray_extent(rays) / c.resolution)) + 4, side)
+        f = 2 * int(np.ceil(ray_extent(rays) / c.resolution)) + 4
+        f = min(-(-f // 8) * 8, side)  # a multiple of 8 when it can: see the tile test below
         centre = np.floor(poses[:, 1::-1] / c.resolution).astype(np.int64)  # (row, col)
         offs = np.clip(centre - self._wtile * t - f // 2, 0, side - f)
         free, occ = batch_cell_masks(rays, poses, self._wtile * t + offs, (n, f, f),
@@ -500,8 +501,12 @@ class ParticleFilterSlam:
             rs = np.arange(-(r % t), f, t)
             cs = np.arange(-(q % t), f, t)
             rs[0] = cs[0] = 0
-            hit = np.logical_or.reduceat(np.logical_or.reduceat(touched[i], rs, axis=0),
-                                         cs, axis=1)
+            if f % 8 == 0:  # OR the row bands eight cells at a time
+                bands = np.bitwise_or.reduceat(touched[i].view(np.uint64), rs, axis=0)
+                bands = bands.view(bool)
+            else:
+                bands = np.logical_or.reduceat(touched[i], rs, axis=0)
+            hit = np.logical_or.reduceat(bands, cs, axis=1)
             self._wdirty[i, r // t:r // t + rs.size, q // t:q // t + cs.size] |= hit
         self._wtok = np.arange(self._next_tok, self._next_tok + n, dtype=np.int64)
         self._next_tok += n
@@ -555,8 +560,8 @@ class ParticleFilterSlam:
             offs[:, k] = np.clip(start - origins[rp, k], 0, lim - size)
         forigins = origins + offs[findex] - 1  # the fields' one-cell border
         if c.update_map:
-            crops = np.stack([windows[i, r:r + fh, q:q + fw]
-                              for i, (r, q) in zip(reps, offs.tolist(), strict=True)])
+            crops = [windows[i, r:r + fh, q:q + fw]
+                     for i, (r, q) in zip(reps, offs.tolist(), strict=True)]
             return likelihood_fields(crops, res, c.likelihood, self._lut), forigins
         # Localisation on a fixed map: a window's field never changes, cache it by content key.
         out = []
