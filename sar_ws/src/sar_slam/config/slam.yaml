@@ -26,9 +26,9 @@
     # returns beyond this range (m) only carve free space
     max_range_used: 5.9
     # filter update after this translation since the last one (m)
-    linear_update: 0.2
+    linear_update: 0.5
     # filter update after this rotation since the last one (rad)
-    angular_update: 0.2
+    angular_update: 0.3
     # filter update after this many s without one (<= 0: never)
     temporal_update: 3.0
     # resample when N_eff < threshold * N (0..1)

@@ -106,8 +106,8 @@ class SlamConfig:
     laser_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     max_range_used: float = 5.9
     hit_offset: float = 0.0
-    linear_update: float = 0.2
-    angular_update: float = 0.2
+    linear_update: float = 0.5
+    angular_update: float = 0.3
     temporal_update: float = 3.0
     resample_threshold: float = 0.5
     likelihood_gain: float = 0.1

@@ -9,7 +9,7 @@ from sar_slam import bench
 def test_bench_reports_median_p95_and_memory(capsys):
     p = argparse.ArgumentParser()
     bench.add_arguments(p)
-    assert bench.main(p.parse_args(["--particles", "2", "4", "--duration", "8"])) == 0
+    assert bench.main(p.parse_args(["--particles", "2", "4", "--duration", "15"])) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     out = json.loads(last)
     assert out["beams"] == 360 and set(out["particles"]) == {"2", "4"}
