@@ -103,8 +103,13 @@ def _decoder():
 
 
 def _stamp(header) -> tuple[int, float]:
-    ns = int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-    return ns, ns * 1e-9
+    """(stamp in ns, stamp in s). The seconds are computed exactly as the node computes them
+    (sar_common.messages.time_to_sec: sec + nanosec * 1e-9), not as ns * 1e-9: the two differ
+    in the last bit (6.1 vs 6.1000000000000005), which is enough to flip the filter's update
+    gating (e.g. temporal_update 3.0 s between scans 3.1 s and 6.1 s) and then the replayed
+    map no longer equals the node's."""
+    sec, nsec = int(header.stamp.sec), int(header.stamp.nanosec)
+    return sec * 1_000_000_000 + nsec, float(sec) + float(nsec) * 1e-9
 
 
 def _yaw(q) -> float:
