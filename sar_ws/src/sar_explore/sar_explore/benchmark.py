@@ -81,7 +81,14 @@ def run_seed_sim(seed: int, density: float, cfg: ExplorerConfig, max_time: float
             "path_length_m": round(res.total_path_length, 3),
             "path_lengths_m": {k: round(v, 3) for k, v in res.path_lengths.items()},
             "collisions": res.collisions, "wall_s": round(wall, 2),
-            "ms_per_step": round(1000 * wall / max(res.steps, 1), 2)}
+            "ms_per_step": round(1000 * wall / max(res.steps, 1), 2),
+            "explorer_stats": {rid: _rounded(e.stats) for rid, e in loop.explorers.items()}}
+
+
+def _rounded(stats: dict) -> dict:
+    """Explorer diagnostics with times (s) and distances (m) rounded to 0.1."""
+    return {k: ({s: round(v, 1) for s, v in val.items()} if isinstance(val, dict) else val)
+            for k, val in stats.items()}
 
 
 def main(args: argparse.Namespace) -> int:

@@ -322,6 +322,11 @@ class Explorer:
         self._frontier_pts: tuple[np.ndarray, ...] = ()
         self._prev_goal: tuple[float, float] | None = None
         self._cache: dict = {}
+        self._last_t: float | None = None
+        # Diagnostics (evaluation only, no effect on decisions): sim time (s) and distance
+        # (m) spent in each state, goals newly chosen, goals blacklisted, percolator leaves.
+        self.stats: dict = {"time_by_state": {}, "distance_by_state": {}, "goal_switches": 0,
+                            "blacklisted": 0, "leaves": 0}
 
     # ----- inputs -------------------------------------------------------------------------
     def set_map(self, occ: np.ndarray, meta: GridMeta) -> None:
@@ -389,6 +394,7 @@ class Explorer:
 
     def _blacklist_goal(self, t: float) -> None:
         if self._goal is not None:
+            self.stats["blacklisted"] += 1
             self._blacklist.append((self._goal[0], self._goal[1], t + self.cfg.blacklist_timeout))
         self._clear_goal(t)
 
@@ -510,6 +516,12 @@ class Explorer:
             d = float(np.hypot(*(pose[:2] - self._last_pose[:2])))
             if d <= cfg.jump_distance:
                 self._distance += d
+                by = self.stats["distance_by_state"]
+                by[self._state] = by.get(self._state, 0.0) + d
+        if self._last_t is not None and t > self._last_t:
+            by = self.stats["time_by_state"]
+            by[self._state] = by.get(self._state, 0.0) + (t - self._last_t)
+        self._last_t = float(t)
         self._record_trail(pose, cfg.jump_distance)
         self._last_pose = pose.copy()
         self.percolator.add_pose(t, pose[0], pose[1])
@@ -589,6 +601,7 @@ class Explorer:
         here = self._last_pose
         if not self._leaving and self._p_find < thr:
             self._leaving = True
+            self.stats["leaves"] += 1
             self._crowded.append((float(here[0]), float(here[1]), t + self.cfg.crowded_memory))
             self._clear_goal(t)  # reselect by information gain alone
         elif self._leaving and self._p_find >= thr + self.cfg.leave_hysteresis and \
@@ -720,6 +733,7 @@ class Explorer:
         goal_cell = (int(cand["rows"][best]), int(cand["cols"][best]))
         cells = plan_on_field(grid, fld, goal_cell, cfg.frontier_reach + meta.resolution)
         if cells is None:
+            self.stats["blacklisted"] += 1
             self._blacklist.append((float(cand["xy"][best, 0]), float(cand["xy"][best, 1]),
                                     t + cfg.blacklist_timeout))
             self._clear_goal(t)
@@ -730,6 +744,7 @@ class Explorer:
         self._set_goal((float(xy[0]), float(xy[1])), float(u_all[best]), t)
         if not kept or self._goal_anchor is None:
             self._goal_anchor = self._goal
+            self.stats["goal_switches"] += 1
         self._narrow_mode = narrow_mode
         pts = cells_to_points(cells, meta)
         pts[0] = pose[:2]

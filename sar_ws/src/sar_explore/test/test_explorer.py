@@ -272,3 +272,7 @@ def test_own_trail_keeps_a_gap_the_inflation_closes_traversable(trail):
         assert dec.status.state == EXPLORED and dec.status.goal is None
     mask = exp.trail_mask(_pocket_map(), META)
     assert mask[21, 30:71].all() and mask.sum() == 41
+    # diagnostics: 4 m driven and 4 s spent, split by state
+    assert sum(exp.stats["distance_by_state"].values()) == pytest.approx(4.0)
+    assert sum(exp.stats["time_by_state"].values()) == pytest.approx(4.0)
+    assert exp.stats["goal_switches"] >= (1 if trail else 0)
