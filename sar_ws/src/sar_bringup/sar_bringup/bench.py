@@ -15,6 +15,9 @@ BENCHMARKS = {
     "merge": ("sar_merge.bench", "merge success, false accepts and runtime per condition"),
     "explore": ("sar_explore.benchmark", "explorer closed loop on the simulator core: victims "
                 "reached, collisions, path length per strategy"),
+    "explore-slam": ("sar_bringup.bench_explore_slam", "explorer with the simulator and SLAM "
+                     "in lockstep (the mission's cores): victims reached, collisions, path "
+                     "length, one robot against a team"),
     "mission": ("sar_bringup.bench_mission", "whole-graph real-time factor and memory"),
 }
 

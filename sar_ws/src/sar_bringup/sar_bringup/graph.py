@@ -61,6 +61,18 @@ class MissionConfig:
     foxglove_port: int | None = None
 
 
+# A mission is a dozen processes on a few cores: thread pools in OpenBLAS, OpenMP and OpenCV
+# only add contention (their workers spin while they wait), so each node gets one thread
+# unless the user's environment says otherwise.
+THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                 "OPENCV_FOR_THREADS_NUM")
+
+
+def single_threaded_libraries() -> dict[str, str]:
+    """Environment limiting the numeric libraries to one thread, where the user set none."""
+    return {k: "1" for k in THREAD_LIMITS if k not in os.environ}
+
+
 def lockstep_consumers(cfg: MissionConfig) -> list[str]:
     names = []
     for rid in cfg.robot_ids:
@@ -73,7 +85,7 @@ def lockstep_consumers(cfg: MissionConfig) -> list[str]:
 def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
     """NodeSpecs of the whole mission graph, simulator first."""
     sim_time = {"use_sim_time": True}
-    logs = {"PYTHONUNBUFFERED": "1"}
+    logs = {"PYTHONUNBUFFERED": "1", **single_threaded_libraries()}
 
     def files(package: str, name: str) -> list[str]:
         f = package_config(package, name)

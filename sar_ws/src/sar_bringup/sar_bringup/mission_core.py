@@ -52,7 +52,6 @@ from pathlib import Path
 
 import numpy as np
 
-from sar_common.grid import GridMeta
 from sar_common.motion import compose, inverse
 
 COMMS = ("radio", "unlimited")
@@ -328,53 +327,34 @@ class _ExploreAdapter:
 
 
 class _MergeStation:
-    """merge_node.MergeNode's map store and merge tick (without discovery). The node has no
-    parameters-to-core function, so this mirrors MergeNode.__init__/on_map/merge; keep it in
-    step with merge_node.py (a renamed parameter fails here with a KeyError, not silently)."""
+    """merge_node.MergeNode's message glue around the shared sar_merge.ground_station core
+    (without discovery): validated maps in, alignment and global-map messages out."""
 
     def __init__(self, params: dict, noise: list[float]) -> None:
-        from sar_merge.merger import MergeParams
-        from sar_merge.multi_robot import MultiRobotAligner, StabilityParams
-        from sar_merge.ransac import RansacParams
-        from sar_merge.verification import VerificationParams
+        from sar_merge.ground_station import GroundStation
 
-        p = params
-        self.p = p
-        self.reference = str(p["reference_robot"])
-        self.global_frame = str(p["global_frame"])
-        self.merge_period = float(p["merge_period"])
-        self.lockstep = bool(p.get("lockstep", False))
-        self.input_lag = float(p.get("input_lag", 0.0))
-        self._pending: list[tuple[float, str, np.ndarray, GridMeta]] = []
-        ids = list(p["robot_ids"])
-        self.weights: dict[str, float] = {}
-        if len(noise) == len(ids) and all(n > 0 for n in noise):
-            inv = 1.0 / np.asarray(noise, float) ** 2
-            self.weights = {rid: float(w) for rid, w in zip(ids, inv / inv.sum(), strict=True)}
-        self.params = MergeParams(
-            keypoints=p["keypoints"], unknown_as=p["unknown_as"],
-            area_binarisation=p["area_binarisation"], sift_ratio=float(p["sift_ratio"]),
-            max_work_dim=int(p["max_work_dim"]), seed=int(p["seed"]),
-            ambiguity_ratio=float(p["ambiguity_ratio"]),
-            symmetry_step_deg=float(p["symmetry_step_deg"]),
-            ransac=RansacParams(iterations=int(p["ransac_iterations"]),
-                                inlier_tolerance=float(p["inlier_tolerance"])),
-            verification=VerificationParams(tolerance=float(p["agreement_tolerance"]),
-                                            min_overlap_cells=int(p["min_overlap_cells"]),
-                                            min_kappa=float(p["min_kappa"])))
-        self.aligner = MultiRobotAligner(self.reference, StabilityParams(
-            same_translation=float(p["same_translation"]),
-            same_rotation=float(p["same_rotation"]),
-            replace_margin=float(p["replace_margin"])))
-        self.subscribed = set(ids) | {self.reference}
-        self.maps: dict[str, tuple[np.ndarray, GridMeta]] = {}
-        self.changed: set[str] = set()
-        self.last_merge: float | None = None
-        self.alignments: dict = {}
-        self.merge_seconds = 0.0
+        # computed at the tick it starts, handed out merge_latency later: the node's output
+        self.core = GroundStation(params, noise, background=False, global_map=False)
+        self.p = params
+        self.reference = self.core.reference
+        self.global_frame = self.core.global_frame
+        self.weights = self.core.weights
+
+    @property
+    def alignments(self) -> dict:
+        return self.core.alignments
+
+    @property
+    def merge_seconds(self) -> float:
+        return self.core.merge_seconds
+
+    @property
+    def maps(self) -> dict:
+        """Robot id -> (grid, meta) taken into the station's store."""
+        return self.core.maps
 
     def on_map(self, rid: str, msg) -> None:
-        from sar_common.messages import msg_to_grid
+        from sar_common.messages import msg_to_grid, time_to_sec
         from sar_common.validation import GridValidationError, validate_grid_values
 
         try:
@@ -383,69 +363,22 @@ class _MergeStation:
             validate_grid_values(grid)
         except GridValidationError:
             return
-        if self.lockstep:
-            from sar_common.messages import time_to_sec
-
-            self._pending.append((time_to_sec(msg.header.stamp), rid, grid.copy(), meta))
-            return
-        self._store_map(rid, grid, meta)
-
-    def _store_map(self, rid: str, grid: np.ndarray, meta: GridMeta) -> None:
-        old = self.maps.get(rid)
-        if old is not None and old[0].shape == grid.shape and old[1] == meta and \
-                np.array_equal(old[0], grid):
-            return
-        self.maps[rid] = (grid.copy(), meta)
-        self.changed.add(rid)
-
-    def _release_pending(self, now: float) -> None:
-        """Lockstep: maps stamped at least input_lag before now, oldest first (the node's
-        delivery-time independent rule)."""
-        cut = now - self.input_lag + 1e-9
-        due = sorted((e for e in self._pending if e[0] <= cut), key=lambda e: (e[0], e[1]))
-        if due:
-            self._pending = [e for e in self._pending if e[0] > cut]
-            for _t, rid, grid, meta in due:
-                self._store_map(rid, grid, meta)
+        self.core.add_map(rid, time_to_sec(msg.header.stamp), grid, meta)
 
     def tick(self, now: float):
         """The /clock handler: returns (alignments msg, {rid: global map msg}) or None."""
-        if self.lockstep:
-            self._release_pending(now)
-        if not self.changed:
-            return None
-        if self.last_merge is not None and now - self.last_merge < self.merge_period - 1e-9:
-            return None
-        self.last_merge = now
-        return self._merge(now)
-
-    def _merge(self, now: float):
         from sar_common.messages import grid_to_msg
         from sar_interfaces.msg import MapAlignment, MapAlignmentArray
-        from sar_merge.fusion import FusionError
-        from sar_merge.merger import MergeInputError, MergeResult, estimate_transform
-        from sar_merge.multi_robot import fused_map
 
-        t0 = time.perf_counter()
-        changed, self.changed = self.changed, set()
-
-        def estimator(ga, ma, gb, mb):
-            try:
-                return estimate_transform(ga, ma, gb, mb, self.params)
-            except MergeInputError as e:
-                return MergeResult(False, reason=str(e))
-
-        self.aligner.estimate_pairs(self.maps, changed, estimator)
-        ids = sorted(set(self.maps) | self.subscribed)
-        alignments = self.aligner.solve(ids)
-        self.alignments = alignments
-        ns = int(round(now * 1e9))
-        stamp = _stamp(ns)
+        out = self.core.tick(now)
+        if out is None:
+            return None
+        stamp = _stamp(int(round(out.stamp * 1e9)))
         amsg = MapAlignmentArray()
         amsg.header.stamp = stamp
         amsg.header.frame_id = self.global_frame
-        for rid in sorted(alignments):
-            a = alignments[rid]
+        for rid in sorted(out.alignments):
+            a = out.alignments[rid]
             m = MapAlignment()
             m.header.stamp = stamp
             m.header.frame_id = self.global_frame
@@ -455,21 +388,10 @@ class _MergeStation:
             m.inlier_count = int(a.inliers)
             m.method, m.accepted, m.reason = a.method, bool(a.accepted), a.reason
             amsg.alignments.append(m)
-        amsg.merges_accepted = int(self.aligner.accepted_count)
-        amsg.merges_rejected = int(self.aligner.rejected_count)
-        globals_: dict = {}
-        placed = {k: a for k, a in alignments.items() if a.accepted and k in self.maps}
-        if placed and self.reference in placed:
-            # As the node: the fused grid may hold every robot's map, but no more.
-            limit = int(self.p["max_cells"]) * max(1, len(placed))
-            try:
-                for rid in placed:
-                    occ_k, meta_k = fused_map(self.maps, placed, rid, self.weights or None,
-                                              f"{rid}/map", self.p["fusion_mode"], limit)
-                    globals_[rid] = grid_to_msg(occ_k, meta_k, stamp)
-            except FusionError:
-                globals_ = {}
-        self.merge_seconds += time.perf_counter() - t0
+        amsg.merges_accepted = int(out.accepted_count)
+        amsg.merges_rejected = int(out.rejected_count)
+        globals_ = {rid: grid_to_msg(occ, meta, stamp) for rid, (occ, meta)
+                    in out.per_robot.items()}
         return amsg, globals_
 
 
@@ -918,8 +840,8 @@ class CoreMission:
             "path_length_mean": float(np.mean(per)),
             "collisions": int(sum(self.sim.collisions().values())),
             "coverage": self.coverage(),
-            "merges_accepted": int(self.station.aligner.accepted_count),
-            "merges_rejected": int(self.station.aligner.rejected_count),
+            "merges_accepted": int(self.station.core.accepted_count),
+            "merges_rejected": int(self.station.core.rejected_count),
             "joint_maps": self.joint_merges,
             "merge_translation_error": te,
             "merge_rotation_error_deg": re_,

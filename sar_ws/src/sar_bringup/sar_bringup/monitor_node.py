@@ -26,7 +26,12 @@ from sar_bringup.report import render_report, write_report_json
 from sar_common.grid import GridMeta
 from sar_common.messages import msg_to_grid, quaternion_to_yaw, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS
-from sar_common.ros_utils import declare_parameters_from, report_unknown_parameters
+from sar_common.ros_utils import (
+    declare_parameters_from,
+    make_executor,
+    report_unknown_parameters,
+    spin_forever,
+)
 from sar_common.validation import GridValidationError
 from sar_interfaces.msg import (
     ExplorerStatus,
@@ -323,12 +328,15 @@ class MonitorNode(Node):
 
 def main(args=None) -> None:
     rclpy.init(args=args)
+    executor = make_executor()
     node = MonitorNode()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        spin_forever(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        executor.shutdown()
         if node.state == "running":
             node.state = "aborted"
             node.write_report()

@@ -25,7 +25,7 @@ from pathlib import Path
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -39,7 +39,7 @@ from sar_bringup.bag import (
     import_message_type,
     normalize_type,
 )
-from sar_common.ros_utils import parse_tool_args
+from sar_common.ros_utils import make_executor, parse_tool_args
 
 
 def request_qos(offers: list[QosOffer], depth: int) -> QoSProfile:
@@ -72,6 +72,8 @@ class RecorderNode(Node):
         self.declare_parameter("topics", [""], d(description="absolute topic names to record"))
         self.declare_parameter("all", False, d(description="record every non-hidden topic "
                                                            "discovered, re-polling the graph"))
+        self.declare_parameter("exclude", [""], d(
+            description="with 'all': absolute topic names never recorded"))
         self.declare_parameter("queue_depth", 100, d(
             description="subscription depth per topic (messages), >= 1"))
         self.declare_parameter("poll_period", 0.5, d(
@@ -83,6 +85,7 @@ class RecorderNode(Node):
         output = str(self.get_parameter("output").value)
         self.wanted = {t for t in self.get_parameter("topics").value if t}
         self.record_all = bool(self.get_parameter("all").value)
+        self.excluded = {t for t in self.get_parameter("exclude").value if t}
         self.depth = int(self.get_parameter("queue_depth").value)
         poll = float(self.get_parameter("poll_period").value)
         flush = float(self.get_parameter("flush_period").value)
@@ -114,7 +117,8 @@ class RecorderNode(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._skipped:
                 continue
-            if not (topic in self.wanted or (self.record_all and not is_hidden(topic))):
+            if not (topic in self.wanted or (self.record_all and not is_hidden(topic)
+                                             and topic not in self.excluded)):
                 continue
             self._subscribe(topic, types)
 
@@ -140,7 +144,9 @@ class RecorderNode(Node):
             self._skip(topic, str(e))
             return
         self.counts[topic] = 0
-        def callback(data, info):   # two arguments: rclpy passes the message info too
+        def callback(data, info=None):
+            # The SingleThreadedExecutor passes the message info (source timestamp) to a
+            # two-argument callback; the EventsExecutor passes the message alone.
             self.on_message(topic, data, info)
 
         self._subs[topic] = self.create_subscription(
@@ -200,6 +206,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="absolute topic names to record")
     parser.add_argument("--all", action="store_true",
                         help="record every topic discovered (re-polling the graph)")
+    parser.add_argument("--exclude", nargs="+", default=[], metavar="TOPIC",
+                        help="with --all: absolute topic names not to record")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after S wall seconds (default: until Ctrl-C / SIGTERM)")
     parser.add_argument("--use-sim-time", action="store_true",
@@ -222,9 +230,11 @@ def main(args: argparse.Namespace | None = None) -> int:
         args, ros_args = parse_tool_args(add_arguments, "recorder", sys.argv[1:])
     if not args.topics and not args.all:
         return _bad("give --topics TOPIC ... or --all")
-    bad = [t for t in args.topics if not t.startswith("/")]
+    bad = [t for t in args.topics + args.exclude if not t.startswith("/")]
     if bad:
         return _bad(f"topics must be absolute names (start with '/'): {' '.join(bad)}")
+    if args.exclude and not args.all:
+        return _bad("--exclude needs --all")
     if args.duration is not None and not args.duration > 0:
         return _bad(f"--duration must be > 0 seconds, got {args.duration}")
     if not args.flush_period > 0 or args.chunk_size <= 0:
@@ -241,10 +251,11 @@ def main(args: argparse.Namespace | None = None) -> int:
     previous = {s: signal.signal(s, lambda *_: stop.set())
                 for s in (signal.SIGINT, signal.SIGTERM)}
     node = None
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     try:
         overrides = [Parameter("output", value=str(out)), Parameter("all", value=args.all),
                      Parameter("topics", value=list(args.topics) or [""]),
+                     Parameter("exclude", value=list(args.exclude) or [""]),
                      Parameter("flush_period", value=float(args.flush_period)),
                      Parameter("chunk_size", value=int(args.chunk_size))]
         if args.use_sim_time:

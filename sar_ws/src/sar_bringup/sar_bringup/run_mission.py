@@ -158,7 +158,9 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
     specs = mission_specs(cfg)
     if cfg.record:
         specs.append(NodeSpec("recorder", "sar_bringup.recorder",
-                              arguments=["-o", str(out_dir / "run.mcap"), "--all"],
+                              # every topic but the lockstep acks (70 a second, no data)
+                              arguments=["-o", str(out_dir / "run.mcap"), "--all",
+                                         "--exclude", "/sim/step_ack"],
                               parameters={"use_sim_time": True}, restart="never"))
     context = rclpy.Context()
     rclpy.init(context=context)

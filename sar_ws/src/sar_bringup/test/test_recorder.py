@@ -126,16 +126,20 @@ def test_all_picks_up_topics_that_appear_later(graph, rclpy_context, tmp_path):
     out = tmp_path / "all.mcap"
     rec = add(RecorderNode(context=rclpy_context, parameter_overrides=[
         Parameter("output", value=str(out)), Parameter("all", value=True),
-        Parameter("poll_period", value=0.1)]))
+        Parameter("exclude", value=["/r3/skipped"]), Parameter("poll_period", value=0.1)]))
     late = add(Node("late", context=rclpy_context))
+    skipped = late.create_publisher(TeamGoal, "/r3/skipped", RELIABLE_QOS)
     pub = late.create_publisher(TeamGoal, "/r3/team_goal", RELIABLE_QOS)
     assert spin_until(ex, lambda: "/r3/team_goal" in rec.counts
                       and pub.get_subscription_count() >= 1, T)
+    skipped.publish(TeamGoal(robot_id="no"))
     pub.publish(TeamGoal(robot_id="r3"))
     assert spin_until(ex, lambda: rec.counts["/r3/team_goal"] == 1, T)
+    assert "/r3/skipped" not in rec.counts and skipped.get_subscription_count() == 0
     rec.close()
     got = [m for m in BagReader(out).messages(["/r3/team_goal"])]
     assert len(got) == 1 and deserialize_message(got[0].data, TeamGoal).robot_id == "r3"
+    assert "/r3/skipped" not in BagReader(out).topics
 
 
 def test_bad_parameters_and_arguments(rclpy_context, tmp_path, capsys):
@@ -149,6 +153,7 @@ def test_bad_parameters_and_arguments(rclpy_context, tmp_path, capsys):
     parser = argparse.ArgumentParser()
     recorder.add_arguments(parser)
     for argv, text in [([], "--topics"), (["--topics", "scan"], "absolute"),
+                       (["--topics", "/a", "--exclude", "/b"], "needs --all"),
                        (["--all", "--duration", "0"], "duration"),
                        (["--all", "-o", str(tmp_path / "old.mcap")], "exists"),
                        (["--all", "-o", str(tmp_path / "no" / "x.mcap")], "does not exist")]:

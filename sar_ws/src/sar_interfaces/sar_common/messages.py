@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import array
 import math
 
 import numpy as np
@@ -56,7 +57,9 @@ def grid_to_msg(occ: np.ndarray, meta: GridMeta, stamp: Time | None = None) -> O
     msg.info.origin.position.x = float(meta.origin_x)
     msg.info.origin.position.y = float(meta.origin_y)
     msg.info.origin.orientation = yaw_to_quaternion(meta.origin_yaw)
-    msg.data = occ.ravel()  # rclpy accepts an int8 array without a per-element copy
+    # An array.array('b') is taken as is; a numpy array would be checked element by element
+    # in Python by the generated setter (~45 ms for 400 x 400 cells).
+    msg.data = array.array("b", occ.tobytes())
     return msg
 
 

@@ -2,10 +2,52 @@
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 
 from rclpy.executors import Executor
+
+EXECUTOR_ENV = "SAR_EXECUTOR"
+
+
+def make_executor(context=None):
+    """The executor every SAR process spins: rclpy's EventsExecutor when it exists (Jazzy's
+    rclpy 7.1 ships it as experimental), else the SingleThreadedExecutor.
+
+    The Python SingleThreadedExecutor rebuilds its wait set from every subscription, timer
+    and QoS event handler on each callback, which costs ~150 us per message here; the
+    EventsExecutor dispatches from C++ (~17 us) and runs ROS-time timers on /clock. That
+    difference decides how fast the lockstep mission can run on two cores. Set the
+    environment variable SAR_EXECUTOR=single to use the SingleThreadedExecutor anyway.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    choice = os.environ.get(EXECUTOR_ENV, "events").strip().lower()
+    if choice not in ("events", "single"):
+        raise ValueError(f"{EXECUTOR_ENV} must be 'events' or 'single', got {choice!r}")
+    if choice == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin_forever(executor: Executor) -> None:
+    """Spin until the context shuts down (Ctrl-C, rclpy.shutdown).
+
+    A loop of bounded spin_once calls rather than executor.spin(): the EventsExecutor's
+    spin() keeps the GIL while it waits, which starves the process's other threads.
+    """
+    import rclpy
+
+    context = getattr(executor, "context", None)
+    ok = context.ok if context is not None and hasattr(context, "ok") else rclpy.ok
+    while ok():
+        executor.spin_once(timeout_sec=0.1)
 
 
 def spin_until(executor: Executor, condition: Callable[[], bool], timeout: float,
@@ -107,9 +149,12 @@ def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (Value
     rclpy.init(args=args)
     node = None
     code = 0
+    executor = None
     try:
+        executor = make_executor()
         node = factory()
-        rclpy.spin(node)
+        executor.add_node(node)
+        spin_forever(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except bad_input as e:
@@ -120,6 +165,8 @@ def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (Value
         if rclpy.ok():
             raise
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

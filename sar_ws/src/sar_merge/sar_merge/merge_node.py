@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import re
 import sys
-import time
 
 import numpy as np
 from nav_msgs.msg import OccupancyGrid
@@ -30,7 +29,6 @@ from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg, msg_to_grid, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import (
@@ -41,12 +39,7 @@ from sar_common.ros_utils import (
 )
 from sar_common.validation import GridValidationError, validate_grid_values
 from sar_interfaces.msg import MapAlignment, MapAlignmentArray, StepAck
-from sar_merge.correlation_search import CorrelationParams
-from sar_merge.fusion import FusionError
-from sar_merge.merger import MergeInputError, MergeParams, estimate_transform
-from sar_merge.multi_robot import MultiRobotAligner, StabilityParams, fused_map
-from sar_merge.ransac import RansacParams
-from sar_merge.verification import VerificationParams
+from sar_merge.ground_station import GroundStation, MergeOutput
 
 GROUND_MAP = re.compile(r"^/ground/([A-Za-z][A-Za-z0-9_]*)/map$")
 
@@ -59,6 +52,7 @@ DEFAULTS = {
     "merge_period": 5.0,
     "lockstep": False,
     "input_lag": 0.3,
+    "merge_latency": 2.0,
     "max_grid_dim": 4096,
     "max_cells": 16_000_000,
     "fusion_mode": "weighted",
@@ -92,6 +86,9 @@ DESCRIPTIONS = {
     "lockstep": "acknowledge every /clock tick on /sim/step_ack after handling it",
     "input_lag": "lockstep: a map stamped t is merged at the first tick >= t + input_lag (s); "
                  "makes the result independent of message delivery times",
+    "merge_latency": "lockstep: a merge started at tick t runs in a worker thread and is "
+                     "published at the first tick >= t + merge_latency (s), so the robots "
+                     "do not wait for it; 0 = computed and published within the tick",
     "max_grid_dim": "incoming grids with a side above this many cells are refused",
     "max_cells": "incoming grids with more cells than this are refused",
     "fusion_mode": "eq. 4.49 'weighted' (alpha/beta by robot noise) or 'logodds' (sum)",
@@ -132,41 +129,14 @@ class MergeNode(Node):
                             "eq. 4.49 reliability weights; [0.0] or fewer entries = equal"))
         report_unknown_parameters(self)
         self.p = p
-        self.reference = str(p["reference_robot"])
-        self.global_frame = str(p["global_frame"])
-        self.merge_period = float(p["merge_period"])
-        self.lockstep = bool(p["lockstep"])
-        self.input_lag = float(p["input_lag"])
-        # lockstep: maps wait here until their stamp is input_lag behind the clock
-        self._pending: list[tuple[float, str, np.ndarray, GridMeta]] = []
         noise = list(self.get_parameter("robot_noise").value)
         ids = list(p["robot_ids"])
-        self.weights = {}
-        if len(noise) == len(ids) and all(n > 0 for n in noise):
-            inv = 1.0 / np.asarray(noise, float) ** 2
-            self.weights = {rid: float(w) for rid, w in zip(ids, inv / inv.sum(), strict=True)}
-        self.params = MergeParams(
-            keypoints=p["keypoints"], unknown_as=p["unknown_as"],
-            area_binarisation=p["area_binarisation"], sift_ratio=float(p["sift_ratio"]),
-            max_work_dim=int(p["max_work_dim"]), seed=int(p["seed"]),
-            ambiguity_ratio=float(p["ambiguity_ratio"]),
-            symmetry_step_deg=float(p["symmetry_step_deg"]),
-            correlation=bool(p["correlation"]),
-            correlation_params=CorrelationParams(
-                rotation_step_deg=float(p["correlation_step_deg"]),
-                max_dim=int(p["correlation_max_dim"])),
-            ransac=RansacParams(iterations=int(p["ransac_iterations"]),
-                                inlier_tolerance=float(p["inlier_tolerance"])),
-            verification=VerificationParams(tolerance=float(p["agreement_tolerance"]),
-                                            min_overlap_cells=int(p["min_overlap_cells"]),
-                                            min_kappa=float(p["min_kappa"])))
-        self.aligner = MultiRobotAligner(self.reference, StabilityParams(
-            same_translation=float(p["same_translation"]),
-            same_rotation=float(p["same_rotation"]),
-            replace_margin=float(p["replace_margin"])))
-        self.maps: dict[str, tuple[np.ndarray, object]] = {}
-        self.changed: set[str] = set()
-        self.last_merge: float | None = None
+        # the store, the merge schedule and the merge itself, shared with mission_core
+        self.station = GroundStation(p, noise, background=True)
+        self.reference = self.station.reference
+        self.global_frame = self.station.global_frame
+        self.merge_period = self.station.merge_period
+        self.lockstep = bool(p["lockstep"])
         self._logged: set[str] = set()
         self.merged_pub = self.create_publisher(OccupancyGrid, "/ground/merged_map", MAP_QOS)
         self.align_pub = self.create_publisher(MapAlignmentArray, "/ground/alignments",
@@ -194,6 +164,7 @@ class MergeNode(Node):
     def _add_robot(self, rid: str) -> None:
         if rid in self.map_subs:
             return
+        self.station.add_robot(rid)
         self.map_subs[rid] = self.create_subscription(
             OccupancyGrid, f"/ground/{rid}/map", lambda msg, r=rid: self.on_map(r, msg),
             MAP_QOS)
@@ -219,97 +190,69 @@ class MergeNode(Node):
             self._log_once(f"{rid}:{type(e).__name__}:{str(e)[:40]}",
                            f"dropping map of {rid}: {e}")
             return
-        if self.lockstep:
-            self._pending.append((time_to_sec(msg.header.stamp), rid, grid.copy(), meta))
-            return
-        self._store_map(rid, grid, meta)
+        self.station.add_map(rid, time_to_sec(msg.header.stamp), grid, meta)
 
-    def _store_map(self, rid: str, grid: np.ndarray, meta: GridMeta) -> None:
-        old = self.maps.get(rid)
-        if old is not None and old[0].shape == grid.shape and old[1] == meta and \
-                np.array_equal(old[0], grid):
-            return
-        self.maps[rid] = (grid.copy(), meta)
-        self.changed.add(rid)
+    @property
+    def maps(self) -> dict:
+        """Robot id -> (grid, meta) of the maps taken into the store."""
+        return self.station.maps
 
-    def _release_pending(self, now: float) -> None:
-        """Lockstep: take maps stamped at least input_lag before `now`, oldest first, so the
-        merge at a tick sees the same maps whenever the relay happened to deliver them."""
-        due = sorted((e for e in self._pending if e[0] <= now - self.input_lag + 1e-9),
-                     key=lambda e: (e[0], e[1]))
-        if due:
-            self._pending = [e for e in self._pending if e[0] > now - self.input_lag + 1e-9]
-            for _t, rid, grid, meta in due:
-                self._store_map(rid, grid, meta)
+    @property
+    def _pending(self) -> list:
+        return self.station._pending
+
+    @property
+    def last_merge(self) -> float | None:
+        """Sim time (s) the last merge started at."""
+        return self.station.last_merge
 
     # ---- merging ---------------------------------------------------------------------
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_merge_timer(self) -> None:
-        self.maybe_merge(self._now())
+        self.handle_tick(self._now())
 
     def on_clock(self, msg: ClockMsg) -> None:
         self.ready.stop()
-        now = time_to_sec(msg.clock)
-        self._release_pending(now)
-        self.maybe_merge(now)
+        self.handle_tick(time_to_sec(msg.clock))
         self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
                                      stamp=msg.clock))
 
-    def maybe_merge(self, now: float) -> bool:
-        """Merge if a map changed and ``merge_period`` passed since the last merge."""
-        if not self.changed:
-            return False
-        if self.last_merge is not None and now - self.last_merge < self.merge_period - 1e-9:
-            return False
-        self.last_merge = now
-        self.merge(now)
-        return True
+    def handle_tick(self, now: float) -> None:
+        """Let the station merge if due, then publish what a finished merge produced."""
+        out = self.station.tick(now)
+        if out is not None:
+            self.publish_output(out)
 
-    def merge(self, now: float) -> None:
-        """Re-estimate pairs with changed maps, place robots, publish everything."""
-        t0 = time.perf_counter()
-        changed, self.changed = self.changed, set()
-
-        def estimator(ga, ma, gb, mb):
-            try:
-                return estimate_transform(ga, ma, gb, mb, self.params)
-            except MergeInputError as e:
-                from sar_merge.merger import MergeResult
-                return MergeResult(False, reason=str(e))
-
-        pairs = self.aligner.estimate_pairs(self.maps, changed, estimator)
-        for a, b in pairs:
-            r = self.aligner.pairs[(a, b)]
-            self.get_logger().debug(f"{a}<-{b}: accepted={r.accepted} {r.reason}")
-        ids = sorted(set(self.maps) | set(self.map_subs))
-        alignments = self.aligner.solve(ids)
-        stamp = Time(seconds=now).to_msg()
-        self.publish_alignments(alignments, stamp)
-        placed = {k: a for k, a in alignments.items() if a.accepted and k in self.maps}
-        if placed and self.reference in placed:
-            # the fused grid may hold every robot's map, but no more (a wrong far transform
-            # must not allocate a huge canvas)
-            limit = int(self.p["max_cells"]) * max(1, len(placed))
-            try:
-                occ, meta = fused_map(self.maps, placed, None, self.weights or None,
-                                      self.global_frame, self.p["fusion_mode"], limit)
-                self.merged_pub.publish(grid_to_msg(occ, meta, stamp))
-                for rid in placed:
-                    occ_k, meta_k = fused_map(self.maps, placed, rid, self.weights or None,
-                                              f"{rid}/map", self.p["fusion_mode"], limit)
-                    if rid not in self.global_pubs:
-                        self.global_pubs[rid] = self.create_publisher(
-                            OccupancyGrid, f"/ground/{rid}/global_map", MAP_QOS)
-                    self.global_pubs[rid].publish(grid_to_msg(occ_k, meta_k, stamp))
-            except FusionError as e:
-                self._log_once(f"fusion:{str(e)[:40]}", f"cannot fuse: {e}")
+    def publish_output(self, out: MergeOutput) -> None:
+        """Alignments, the merged map and every placed robot's global map, stamped with the
+        tick they are published at."""
+        stamp = Time(seconds=out.stamp).to_msg()
+        for a, b, accepted, reason in out.pairs:
+            self.get_logger().debug(f"{a}<-{b}: accepted={accepted} {reason}")
+        self.publish_alignments(out.alignments, stamp, out.accepted_count,
+                                out.rejected_count)
+        for e in out.errors:
+            self._log_once(f"fusion:{e[:40]}", f"cannot fuse: {e}")
+        if out.merged is not None:
+            self.merged_pub.publish(grid_to_msg(*out.merged, stamp))
+        for rid, (occ_k, meta_k) in out.per_robot.items():
+            if rid not in self.global_pubs:
+                self.global_pubs[rid] = self.create_publisher(
+                    OccupancyGrid, f"/ground/{rid}/global_map", MAP_QOS)
+            self.global_pubs[rid].publish(grid_to_msg(occ_k, meta_k, stamp))
+        placed = sorted(out.per_robot) or sorted(
+            k for k, a in out.alignments.items() if a.accepted)
         self.get_logger().info(
-            f"merge at t={now:.1f}s: {len(pairs)} pairs, placed {sorted(placed)}, "
-            f"{time.perf_counter() - t0:.2f} s")
+            f"merge of t={out.started:.1f}s at t={out.stamp:.1f}s: {len(out.pairs)} pairs, "
+            f"placed {placed}, {out.seconds:.2f} s")
 
-    def publish_alignments(self, alignments, stamp) -> None:
+    def destroy_node(self) -> None:
+        self.station.close()
+        super().destroy_node()
+
+    def publish_alignments(self, alignments, stamp, accepted: int, rejected: int) -> None:
         msg = MapAlignmentArray()
         msg.header.stamp = stamp
         msg.header.frame_id = self.global_frame
@@ -328,8 +271,8 @@ class MergeNode(Node):
             m.accepted = bool(a.accepted)
             m.reason = a.reason
             msg.alignments.append(m)
-        msg.merges_accepted = int(self.aligner.accepted_count)
-        msg.merges_rejected = int(self.aligner.rejected_count)
+        msg.merges_accepted = int(accepted)
+        msg.merges_rejected = int(rejected)
         self.align_pub.publish(msg)
 
 

@@ -127,6 +127,11 @@ class _Route:
     fresh: set[str] = field(default_factory=set)
 
 
+def _topology(graph) -> frozenset:
+    """The set of linked pairs of a link graph."""
+    return frozenset(frozenset((lk.a, lk.b)) for lk in graph.links)
+
+
 class RadioRelayNode(Node):
     """Relays robot <-> ground and robot <-> robot topics across live radio links only."""
 
@@ -274,8 +279,9 @@ class RadioRelayNode(Node):
             self._warn_once(f"graph:{e}", f"ignoring malformed /sim/radio message: {e}")
             self._ack(msg)   # handled (by ignoring it): a bad graph must not stall lockstep
             return
-        changed = self.graph is None or (graph.links, graph.reachable_ground) != (
-            self.graph.links, self.graph.reachable_ground)
+        # a change of topology, not of the distances and qualities every step brings
+        changed = self.graph is None or (_topology(graph), graph.reachable_ground) != (
+            _topology(self.graph), self.graph.reachable_ground)
         self.graph = graph
         self.release_due()
         if self.redeliver_latched:
