@@ -171,6 +171,9 @@ def _compose_many(poses: np.ndarray, rel: np.ndarray) -> np.ndarray:
 class ParticleFilterSlam:
     """The RBPF. Feed scans in time order with `process`; read `map()`, `trajectory()`.
 
+    `grids` holds each particle's map; the latest scans of a particle may still sit in its
+    map window (see _windows), so call `flush()` before reading `grids` directly.
+
     Args:
         config: filter settings.
         rng: seeded generator (motion sampling, proposal noise, resampling).
