@@ -116,10 +116,13 @@ class GroundStation:
         self.lockstep = bool(p.get("lockstep", False))
         self.input_lag = float(p.get("input_lag", 0.0))
         self.latency = float(p.get("merge_latency", 0.0)) if self.lockstep else 0.0
+        self.remerge_growth = float(p.get("remerge_growth", 0.0))
         if not (np.isfinite(self.merge_period) and self.merge_period >= 0):
             raise ValueError(f"merge_period must be >= 0, got {self.merge_period}")
         if not (np.isfinite(self.latency) and 0 <= self.latency):
             raise ValueError(f"merge_latency must be >= 0, got {self.latency}")
+        if not (np.isfinite(self.remerge_growth) and 0 <= self.remerge_growth):
+            raise ValueError(f"remerge_growth must be >= 0, got {self.remerge_growth}")
         self.robot_ids = list(p["robot_ids"])
         self.weights = reliability_weights(self.robot_ids, list(noise or []))
         self.params = merge_params_from(p)
@@ -137,6 +140,8 @@ class GroundStation:
         self.accepted_count = 0   # the aligner's totals as of the last merge handed out
         self.rejected_count = 0
         self._pending: list[tuple[float, str, np.ndarray, GridMeta]] = []
+        # known cells of each robot's map when its transforms were last estimated
+        self._estimated_known: dict[str, int] = {}
         self._background = bool(background) and self.latency > 0
         self._pool: ThreadPoolExecutor | None = None
         self._job: Future | MergeOutput | None = None
@@ -213,6 +218,18 @@ class GroundStation:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
+    def _grown(self, maps: dict, changed: set[str]) -> set[str]:
+        """The changed robots whose maps hold at least ``remerge_growth`` more known cells
+        than when their transforms were last estimated: a map that barely grew brings no
+        new evidence for the transform, only for the fused map (which always uses the
+        newest maps). Pairs never estimated are estimated regardless (estimate_pairs)."""
+        out = set()
+        for rid in changed:
+            before = self._estimated_known.get(rid)
+            if before is None or (maps[rid][0] >= 0).sum() >= (1 + self.remerge_growth) * before:
+                out.add(rid)
+        return out
+
     def _merge(self, now: float, maps: dict, changed: set[str], known: set[str]) -> MergeOutput:
         t0 = time.perf_counter()
 
@@ -222,7 +239,10 @@ class GroundStation:
             except MergeInputError as e:
                 return MergeResult(False, reason=str(e))
 
-        done = self.aligner.estimate_pairs(maps, changed, estimator)
+        done = self.aligner.estimate_pairs(maps, self._grown(maps, changed), estimator)
+        for a, b in done:
+            for rid in (a, b):
+                self._estimated_known[rid] = int((maps[rid][0] >= 0).sum())
         pairs = [(a, b, bool(self.aligner.pairs[(a, b)].accepted),
                   self.aligner.pairs[(a, b)].reason) for a, b in done]
         alignments = self.aligner.solve(sorted(set(maps) | known))

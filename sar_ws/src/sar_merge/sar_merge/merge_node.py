@@ -53,6 +53,7 @@ DEFAULTS = {
     "lockstep": False,
     "input_lag": 0.3,
     "merge_latency": 2.0,
+    "remerge_growth": 0.1,
     "max_grid_dim": 4096,
     "max_cells": 16_000_000,
     "fusion_mode": "weighted",
@@ -89,6 +90,9 @@ DESCRIPTIONS = {
     "merge_latency": "lockstep: a merge started at tick t runs in a worker thread and is "
                      "published at the first tick >= t + merge_latency (s), so the robots "
                      "do not wait for it; 0 = computed and published within the tick",
+    "remerge_growth": "re-estimate a robot's transforms only when its map holds this fraction "
+                      "more known cells than at their last estimate (fusion always uses the "
+                      "newest maps); 0 = on every change",
     "max_grid_dim": "incoming grids with a side above this many cells are refused",
     "max_cells": "incoming grids with more cells than this are refused",
     "fusion_mode": "eq. 4.49 'weighted' (alpha/beta by robot noise) or 'logodds' (sum)",

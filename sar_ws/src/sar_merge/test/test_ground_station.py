@@ -96,3 +96,27 @@ def test_bad_settings_and_weights():
     assert reliability_weights(["r1", "r2"], [0.0]) == {}
     w = reliability_weights(["r1", "r2"], [1.0, 2.0])
     assert w["r1"] == pytest.approx(0.8) and w["r2"] == pytest.approx(0.2)
+
+
+def test_transforms_are_re_estimated_only_when_a_map_grew(pair):
+    st = _station(lockstep=False, merge_period=0.0, remerge_growth=0.1)
+    small_a = pair.occ_a.copy()
+    known = np.flatnonzero(small_a.ravel() >= 0)
+    small_a.ravel()[known[: known.size // 2]] = -1      # r1 starts with half its map
+    st.add_map("r1", 0.0, small_a, _meta(pair, "r1"))
+    st.add_map("r2", 0.0, pair.occ_b, _meta(pair, "r2"))
+    first = st.tick(1.0)
+    assert [p[:2] for p in first.pairs] == [("r1", "r2")]
+    # a map that changed a little: fused again, transforms kept
+    nudged = small_a.copy()
+    nudged.ravel()[known[: 50]] = 0
+    st.add_map("r1", 1.0, nudged, _meta(pair, "r1"))
+    second = st.tick(2.0)
+    assert second is not None and second.pairs == []
+    assert (second.per_robot["r1"][0] >= 0).sum() > (first.per_robot["r1"][0] >= 0).sum()
+    # doubling the known area is new evidence: re-estimated
+    st.add_map("r1", 2.0, pair.occ_a, _meta(pair, "r1"))
+    third = st.tick(3.0)
+    assert [p[:2] for p in third.pairs] == [("r1", "r2")] and third.alignments["r2"].accepted
+    with pytest.raises(ValueError, match="remerge_growth"):
+        _station(remerge_growth=-0.5)
