@@ -263,21 +263,25 @@ class ParticleFilterSlam:
         odom = compose(self._odom_offset, odom_pose)
 
         updated, t_ms, resampled = False, 0.0, False
-        t0, c0 = time.perf_counter(), time.process_time()
-        if not self._update_odom:
-            self._first_update(scan, odom, stamp)
-            updated, t_ms = True, (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        first = not self._update_odom
+        if first:
+            due, delta = True, (0.0, 0.0, 0.0)
         else:
-            rot1, trans, rot2 = odometry_delta(self._update_odom[-1], odom)
+            delta = odometry_delta(self._update_odom[-1], odom)
             turned = abs(float(wrap_angle(odom[2] - self._update_odom[-1][2])))
-            due = (abs(trans) >= self.config.linear_update
+            due = (abs(delta[1]) >= self.config.linear_update
                    or turned >= self.config.angular_update
                    or (self.config.temporal_update > 0
                        and stamp - self._last_update_stamp >= self.config.temporal_update))
-            if due:
-                resampled = self._update(scan, odom, (rot1, trans, rot2), stamp)
-                updated, t_ms = True, (time.perf_counter() - t0) * 1e3
-        if updated:
+        if due:
+            # CPU time only around updates: reading it costs ~0.1-0.2 ms on some VMs.
+            c0 = time.process_time()
+            if first:
+                self._first_update(scan, odom, stamp)
+            else:
+                resampled = self._update(scan, odom, delta, stamp)
+            updated, t_ms = True, (time.perf_counter() - t0) * 1e3
             self.update_times_ms.append(t_ms)
             self.update_cpu_ms.append((time.process_time() - c0) * 1e3)
         self._scan_stamps.append(float(stamp))
