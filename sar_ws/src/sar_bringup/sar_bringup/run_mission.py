@@ -145,12 +145,12 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
             injection in system tests.
     """
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
 
     from sar_bringup.graph import mission_specs
     from sar_bringup.launcher import Launcher, NodeSpec
     from sar_bringup.live_view import LiveView, summary_table
     from sar_common.qos import RELIABLE_QOS
+    from sar_common.ros_utils import make_executor
     from sar_interfaces.msg import ExplorerStatus, MissionStatus
 
     out_dir = Path(cfg.out_dir)
@@ -186,7 +186,7 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
     launcher = Launcher(output=log, log_dir=out_dir / "logs", on_event=on_event)
     t0 = time.monotonic()
     in_process = None
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor(context=context)
     executor.add_node(node)
     try:
         if single_process:
