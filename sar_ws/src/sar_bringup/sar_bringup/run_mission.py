@@ -50,6 +50,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--foxglove", action="store_true",
                         help="serve a Foxglove WebSocket on 127.0.0.1 to watch the mission")
     parser.add_argument("--foxglove-port", type=int, default=8765)
+    parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
+                        help="set a node parameter, e.g. explore:input_lag=1.0 (NODE: "
+                        f"{', '.join(PARAM_NODES)}; VALUE in YAML); repeatable")
+
+
+PARAM_NODES = ("sim", "radio_relay", "slam", "explore", "merge")
+
+
+def parse_param_overrides(items: list[str]) -> dict:
+    """``NODE:NAME=VALUE`` strings -> {node: {name: value}} (VALUE parsed as YAML).
+
+    Raises:
+        MissionInputError: a malformed item or an unknown node.
+    """
+    import yaml
+
+    out: dict = {}
+    for item in items:
+        head, sep, text = item.partition("=")
+        node, colon, name = head.partition(":")
+        if not (sep and colon and name.strip() and text.strip()):
+            raise MissionInputError(f"--param wants NODE:NAME=VALUE, got {item!r}")
+        if node not in PARAM_NODES:
+            raise MissionInputError(f"--param: unknown node {node!r} (one of "
+                                    f"{', '.join(PARAM_NODES)})")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise MissionInputError(f"--param: {text!r} is not a YAML value") from None
+        if value is None or isinstance(value, dict):
+            raise MissionInputError(f"--param: {text!r} is not a parameter value")
+        out.setdefault(node, {})[name.strip()] = value
+    return out
 
 
 def check_arguments(args: argparse.Namespace) -> None:
@@ -67,6 +100,7 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise MissionInputError(f"--real-time-factor must be >= 0, got {args.real_time_factor}")
     if args.particles is not None and not 1 <= args.particles <= 1000:
         raise MissionInputError(f"--particles must be 1..1000, got {args.particles}")
+    parse_param_overrides(args.param)
 
 
 def generate_world_files(folder: Path, density: float, seed: int, n_robots: int, size: float,
@@ -126,6 +160,7 @@ def main(args: argparse.Namespace) -> int:
         merge=not args.no_merge, record=args.record, time_limit=args.time_limit,
         seed=args.seed, particles=args.particles,
         victims_xy=[c for v in scenario.victims for c in (v.x, v.y)],
+        overrides=parse_param_overrides(args.param),
         foxglove_port=args.foxglove_port if args.foxglove else None)
     result = run(cfg, single_process=args.single_process, quiet=args.quiet,
                  wall_limit=args.wall_limit)

@@ -12,11 +12,11 @@ sim:
     lockstep_timeout: 5.0        # wall s per step before advancing without the missing ones
     startup_timeout: 30.0        # wall s to wait for consumers to be discovered
     require_ready: false         # lockstep: also wait for a "ready" ack (stamp 0) from each consumer before step 1
-    command_settle: 0.002        # wall s between the last ack and the step (cmd_vel in flight)
+    command_settle: 0.0          # wall s between the last ack and the step; 0 = at once (a step waits for the acked robots' cmd_vel anyway)
     cmd_timeout: 1.0             # sim s without cmd_vel after which a robot is stopped; 0 = never
     publish_ground_truth: true   # /rK/ground_truth (evaluation only)
     robots_block_lasers: true    # other robots appear in scans as discs
-    radio_period: 0.1            # sim s between /sim/radio graphs
+    radio_period: 0.5            # sim s between /sim/radio graphs (links re-evaluated twice a second)
     status_period: 1.0           # sim s between /sim/status diagnostics
     seed: -1                     # -1 = the scenario's seed
     max_steps: 0                 # 0 = no limit

@@ -51,11 +51,11 @@ DEFAULTS = {
     "lockstep_timeout": 5.0,
     "startup_timeout": 30.0,
     "require_ready": False,
-    "command_settle": 0.002,
+    "command_settle": 0.0,
     "cmd_timeout": 1.0,
     "publish_ground_truth": True,
     "robots_block_lasers": True,
-    "radio_period": 0.1,
+    "radio_period": 0.5,
     "status_period": 1.0,
     "seed": -1,
     "max_steps": 0,
@@ -74,12 +74,15 @@ DESCRIPTIONS = {
                        "before the first step",
     "require_ready": "lockstep: also wait, before step 1, for a 'ready' ack (StepAck stamped "
                      "0) from every consumer, sent once its own inputs are connected",
-    "command_settle": "wall seconds between the last ack and the step, letting a cmd_vel "
-                      "sent just before its ack arrive (lockstep only)",
+    "command_settle": "wall seconds between the last ack and the step (lockstep only); 0 = "
+                      "step at once (a step already waits for the cmd_vel of every robot "
+                      "whose explorer acked)",
     "cmd_timeout": "sim seconds after the last cmd_vel at which a robot is stopped; 0 = never",
     "publish_ground_truth": "publish /rK/ground_truth (evaluation only)",
     "robots_block_lasers": "other robots appear in laser scans as discs",
-    "radio_period": "sim seconds between /sim/radio link graphs; 0 = every step",
+    "radio_period": "sim seconds between /sim/radio link graphs (how often links are "
+                    "re-evaluated: the relay passes or holds messages by the latest graph); "
+                    "0 = every step",
     "status_period": "sim seconds between /sim/status messages",
     "seed": "noise seed; -1 takes the scenario's seed",
     "max_steps": "stop stepping after this many steps; 0 = no limit",

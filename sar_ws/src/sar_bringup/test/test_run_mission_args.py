@@ -1,0 +1,40 @@
+"""`./sar run` argument checks that need no ROS graph: --param parsing and bad input."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from sar_bringup import run_mission
+from sar_bringup.run_mission import MissionInputError, parse_param_overrides
+
+
+def test_param_overrides_parse_yaml_values_per_node():
+    got = parse_param_overrides(["explore:input_lag=1.0", "merge:input_lag=1", "slam:particles=15",
+                                 "explore:strategy=nearest_frontier", "sim:lockstep=true",
+                                 "merge:robot_noise=[0.01, 0.02]"])
+    assert got == {"explore": {"input_lag": 1.0, "strategy": "nearest_frontier"},
+                   "merge": {"input_lag": 1, "robot_noise": [0.01, 0.02]},
+                   "slam": {"particles": 15}, "sim": {"lockstep": True}}
+
+
+@pytest.mark.parametrize("item, text", [("explore:input_lag", "NODE:NAME=VALUE"),
+                                        ("input_lag=1", "NODE:NAME=VALUE"),
+                                        ("planner:x=1", "unknown node"),
+                                        ("explore:x=", "NODE:NAME=VALUE"),
+                                        ("explore:x={a: 1}", "not a parameter value"),
+                                        ("explore:x=[1, 2", "not a YAML value")])
+def test_bad_param_overrides_are_refused(item, text):
+    with pytest.raises(MissionInputError, match=text):
+        parse_param_overrides([item])
+
+
+def test_main_exits_2_with_one_line_on_a_bad_param(tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    run_mission.add_arguments(parser)
+    args = parser.parse_args(["--param", "nobody:x=1", "--out", str(tmp_path / "run")])
+    assert run_mission.main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown node" in err[0]
+    assert not (tmp_path / "run").exists()
