@@ -11,7 +11,7 @@ merge:
     discovery_period: 2.0           # s, wall clock, between graph scans
     merge_period: 5.0               # s of sim time, minimum between merges (only if a map changed)
     lockstep: false                 # true: ack every /clock tick on /sim/step_ack after handling it
-    input_lag: 0.3                  # lockstep: maps are merged from the first tick >= their stamp + input_lag (s), independent of delivery timing
+    input_lag: 1.0                  # lockstep: maps are merged from the first tick >= their stamp + input_lag (s), independent of delivery timing
     merge_latency: 2.0              # lockstep: a merge started at tick t runs in a worker thread and is published at the first tick >= t + merge_latency (s), so the robots do not wait for it; 0 = within the tick
     remerge_growth: 0.1             # re-estimate a robot's transforms only when its map holds 10 % more known cells than at their last estimate (fusion always uses the newest maps); 0 = on every change
     # --- safety: a faulty or hostile robot must not exhaust the station's memory ---

@@ -51,7 +51,7 @@ DEFAULTS = {
     "discovery_period": 2.0,
     "merge_period": 5.0,
     "lockstep": False,
-    "input_lag": 0.3,
+    "input_lag": 1.0,
     "merge_latency": 2.0,
     "remerge_growth": 0.1,
     "max_grid_dim": 4096,

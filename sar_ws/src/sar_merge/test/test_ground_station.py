@@ -13,7 +13,7 @@ from sar_merge.synthetic import demo_pair, is_correct
 
 
 def _station(background: bool = True, **p) -> GroundStation:
-    params = {**DEFAULTS, "robot_ids": ["r1", "r2"], **p}
+    params = {**DEFAULTS, "robot_ids": ["r1", "r2"], "input_lag": 0.3, **p}
     return GroundStation(params, background=background)
 
 

@@ -99,7 +99,7 @@ def test_oversized_grid_is_refused_without_crash(rclpy_context):
 
 def test_lockstep_acks_every_clock_tick(rclpy_context):
     ctx = rclpy_context
-    node = _node(ctx, robot_ids=["r1"], lockstep=True, discover_robots=False)
+    node = _node(ctx, robot_ids=["r1"], lockstep=True, discover_robots=False, input_lag=0.3)
     io = __import__("rclpy").create_node("io3", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
