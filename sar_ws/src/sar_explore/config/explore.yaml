@@ -13,7 +13,7 @@ explore:
     # publish a StepAck on /sim/step_ack after each cmd_vel (lockstep sim)
     lockstep: false
     # lockstep: maps, team goals, alignments and victims stamped t are used from the first pose >= t + input_lag (s)
-    input_lag: 0.3
+    input_lag: 1.0
     # lockstep: the safety check uses the newest scan stamped <= pose stamp - scan_lag (s)
     scan_lag: 0.1
     # 'percolator' (dissertation 4.1, default), 'nearest_frontier' (its baseline) or 'utility' (eq. 4.8 without the percolator)

@@ -48,7 +48,7 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "robot_id": ("", "robot id (e.g. 'r1'); empty = the node's namespace"),
     "map_frame": ("", "this robot's map frame; empty = '<robot_id>/map'"),
     "lockstep": (False, "publish a StepAck on /sim/step_ack after each cmd_vel (lockstep sim)"),
-    "input_lag": (0.3, "lockstep: maps, team goals, alignments and victim detections stamped t "
+    "input_lag": (1.0, "lockstep: maps, team goals, alignments and victim detections stamped t "
                        "are used from the first pose stamped >= t + input_lag (s), so decisions "
                        "do not depend on message delivery times"),
     "scan_lag": (0.1, "lockstep: the safety check uses the newest scan stamped <= pose stamp - "
