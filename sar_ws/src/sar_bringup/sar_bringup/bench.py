@@ -22,6 +22,21 @@ BENCHMARKS = {
 }
 
 
+def team_sizes(text: str) -> list[int]:
+    """``--robots 1,3,5`` -> [1, 3, 5]: distinct team sizes in 1..16.
+
+    Raises:
+        ValueError: with the one-line reason.
+    """
+    try:
+        sizes = [int(v) for v in str(text).split(",")]
+    except ValueError:
+        raise ValueError(f"--robots must be integers separated by commas, got {text!r}") from None
+    if not all(1 <= n <= 16 for n in sizes) or len(set(sizes)) != len(sizes):
+        raise ValueError(f"--robots: team sizes must be distinct and in 1..16, got {text!r}")
+    return sizes
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="benchmark", metavar="NAME", required=True)
     for name, (module, help_text) in BENCHMARKS.items():

@@ -136,16 +136,13 @@ def _comparison(base: dict, other: dict, seeds: list[int]) -> dict:
 
 
 def main(args: argparse.Namespace) -> int:
+    from sar_bringup.bench import team_sizes
     from sar_bringup.mission_core import CoreMissionError
 
     try:
-        teams = [int(v) for v in str(args.robots).split(",")]
-    except ValueError:
-        print(f"bench explore-slam: --robots must be integers separated by commas, got "
-              f"{args.robots!r}", file=sys.stderr)
-        return 2
-    if not all(1 <= n <= 16 for n in teams) or len(set(teams)) != len(teams):
-        print("bench explore-slam: team sizes must be distinct and in 1..16", file=sys.stderr)
+        teams = team_sizes(args.robots)
+    except ValueError as e:
+        print(f"bench explore-slam: {e}", file=sys.stderr)
         return 2
     if not (0.0 <= args.density <= 1.0 and args.time_limit > 0 and args.size > 0):
         print("bench explore-slam: need 0 <= density <= 1, time-limit > 0, size > 0",

@@ -126,18 +126,18 @@ def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
 
 
 def main(args: argparse.Namespace) -> int:
+    from sar_bringup.bench import team_sizes
+
     try:
-        counts = [int(v) for v in str(args.robots).split(",")]
-    except ValueError:
-        print(f"sar bench mission: --robots must be integers separated by commas, got "
-              f"{args.robots!r}", file=sys.stderr)
+        counts = team_sizes(args.robots)
+    except ValueError as e:
+        print(f"sar bench mission: {e}", file=sys.stderr)
         return 2
     sim_seconds = 10.0 if args.quick else float(args.sim_seconds)
     if args.quick:
         counts = [c for c in counts if c <= 3] or [1]
-    if not all(1 <= c <= 16 for c in counts) or not sim_seconds > 0:
-        print("sar bench mission: robot counts must be 1..16 and --sim-seconds > 0",
-              file=sys.stderr)
+    if not sim_seconds > 0:
+        print("sar bench mission: --sim-seconds must be > 0", file=sys.stderr)
         return 2
     results = {}
     with tempfile.TemporaryDirectory(prefix="sar_bench_mission_") as tmp:

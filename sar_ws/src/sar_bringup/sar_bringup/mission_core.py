@@ -368,28 +368,14 @@ class _MergeStation:
     def tick(self, now: float):
         """The /clock handler: returns (alignments msg, {rid: global map msg}) or None."""
         from sar_common.messages import grid_to_msg
-        from sar_interfaces.msg import MapAlignment, MapAlignmentArray
+        from sar_merge.merge_node import alignments_msg
 
         out = self.core.tick(now)
         if out is None:
             return None
         stamp = _stamp(int(round(out.stamp * 1e9)))
-        amsg = MapAlignmentArray()
-        amsg.header.stamp = stamp
-        amsg.header.frame_id = self.global_frame
-        for rid in sorted(out.alignments):
-            a = out.alignments[rid]
-            m = MapAlignment()
-            m.header.stamp = stamp
-            m.header.frame_id = self.global_frame
-            m.robot_id, m.source_frame, m.target_frame = rid, f"{rid}/map", self.global_frame
-            m.x, m.y, m.theta = float(a.x), float(a.y), float(a.theta)
-            m.confidence = float(a.confidence)
-            m.inlier_count = int(a.inliers)
-            m.method, m.accepted, m.reason = a.method, bool(a.accepted), a.reason
-            amsg.alignments.append(m)
-        amsg.merges_accepted = int(out.accepted_count)
-        amsg.merges_rejected = int(out.rejected_count)
+        amsg = alignments_msg(out.alignments, stamp, self.global_frame, out.accepted_count,
+                              out.rejected_count)
         globals_ = {rid: grid_to_msg(occ, meta, stamp) for rid, (occ, meta)
                     in out.per_robot.items()}
         return amsg, globals_

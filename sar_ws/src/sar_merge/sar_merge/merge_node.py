@@ -257,27 +257,35 @@ class MergeNode(Node):
         super().destroy_node()
 
     def publish_alignments(self, alignments, stamp, accepted: int, rejected: int) -> None:
-        msg = MapAlignmentArray()
-        msg.header.stamp = stamp
-        msg.header.frame_id = self.global_frame
-        for rid in sorted(alignments):
-            a = alignments[rid]
-            m = MapAlignment()
-            m.header.stamp = stamp
-            m.header.frame_id = self.global_frame
-            m.robot_id = rid
-            m.source_frame = f"{rid}/map"
-            m.target_frame = self.global_frame
-            m.x, m.y, m.theta = float(a.x), float(a.y), float(a.theta)
-            m.confidence = float(a.confidence)
-            m.inlier_count = int(a.inliers)
-            m.method = a.method
-            m.accepted = bool(a.accepted)
-            m.reason = a.reason
-            msg.alignments.append(m)
-        msg.merges_accepted = int(accepted)
-        msg.merges_rejected = int(rejected)
-        self.align_pub.publish(msg)
+        self.align_pub.publish(alignments_msg(alignments, stamp, self.global_frame, accepted,
+                                              rejected))
+
+
+def alignments_msg(alignments: dict, stamp, global_frame: str, accepted: int,
+                   rejected: int) -> MapAlignmentArray:
+    """/ground/alignments: every robot's Alignment (sar_merge.multi_robot) as a MapAlignment
+    from ``rK/map`` into `global_frame`, with the running accepted / rejected counts."""
+    msg = MapAlignmentArray()
+    msg.header.stamp = stamp
+    msg.header.frame_id = global_frame
+    for rid in sorted(alignments):
+        a = alignments[rid]
+        m = MapAlignment()
+        m.header.stamp = stamp
+        m.header.frame_id = global_frame
+        m.robot_id = rid
+        m.source_frame = f"{rid}/map"
+        m.target_frame = global_frame
+        m.x, m.y, m.theta = float(a.x), float(a.y), float(a.theta)
+        m.confidence = float(a.confidence)
+        m.inlier_count = int(a.inliers)
+        m.method = a.method
+        m.accepted = bool(a.accepted)
+        m.reason = a.reason
+        msg.alignments.append(m)
+    msg.merges_accepted = int(accepted)
+    msg.merges_rejected = int(rejected)
+    return msg
 
 
 def main(args=None) -> int:

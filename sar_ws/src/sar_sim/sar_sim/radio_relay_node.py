@@ -27,6 +27,7 @@ import functools
 import heapq
 import itertools
 import math
+import struct
 import sys
 from dataclasses import dataclass, field
 
@@ -127,6 +128,17 @@ class _Route:
     fresh: set[str] = field(default_factory=set)
 
 
+def header_stamp_ns(data: bytes) -> int | None:
+    """Header stamp (ns) of a serialized message whose first field is a std_msgs/Header
+    (every relayed type: OccupancyGrid, TeamGoal, MapAlignmentArray): the CDR encapsulation
+    (4 bytes, byte 1 = 1 for little endian) is followed by stamp.sec (int32) and
+    stamp.nanosec (uint32). None for data too short to hold them."""
+    if len(data) < 12:
+        return None
+    sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+    return int(sec) * 1_000_000_000 + int(nsec)
+
+
 def _topology(graph) -> frozenset:
     """The set of linked pairs of a link graph."""
     return frozenset(frozenset((lk.a, lk.b)) for lk in graph.links)
@@ -157,6 +169,10 @@ class RadioRelayNode(Node):
         self.declare_parameter("bandwidth", 0.0, d(
             description="link throughput (bytes/s) adding size/bandwidth to the delay; "
                         "0 = unlimited"))
+        self.declare_parameter("order_by_stamp", True, d(
+            description="route a message by the newest /sim/radio graph stamped at or before "
+                        "its header stamp (held until that graph is known), so lockstep runs "
+                        "do not depend on whether a message or the step's graph arrives first"))
         self.declare_parameter("lockstep", False, d(
             description="acknowledge every /sim/radio graph on /sim/step_ack (StepAck, stamp = "
                         "the graph's stamp) once it is handled, so a lockstep simulator can "
@@ -171,6 +187,10 @@ class RadioRelayNode(Node):
         status_period = float(self.get_parameter("status_period").value)
         discovery_period = float(self.get_parameter("discovery_period").value)
         self.lockstep = bool(self.get_parameter("lockstep").value)
+        self.order_by_stamp = bool(self.get_parameter("order_by_stamp").value)
+        self.graph_stamp_ns = -1
+        self._held: list[tuple[int, int, _Route, bytes]] = []
+        self._held_seq = itertools.count()   # arrival order among equal stamps
         self.latency = float(self.get_parameter("latency").value)
         self.bandwidth = float(self.get_parameter("bandwidth").value)
         if not (math.isfinite(self.latency) and self.latency >= 0
@@ -282,7 +302,10 @@ class RadioRelayNode(Node):
         # a change of topology, not of the distances and qualities every step brings
         changed = self.graph is None or (_topology(graph), graph.reachable_ground) != (
             _topology(self.graph), self.graph.reachable_ground)
+        g_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        self._release_held(g_ns, inclusive=False)   # older messages: the previous graph
         self.graph = graph
+        self.graph_stamp_ns = g_ns
         self.release_due()
         if self.redeliver_latched:
             for route in self._routes:
@@ -291,6 +314,7 @@ class RadioRelayNode(Node):
                         if (topic not in route.fresh and topic not in route.in_flight
                                 and self._probability(route, topic) > 0.0):
                             self._deliver(route, topic)
+        self._release_held(g_ns, inclusive=True)    # the step's own messages: this graph
         if changed:
             self.get_logger().debug(
                 f"radio graph at t={time_to_sec(msg.header.stamp):.1f}: "
@@ -304,7 +328,28 @@ class RadioRelayNode(Node):
                                          stamp=msg.header.stamp))
 
     def on_message(self, route: _Route, data: bytes) -> None:
-        """A message on a source topic: hand it to each destination that is reachable now."""
+        """A message on a source topic: route it by the newest link graph stamped at or before
+        the message's own stamp (so a message and the graph of the same step meet in the same
+        order whichever arrives first, as in a lockstep run); a message newer than every
+        graph seen waits here for the next graph."""
+        if self.order_by_stamp:
+            ns = header_stamp_ns(data)
+            if ns is not None and (self.graph is None or ns > self.graph_stamp_ns):
+                self._held.append((ns, next(self._held_seq), route, bytes(data)))
+                return
+        self._route(route, data)
+
+    def _release_held(self, upto_ns: int, inclusive: bool) -> None:
+        due = sorted(h for h in self._held if h[0] < upto_ns or (inclusive and h[0] == upto_ns))
+        if not due:
+            return
+        self._held = [h for h in self._held if not (h[0] < upto_ns
+                                                    or (inclusive and h[0] == upto_ns))]
+        for _ns, _k, route, data in due:
+            self._route(route, data)
+
+    def _route(self, route: _Route, data: bytes) -> None:
+        """Hand a message to each destination reachable under the current graph."""
         route.last = bytes(data)
         route.fresh.clear()
         for topic in route.dests:

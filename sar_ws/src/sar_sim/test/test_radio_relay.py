@@ -307,7 +307,7 @@ def test_lockstep_acks_every_graph_after_handling_it(team, rclpy_context):
     probe.create_subscription(StepAck, "/sim/step_ack", acks.append, RELIABLE_QOS)
     assert spin_until(ex, lambda: relay.ack_pub.get_subscription_count() >= 1, T)
     probe.pubs["/r1/map"].publish(map_msg(5))            # no graph yet: held back
-    assert spin_until(ex, lambda: relay.counters["/r1/map->/ground/r1/map"]["blocked"] == 1, T)
+    assert spin_until(ex, lambda: len(relay._held) == 1, T)
     for k, links in enumerate([[], [(GROUND, "r1", 1.0)]], start=1):
         msg = graph_msg(links)
         msg.header.stamp = sec_to_time(0.1 * k)
@@ -316,6 +316,9 @@ def test_lockstep_acks_every_graph_after_handling_it(team, rclpy_context):
         assert acks[-1].node == "/radio_relay"
         assert (acks[-1].stamp.sec, acks[-1].stamp.nanosec) == (msg.header.stamp.sec,
                                                                  msg.header.stamp.nanosec)
+        if k == 1:   # routed by the first graph, which has no link
+            assert relay.counters["/r1/map->/ground/r1/map"]["blocked"] == 1
+            assert relay._held == []
     # by the time the step that restored the link was acknowledged, the map was handed over
     assert relay.counters["/r1/map->/ground/r1/map"]["relayed"] == 1
     assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [5], T)
@@ -360,3 +363,31 @@ def test_latency_supersede_and_loss_in_flight(team):
     probe.pubs["/r1/team_goal"].publish(goal(8))
     assert spin_until(ex, lambda: relay.in_flight() == 1, T)
     assert spin_until(ex, lambda: len(probe.got["/r2/team_goals"]) == 1, T)
+
+
+def test_a_message_is_routed_by_the_graph_of_its_own_step(team):
+    """A map stamped t that arrives before the graph stamped t waits for it: the link that
+    graph says is down blocks it (arrival order must not decide, lockstep runs repeat)."""
+    from sar_common.messages import sec_to_time
+    from sar_sim.radio_relay_node import header_stamp_ns
+
+    ex, relay, probe = team()
+    up = graph_msg([(GROUND, "r1", 1.0)])
+    up.header.stamp = sec_to_time(1.0)
+    send_graph(ex, relay, probe, up)
+    key = "/r1/map->/ground/r1/map"
+    early = map_msg(3)
+    early.header.stamp = sec_to_time(1.5)
+    assert header_stamp_ns(serialize_message(early)) == 1_500_000_000
+    probe.pubs["/r1/map"].publish(early)
+    assert spin_until(ex, lambda: len(relay._held) == 1, T)
+    assert relay.counters[key]["relayed"] == 0
+    down = graph_msg([])
+    down.header.stamp = sec_to_time(1.5)
+    send_graph(ex, relay, probe, down)
+    assert relay._held == [] and relay.counters[key]["blocked"] == 1
+    assert relay.counters[key]["relayed"] == 0
+    back = graph_msg([(GROUND, "r1", 1.0)])
+    back.header.stamp = sec_to_time(2.0)
+    send_graph(ex, relay, probe, back)            # the latched map is topped up now
+    assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [3], T)
