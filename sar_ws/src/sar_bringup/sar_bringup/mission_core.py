@@ -171,6 +171,7 @@ class _ExploreAdapter:
         self.dropped = 0
         # explore_node's lockstep input gating (always on here: the core is lockstep)
         self.input_lag = float(params.get("input_lag", 0.0))
+        self.local_input_lag = float(params.get("local_input_lag", self.input_lag))
         self.scan_lag = float(params.get("scan_lag", 0.0))
         self.deferred: list = []
         self.scans: list = []
@@ -182,9 +183,15 @@ class _ExploreAdapter:
         self.deferred.append((time_to_sec(stamp), kind, tie, apply))
 
     def _release(self, t: float) -> None:
-        due = [e for e in self.deferred if e[0] <= t - self.input_lag + 1e-9]
+        from sar_explore.explore_node import LOCAL_INPUTS
+
+        def is_due(e) -> bool:
+            lag = self.local_input_lag if e[1] in LOCAL_INPUTS else self.input_lag
+            return e[0] <= t - lag + 1e-9
+
+        due = [e for e in self.deferred if is_due(e)]
         if due:
-            self.deferred = [e for e in self.deferred if e[0] > t - self.input_lag + 1e-9]
+            self.deferred = [e for e in self.deferred if not is_due(e)]
             for _s, _k, _tie, apply in sorted(due, key=lambda e: e[:3]):
                 apply()
 

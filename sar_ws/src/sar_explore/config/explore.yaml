@@ -12,7 +12,9 @@ explore:
     map_frame: ""
     # publish a StepAck on /sim/step_ack after each cmd_vel (lockstep sim)
     lockstep: false
-    # lockstep: maps, team goals, alignments and victims stamped t are used from the first pose >= t + input_lag (s)
+    # lockstep: the robot's own map and victim detections stamped t are used from the first pose >= t + local_input_lag (s)
+    local_input_lag: 0.3
+    # lockstep: merged maps, team goals and alignments (over the radio relay, which may hold a message until the next link graph: keep above the sim's radio_period) stamped t are used from the first pose >= t + input_lag (s)
     input_lag: 1.0
     # lockstep: the safety check uses the newest scan stamped <= pose stamp - scan_lag (s)
     scan_lag: 0.1

@@ -44,12 +44,21 @@ from sar_interfaces.msg import (
 )
 
 # name -> (default, description). Negative values mean "derive" where stated.
+# deferred input kinds (see the _defer calls): 0 own map, 1 merged map, 2 alignments, 3 team
+# goal, 4 victim; the own map and victims come straight from SLAM and the simulator, the
+# others over the radio relay
+LOCAL_INPUTS = (0, 4)
+
 PARAMETERS: dict[str, tuple[object, str]] = {
     "robot_id": ("", "robot id (e.g. 'r1'); empty = the node's namespace"),
     "map_frame": ("", "this robot's map frame; empty = '<robot_id>/map'"),
     "lockstep": (False, "publish a StepAck on /sim/step_ack after each cmd_vel (lockstep sim)"),
-    "input_lag": (1.0, "lockstep: maps, team goals, alignments and victim detections stamped t "
-                       "are used from the first pose stamped >= t + input_lag (s), so decisions "
+    "local_input_lag": (0.3, "lockstep: the robot's own map and victim detections stamped t "
+                             "are used from the first pose stamped >= t + local_input_lag (s)"),
+    "input_lag": (1.0, "lockstep: what comes over the radio relay (merged maps, team goals, "
+                       "alignments) stamped t is used from the first pose stamped >= t + "
+                       "input_lag (s); the relay may hold a message until the next link "
+                       "graph, so this must exceed the simulator's radio_period; decisions "
                        "do not depend on message delivery times"),
     "scan_lag": (0.1, "lockstep: the safety check uses the newest scan stamped <= pose stamp - "
                       "scan_lag (s)"),
@@ -232,6 +241,7 @@ class ExploreNode(Node):
         self._pending_victims: list[tuple[float, float, bool]] = []
         # Lockstep: inputs wait here, keyed (stamp, kind, tie), until input_lag old.
         self.input_lag = float(self.params["input_lag"])
+        self.local_input_lag = float(self.params["local_input_lag"])
         self.scan_lag = float(self.params["scan_lag"])
         self._deferred: list[tuple[float, int, str, object]] = []
         self._scans: list[tuple[float, object]] = []
@@ -278,10 +288,14 @@ class ExploreNode(Node):
         self._deferred.append((time_to_sec(stamp), kind, tie, apply))
 
     def _release(self, t: float) -> None:
-        due = [e for e in self._deferred if e[0] <= t - self.input_lag + 1e-9]
+        def is_due(e) -> bool:
+            lag = self.local_input_lag if e[1] in LOCAL_INPUTS else self.input_lag
+            return e[0] <= t - lag + 1e-9
+
+        due = [e for e in self._deferred if is_due(e)]
         if not due:
             return
-        self._deferred = [e for e in self._deferred if e[0] > t - self.input_lag + 1e-9]
+        self._deferred = [e for e in self._deferred if not is_due(e)]
         for _stamp, _kind, _tie, apply in sorted(due, key=lambda e: e[:3]):
             apply()
 
