@@ -183,17 +183,11 @@ class _ExploreAdapter:
         self.deferred.append((time_to_sec(stamp), kind, tie, apply))
 
     def _release(self, t: float) -> None:
-        from sar_explore.explore_node import LOCAL_INPUTS
+        from sar_explore.explore_node import split_due
 
-        def is_due(e) -> bool:
-            lag = self.local_input_lag if e[1] in LOCAL_INPUTS else self.input_lag
-            return e[0] <= t - lag + 1e-9
-
-        due = [e for e in self.deferred if is_due(e)]
-        if due:
-            self.deferred = [e for e in self.deferred if not is_due(e)]
-            for _s, _k, _tie, apply in sorted(due, key=lambda e: e[:3]):
-                apply()
+        due, self.deferred = split_due(self.deferred, t, self.input_lag, self.local_input_lag)
+        for _s, _k, _tie, apply in due:
+            apply()
 
     def on_map(self, msg) -> None:
         self._defer(msg.header.stamp, 0, "", lambda: self._apply_map(msg))

@@ -49,6 +49,20 @@ from sar_interfaces.msg import (
 # others over the radio relay
 LOCAL_INPUTS = (0, 4)
 
+
+def split_due(deferred: list, t: float, input_lag: float, local_input_lag: float
+              ) -> tuple[list, list]:
+    """Lockstep input gating: the deferred (stamp s, kind, tie, apply) entries old enough to
+    use at time t (the own map and victims after local_input_lag, the rest after input_lag),
+    in (stamp, kind, tie) order, and the entries still waiting. The node and the
+    experiments' core runner (sar_bringup.mission_core) both gate through this."""
+    def is_due(e) -> bool:
+        lag = local_input_lag if e[1] in LOCAL_INPUTS else input_lag
+        return e[0] <= t - lag + 1e-9
+
+    due = sorted((e for e in deferred if is_due(e)), key=lambda e: e[:3])
+    return due, [e for e in deferred if not is_due(e)]
+
 PARAMETERS: dict[str, tuple[object, str]] = {
     "robot_id": ("", "robot id (e.g. 'r1'); empty = the node's namespace"),
     "map_frame": ("", "this robot's map frame; empty = '<robot_id>/map'"),
@@ -288,15 +302,9 @@ class ExploreNode(Node):
         self._deferred.append((time_to_sec(stamp), kind, tie, apply))
 
     def _release(self, t: float) -> None:
-        def is_due(e) -> bool:
-            lag = self.local_input_lag if e[1] in LOCAL_INPUTS else self.input_lag
-            return e[0] <= t - lag + 1e-9
-
-        due = [e for e in self._deferred if is_due(e)]
-        if not due:
-            return
-        self._deferred = [e for e in self._deferred if not is_due(e)]
-        for _stamp, _kind, _tie, apply in sorted(due, key=lambda e: e[:3]):
+        due, self._deferred = split_due(self._deferred, t, self.input_lag,
+                                        self.local_input_lag)
+        for _stamp, _kind, _tie, apply in due:
             apply()
 
     def _pose_at(self, t: float) -> np.ndarray | None:
