@@ -144,6 +144,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "
                         "before reporting 'explored'"),
     "victim_approach_distance": (0.6, "drive straight at a victim within this (m)"),
+    "search_range": (3.0, "victim sensor range (sar_sim victim_sensor.range): goals are chosen "
+                          "as if own-map free cells the victim sensor has not covered from "
+                          "this close were unknown; 0 = plain occupancy frontiers (m)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
                           "for the planner even where the inflation closes them"),
     "global_map_timeout": (30.0, "a merged map older than this is ignored (s)"),
@@ -214,6 +217,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         use_cluster_estimate=bool(p["use_cluster_estimate"]),
         cluster_radius=float(p["cluster_radius"]), cluster_weight=float(p["cluster_weight"]),
         victim_approach_distance=float(p["victim_approach_distance"]),
+        search_range=float(p["search_range"]),
         trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),

@@ -58,6 +58,7 @@ from sar_explore.percolation_cluster import (
 )
 from sar_explore.percolator import Percolator, PercolatorConfig
 from sar_explore.planner import cells_to_points, plan_on_field
+from sar_explore.search_coverage import SearchCoverage, search_view
 from sar_explore.utility import UtilityWeights, team_coverage, utility
 
 STRATEGIES = ("percolator", "nearest_frontier", "utility")
@@ -123,6 +124,11 @@ class ExplorerConfig:
         global_map_timeout [s]: a merged map older than this is ignored.
         team_goal_timeout [s]: team mates' goals older than this are forgotten.
         jump_distance [m]: pose jumps longer than this are not added to distance travelled.
+        search_range [m]: range of the victim sensor (sar_sim's victim_sensor.range):
+            goals are chosen as if free cells of the robot's own map that its victim sensor
+            has not covered from this close were unknown (`search_coverage`); 0 = plain
+            occupancy frontiers (the dissertation's, which end once the laser has seen a
+            region, even if the victim sensor never came near it).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
     """
 
@@ -161,6 +167,7 @@ class ExplorerConfig:
     global_map_timeout: float = 30.0
     team_goal_timeout: float = 30.0
     jump_distance: float = 1.0
+    search_range: float = 3.0
     free_below: int = 25
     occupied_from: int = 65
 
@@ -176,7 +183,7 @@ class ExplorerConfig:
                      "leave_min_distance", "cluster_radius", "victim_approach_distance",
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
                      "jump_distance", "min_goal_gain", "switch_margin", "goal_keep_radius",
-                     "progress_min", "leave_hysteresis", "crowded_memory"):
+                     "progress_min", "leave_hysteresis", "crowded_memory", "search_range"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
@@ -322,6 +329,9 @@ class Explorer:
         self._frontier_pts: tuple[np.ndarray, ...] = ()
         self._prev_goal: tuple[float, float] | None = None
         self._cache: dict = {}
+        self._search = SearchCoverage(self.cfg.search_range) if self.cfg.search_range > 0 \
+            else None
+        self._search_scan: CleanScan | None = None
         self._last_t: float | None = None
         # Diagnostics (evaluation only, no effect on decisions): sim time (s) and distance
         # (m) spent in each state, goals newly chosen, goals blacklisted, percolator leaves.
@@ -525,6 +535,10 @@ class Explorer:
         self._record_trail(pose, cfg.jump_distance)
         self._last_pose = pose.copy()
         self.percolator.add_pose(t, pose[0], pose[1])
+        if self._search is not None and scan is not None and scan is not self._search_scan \
+                and self._own is not None:
+            self._search.add_view(pose, scan, self._own[1])
+            self._search_scan = scan
         if self._victim_reached:
             self._goal = None
             return self._stop(t, VICTIM_REACHED)
@@ -620,10 +634,33 @@ class Explorer:
             inside |= np.hypot(xy[:, 0] - x, xy[:, 1] - y) < self.cfg.crowded_extent
         return np.where(inside, self.cfg.crowded_gain_factor, 1.0)
 
+    def _search_grid(self, occ: np.ndarray, meta: GridMeta) -> np.ndarray:
+        """The grid goals are chosen on: `occ` with the own map's free cells that the victim
+        sensor has not covered marked unknown (`search_coverage.search_view`)."""
+        if self._search is None or self._own is None:
+            return occ
+        covered = self._search.mask_for(meta, occ.shape)
+        if covered is None:
+            return occ
+        own_occ, own_meta = self._own
+        if own_occ.shape == occ.shape and own_meta == meta:
+            own_known = own_occ >= 0
+        else:
+            placed = overlay_maps(np.full(occ.shape, -1, dtype=np.int8), meta, own_occ,
+                                  own_meta)
+            if placed is None:
+                return occ
+            own_known = placed >= 0
+        return search_view(occ, covered, own_known, self.cfg.free_below)
+
     def _candidates(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
-                    reach_cost: np.ndarray, fld: CostField) -> dict | None:
+                    reach_cost: np.ndarray, fld: CostField, goal_occ: np.ndarray
+                    ) -> dict | None:
+        """Frontier candidates of `goal_occ` (the map as far as searched), with cost from
+        `reach_cost`/`fld` (planned on `occ`) and gain from `goal_occ`."""
         cfg = self.cfg
-        groups: list[Frontier] = detect_frontiers(occ, meta.resolution, cfg.frontier_extent,
+        groups: list[Frontier] = detect_frontiers(goal_occ, meta.resolution,
+                                                  cfg.frontier_extent,
                                                   cfg.free_below, cfg.occupied_from)
         self._frontier_count = len(groups)
         self._frontier_pts = tuple(cells_to_points(np.stack([g.rows, g.cols], axis=1), meta)
@@ -643,7 +680,7 @@ class Explorer:
             return None
         rows, cols, cost, xy = rows[keep], cols[keep], cost[keep], xy[keep]
         k = int(round(cfg.region_radius / meta.resolution))
-        gain = information_gain_map(occ, k)[rows, cols].astype(float)
+        gain = information_gain_map(goal_occ, k)[rows, cols].astype(float)
         if cfg.use_cluster_estimate:
             kc = max(1, int(round(cfg.cluster_radius / meta.resolution)))
             dens = local_free_density(occ, kc, cfg.free_below, cfg.occupied_from)[rows, cols]
@@ -670,6 +707,7 @@ class Explorer:
             if narrow is not None:
                 grid, fld = narrow
         reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
+        goal_occ = self._search_grid(occ, meta)
         # Progress watchdog on the current goal.
         if self._goal is not None:
             gr, gc = meta.world_to_cell(*self._goal)
@@ -681,7 +719,7 @@ class Explorer:
             if (not np.isfinite(cost_now) or t - self._goal_best_t > cfg.progress_timeout or
                     self._goal_recoveries >= cfg.max_recoveries):
                 self._blacklist_goal(t)
-        cand = self._candidates(t, pose, occ, meta, reach_cost, fld)
+        cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ)
         if cand is None and cfg.narrow_fallback and not narrow_mode:
             # Nothing reachable with the safety margin: try passages just wider than the
             # robot itself, through unknown cells at a cost, before declaring "explored".
@@ -689,7 +727,7 @@ class Explorer:
             if narrow is not None:
                 grid, fld = narrow
                 reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
-                cand = self._candidates(t, pose, occ, meta, reach_cost, fld)
+                cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ)
                 narrow_mode = cand is not None
         if cand is None:
             self._clear_goal(t)
@@ -723,7 +761,7 @@ class Explorer:
             near = d <= cfg.goal_keep_radius
             gr, gc = meta.world_to_cell(*self._goal)
             k = int(round(cfg.region_radius / meta.resolution))
-            goal_gain = float(information_gain_map(occ, k)[int(gr), int(gc)]) \
+            goal_gain = float(information_gain_map(goal_occ, k)[int(gr), int(gc)]) \
                 if (0 <= int(gr) < occ.shape[0] and 0 <= int(gc) < occ.shape[1]) else 0.0
             if near.any() and goal_gain >= cfg.min_goal_gain:
                 cur = int(np.flatnonzero(near)[np.argmax(score[near])])

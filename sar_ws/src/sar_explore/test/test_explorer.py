@@ -43,6 +43,8 @@ def free_reachable(occ):
 
 
 def no_scan():
+    """A scan with no returns (with the default search_range, everything within 3 m of the
+    pose counts as searched; tests of plain occupancy frontiers set search_range=0)."""
     return sanitize_scan(np.full(360, np.inf, dtype=np.float32), -np.pi, 2 * np.pi / 360,
                          0.05, 6.0)
 
@@ -117,7 +119,7 @@ def test_nearest_frontier_vs_information_gain():
     near = Explorer(ExplorerConfig(strategy="nearest_frontier"))
     near.set_map(occ, META)
     assert near.step(0.0, pose, no_scan()).status.goal[0] == pytest.approx(4.05)
-    gain_only = Explorer(ExplorerConfig(strategy="utility",
+    gain_only = Explorer(ExplorerConfig(strategy="utility", search_range=0.0,
                                         weights=UtilityWeights(cost_weight=0.0)))
     gain_only.set_map(occ, META)
     assert gain_only.step(0.0, pose, no_scan()).status.goal[0] == pytest.approx(9.05)
@@ -142,7 +144,7 @@ def test_percolator_leaves_crowded_region_by_gain_alone():
     occ[:, 0:10] = -1
     cfg = ExplorerConfig(percolator=PercolatorConfig(window_s=2.0, sensing_range=1.0,
                                                      threshold=0.95),
-                         weights=UtilityWeights(cost_weight=100.0))
+                         weights=UtilityWeights(cost_weight=100.0), search_range=0.0)
     exp = Explorer(cfg)
     exp.set_map(occ, META)
     t = 0.0
@@ -259,7 +261,8 @@ def _pocket_map():
 
 @pytest.mark.parametrize("trail", [True, False])
 def test_own_trail_keeps_a_gap_the_inflation_closes_traversable(trail):
-    exp = Explorer(ExplorerConfig(strategy="nearest_frontier", trail_traversable=trail))
+    exp = Explorer(ExplorerConfig(strategy="nearest_frontier", trail_traversable=trail,
+                                  search_range=0.0))  # occupancy frontiers only
     exp.set_map(_pocket_map(), META)
     dec = None
     for k in range(41):               # the robot came in through the gap: x 7.0 -> 3.0 m

@@ -1,0 +1,153 @@
+"""Search coverage: where this robot's victim sensor has looked.
+
+The laser maps out to its maximum range (6 m in sar_sim), the victim sensor only sees a
+victim within its own, shorter range (3 m) and in line of sight. Frontiers of the occupancy
+map alone are used up once the laser has seen a region, so a robot can "explore" a pocket
+from afar and never come close enough to find the victim in it (measured: runs that ended
+with 80-88 % of the free area mapped and the victim not yet seen). The explorer therefore
+keeps, next to the map, the set of cells its victim sensor has covered -- the scan's
+visibility polygon clipped to `search_range` at each pose -- and chooses goals (frontiers and
+U_I, eqs. 4.8-4.10) as if free cells of its own map not yet covered were unknown. Planning
+still uses the occupancy map: mapped free space is free to drive through.
+
+Team mates' maps (the merged map) are taken as searched where the robot's own map does not
+reach: each robot searches what its own laser has mapped, so the union is searched without
+every robot going over the others' ground.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_common.validation import CleanScan
+
+
+class SearchCoverageError(ValueError):
+    """Bad search range or input to the search-coverage layer."""
+
+
+class SearchCoverage:
+    """Covered cells on a growing grid in the robot's map frame.
+
+    The grid is anchored at the first map's origin and resolution; maps whose origin is a
+    whole number of cells away (every SLAM map and merged map of this robot's frame) read it
+    through `mask_for`.
+    """
+
+    def __init__(self, search_range: float) -> None:
+        if not (math.isfinite(search_range) and search_range > 0):
+            raise SearchCoverageError(f"search_range must be > 0, got {search_range}")
+        self.search_range = float(search_range)
+        self._res: float | None = None
+        self._ox = self._oy = 0.0
+        self._covered = np.zeros((0, 0), dtype=bool)
+        self._r0 = self._c0 = 0  # anchor-grid index of self._covered[0, 0]
+
+    @property
+    def covered_cells(self) -> int:
+        return int(self._covered.sum())
+
+    def _anchor(self, meta: GridMeta) -> None:
+        if self._res is None:
+            self._res, self._ox, self._oy = float(meta.resolution), meta.origin_x, \
+                meta.origin_y
+
+    def _offset(self, meta: GridMeta) -> tuple[int, int] | None:
+        """Anchor-grid index of `meta`'s cell (0, 0), or None if the grids do not share
+        cells (other resolution, rotated origin, fractional offset)."""
+        if self._res is None or abs(meta.resolution - self._res) > 1e-9 or \
+                abs(meta.origin_yaw) > 1e-9:
+            return None
+        dc = (meta.origin_x - self._ox) / self._res
+        dr = (meta.origin_y - self._oy) / self._res
+        if abs(dc - round(dc)) > 1e-3 or abs(dr - round(dr)) > 1e-3:
+            return None
+        return int(round(dr)), int(round(dc))
+
+    def _grow(self, r_lo: int, c_lo: int, r_hi: int, c_hi: int) -> None:
+        """Make the covered grid span anchor rows [r_lo, r_hi) and columns [c_lo, c_hi)."""
+        h, w = self._covered.shape
+        if h and self._r0 <= r_lo and self._c0 <= c_lo and r_hi <= self._r0 + h and \
+                c_hi <= self._c0 + w:
+            return
+        if h:
+            r_lo, c_lo = min(r_lo, self._r0), min(c_lo, self._c0)
+            r_hi, c_hi = max(r_hi, self._r0 + h), max(c_hi, self._c0 + w)
+        # Grow in 2 m steps so a moving robot does not copy the grid at every view.
+        pad = int(round(2.0 / self._res))
+        r_lo, c_lo, r_hi, c_hi = r_lo - pad, c_lo - pad, r_hi + pad, c_hi + pad
+        out = np.zeros((r_hi - r_lo, c_hi - c_lo), dtype=bool)
+        if h:
+            out[self._r0 - r_lo:self._r0 - r_lo + h, self._c0 - c_lo:self._c0 - c_lo + w] = \
+                self._covered
+        self._covered, self._r0, self._c0 = out, r_lo, c_lo
+
+    def add_view(self, pose: np.ndarray, scan: CleanScan, meta: GridMeta) -> None:
+        """Mark what the victim sensor sees from `pose` (x, y, theta in the map frame of
+        `meta`): the scan's beams clipped to the search range (beams without a return reach
+        the full range, invalid beams are left out), as one polygon."""
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            raise SearchCoverageError("pose is not finite")
+        self._anchor(meta)
+        if self._offset(meta) is None:
+            return
+        rng = np.where(scan.max_range, self.search_range,
+                       np.minimum(np.nan_to_num(scan.ranges, nan=0.0), self.search_range))
+        use = scan.valid | scan.max_range
+        if not use.any():
+            return
+        ang = scan.angles[use].astype(float) + th
+        px = x + rng[use] * np.cos(ang)
+        py = y + rng[use] * np.sin(ang)
+        span = float(np.ptp(scan.angles[use])) if use.sum() > 1 else 0.0
+        if span < 2 * math.pi - 0.2:  # not all round: the polygon closes at the sensor
+            px, py = np.append(px, x), np.append(py, y)
+        res = self._res
+        cols = np.floor((px - self._ox) / res).astype(np.int64)
+        rows = np.floor((py - self._oy) / res).astype(np.int64)
+        r_lo, r_hi = int(rows.min()) - 1, int(rows.max()) + 2
+        c_lo, c_hi = int(cols.min()) - 1, int(cols.max()) + 2
+        self._grow(r_lo, c_lo, r_hi, c_hi)
+        patch = np.zeros((r_hi - r_lo, c_hi - c_lo), dtype=np.uint8)
+        poly = np.stack([cols - c_lo, rows - r_lo], axis=1).astype(np.int32)
+        cv2.fillPoly(patch, [poly.reshape(-1, 1, 2)], 1)
+        r0, c0 = r_lo - self._r0, c_lo - self._c0
+        self._covered[r0:r0 + patch.shape[0], c0:c0 + patch.shape[1]] |= patch.astype(bool)
+
+    def mask_for(self, meta: GridMeta, shape: tuple[int, int]) -> np.ndarray | None:
+        """Covered cells on the grid described by `meta` and `shape`; None if that grid does
+        not share cells with the coverage grid."""
+        off = self._offset(meta)
+        if off is None:
+            return None
+        h, w = int(shape[0]), int(shape[1])
+        out = np.zeros((h, w), dtype=bool)
+        ch, cw = self._covered.shape
+        # target cell (r, c) is anchor cell (r + dr, c + dc), covered index minus (r0, c0)
+        r_a, c_a = off[0] - self._r0, off[1] - self._c0
+        r0, c0 = max(0, -r_a), max(0, -c_a)
+        r1, c1 = min(h, ch - r_a), min(w, cw - c_a)
+        if r0 < r1 and c0 < c1:
+            out[r0:r1, c0:c1] = self._covered[r0 + r_a:r1 + r_a, c0 + c_a:c1 + c_a]
+        return out
+
+
+def search_view(occ: np.ndarray, covered: np.ndarray, own_known: np.ndarray,
+                free_below: int) -> np.ndarray:
+    """The grid goals are chosen on: free cells of the robot's own map that its victim
+    sensor has not covered become unknown (-1); everything else is `occ` unchanged."""
+    occ = np.asarray(occ)
+    if occ.shape != covered.shape or occ.shape != own_known.shape:
+        raise SearchCoverageError(f"grid {occ.shape}, covered {covered.shape} and own-known "
+                                  f"{own_known.shape} masks differ in shape")
+    unsearched = own_known & (occ >= 0) & (occ < free_below) & ~covered
+    if not unsearched.any():
+        return occ
+    out = occ.copy()
+    out[unsearched] = -1
+    return out

@@ -1,0 +1,81 @@
+"""Search coverage (where the victim sensor has looked) and goals chosen on it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sar_common.grid import GridMeta
+from sar_common.validation import sanitize_scan
+from sar_explore.explorer import EXPLORED, EXPLORING, Explorer, ExplorerConfig
+from sar_explore.search_coverage import SearchCoverage, SearchCoverageError, search_view
+
+META = GridMeta(0.1, frame_id="r1/map")
+
+
+def scan(ranges):
+    return sanitize_scan(np.asarray(ranges, dtype=np.float32), -np.pi, 2 * np.pi / 360,
+                         0.05, 6.0)
+
+
+def test_open_view_covers_a_disc_of_the_search_range():
+    cov = SearchCoverage(3.0)
+    cov.add_view(np.array([5.0, 5.0, 0.3]), scan(np.full(360, np.inf)), META)
+    mask = cov.mask_for(META, (100, 100))
+    assert mask.sum() == pytest.approx(math.pi * 30 ** 2, rel=0.05)
+    assert mask[50, 50] and mask[50, 78] and not mask[50, 82]   # 2.8 m in, 3.2 m out
+
+
+def test_returns_clip_the_view_and_invalid_beams_are_left_out():
+    r = np.full(360, np.inf)
+    # beam i points at -pi + i deg: beams 170..190 look along +x-ish (-10..+10 deg)
+    r[170:191] = 1.0
+    cov = SearchCoverage(3.0)
+    cov.add_view(np.array([5.0, 5.0, 0.0]), scan(r), META)
+    m = cov.mask_for(META, (100, 100))
+    assert m[50, 58] and not m[50, 65]          # wall at 1 m ahead: 2 m behind it unseen
+    assert m[50, 25]                            # open to the back
+    cov2 = SearchCoverage(3.0)
+    cov2.add_view(np.array([5.0, 5.0, 0.0]), scan(np.full(360, np.nan)), META)
+    assert cov2.covered_cells == 0
+
+
+def test_mask_follows_a_growing_map_by_whole_cells_only():
+    cov = SearchCoverage(1.0)
+    cov.add_view(np.array([1.0, 1.0, 0.0]), scan(np.full(360, np.inf)), META)
+    grown = GridMeta(0.1, origin_x=-2.0, origin_y=-1.0, frame_id="r1/map")
+    m0, m1 = cov.mask_for(META, (40, 40)), cov.mask_for(grown, (60, 60))
+    assert m0.sum() == m1.sum() > 0
+    assert m1[10 + 10, 20 + 10] and m0[10, 10]   # the same cell, 2 m / 1 m of origin shift
+    assert cov.mask_for(GridMeta(0.1, origin_x=0.05), (40, 40)) is None
+    assert cov.mask_for(GridMeta(0.05), (40, 40)) is None
+    with pytest.raises(SearchCoverageError):
+        SearchCoverage(0.0)
+    with pytest.raises(SearchCoverageError):
+        cov.add_view(np.array([np.nan, 0.0, 0.0]), scan(np.full(360, np.inf)), META)
+
+
+def test_search_view_marks_only_own_unsearched_free_cells_unknown():
+    occ = np.array([[0, 0, 100, -1, 0]], dtype=np.int8)
+    covered = np.array([[True, False, False, False, False]])
+    own = np.array([[True, True, True, True, False]])
+    assert search_view(occ, covered, own, 25).tolist() == [[0, -1, 100, -1, 0]]
+    with pytest.raises(SearchCoverageError):
+        search_view(occ, covered[:, :3], own, 25)
+
+
+def test_a_mapped_but_unsearched_corridor_is_still_a_goal():
+    """The laser mapped an 8 m corridor from its end: plain occupancy frontiers are used up,
+    the search coverage still sends the robot down it."""
+    occ = np.full((30, 100), 100, dtype=np.int8)
+    occ[10:20, 5:95] = 0
+    pose = np.array([1.0, 1.5, 0.0])
+    plain = Explorer(ExplorerConfig(strategy="nearest_frontier", search_range=0.0))
+    plain.set_map(occ, META)
+    searching = Explorer(ExplorerConfig(strategy="nearest_frontier", search_range=3.0))
+    searching.set_map(occ, META)
+    walls = np.full(360, np.inf)
+    assert plain.step(0.0, pose, scan(walls)).status.state == EXPLORED
+    dec = searching.step(0.0, pose, scan(walls))
+    assert dec.status.state == EXPLORING
+    assert 3.5 <= dec.status.goal[0] <= 4.5       # the edge of the searched disc
