@@ -144,9 +144,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "
                         "before reporting 'explored'"),
     "victim_approach_distance": (0.6, "drive straight at a victim within this (m)"),
-    "search_range": (3.0, "victim sensor range (sar_sim victim_sensor.range): goals are chosen "
-                          "as if own-map free cells the victim sensor has not covered from "
-                          "this close were unknown; 0 = plain occupancy frontiers (m)"),
+    "search_range": (0.0, "> 0 (e.g. the victim sensor's 3 m): goals are chosen as if own-map "
+                          "free cells the victim sensor has not covered from this close were "
+                          "unknown; 0 = plain occupancy frontiers (m)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
                           "for the planner even where the inflation closes them"),
     "global_map_timeout": (30.0, "a merged map older than this is ignored (s)"),

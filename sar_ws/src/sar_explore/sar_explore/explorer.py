@@ -124,11 +124,11 @@ class ExplorerConfig:
         global_map_timeout [s]: a merged map older than this is ignored.
         team_goal_timeout [s]: team mates' goals older than this are forgotten.
         jump_distance [m]: pose jumps longer than this are not added to distance travelled.
-        search_range [m]: range of the victim sensor (sar_sim's victim_sensor.range):
-            goals are chosen as if free cells of the robot's own map that its victim sensor
-            has not covered from this close were unknown (`search_coverage`); 0 = plain
-            occupancy frontiers (the dissertation's, which end once the laser has seen a
-            region, even if the victim sensor never came near it).
+        search_range [m]: > 0 (e.g. sar_sim's victim_sensor.range, 3 m): goals are chosen
+            as if free cells of the robot's own map that its victim sensor has not covered
+            from this close were unknown (`search_coverage`); 0 (default) = plain occupancy
+            frontiers, the dissertation's. Off by default: measured, it made paths longer
+            (see `search_coverage`).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
     """
 
@@ -167,7 +167,7 @@ class ExplorerConfig:
     global_map_timeout: float = 30.0
     team_goal_timeout: float = 30.0
     jump_distance: float = 1.0
-    search_range: float = 3.0
+    search_range: float = 0.0
     free_below: int = 25
     occupied_from: int = 65
 

@@ -13,6 +13,13 @@ still uses the occupancy map: mapped free space is free to drive through.
 Team mates' maps (the merged map) are taken as searched where the robot's own map does not
 reach: each robot searches what its own laser has mapped, so the union is searched without
 every robot going over the others' ground.
+
+Measured (`./sar bench explore-slam --same-world`, 25 m, density 0.3, SLAM, seeds 0-8 for
+one robot, 0-2 for three): with search_range 3 m one robot drove 118.4 m on average against
+109.2 m without, and three robots 137.5 / 175.1 / 113.4 m against 92.5 / 95.8 / 65.9 m: the
+denser search costs more path than the pockets it opens save. The explorer therefore keeps
+it off by default (`search_range` 0); it stays an option for sensors whose range is much
+shorter than the laser's.
 """
 
 from __future__ import annotations

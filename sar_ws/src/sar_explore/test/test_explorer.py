@@ -43,7 +43,7 @@ def free_reachable(occ):
 
 
 def no_scan():
-    """A scan with no returns (with the default search_range, everything within 3 m of the
+    """A scan with no returns (with search_range > 0, everything within that range of the
     pose counts as searched; tests of plain occupancy frontiers set search_range=0)."""
     return sanitize_scan(np.full(360, np.inf, dtype=np.float32), -np.pi, 2 * np.pi / 360,
                          0.05, 6.0)
