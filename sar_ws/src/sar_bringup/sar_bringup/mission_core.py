@@ -262,31 +262,17 @@ class _ExploreAdapter:
 
         x, y, r = float(msg.goal.x), float(msg.goal.y), float(msg.radius)
         if all(math.isfinite(v) for v in (x, y, r)):
-            rid, frame = msg.robot_id, msg.header.frame_id
+            rid, frame, victim = msg.robot_id, msg.header.frame_id, bool(msg.victim)
             ts = time_to_sec(msg.header.stamp) or now
             self._defer(msg.header.stamp, 3, rid,
-                        lambda: self.team.__setitem__(rid, (x, y, r, ts, frame)))
-
-    def _team_goals_here(self) -> np.ndarray:
-        from sar_explore.explore_node import goal_into_frame
-
-        rows = []
-        for rid, (x, y, r, _t, frame) in self.team.items():
-            if frame == self.map_frame:
-                rows.append((x, y, r))
-                continue
-            src = self.alignments.get(frame) or self.alignments.get(rid)
-            dst = self.alignments.get(self.map_frame) or self.alignments.get(self.robot_id)
-            if src is None or dst is None:
-                continue  # the node ignores it too until an alignment arrives
-            rows.append((*goal_into_frame(x, y, src, dst), r))
-        return np.array(rows, dtype=float).reshape(-1, 3)
+                        lambda: self.team.__setitem__(rid, (x, y, r, ts, frame, victim)))
 
     def on_pose(self, msg, now: float):
         """Returns ((v, w) command, team goal message or None)."""
         from geometry_msgs.msg import Point
 
         from sar_common.messages import quaternion_to_yaw, time_to_sec
+        from sar_explore.explore_node import team_goals_in_frame
         from sar_interfaces.msg import TeamGoal
 
         p = msg.pose.pose
@@ -308,7 +294,9 @@ class _ExploreAdapter:
         if self.team:
             self.team = {k: v for k, v in self.team.items()
                          if t - v[3] <= self.explorer.cfg.team_goal_timeout}
-            self.explorer.set_team_goals(self._team_goals_here(), t)
+            rows, victims, _ = team_goals_in_frame(self.team, self.alignments,
+                                                   self.map_frame, self.robot_id)
+            self.explorer.set_team_goals(rows, t, victims)
         try:
             dec = self.explorer.step(t, pose, self.scan)
         except (ValueError, IndexError):  # as the node: a failed step stops the robot
@@ -316,7 +304,7 @@ class _ExploreAdapter:
             return (0.0, 0.0), None
         self.decision = dec
         team = None
-        if dec.goal_changed and dec.status.goal is not None:
+        if dec.announce and dec.status.goal is not None:
             gx, gy = dec.status.goal
             team = TeamGoal()
             team.header.stamp = msg.header.stamp
@@ -324,6 +312,7 @@ class _ExploreAdapter:
             team.robot_id = self.robot_id
             team.goal = Point(x=float(gx), y=float(gy), z=0.0)
             team.radius = float(self.explorer.cfg.team_goal_radius)
+            team.victim = bool(dec.victim_goal)
         return (float(dec.command.v), float(dec.command.w)), team
 
 

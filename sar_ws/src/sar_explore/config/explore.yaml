@@ -52,6 +52,8 @@ explore:
     team_goal_radius: 3.0
     # team mates' goals older than this are forgotten (s)
     team_goal_timeout: 30.0
+    # while a team mate heads for a victim it sees, stop for up to this long, then explore on (s); 0 = never stand down
+    stand_down_timeout: 60.0
     # dt of eq. 4.12 (s)
     percolator_window: 5.0
     # S_max of eq. 4.12 (m), the laser's maximum range

@@ -97,6 +97,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "team_reduction": (0.9, "share of U_I removed at a team mate's goal (0..1)"),
     "team_goal_radius": (3.0, "radius announced around this robot's goal (m)"),
     "team_goal_timeout": (30.0, "team mates' goals older than this are forgotten (s)"),
+    "stand_down_timeout": (60.0, "while a team mate heads for a victim it sees, stop for up "
+                                 "to this long, then explore on (s); 0 = never stand down"),
     "percolator_window": (5.0, "dt of eq. 4.12 (s)"),
     "sensing_range": (6.0, "S_max of eq. 4.12 (m), the laser's maximum range"),
     "percolator_threshold": (-1.0, "P_find threshold; negative = p_c of percolation_lattice"),
@@ -222,6 +224,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),
         team_goal_timeout=float(p["team_goal_timeout"]),
+        stand_down_timeout=float(p["stand_down_timeout"]),
         free_below=int(p["free_below"]), occupied_from=int(p["occupied_from"]))
 
 
@@ -240,6 +243,35 @@ def goal_into_frame(x: float, y: float, src: tuple[float, float, float],
     dx, dy = gx - dst[0], gy - dst[1]
     c, s = math.cos(-dst[2]), math.sin(-dst[2])
     return c * dx - s * dy, s * dx + c * dy
+
+
+def team_goals_in_frame(team: dict, alignments: dict, map_frame: str, robot_id: str
+                        ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Team mates' goals in this robot's map frame.
+
+    Args:
+        team: robot id -> (x, y, radius, time, frame, victim) as announced.
+        alignments: frame or robot id -> (x, y, theta) of that map frame in the global frame.
+
+    Returns:
+        (M, 3) rows (x, y, radius), (M,) victim flags, and the ids whose goal could not be
+        converted yet (no alignment for its frame or this robot's).
+    """
+    rows, flags, skipped = [], [], []
+    for rid, (x, y, r, _t, frame, victim) in team.items():
+        if frame == map_frame:
+            rows.append((x, y, r))
+            flags.append(victim)
+            continue
+        src = alignments.get(frame) or alignments.get(rid)
+        dst = alignments.get(map_frame) or alignments.get(robot_id)
+        if src is None or dst is None:
+            skipped.append(rid)
+            continue
+        rows.append((*goal_into_frame(x, y, src, dst), r))
+        flags.append(victim)
+    return (np.array(rows, dtype=float).reshape(-1, 3), np.array(flags, dtype=bool),
+            skipped)
 
 
 class ExploreNode(Node):
@@ -402,29 +434,22 @@ class ExploreNode(Node):
         if not all(math.isfinite(v) for v in (x, y, r)):
             self._warn_once("team:nan", f"team goal of {rid} is not finite, dropped")
             return
-        frame = msg.header.frame_id
+        frame, victim = msg.header.frame_id, bool(msg.victim)
         stamp = msg.header.stamp
         self._defer(stamp, 3, rid, lambda: self._team.__setitem__(
-            rid, (x, y, r, self._input_time(stamp), frame)))
+            rid, (x, y, r, self._input_time(stamp), frame, victim)))
 
     # ----- the decision -------------------------------------------------------------------
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _team_goals_here(self) -> np.ndarray:
-        rows = []
-        for rid, (x, y, r, _t, frame) in self._team.items():
-            if frame == self.map_frame:
-                rows.append((x, y, r))
-                continue
-            src = self._alignments.get(frame) or self._alignments.get(rid)
-            dst = self._alignments.get(self.map_frame) or self._alignments.get(self.robot_id)
-            if src is None or dst is None:
-                self._warn_once(f"team:{rid}", f"goal of {rid} in '{frame}' ignored: no "
-                                f"alignment to convert it yet")
-                continue
-            rows.append((*goal_into_frame(x, y, src, dst), r))
-        return np.array(rows, dtype=float).reshape(-1, 3)
+    def _team_goals_here(self) -> tuple[np.ndarray, np.ndarray]:
+        rows, victims, skipped = team_goals_in_frame(self._team, self._alignments,
+                                                     self.map_frame, self.robot_id)
+        for rid in skipped:
+            self._warn_once(f"team:{rid}", f"goal of {rid} in '{self._team[rid][4]}' "
+                            f"ignored: no alignment to convert it yet")
+        return rows, victims
 
     def on_pose(self, msg: PoseWithCovarianceStamped) -> None:
         frame = msg.header.frame_id
@@ -455,7 +480,8 @@ class ExploreNode(Node):
             fresh = {k: v for k, v in self._team.items()
                      if t - v[3] <= self.explorer.cfg.team_goal_timeout}
             self._team = fresh
-            self.explorer.set_team_goals(self._team_goals_here(), t)
+            rows, victims = self._team_goals_here()
+            self.explorer.set_team_goals(rows, t, victims)
         try:
             dec = self.explorer.step(t, pose, self._scan)
         except (ValueError, IndexError) as exc:  # a defect, not bad input: stop, stay alive
@@ -472,7 +498,7 @@ class ExploreNode(Node):
         self.cmd_pub.publish(cmd)
         self._ack(msg.header.stamp)
         self._publish_status(dec, msg.header.stamp)
-        if dec.goal_changed and dec.status.goal is not None:
+        if dec.announce and dec.status.goal is not None:
             self._publish_goal(dec, msg.header.stamp)
         if t - self._last_marker_t >= float(self.params["marker_period"]) or \
                 t < self._last_marker_t:
@@ -519,6 +545,7 @@ class ExploreNode(Node):
         team.robot_id = self.robot_id
         team.goal = Point(x=float(gx), y=float(gy), z=0.0)
         team.radius = float(self.explorer.cfg.team_goal_radius)
+        team.victim = bool(dec.victim_goal)
         self.team_pub.publish(team)
 
     def _publish_markers(self, dec: Decision, stamp) -> None:

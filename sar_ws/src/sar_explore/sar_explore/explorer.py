@@ -65,8 +65,9 @@ STRATEGIES = ("percolator", "nearest_frontier", "utility")
 COST_MODELS = ("wavefront", "manhattan")
 
 # Explorer states (sar_interfaces/ExplorerStatus.state).
-IDLE, EXPLORING, LEAVING, TO_VICTIM, VICTIM_REACHED, EXPLORED, RECOVERING_STATE = (
-    "idle", "exploring", "leaving", "to_victim", "victim_reached", "explored", "recovering")
+IDLE, EXPLORING, LEAVING, TO_VICTIM, VICTIM_REACHED, EXPLORED, RECOVERING_STATE, STANDBY = (
+    "idle", "exploring", "leaving", "to_victim", "victim_reached", "explored", "recovering",
+    "standby")
 
 
 class ExplorerError(ValueError):
@@ -123,6 +124,10 @@ class ExplorerConfig:
             straight at it; the simulator's "reached" flag ends the mission.
         global_map_timeout [s]: a merged map older than this is ignored.
         team_goal_timeout [s]: team mates' goals older than this are forgotten.
+        stand_down_timeout [s]: while a team mate announces a victim it has in sight and is
+            heading for, this robot stops ("standby") for up to this long -- the mission
+            ends when the victim is reached, so driving on only adds path -- then resumes
+            exploring (the finder may be unable to get there). 0 = never stand down.
         jump_distance [m]: pose jumps longer than this are not added to distance travelled.
         search_range [m]: > 0 (e.g. sar_sim's victim_sensor.range, 3 m): goals are chosen
             as if free cells of the robot's own map that its victim sensor has not covered
@@ -166,6 +171,7 @@ class ExplorerConfig:
     percolator_period: float = 0.5
     global_map_timeout: float = 30.0
     team_goal_timeout: float = 30.0
+    stand_down_timeout: float = 60.0
     jump_distance: float = 1.0
     search_range: float = 0.0
     free_below: int = 25
@@ -183,7 +189,8 @@ class ExplorerConfig:
                      "leave_min_distance", "cluster_radius", "victim_approach_distance",
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
                      "jump_distance", "min_goal_gain", "switch_margin", "goal_keep_radius",
-                     "progress_min", "leave_hysteresis", "crowded_memory", "search_range"):
+                     "progress_min", "leave_hysteresis", "crowded_memory", "search_range",
+                     "stand_down_timeout"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
@@ -233,7 +240,10 @@ class Decision:
     Attributes:
         command: velocity command (m/s, rad/s).
         status: the status.
-        goal_changed: the goal differs from the previous step's (announce it to the team).
+        goal_changed: the goal differs from the previous step's.
+        announce: send the goal to the team now (it changed, or the robot is heading for a
+            victim and the last announcement is a third of team_goal_timeout old).
+        victim_goal: the goal is a victim in sight (the TeamGoal's `victim` flag).
         path: (K, 2) waypoints being followed (m, own map frame).
         frontiers: list of (K, 2) frontier cell centres per group (m), for visualisation.
     """
@@ -241,6 +251,8 @@ class Decision:
     command: Command
     status: ExplorerStatusData
     goal_changed: bool = False
+    announce: bool = False
+    victim_goal: bool = False
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     frontiers: tuple[np.ndarray, ...] = ()
 
@@ -302,7 +314,10 @@ class Explorer:
         self._global: tuple[np.ndarray, GridMeta, float] | None = None
         self._map_version = 0
         self._team_goals = np.zeros((0, 3))
+        self._team_victims = np.zeros(0, dtype=bool)
         self._team_t = -np.inf
+        self._claim_since: float | None = None
+        self._last_announce_t = -np.inf
         self._victim: tuple[float, float] | None = None
         self._victim_reached = False
         self._blacklist: list[tuple[float, float, float]] = []  # (x, y, expiry time)
@@ -355,12 +370,19 @@ class Explorer:
         self._global = (occ.copy(), meta, float(t))
         self._map_version += 1
 
-    def set_team_goals(self, goals: np.ndarray, t: float) -> None:
-        """Other robots' current goals, (M, 3) rows (x, y, radius) in this robot's map frame."""
+    def set_team_goals(self, goals: np.ndarray, t: float,
+                       victims: np.ndarray | None = None) -> None:
+        """Other robots' current goals, (M, 3) rows (x, y, radius) in this robot's map frame;
+        `victims` (M,) marks goals that are a victim the team mate has in sight."""
         goals = np.asarray(goals, dtype=float).reshape(-1, 3)
         if not np.all(np.isfinite(goals)):
             raise ExplorerError("team goals must be finite")
+        flags = np.zeros(len(goals), dtype=bool) if victims is None else \
+            np.asarray(victims, dtype=bool).reshape(-1)
+        if flags.shape != (len(goals),):
+            raise ExplorerError(f"{flags.size} victim flags for {len(goals)} team goals")
         self._team_goals = goals.copy()
+        self._team_victims = flags.copy()
         self._team_t = float(t)
 
     def report_victim(self, xy: tuple[float, float], reached: bool) -> None:
@@ -504,12 +526,20 @@ class Explorer:
                   using_global: bool) -> Decision:
         changed = self._goal != self._prev_goal
         self._prev_goal = self._goal
+        t = self._last_t if self._last_t is not None else 0.0
+        victim_goal = self._state == TO_VICTIM and self._goal is not None
+        announce = self._goal is not None and (
+            changed or (victim_goal and t - self._last_announce_t
+                        >= self.cfg.team_goal_timeout / 3.0))
+        if announce:
+            self._last_announce_t = t
         status = ExplorerStatusData(
             state=self._state, strategy=self.cfg.strategy, p_find=self._p_find,
             utility=self._goal_utility, goal=self._goal, frontier_count=self._frontier_count,
             distance_travelled=self._distance, using_global_map=using_global,
             follower_state=fstate, warnings=warnings)
-        return Decision(cmd, status, changed, self.follower.path.copy(), self._frontier_pts)
+        return Decision(cmd, status, changed, announce, victim_goal, self.follower.path.copy(),
+                        self._frontier_pts)
 
     # ----- the step -----------------------------------------------------------------------
     def step(self, t: float, pose: np.ndarray, scan: CleanScan | None) -> Decision:
@@ -542,6 +572,9 @@ class Explorer:
         if self._victim_reached:
             self._goal = None
             return self._stop(t, VICTIM_REACHED)
+        if self._victim is None and self._team_claims_victim(t):
+            self._clear_goal(t)
+            return self._stop(t, STANDBY)
         chosen = self._decision_map(t)
         if chosen is None:
             return self._stop(t, IDLE, ("no map yet",))
@@ -602,6 +635,18 @@ class Explorer:
         else:
             self._state = LEAVING if self._leaving else EXPLORING
         return self._decision(cmd, fstate, tuple(warnings), using_global)
+
+    def _team_claims_victim(self, t: float) -> bool:
+        """A team mate is heading for a victim it sees, and this robot has stood down for
+        less than stand_down_timeout."""
+        claimed = (self.cfg.stand_down_timeout > 0 and bool(self._team_victims.any()) and
+                   t - self._team_t <= self.cfg.team_goal_timeout)
+        if not claimed:
+            self._claim_since = None
+            return False
+        if self._claim_since is None:
+            self._claim_since = t
+        return t - self._claim_since <= self.cfg.stand_down_timeout
 
     def _update_percolator(self, t: float, occ: np.ndarray, meta: GridMeta) -> None:
         if t - self._last_pfind_t < self.cfg.percolator_period and t >= self._last_pfind_t:

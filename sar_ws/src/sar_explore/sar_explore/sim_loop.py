@@ -15,7 +15,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.validation import sanitize_scan
-from sar_explore.explorer import VICTIM_REACHED, Explorer, ExplorerConfig
+from sar_explore.explorer import TO_VICTIM, VICTIM_REACHED, Explorer, ExplorerConfig
 
 
 def integrate_scan(grid: np.ndarray, meta: GridMeta, pose: np.ndarray, ranges: np.ndarray,
@@ -118,12 +118,14 @@ class SimLoop:
             if scan is not None:
                 self.last[rid + ":scan"] = scan
             if exp.goal is not None:
-                goals[rid] = (exp.goal[0], exp.goal[1], self.cfg.team_goal_radius)
+                goals[rid] = (exp.goal[0], exp.goal[1], self.cfg.team_goal_radius,
+                              float(exp.state == TO_VICTIM))
         for rid in self.ids:
             exp = self.explorers[rid]
             if self.share_goals:
-                others = [g for k, g in goals.items() if k != rid]
-                exp.set_team_goals(np.array(others, dtype=float).reshape(-1, 3), t)
+                others = np.array([g for k, g in goals.items() if k != rid],
+                                  dtype=float).reshape(-1, 4)
+                exp.set_team_goals(others[:, :3], t, others[:, 3] > 0)
             dec = exp.step(t, self.poses[rid], self.last.get(rid + ":scan"))
             self.last[rid] = dec
             self.commands[rid] = (dec.command.v, dec.command.w)

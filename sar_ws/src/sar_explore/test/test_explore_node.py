@@ -162,16 +162,17 @@ def test_team_goal_converted_with_alignments(harness):
                          x=x, y=0.0, theta=theta, accepted=True)
         arr.alignments.append(a)
     pubs["align"].publish(arr)
-    tg = TeamGoal(robot_id="r2", radius=3.0)
+    tg = TeamGoal(robot_id="r2", radius=3.0, victim=True)
     tg.header.frame_id = "r2/map"
     tg.goal.x, tg.goal.y = 1.0, 2.0
     pubs["team"].publish(tg)
     assert spin_until(ex, lambda: len(node._deferred) == 2, 10.0)
     node._release(0.0)       # lockstep: both are applied at the next (old enough) pose
     assert "r2" in node._team and "r2/map" in node._alignments
-    goals = node._team_goals_here()
+    goals, victims = node._team_goals_here()
     # r2's (1, 2) rotated by 90 deg -> (-2, 1), shifted by (10, 0) -> (8, 1) in r1/map.
     np.testing.assert_allclose(goals, [[8.0, 1.0, 3.0]], atol=1e-9)
+    assert victims.tolist() == [True]
 
 
 def test_goal_into_frame_roundtrip_and_parameters():

@@ -11,6 +11,7 @@ from sar_explore.explorer import (
     EXPLORING,
     IDLE,
     LEAVING,
+    STANDBY,
     TO_VICTIM,
     VICTIM_REACHED,
     Explorer,
@@ -109,6 +110,33 @@ def test_team_goal_sends_robot_the_other_way():
     exp3.set_map(corridor_map(), META)
     exp3.set_team_goals(np.array([[gx, 2.0, 3.0]]), -10.0)
     assert exp3.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan()).status.goal[0] == gx
+
+
+def test_stands_down_while_a_team_mate_heads_for_a_victim():
+    cfg = ExplorerConfig(strategy="utility", stand_down_timeout=20.0, team_goal_timeout=30.0)
+    exp = Explorer(cfg)
+    exp.set_map(corridor_map(), META)
+    pose = np.array([5.05, 2.05, 0.0])
+    assert exp.step(0.0, pose, no_scan()).status.state == EXPLORING
+    exp.set_team_goals(np.array([[1.0, 2.0, 3.0]]), 1.0, np.array([True]))
+    dec = exp.step(1.0, pose, no_scan())
+    assert dec.status.state == STANDBY and dec.command.v == 0.0 and dec.status.goal is None
+    assert exp.step(21.0, pose, no_scan()).status.state == STANDBY     # 20 s after the claim
+    exp.set_team_goals(np.array([[1.0, 2.0, 3.0]]), 21.1, np.array([True]))
+    assert exp.step(21.2, pose, no_scan()).status.state == EXPLORING   # stood down long enough
+    # A plain team goal does not stop it; a claim ending resets the stand-down clock.
+    exp.set_team_goals(np.array([[1.0, 2.0, 3.0]]), 22.0, np.array([False]))
+    assert exp.step(22.0, pose, no_scan()).status.state == EXPLORING
+    exp.set_team_goals(np.array([[1.0, 2.0, 3.0]]), 23.0, np.array([True]))
+    assert exp.step(23.0, pose, no_scan()).status.state == STANDBY
+    with pytest.raises(ExplorerError):
+        exp.set_team_goals(np.array([[1.0, 2.0, 3.0]]), 24.0, np.array([True, False]))
+    # Its own victim comes first; heading there it re-announces every team_goal_timeout / 3.
+    exp.report_victim((6.0, 2.05), False)
+    first = exp.step(24.0, pose, no_scan())
+    assert first.status.state == TO_VICTIM and first.announce and first.victim_goal
+    assert not exp.step(25.0, pose, no_scan()).announce
+    assert exp.step(34.5, pose, no_scan()).announce
 
 
 def test_nearest_frontier_vs_information_gain():

@@ -2,7 +2,8 @@
 std_msgs/Header header          # frame_id = the frame the goal is given in (e.g. "r1/map")
 string robot_id
 string state                    # "idle", "exploring", "leaving" (percolator triggered),
-                                # "to_victim", "victim_reached", "explored", "recovering"
+                                # "to_victim", "victim_reached", "explored", "recovering",
+                                # "standby" (a team mate is heading for a victim it sees)
 string strategy                 # "percolator", "nearest_frontier" or "utility"
 float32 p_find                  # eq. 4.12, 0..1 (NaN before the first window is full)
 float32 utility                 # utility of the chosen frontier (eq. 4.8, bits minus cost)

@@ -5,3 +5,4 @@ std_msgs/Header header
 string robot_id
 geometry_msgs/Point goal        # (m) in header.frame_id
 float32 radius                  # area the robot expects to cover around the goal (m)
+bool victim                     # the goal is a victim this robot has in sight and is heading for
