@@ -137,6 +137,8 @@ explore:
     victim_approach_distance: 0.6
     # > 0 (e.g. the victim sensor's 3 m): goals are chosen as if own-map free cells the victim sensor has not covered from this close were unknown; 0 = plain occupancy frontiers (m)
     search_range: 0.0
+    # U_I of a free cell the victim sensor has not covered, with search_range > 0 (bits; an unknown cell counts 1)
+    search_weight: 1.0
     # cells the robot's centre has passed through stay traversable for the planner even where the inflation closes them
     # (a robot that slipped through a gap just wider than itself is not walled in by the inflation afterwards)
     trail_traversable: true

@@ -149,6 +149,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "search_range": (0.0, "> 0 (e.g. the victim sensor's 3 m): goals are chosen as if own-map "
                           "free cells the victim sensor has not covered from this close were "
                           "unknown; 0 = plain occupancy frontiers (m)"),
+    "search_weight": (1.0, "U_I of a free cell the victim sensor has not covered, with "
+                           "search_range > 0 (bits; an unknown cell counts 1)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
                           "for the planner even where the inflation closes them"),
     "global_map_timeout": (30.0, "a merged map older than this is ignored (s)"),
@@ -219,7 +221,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         use_cluster_estimate=bool(p["use_cluster_estimate"]),
         cluster_radius=float(p["cluster_radius"]), cluster_weight=float(p["cluster_weight"]),
         victim_approach_distance=float(p["victim_approach_distance"]),
-        search_range=float(p["search_range"]),
+        search_range=float(p["search_range"]), search_weight=float(p["search_weight"]),
         trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),

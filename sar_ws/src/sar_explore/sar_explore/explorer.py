@@ -134,6 +134,9 @@ class ExplorerConfig:
             from this close were unknown (`search_coverage`); 0 (default) = plain occupancy
             frontiers, the dissertation's. Off by default: measured, it made paths longer
             (see `search_coverage`).
+        search_weight [bits per cell]: U_I of a free cell the victim sensor has not covered
+            (an unknown cell counts 1 bit): below 1, laser frontiers come first and pockets
+            the victim sensor missed are looked into when near.
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
     """
 
@@ -174,6 +177,7 @@ class ExplorerConfig:
     stand_down_timeout: float = 60.0
     jump_distance: float = 1.0
     search_range: float = 0.0
+    search_weight: float = 1.0
     free_below: int = 25
     occupied_from: int = 65
 
@@ -190,7 +194,7 @@ class ExplorerConfig:
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
                      "jump_distance", "min_goal_gain", "switch_margin", "goal_keep_radius",
                      "progress_min", "leave_hysteresis", "crowded_memory", "search_range",
-                     "stand_down_timeout"):
+                     "stand_down_timeout", "search_weight"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
@@ -679,9 +683,25 @@ class Explorer:
             inside |= np.hypot(xy[:, 0] - x, xy[:, 1] - y) < self.cfg.crowded_extent
         return np.where(inside, self.cfg.crowded_gain_factor, 1.0)
 
+    def _goal_grids(self, occ: np.ndarray, meta: GridMeta) -> tuple[np.ndarray, np.ndarray]:
+        """The grid frontiers are found on and the U_I map (bits per cell, eq. 4.9): without
+        search coverage `occ` and its entropy sums; with it, `occ` with the own map's free
+        cells the victim sensor has not covered marked unknown, and U_I plus search_weight
+        bits per such cell in R."""
+        k = int(round(self.cfg.region_radius / meta.resolution))
+        gain = information_gain_map(occ, k)
+        goal_occ = self._search_grid(occ, meta)
+        if goal_occ is not occ:
+            unsearched = ((goal_occ < 0) & (occ >= 0)).astype(np.float32)
+            side = 2 * k + 1
+            gain = gain + self.cfg.search_weight * cv2.boxFilter(
+                unsearched, cv2.CV_32F, (side, side), normalize=False,
+                borderType=cv2.BORDER_CONSTANT)
+        return goal_occ, gain
+
     def _search_grid(self, occ: np.ndarray, meta: GridMeta) -> np.ndarray:
-        """The grid goals are chosen on: `occ` with the own map's free cells that the victim
-        sensor has not covered marked unknown (`search_coverage.search_view`)."""
+        """`occ` with the own map's free cells that the victim sensor has not covered marked
+        unknown (`search_coverage.search_view`); `occ` itself when there is nothing to mark."""
         if self._search is None or self._own is None:
             return occ
         covered = self._search.mask_for(meta, occ.shape)
@@ -699,10 +719,10 @@ class Explorer:
         return search_view(occ, covered, own_known, self.cfg.free_below)
 
     def _candidates(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
-                    reach_cost: np.ndarray, fld: CostField, goal_occ: np.ndarray
-                    ) -> dict | None:
+                    reach_cost: np.ndarray, fld: CostField, goal_occ: np.ndarray,
+                    gain_map: np.ndarray) -> dict | None:
         """Frontier candidates of `goal_occ` (the map as far as searched), with cost from
-        `reach_cost`/`fld` (planned on `occ`) and gain from `goal_occ`."""
+        `reach_cost`/`fld` (planned on `occ`) and gain from `gain_map`."""
         cfg = self.cfg
         groups: list[Frontier] = detect_frontiers(goal_occ, meta.resolution,
                                                   cfg.frontier_extent,
@@ -724,8 +744,7 @@ class Explorer:
         if not keep.any():
             return None
         rows, cols, cost, xy = rows[keep], cols[keep], cost[keep], xy[keep]
-        k = int(round(cfg.region_radius / meta.resolution))
-        gain = information_gain_map(goal_occ, k)[rows, cols].astype(float)
+        gain = gain_map[rows, cols].astype(float)
         if cfg.use_cluster_estimate:
             kc = max(1, int(round(cfg.cluster_radius / meta.resolution)))
             dens = local_free_density(occ, kc, cfg.free_below, cfg.occupied_from)[rows, cols]
@@ -752,7 +771,7 @@ class Explorer:
             if narrow is not None:
                 grid, fld = narrow
         reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
-        goal_occ = self._search_grid(occ, meta)
+        goal_occ, gain_map = self._goal_grids(occ, meta)
         # Progress watchdog on the current goal.
         if self._goal is not None:
             gr, gc = meta.world_to_cell(*self._goal)
@@ -764,7 +783,8 @@ class Explorer:
             if (not np.isfinite(cost_now) or t - self._goal_best_t > cfg.progress_timeout or
                     self._goal_recoveries >= cfg.max_recoveries):
                 self._blacklist_goal(t)
-        cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ)
+        cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ,
+                                       gain_map)
         if cand is None and cfg.narrow_fallback and not narrow_mode:
             # Nothing reachable with the safety margin: try passages just wider than the
             # robot itself, through unknown cells at a cost, before declaring "explored".
@@ -772,7 +792,8 @@ class Explorer:
             if narrow is not None:
                 grid, fld = narrow
                 reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
-                cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ)
+                cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ,
+                                       gain_map)
                 narrow_mode = cand is not None
         if cand is None:
             self._clear_goal(t)
@@ -805,8 +826,7 @@ class Explorer:
             d = np.hypot(cand["xy"][:, 0] - ax, cand["xy"][:, 1] - ay)
             near = d <= cfg.goal_keep_radius
             gr, gc = meta.world_to_cell(*self._goal)
-            k = int(round(cfg.region_radius / meta.resolution))
-            goal_gain = float(information_gain_map(goal_occ, k)[int(gr), int(gc)]) \
+            goal_gain = float(gain_map[int(gr), int(gc)]) \
                 if (0 <= int(gr) < occ.shape[0] and 0 <= int(gc) < occ.shape[1]) else 0.0
             if near.any() and goal_gain >= cfg.min_goal_gain:
                 cur = int(np.flatnonzero(near)[np.argmax(score[near])])

@@ -109,8 +109,9 @@ def test_map_and_pose_give_cmd_vel_status_and_ack(harness):
     assert spin_until(ex, lambda: len(node._scans) > 0, 10.0)
     for k in range(1, 4):
         pubs["pose"].publish(pose_msg(5.05, 2.05, 0.0, 0.1 * k))
-        assert spin_until(ex, lambda k=k: len(got["ack"]) >= k and len(got["status"]) >= k,
-                          10.0)
+        # (the "ready" ack, stamp 0, may come first: wait for this pose's own ack)
+        assert spin_until(ex, lambda k=k: len(got["status"]) >= k and any(
+            a.stamp.nanosec == 100_000_000 * k for a in got["ack"]), 10.0)
     assert len(got["cmd"]) >= 3
     st = got["status"][-1]
     assert st.state == "exploring" and st.robot_id == "r1" and st.strategy == "percolator"
