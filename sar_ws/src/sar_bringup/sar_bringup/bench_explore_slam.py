@@ -67,6 +67,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--same-world", action="store_true",
                         help="smaller teams run as the first robots of the largest team's "
                              "world (paired comparison)")
+    parser.add_argument("--world-robots", type=int, default=None,
+                        help="with --same-world: the team size the worlds are generated for "
+                             "(default the largest in --robots), so one team size can be run "
+                             "alone on the worlds of a comparison")
     parser.add_argument("--explore", action="append", default=[], metavar="NAME=VALUE",
                         help="explorer parameter override (repeatable), e.g. "
                              "--explore unknown_is_obstacle=false")
@@ -159,7 +163,12 @@ def main(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return 2
         overrides[name.strip()] = _parse_value(value.strip())
-    world_robots = max(teams) if args.same_world else None
+    if args.world_robots is not None and (not args.same_world
+                                          or args.world_robots < max(teams)):
+        print("bench explore-slam: --world-robots needs --same-world and at least the "
+              "largest team size", file=sys.stderr)
+        return 2
+    world_robots = (args.world_robots or max(teams)) if args.same_world else None
     results: dict[str, dict] = {}
     if args.baseline:
         try:
@@ -215,8 +224,8 @@ def main(args: argparse.Namespace) -> int:
     doc = {"benchmark": "explore-slam", "density": args.density, "size": args.size,
            "strategy": args.strategy, "comm": args.comm, "particles": args.particles,
            "time_limit_s": args.time_limit, "seeds": list(args.seeds),
-           "same_world": bool(args.same_world), "explore_overrides": overrides,
-           "baseline": args.baseline or None,
+           "same_world": bool(args.same_world), "world_robots": world_robots,
+           "explore_overrides": overrides, "baseline": args.baseline or None,
            "teams": {str(n): results[str(n)] for n in teams}}
     base = str(min(teams))
     if len(teams) > 1:
