@@ -32,7 +32,7 @@ import numpy as np
 from sar_common.grid import GridMeta
 from sar_common.motion import wrap_angle
 from sar_common.validation import CleanScan
-from sar_explore.frontiers import Frontier, detect_frontiers, frontier_cells
+from sar_explore.frontiers import Frontier, frontier_cells, frontier_mask, group_frontiers
 from sar_explore.information_gain import information_gain_map
 from sar_explore.path_cost import (
     CostConfig,
@@ -721,12 +721,15 @@ class Explorer:
     def _candidates(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
                     reach_cost: np.ndarray, fld: CostField, goal_occ: np.ndarray,
                     gain_map: np.ndarray) -> dict | None:
-        """Frontier candidates of `goal_occ` (the map as far as searched), with cost from
-        `reach_cost`/`fld` (planned on `occ`) and gain from `gain_map`."""
+        """Frontier candidates of `occ` and of `goal_occ` (the map as far as searched), with
+        cost from `reach_cost`/`fld` (planned on `occ`) and gain from `gain_map`."""
         cfg = self.cfg
-        groups: list[Frontier] = detect_frontiers(goal_occ, meta.resolution,
-                                                  cfg.frontier_extent,
-                                                  cfg.free_below, cfg.occupied_from)
+        # Laser frontiers of the map, and with search coverage also the edges of what the
+        # victim sensor has covered (frontiers of goal_occ).
+        mask = frontier_mask(occ, cfg.free_below, cfg.occupied_from)
+        if goal_occ is not occ:
+            mask |= frontier_mask(goal_occ, cfg.free_below, cfg.occupied_from)
+        groups: list[Frontier] = group_frontiers(mask, meta.resolution, cfg.frontier_extent)
         self._frontier_count = len(groups)
         self._frontier_pts = tuple(cells_to_points(np.stack([g.rows, g.cols], axis=1), meta)
                                    for g in groups)
