@@ -9,6 +9,7 @@ from sar_common.grid import GridMeta
 from sar_common.validation import sanitize_scan
 from sar_explore.explorer import EXPLORED, EXPLORING, Explorer, ExplorerConfig
 from sar_explore.search_coverage import SearchCoverage, SearchCoverageError, search_view
+from sar_explore.utility import UtilityWeights
 
 META = GridMeta(0.1, frame_id="r1/map")
 
@@ -79,3 +80,20 @@ def test_a_mapped_but_unsearched_corridor_is_still_a_goal():
     dec = searching.step(0.0, pose, scan(walls))
     assert dec.status.state == EXPLORING
     assert 3.5 <= dec.status.goal[0] <= 4.5       # the edge of the searched disc
+
+
+def test_laser_frontiers_stay_candidates_next_to_the_searched_edge():
+    """Mapped free space up to x = 9 m, unknown beyond: the laser frontier there and the
+    edge of the searched disc (x ~ 4 m) are both candidates; the laser frontier, with unknown
+    cells and uncovered ones in its R, is worth more."""
+    occ = np.full((30, 120), -1, dtype=np.int8)
+    occ[:, :90] = 100
+    occ[10:20, 5:90] = 0
+    pose = np.array([1.0, 1.5, 0.0])
+    exp = Explorer(ExplorerConfig(strategy="utility", search_range=3.0,
+                                  weights=UtilityWeights(cost_weight=0.0)))
+    exp.set_map(occ, META)
+    dec = exp.step(0.0, pose, scan(np.full(360, np.inf)))
+    assert dec.status.state == EXPLORING and dec.status.goal[0] == pytest.approx(8.95)
+    xs = sorted(float(np.mean(g[:, 0])) for g in dec.frontiers)
+    assert len(xs) == 2 and xs[0] == pytest.approx(4.0, abs=0.3) and xs[1] > 8.5
