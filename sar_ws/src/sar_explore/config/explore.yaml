@@ -135,10 +135,10 @@ explore:
     narrow_fallback: true
     # drive straight at a victim within this (m)
     victim_approach_distance: 0.6
-    # > 0 (e.g. the victim sensor's 3 m): goals are chosen as if own-map free cells the victim sensor has not covered from this close were unknown; 0 = plain occupancy frontiers (m)
-    search_range: 0.0
+    # victim sensor range: the edges of what it has covered from this close are goal candidates too, uncovered free cells add search_weight bits to U_I; 0 = plain occupancy frontiers (m)
+    search_range: 3.0
     # U_I of a free cell the victim sensor has not covered, with search_range > 0 (bits; an unknown cell counts 1)
-    search_weight: 1.0
+    search_weight: 0.3
     # cells the robot's centre has passed through stay traversable for the planner even where the inflation closes them
     # (a robot that slipped through a gap just wider than itself is not walled in by the inflation afterwards)
     trail_traversable: true

@@ -146,10 +146,10 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "
                         "before reporting 'explored'"),
     "victim_approach_distance": (0.6, "drive straight at a victim within this (m)"),
-    "search_range": (0.0, "> 0 (e.g. the victim sensor's 3 m): goals are chosen as if own-map "
-                          "free cells the victim sensor has not covered from this close were "
-                          "unknown; 0 = plain occupancy frontiers (m)"),
-    "search_weight": (1.0, "U_I of a free cell the victim sensor has not covered, with "
+    "search_range": (3.0, "victim sensor range: the edges of what it has covered from this "
+                          "close are goal candidates too, uncovered free cells add "
+                          "search_weight bits to U_I; 0 = plain occupancy frontiers (m)"),
+    "search_weight": (0.3, "U_I of a free cell the victim sensor has not covered, with "
                            "search_range > 0 (bits; an unknown cell counts 1)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
                           "for the planner even where the inflation closes them"),

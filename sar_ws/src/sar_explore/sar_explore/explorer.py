@@ -129,14 +129,14 @@ class ExplorerConfig:
             ends when the victim is reached, so driving on only adds path -- then resumes
             exploring (the finder may be unable to get there). 0 = never stand down.
         jump_distance [m]: pose jumps longer than this are not added to distance travelled.
-        search_range [m]: > 0 (e.g. sar_sim's victim_sensor.range, 3 m): goals are chosen
-            as if free cells of the robot's own map that its victim sensor has not covered
-            from this close were unknown (`search_coverage`); 0 (default) = plain occupancy
-            frontiers, the dissertation's. Off by default: measured, it made paths longer
-            (see `search_coverage`).
+        search_range [m]: the victim sensor's range (sar_sim's victim_sensor.range, 3 m):
+            besides the laser frontiers, the edges of the area the victim sensor has covered
+            from this close are candidates, and uncovered free cells add to U_I
+            (`search_coverage`); 0 = plain occupancy frontiers, the dissertation's.
         search_weight [bits per cell]: U_I of a free cell the victim sensor has not covered
             (an unknown cell counts 1 bit): below 1, laser frontiers come first and pockets
-            the victim sensor missed are looked into when near.
+            the victim sensor missed are looked into when near (measured in
+            `search_coverage`).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
     """
 
@@ -176,8 +176,8 @@ class ExplorerConfig:
     team_goal_timeout: float = 30.0
     stand_down_timeout: float = 60.0
     jump_distance: float = 1.0
-    search_range: float = 0.0
-    search_weight: float = 1.0
+    search_range: float = 3.0
+    search_weight: float = 0.3
     free_below: int = 25
     occupied_from: int = 65
 
