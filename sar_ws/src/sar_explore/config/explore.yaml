@@ -52,6 +52,10 @@ explore:
     team_goal_radius: 3.0
     # team mates' goals older than this are forgotten (s)
     team_goal_timeout: 30.0
+    # frontiers nearer to a team mate's goal than to this robot count as covered by it to partition_share (Voronoi split)
+    team_partition: true
+    # coverage share (0..1) of frontiers on a team mate's side
+    partition_share: 0.5
     # while a team mate heads for a victim it sees, stop for up to this long, then explore on (s); 0 = never stand down
     stand_down_timeout: 60.0
     # dt of eq. 4.12 (s)

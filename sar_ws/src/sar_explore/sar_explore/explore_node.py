@@ -97,6 +97,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "team_reduction": (0.9, "share of U_I removed at a team mate's goal (0..1)"),
     "team_goal_radius": (3.0, "radius announced around this robot's goal (m)"),
     "team_goal_timeout": (30.0, "team mates' goals older than this are forgotten (s)"),
+    "team_partition": (True, "frontiers nearer to a team mate's goal than to this robot count "
+                             "as covered by it to partition_share (Voronoi split)"),
+    "partition_share": (0.5, "coverage share (0..1) of frontiers on a team mate's side"),
     "stand_down_timeout": (60.0, "while a team mate heads for a victim it sees, stop for up "
                                  "to this long, then explore on (s); 0 = never stand down"),
     "percolator_window": (5.0, "dt of eq. 4.12 (s)"),
@@ -227,6 +230,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         global_map_timeout=float(p["global_map_timeout"]),
         team_goal_timeout=float(p["team_goal_timeout"]),
         stand_down_timeout=float(p["stand_down_timeout"]),
+        team_partition=bool(p["team_partition"]), partition_share=float(p["partition_share"]),
         free_below=int(p["free_below"]), occupied_from=int(p["occupied_from"]))
 
 

@@ -59,7 +59,7 @@ from sar_explore.percolation_cluster import (
 from sar_explore.percolator import Percolator, PercolatorConfig
 from sar_explore.planner import cells_to_points, plan_on_field
 from sar_explore.search_coverage import SearchCoverage, search_view
-from sar_explore.utility import UtilityWeights, team_coverage, utility
+from sar_explore.utility import UtilityWeights, team_coverage, team_partition, utility
 
 STRATEGIES = ("percolator", "nearest_frontier", "utility")
 COST_MODELS = ("wavefront", "manhattan")
@@ -124,6 +124,10 @@ class ExplorerConfig:
             straight at it; the simulator's "reached" flag ends the mission.
         global_map_timeout [s]: a merged map older than this is ignored.
         team_goal_timeout [s]: team mates' goals older than this are forgotten.
+        team_partition, partition_share: frontiers nearer (straight line) to a team mate's
+            announced goal than to this robot count as covered by that team mate to this
+            share (0..1; their gain is cut by team_reduction x share): the team splits the
+            frontiers like a Voronoi partition instead of only around the goals' radius.
         stand_down_timeout [s]: while a team mate announces a victim it has in sight and is
             heading for, this robot stops ("standby") for up to this long -- the mission
             ends when the victim is reached, so driving on only adds path -- then resumes
@@ -175,6 +179,8 @@ class ExplorerConfig:
     global_map_timeout: float = 30.0
     team_goal_timeout: float = 30.0
     stand_down_timeout: float = 60.0
+    team_partition: bool = True
+    partition_share: float = 0.5
     jump_distance: float = 1.0
     search_range: float = 3.0
     search_weight: float = 0.3
@@ -203,6 +209,8 @@ class ExplorerConfig:
         if not 0.0 <= self.crowded_gain_factor <= 1.0:
             raise ExplorerError(f"crowded_gain_factor must be in [0, 1], got "
                                 f"{self.crowded_gain_factor}")
+        if not 0.0 <= self.partition_share <= 1.0:
+            raise ExplorerError(f"partition_share must be in [0, 1], got {self.partition_share}")
         if not 0.0 <= self.cluster_weight <= 1.0:
             raise ExplorerError(f"cluster_weight must be in [0, 1], got {self.cluster_weight}")
         if not (0 <= self.free_below <= self.occupied_from <= 100):
@@ -761,6 +769,9 @@ class Explorer:
         coverage = None
         if t - self._team_t <= cfg.team_goal_timeout and len(self._team_goals):
             coverage = team_coverage(xy, self._team_goals)
+            if cfg.team_partition:
+                coverage = np.maximum(coverage, cfg.partition_share *
+                                      team_partition(xy, pose[:2], self._team_goals))
         return {"rows": rows, "cols": cols, "cost": cost, "gain": gain, "xy": xy,
                 "coverage": coverage}
 

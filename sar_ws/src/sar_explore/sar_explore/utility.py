@@ -63,6 +63,29 @@ def team_coverage(points_xy: np.ndarray, team_goals: np.ndarray) -> np.ndarray:
     return np.clip(1.0 - d / goals[None, :, 2], 0.0, 1.0).max(axis=1)
 
 
+def team_partition(points_xy: np.ndarray, own_xy: np.ndarray, team_goals: np.ndarray
+                   ) -> np.ndarray:
+    """1 for candidates nearer (straight line) to a team mate's announced goal than to this
+    robot, else 0: the Voronoi split of the frontiers among the team (each robot keeps the
+    frontiers on its side, as in Voronoi-based multi-robot exploration), used as a coverage
+    share next to `team_coverage`.
+
+    Args:
+        points_xy: (N, 2) candidate positions (m).
+        own_xy: (2,) this robot's position (m).
+        team_goals: (M, 3) rows (x, y, radius) of other robots' goals (m).
+    """
+    points_xy = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    goals = np.asarray(team_goals, dtype=float).reshape(-1, 3)
+    goals = goals[np.all(np.isfinite(goals), axis=1)]
+    if goals.shape[0] == 0 or points_xy.shape[0] == 0:
+        return np.zeros(points_xy.shape[0])
+    own = np.hypot(points_xy[:, 0] - float(own_xy[0]), points_xy[:, 1] - float(own_xy[1]))
+    other = np.hypot(points_xy[:, None, 0] - goals[None, :, 0],
+                     points_xy[:, None, 1] - goals[None, :, 1]).min(axis=1)
+    return (other < own).astype(float)
+
+
 def utility(gain: np.ndarray, cost: np.ndarray, weights: UtilityWeights,
             coverage: np.ndarray | None = None) -> np.ndarray:
     """U = w_I * U_I * (1 - reduction * coverage) - w_C * U_C  (eq. 4.8, bits).
