@@ -143,6 +143,8 @@ explore:
     search_range: 3.0
     # U_I of a free cell the victim sensor has not covered, with search_range > 0 (bits; an unknown cell counts 1)
     search_weight: 0.3
+    # free cells known only from team mates' maps count as not covered by the victim sensor too
+    search_team_map: false
     # cells the robot's centre has passed through stay traversable for the planner even where the inflation closes them
     # (a robot that slipped through a gap just wider than itself is not walled in by the inflation afterwards)
     trail_traversable: true

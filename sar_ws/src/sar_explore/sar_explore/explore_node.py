@@ -152,6 +152,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "search_range": (3.0, "victim sensor range: the edges of what it has covered from this "
                           "close are goal candidates too, uncovered free cells add "
                           "search_weight bits to U_I; 0 = plain occupancy frontiers (m)"),
+    "search_team_map": (False, "free cells known only from team mates' maps count as not "
+                               "covered by the victim sensor too"),
     "search_weight": (0.3, "U_I of a free cell the victim sensor has not covered, with "
                            "search_range > 0 (bits; an unknown cell counts 1)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
@@ -225,6 +227,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         cluster_radius=float(p["cluster_radius"]), cluster_weight=float(p["cluster_weight"]),
         victim_approach_distance=float(p["victim_approach_distance"]),
         search_range=float(p["search_range"]), search_weight=float(p["search_weight"]),
+        search_team_map=bool(p["search_team_map"]),
         trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),

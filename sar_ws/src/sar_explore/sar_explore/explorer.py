@@ -141,6 +141,8 @@ class ExplorerConfig:
             (an unknown cell counts 1 bit): below 1, laser frontiers come first and pockets
             the victim sensor missed are looked into when near (measured in
             `search_coverage`).
+        search_team_map: free cells known only from team mates' maps (the merged map) count
+            as not covered too (default: they are the team mates' to search).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
     """
 
@@ -184,6 +186,7 @@ class ExplorerConfig:
     jump_distance: float = 1.0
     search_range: float = 3.0
     search_weight: float = 0.3
+    search_team_map: bool = False
     free_below: int = 25
     occupied_from: int = 65
 
@@ -716,6 +719,8 @@ class Explorer:
         if covered is None:
             return occ
         own_occ, own_meta = self._own
+        if self.cfg.search_team_map:
+            return search_view(occ, covered, occ >= 0, self.cfg.free_below)
         if own_occ.shape == occ.shape and own_meta == meta:
             own_known = own_occ >= 0
         else:
