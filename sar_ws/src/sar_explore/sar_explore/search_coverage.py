@@ -6,20 +6,24 @@ map alone are used up once the laser has seen a region, so a robot can "explore"
 from afar and never come close enough to find the victim in it (measured: runs that ended
 with 80-88 % of the free area mapped and the victim not yet seen). The explorer therefore
 keeps, next to the map, the set of cells its victim sensor has covered -- the scan's
-visibility polygon clipped to `search_range` at each pose -- and chooses goals (frontiers and
-U_I, eqs. 4.8-4.10) as if free cells of its own map not yet covered were unknown. Planning
-still uses the occupancy map: mapped free space is free to drive through.
+visibility polygon clipped to `search_range` at each pose -- and also aims at free cells of
+its own map not yet covered. Planning still uses the occupancy map: mapped free space is free
+to drive through.
 
 Team mates' maps (the merged map) are taken as searched where the robot's own map does not
-reach: each robot searches what its own laser has mapped, so the union is searched without
-every robot going over the others' ground.
+reach (unless `search_team_map`): each robot searches what its own laser has mapped, so the
+union is searched without every robot going over the others' ground.
 
-Measured (`./sar bench explore-slam --same-world`, 25 m, density 0.3, SLAM, seeds 0-8 for
-one robot, 0-2 for three): with search_range 3 m one robot drove 118.4 m on average against
-109.2 m without, and three robots 137.5 / 175.1 / 113.4 m against 92.5 / 95.8 / 65.9 m: the
-denser search costs more path than the pockets it opens save. The explorer therefore keeps
-it off by default (`search_range` 0); it stays an option for sensors whose range is much
-shorter than the laser's.
+Candidates are the laser frontiers and the edges of the covered area; a free cell not yet
+covered adds `search_weight` bits to U_I (an unknown cell adds 1 bit), so laser frontiers come
+first and a pocket the victim sensor missed is looked into when the robot is near it.
+
+Measured (`./sar bench explore-slam --same-world`, 25 m, density 0.3, SLAM, seeds 0-9,
+`sar_explore/results/session3_*.json`): one robot 9/10 either way, mean path 87.4 m with
+search_range 3 m and search_weight 0.3 against 107.2 m with plain occupancy frontiers; three
+robots lost their 530 m tail (seed 7: the victim sat in a pocket all three had mapped from
+afar). Treating uncovered cells as fully unknown (weight 1, goals only on the covered edge)
+was worse than plain frontiers: 118.4 m for one robot.
 """
 
 from __future__ import annotations
