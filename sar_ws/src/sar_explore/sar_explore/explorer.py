@@ -353,6 +353,7 @@ class Explorer:
         self._planned_version = -1
         self._last_pose: np.ndarray | None = None
         self._trail: list[list[tuple[float, float]]] = []  # polylines of visited positions
+        self._trail_cache: dict | None = None
         self._distance = 0.0
         self._state = IDLE
         self._frontier_count = 0
@@ -492,15 +493,31 @@ class Explorer:
 
     def trail_mask(self, occ: np.ndarray, meta: GridMeta) -> np.ndarray:
         """Cells of `occ`'s grid the robot's centre passed through, 4-connected (so the
-        planner's no-corner-cutting diagonal rule keeps the trail one connected corridor)."""
-        mask = np.zeros(occ.shape, dtype=np.uint8)
-        for line in self._trail:
-            pts = np.array(line, dtype=float)
+        planner's no-corner-cutting diagonal rule keeps the trail one connected corridor).
+
+        Drawn incrementally: while the grid keeps its shape and origin only the points added
+        since the last call are drawn (a full redraw of a long trail cost ~3 ms per plan)."""
+        key = (occ.shape, meta.resolution, meta.origin_x, meta.origin_y, meta.origin_yaw)
+        cache = self._trail_cache
+        if cache is None or cache["key"] != key or cache["lines"] > len(self._trail):
+            cache = {"key": key, "mask": np.zeros(occ.shape, dtype=np.uint8), "lines": 0,
+                     "points": 0}
+        mask = cache["mask"]
+        for i in range(max(cache["lines"] - 1, 0), len(self._trail)):
+            line = self._trail[i]
+            # continue the last drawn line from its last drawn point; new lines from start
+            start = max(cache["points"] - 1, 0) if i == cache["lines"] - 1 else 0
+            pts = np.array(line[start:], dtype=float)
+            if len(pts) == 0:
+                continue
             r, c = meta.world_to_cell(pts[:, 0], pts[:, 1])
             poly = np.stack([np.asarray(c), np.asarray(r)], axis=1).astype(np.int32)
             if len(poly) == 1:
                 poly = np.vstack([poly, poly])
             cv2.polylines(mask, [poly.reshape(-1, 1, 2)], False, 1, 1, lineType=4)
+        cache["lines"] = len(self._trail)
+        cache["points"] = len(self._trail[-1]) if self._trail else 0
+        self._trail_cache = cache
         return mask.astype(bool)
 
     def _with_trail(self, grid: CostGrid, occ: np.ndarray, meta: GridMeta) -> CostGrid:
