@@ -119,6 +119,8 @@ explore:
     backoff_speed: 0.15
     # re-plan and re-evaluate goals at least this often (s)
     replan_period: 2.0
+    # with no goal, look for one at most this often (s); a new map triggers it at once
+    idle_replan_period: 0.5
     # a new frontier must beat the current goal by this (bits)
     switch_margin: 50.0
     # frontier cells this close to the goal are the same target (m)

@@ -137,6 +137,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "backoff_time": (1.0, "recovery: back-off duration (s)"),
     "backoff_speed": (0.15, "recovery: back-off speed (m/s)"),
     "replan_period": (2.0, "re-plan and re-evaluate goals at least this often (s)"),
+    "idle_replan_period": (0.5, "with no goal, look for one at most this often (s); a new map "
+                                "triggers it at once"),
     "switch_margin": (50.0, "a new frontier must beat the current goal by this (bits)"),
     "goal_keep_radius": (1.5, "frontier cells this close to the goal are the same target (m)"),
     "min_goal_gain": (5.0, "a goal with U_I below this is used up (bits)"),
@@ -211,7 +213,8 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         team_goal_radius=float(p["team_goal_radius"]),
         goal_tolerance=float(p["goal_tolerance"]), frontier_reach=float(p["frontier_reach"]),
         min_goal_gain=float(p["min_goal_gain"]),
-        replan_period=float(p["replan_period"]), switch_margin=float(p["switch_margin"]),
+        replan_period=float(p["replan_period"]),
+        idle_replan_period=float(p["idle_replan_period"]), switch_margin=float(p["switch_margin"]),
         goal_keep_radius=float(p["goal_keep_radius"]),
         progress_timeout=float(p["progress_timeout"]), progress_min=float(p["progress_min"]),
         blacklist_radius=float(p["blacklist_radius"]),

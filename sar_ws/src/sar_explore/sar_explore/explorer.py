@@ -92,6 +92,10 @@ class ExplorerConfig:
             gaps narrower than the robot are looked into from there).
         min_goal_gain [bits]: a goal whose U_I fell below this is used up (seen), reselect.
         replan_period [s]: re-plan the path and re-evaluate goals at least this often.
+        idle_replan_period [s]: with no goal ("explored", or the last plan failed) look for
+            one at most this often (a new map still triggers it at once): planning at every
+            step of a robot with nothing to do held a lockstep mission at 1.7x real time
+            instead of 2.7x.
         switch_margin [bits]: a new frontier replaces the current goal only if its utility
             is higher by this much (no dithering between near-equal goals).
         goal_keep_radius [m]: frontier cells this close to the current goal count as the
@@ -159,6 +163,7 @@ class ExplorerConfig:
     frontier_reach: float = 0.5
     min_goal_gain: float = 5.0
     replan_period: float = 2.0
+    idle_replan_period: float = 0.5
     switch_margin: float = 50.0
     goal_keep_radius: float = 1.5
     progress_timeout: float = 15.0
@@ -197,7 +202,7 @@ class ExplorerConfig:
             raise ExplorerError(f"cost_model must be one of {COST_MODELS}, got "
                                 f"{self.cost_model!r}")
         for name in ("region_radius", "team_goal_radius", "goal_tolerance", "frontier_reach",
-                     "replan_period",
+                     "replan_period", "idle_replan_period",
                      "progress_timeout", "blacklist_radius", "blacklist_timeout",
                      "leave_min_distance", "cluster_radius", "victim_approach_distance",
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
@@ -623,8 +628,9 @@ class Explorer:
         if not victim:
             self._update_percolator(t, occ, meta)
         need_plan = (self._planned_version != self._map_version or
-                     t - self._last_plan_t >= cfg.replan_period or self._goal is None or
-                     (victim and self._victim_moved()))
+                     t - self._last_plan_t >= cfg.replan_period or
+                     (self._goal is None and t - self._last_plan_t >= cfg.idle_replan_period)
+                     or (victim and self._victim_moved()))
         grid = fld = None
         if need_plan:
             try:
