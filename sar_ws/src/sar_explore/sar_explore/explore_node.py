@@ -132,6 +132,11 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "min_lookahead": (0.25, "look-ahead shrinks to the nearest scan return, not below this (m)"),
     "safety_distance": (0.05, "gap kept between footprint and obstacles in the latest scan, "
                         "ahead and along the predicted arc (m)"),
+    "squeeze_distance": (0.02, "where the arc is not clear by safety_distance, creep on at "
+                         "squeeze_speed if the footprint stays this clear, through passages "
+                         "the planner allows between the bare radius and radius + margin "
+                         "(m); >= safety_distance disables it"),
+    "squeeze_speed": (0.08, "creep speed while squeezing through a tight passage (m/s)"),
     "blocked_timeout": (1.5, "blocked by the safety stop this long triggers recovery (s)"),
     "stuck_timeout": (5.0, "no path progress for this long triggers recovery (s)"),
     "backoff_time": (1.0, "recovery: back-off duration (s)"),
@@ -198,6 +203,8 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
                               goal_tolerance=float(p["goal_tolerance"]),
                               robot_radius=float(p["robot_radius"]),
                               safety_distance=float(p["safety_distance"]),
+                              squeeze_distance=float(p["squeeze_distance"]),
+                              squeeze_speed=float(p["squeeze_speed"]),
                               blocked_timeout=float(p["blocked_timeout"]),
                               stuck_timeout=float(p["stuck_timeout"]),
                               backoff_time=float(p["backoff_time"]),

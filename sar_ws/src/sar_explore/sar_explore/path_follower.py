@@ -41,6 +41,12 @@ class FollowerConfig:
         blocked_timeout [s]: blocked by the safety stop this long = stuck.
         stuck_timeout [s], stuck_progress [m]: no progress of this much in this long = stuck.
         backoff_time [s], backoff_speed [m/s], recovery_turn_time [s]: the recovery manoeuvre.
+        squeeze_distance [m], squeeze_speed [m/s]: when the arc is not clear by
+            safety_distance, the robot may still creep on at squeeze_speed if it stays
+            squeeze_distance clear: the planner routes through passages between the bare
+            radius and radius + margin (`path_cost.CostConfig.narrow_cost`), which the full
+            gap would never let it pass (measured: a robot held 300 s at a 0.47 m gap).
+            squeeze_distance >= safety_distance disables it.
     """
 
     v_max: float = 0.5
@@ -60,6 +66,8 @@ class FollowerConfig:
     backoff_time: float = 1.0
     backoff_speed: float = 0.15
     recovery_turn_time: float = 1.5
+    squeeze_distance: float = 0.02
+    squeeze_speed: float = 0.08
 
     def __post_init__(self) -> None:
         for name, v in self.__dict__.items():
@@ -297,6 +305,14 @@ class PathFollower:
                 horizon = abs(vs) / max(cfg.a_max, 1e-6) + 0.3
                 if scale == 0.0 or arc_is_clear(points, vs, ws, horizon, clearance):
                     break
+            if scale == 0.0 and v > 0.0 and cfg.squeeze_distance < cfg.safety_distance:
+                tight = cfg.robot_radius + cfg.squeeze_distance
+                v_sq = min(v, cfg.squeeze_speed)
+                for scale in (1.0, 0.5, 0.0):
+                    vs, ws = v_sq * scale, w * (v_sq / v) * scale
+                    horizon = abs(vs) / max(cfg.a_max, 1e-6) + 0.3
+                    if scale == 0.0 or arc_is_clear(points, vs, ws, horizon, tight):
+                        break
             if scale == 0.0:
                 state = BLOCKED
             v, w = vs, ws

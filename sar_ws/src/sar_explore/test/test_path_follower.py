@@ -136,3 +136,44 @@ def test_arc_check_slows_for_obstacles_beside_the_arc():
     assert arc_is_clear(post, 0.5, -1.5, 1.0, 0.25)  # turning away clears it
     touching = np.array([[0.0, 0.22]])             # already closer than the clearance
     assert arc_is_clear(touching, 0.3, 0.0, 0.5, 0.25)   # moving along/away is allowed
+
+
+def gap_scan(pose, half_gap, post_x=0.5, max_range=6.0):
+    """Ideal 360-beam scan of two posts (discs of 0.1 m) at x = post_x, y = +-(half_gap +
+    0.1) in the world: a gap of 2 * half_gap between their surfaces."""
+    ranges = np.full(ANGLES.size, np.inf)
+    d = np.stack([np.cos(ANGLES + pose[2]), np.sin(ANGLES + pose[2])], axis=1)
+    for cy in (half_gap + 0.1, -half_gap - 0.1):
+        o = pose[:2] - np.array([post_x, cy])
+        b = d @ o
+        disc = b * b - (o @ o - 0.01)
+        ok = disc >= 0
+        t = -b - np.sqrt(np.where(ok, disc, 0.0))
+        hit = ok & (t > 0) & (t < ranges)
+        ranges[hit] = t[hit]
+    return sanitize_scan(ranges.astype(np.float32), -np.pi, 2 * np.pi / 360, 0.05, max_range)
+
+
+@pytest.mark.parametrize("squeeze,passes", [(0.02, True), (0.05, False)])
+def test_squeezes_through_a_gap_narrower_than_the_safety_margin(squeeze, passes):
+    """A 0.46 m gap: the 0.2 m robot fits with 0.03 m a side, less than safety_distance
+    (0.05 m). With squeeze_distance 0.02 it creeps through at squeeze_speed without ever
+    coming closer than that; with squeezing disabled it never gets past the posts."""
+    cfg = FollowerConfig(squeeze_distance=squeeze)
+    f = PathFollower(cfg)
+    f.set_path(np.array([[0.0, 0.0], [1.5, 0.0]]), 0.0)
+    pose, t, closest = np.array([0.0, 0.0, 0.0]), 0.0, np.inf
+    for _ in range(300):
+        cmd, state = f.compute(t, pose, gap_scan(pose, 0.23))
+        if state == REACHED:
+            break
+        pose = pose + np.array([cmd.v * np.cos(pose[2]) * DT, cmd.v * np.sin(pose[2]) * DT,
+                                cmd.w * DT])
+        t += DT
+        for cy in (0.33, -0.33):  # distance from the footprint to the posts' surfaces
+            closest = min(closest, float(np.hypot(pose[0] - 0.5, pose[1] - cy)) - 0.1 - 0.2)
+    assert (state == REACHED) == passes
+    assert (pose[0] > 0.6) == passes
+    assert closest >= 0.0   # no contact either way
+    if passes:
+        assert closest >= squeeze - 0.005
