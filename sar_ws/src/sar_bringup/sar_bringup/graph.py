@@ -99,13 +99,15 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
         parameters={"scenario": cfg.scenario, "lockstep": cfg.lockstep,
                     "real_time_factor": float(cfg.real_time_factor),
                     "lockstep_consumers": lockstep_consumers(cfg) if cfg.lockstep else [""],
+                    "lockstep_radio_consumers": ["/radio_relay"] if cfg.lockstep else [""],
                     "require_ready": cfg.lockstep,
                     "seed": cfg.seed, **extra("sim")},
         restart="never", env=logs)]
     specs.append(NodeSpec(
         "radio_relay", "sar_sim.radio_relay_node", parameter_files=files("sar_sim", "radio.yaml"),
         parameters={**sim_time, "robot_ids": cfg.robot_ids, "seed": cfg.seed,
-                    **extra("radio_relay")}, restart=cfg.restart, env=logs))
+                    "lockstep": cfg.lockstep, **extra("radio_relay")}, restart=cfg.restart,
+        env=logs))
     for i, rid in enumerate(cfg.robot_ids):
         slam = {**sim_time, "lockstep": cfg.lockstep, "seed": cfg.seed * 100 + i, **extra("slam")}
         if cfg.particles is not None:

@@ -9,6 +9,8 @@ sim:
     step_dt: 0.1                 # s; stamps are exact multiples (integer ns)
     # lockstep_consumers: ["/r1/slam", "/r1/explore", "/merge"]  # set by the launcher;
     #   left out here because rcl cannot type an empty list (default: none)
+    # lockstep_radio_consumers: ["/radio_relay"]  # set by the launcher: ack only the steps
+    #   that carry a /sim/radio graph (the relay acks the graphs it routes by)
     lockstep_timeout: 5.0        # wall s per step before advancing without the missing ones
     startup_timeout: 30.0        # wall s to wait for consumers to be discovered
     require_ready: false         # lockstep: also wait for a "ready" ack (stamp 0) from each consumer before step 1

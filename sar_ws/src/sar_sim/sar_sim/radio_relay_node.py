@@ -40,7 +40,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from sar_common.messages import time_to_sec
 from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
-from sar_common.ros_utils import run_node
+from sar_common.ros_utils import LockstepReady, run_node
 from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, StepAck, TeamGoal
 from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
 
@@ -229,6 +229,8 @@ class RadioRelayNode(Node):
         self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS) \
             if self.lockstep else None
         self.create_subscription(RadioGraph, "/sim/radio", self.on_radio_graph, RELIABLE_QOS)
+        self.ready = LockstepReady(self, self.ack_pub, ["/sim/radio"]) if self.lockstep \
+            else None
         if status_period > 0:
             self.create_timer(status_period, self.publish_status)
         self.create_timer(discovery_period, self.check_sources,
@@ -293,6 +295,8 @@ class RadioRelayNode(Node):
     # -- callbacks --------------------------------------------------------------------------
     def on_radio_graph(self, msg: RadioGraph) -> None:
         """New link graph: remember it, then top up latched destinations that became reachable."""
+        if self.ready is not None:
+            self.ready.stop()
         try:
             graph = msg_to_link_graph(msg)
         except ValueError as e:

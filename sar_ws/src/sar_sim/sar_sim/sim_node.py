@@ -68,6 +68,9 @@ DESCRIPTIONS = {
     "step_dt": "simulation step (s), > 0; stamps are exact multiples of it",
     "lockstep_consumers": "fully qualified node names that must ack each step, e.g. "
                           "['/r1/slam', '/r1/explore', '/merge']",
+    "lockstep_radio_consumers": "fully qualified node names that ack only the steps that "
+                                "carry a /sim/radio graph (the radio relay), e.g. "
+                                "['/radio_relay']",
     "lockstep_timeout": "wall seconds to wait for the acks of one step before advancing "
                         "without the missing consumers (> 0)",
     "startup_timeout": "wall seconds to wait for every lockstep consumer to be discovered "
@@ -109,6 +112,14 @@ class SimNode(Node):
             raise ValueError(f"parameter 'lockstep_consumers' must be a list of node names, "
                              f"got {consumers!r}")
         consumers = [c for c in consumers if c]
+        self.declare_parameter("lockstep_radio_consumers", [], ParameterDescriptor(
+            description=DESCRIPTIONS["lockstep_radio_consumers"], dynamic_typing=True))
+        radio_consumers = self.get_parameter("lockstep_radio_consumers").value or []
+        if isinstance(radio_consumers, str) or not all(isinstance(c, str)
+                                                       for c in radio_consumers):
+            raise ValueError(f"parameter 'lockstep_radio_consumers' must be a list of node "
+                             f"names, got {radio_consumers!r}")
+        radio_consumers = [c if c.startswith("/") else "/" + c for c in radio_consumers if c]
         self.lockstep = bool(p["lockstep"])
         self.step_dt = float(p["step_dt"])
         self.rtf = float(p["real_time_factor"])
@@ -131,6 +142,11 @@ class SimNode(Node):
                                        robots_block_lasers=bool(p["robots_block_lasers"]))
         self.scenario = scenario
         self.consumers = [c if c.startswith("/") else "/" + c for c in consumers]
+        # The relay acks the graphs it routes by, so a step with a graph also waits for it:
+        # what it forwards then reaches the robots within radio_period < input_lag.
+        self.radio_consumers = set(radio_consumers)
+        self.consumers += [c for c in radio_consumers if c not in self.consumers]
+        self._graph_step = False
         self._radio_every = max(1, int(round(float(p["radio_period"]) / self.step_dt)))
         self._status_every = max(1, int(round(float(p["status_period"]) / self.step_dt)))
         self._radio = self._make_radio()
@@ -215,9 +231,10 @@ class SimNode(Node):
         return lambda positions: radio.compute_link_graph(positions, params, occ,
                                                           self.scenario.world.meta)
 
-    def _publish_radio(self, result: StepResult) -> None:
+    def _publish_radio(self, result: StepResult) -> bool:
+        """Publish the step's link graph; False when there is no radio model."""
         if self._radio is None:
-            return
+            return False
         graph = self._radio({o.robot_id: (float(o.true_pose[0]), float(o.true_pose[1]))
                              for o in result.robots})
         msg = RadioGraph()
@@ -230,6 +247,7 @@ class SimNode(Node):
         msg.reachable_ground = sorted(graph.reachable_ground)
         msg.multi_hop = bool(graph.multi_hop)
         self.radio_pub.publish(msg)
+        return True
 
     # --- callbacks ----------------------------------------------------------------------
 
@@ -268,11 +286,17 @@ class SimNode(Node):
             else:
                 self._advance()
 
+    def _expected(self) -> list[str]:
+        """Live consumers that must ack the current step (radio consumers only on steps
+        that published a graph)."""
+        return [c for c, up in self.alive.items()
+                if up and (self._graph_step or c not in self.radio_consumers)]
+
     def _all_acked(self) -> bool:
         """Every live consumer acked the step, and every robot whose explorer acked has had
         its command for the step arrive (cmd_vel goes out before the ack, but on another
         topic, so it may arrive after it)."""
-        if not all(c in self.acked for c, up in self.alive.items() if up):
+        if not all(c in self.acked for c in self._expected()):
             return False
         return all(rid in self.cmd_seen for rid, c in self.explorers.items()
                    if self.alive.get(c) and c in self.acked)
@@ -306,7 +330,7 @@ class SimNode(Node):
             return
         if self._all_acked() or now - self.waiting_since < self.timeout:
             return
-        missing = [c for c, up in self.alive.items() if up and c not in self.acked]
+        missing = [c for c in self._expected() if c not in self.acked]
         self.missing_total += len(missing)
         self.get_logger().warning(
             f"lockstep: no ack for step {self.last_result.step} (t={self.last_result.time:.3f} "
@@ -407,8 +431,9 @@ class SimNode(Node):
                 det.position.x, det.position.y = float(v.x), float(v.y)
                 det.range, det.bearing, det.reached = float(v.range), float(v.bearing), v.reached
                 pubs["victim"].publish(det)
+        self._graph_step = False
         if result.step % self._radio_every == 0 or result.step == 1:
-            self._publish_radio(result)
+            self._graph_step = self._publish_radio(result)
         if result.step % self._status_every == 0:
             self._publish_status(result)
 

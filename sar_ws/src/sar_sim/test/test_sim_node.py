@@ -147,6 +147,53 @@ def test_lockstep_handshake_and_timeout(graph, scenario_path) -> None:
     assert sim.missing_total == 1
 
 
+class FakeRelay(Node):
+    """Acks /sim/radio graphs (not scans), like the radio relay with lockstep:=true, while
+    `acking` is set."""
+
+    def __init__(self, context) -> None:
+        super().__init__("relay", namespace="/fake", context=context)
+        self.acking = True
+        self.graphs: list[int] = []
+        self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS)
+        self.create_subscription(Clock, "/clock", lambda _m: None, CLOCK_QOS)
+        self.create_subscription(RadioGraph, "/sim/radio", self._on_graph, RELIABLE_QOS)
+
+    def _on_graph(self, msg: RadioGraph) -> None:
+        self.graphs.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        if self.acking:
+            self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
+                                         stamp=msg.header.stamp))
+
+
+def test_lockstep_radio_consumer_holds_only_graph_steps(graph, scenario_path,
+                                                        rclpy_context) -> None:
+    """A radio consumer is waited for on the steps that publish a graph (every radio_period
+    = 5 steps, and step 1) and not on the others."""
+    ex, consumer, sim = graph(_params(scenario_path,
+                                      lockstep_radio_consumers=["/fake/relay"]))
+    relay = FakeRelay(rclpy_context)
+    ex.add_node(relay)
+    try:
+        assert spin_until(ex, lambda: len(consumer.scans) >= 12, 20.0)
+        assert relay.graphs[:3] == [100_000_000, 500_000_000, 1_000_000_000]
+        relay.acking = False
+        # The next graph step (a multiple of 5) is where the simulator stops ...
+        assert spin_until(ex, lambda: sim.sim.step_index % 5 == 0 and
+                          sim.sim.step_index * 100_000_000 in relay.graphs, 5.0)
+        held = sim.sim.step_index
+        assert not spin_until(ex, lambda: sim.sim.step_index > held, 0.5)
+        # ... until the relay acks that graph again.
+        relay.acking = True
+        relay.ack_pub.publish(StepAck(node=relay.get_fully_qualified_name(), step=0,
+                                      stamp=consumer.scans[-1].header.stamp))
+        assert spin_until(ex, lambda: sim.sim.step_index >= held + 6, 5.0)
+        assert sim.missing_total == 0
+    finally:
+        ex.remove_node(relay)
+        relay.destroy_node()
+
+
 def test_lockstep_same_seed_same_scans(graph, scenario_path) -> None:
     runs = []
     for _ in range(2):
