@@ -17,7 +17,16 @@ team's per seed and on the mean.
 Worlds. ``./sar world`` draws the start poses before the obstacles, so a 1-robot and a
 3-robot world of the same seed differ. ``--same-world`` generates every seed's world once
 for the largest team and runs the smaller teams as the first robots of that scenario (same
-obstacles, same victim, r1 at the same start), which makes (b) a paired comparison.
+obstacles, same victim, r1 at the same start), which makes (b) a paired comparison -- but
+not a neutral one: the generator keeps the victim `victim_min_distance` (0.35 of the side,
+8.75 m at 25 m) from every start of the world, so in a 3-robot world a lone r1 searches for a
+victim that is also known to be away from two starts it never uses. Measured on seeds 0-9
+(25 m, density 0.3): 58 % of the free area lies within 8.75 m of some start of the 3-robot
+worlds, against 21 % within 8.75 m of r1 alone; so with ``--same-world`` the single robot's
+victim is confined to 42 % of the free area instead of 79 % in its own world, while the team
+starts in the 58 % that holds no victim by construction. Issue 5 (b) is judged on the default
+(each team size in the world `./sar world --robots N --seed S` generates for it); use
+``--same-world`` for variance-reduced comparisons of explorer settings at one team size.
 
 A `sar` subcommand module: `add_arguments(parser)` and `main(args) -> int` (0 every run
 reached the victim without collision, 1 otherwise, 2 bad input).
@@ -66,7 +75,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="abort one mission after this many wall seconds")
     parser.add_argument("--same-world", action="store_true",
                         help="smaller teams run as the first robots of the largest team's "
-                             "world (paired comparison)")
+                             "world (paired, but the victim is then also kept away from the "
+                             "absent robots' starts: see the module docstring)")
     parser.add_argument("--world-robots", type=int, default=None,
                         help="with --same-world: the team size the worlds are generated for "
                              "(default the largest in --robots), so one team size can be run "
