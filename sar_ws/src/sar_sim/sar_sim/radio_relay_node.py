@@ -45,6 +45,7 @@ from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, StepAck
 from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
 
 STATUS_QOS = QoSProfile(depth=10)
+GRAPH_HISTORY = 64  # graphs kept for late messages (32 s at the default radio_period)
 
 
 def _compatible(sub: QoSProfile, offer: QoSProfile) -> bool:
@@ -189,6 +190,9 @@ class RadioRelayNode(Node):
         self.lockstep = bool(self.get_parameter("lockstep").value)
         self.order_by_stamp = bool(self.get_parameter("order_by_stamp").value)
         self.graph_stamp_ns = -1
+        # Recent graphs by stamp: a message that arrives after a newer graph (another
+        # publisher's message overtook it) is still routed by the graph of its own step.
+        self._graphs: list[tuple[int, LinkGraph]] = []
         self._held: list[tuple[int, int, _Route, bytes]] = []
         self._held_seq = itertools.count()   # arrival order among equal stamps
         self.latency = float(self.get_parameter("latency").value)
@@ -310,6 +314,8 @@ class RadioRelayNode(Node):
         self._release_held(g_ns, inclusive=False)   # older messages: the previous graph
         self.graph = graph
         self.graph_stamp_ns = g_ns
+        self._graphs = [x for x in self._graphs if x[0] < g_ns][-(GRAPH_HISTORY - 1):] + \
+            [(g_ns, graph)]
         self.release_due()
         if self.redeliver_latched:
             for route in self._routes:
@@ -341,7 +347,27 @@ class RadioRelayNode(Node):
             if ns is not None and (self.graph is None or ns > self.graph_stamp_ns):
                 self._held.append((ns, next(self._held_seq), route, bytes(data)))
                 return
+            if ns is not None and ns < self.graph_stamp_ns:
+                self._route_late(route, data, ns)
+                return
         self._route(route, data)
+
+    def _route_late(self, route: _Route, data: bytes, ns: int) -> None:
+        """A message stamped before the current graph: route it by the graph of its stamp,
+        then top latched state up as each newer graph did on arrival (the order a lockstep
+        run without the overtaking would have had)."""
+        older = [g for s, g in self._graphs if s <= ns]
+        graph = older[-1] if older else (self._graphs[0][1] if self._graphs else self.graph)
+        route.last = bytes(data)
+        route.fresh.clear()
+        for topic in route.dests:
+            self._deliver(route, topic, graph)
+        if route.latched and self.redeliver_latched:
+            for _s, g in (x for x in self._graphs if x[0] > ns):
+                for topic in route.dests:
+                    if (topic not in route.fresh and topic not in route.in_flight
+                            and self._probability(route, topic, g) > 0.0):
+                        self._deliver(route, topic, g)
 
     def _release_held(self, upto_ns: int, inclusive: bool) -> None:
         due = sorted(h for h in self._held if h[0] < upto_ns or (inclusive and h[0] == upto_ns))
@@ -360,9 +386,11 @@ class RadioRelayNode(Node):
             self._deliver(route, topic)
 
     # -- relay logic ------------------------------------------------------------------------
-    def _probability(self, route: _Route, dest_topic: str) -> float:
-        """Delivery probability of ``route`` to ``dest_topic`` under the current graph."""
-        g = self.graph
+    def _probability(self, route: _Route, dest_topic: str, graph: LinkGraph | None = None
+                     ) -> float:
+        """Delivery probability of ``route`` to ``dest_topic`` under ``graph`` (default the
+        current one)."""
+        g = graph if graph is not None else self.graph
         if g is None:
             return 0.0
         dst_node = route.dests[dest_topic][0]
@@ -371,16 +399,17 @@ class RadioRelayNode(Node):
             return 0.0
         return g.delivery_probability(route.src_node, dst_node, self.loss_probability)
 
-    def _deliver(self, route: _Route, dest_topic: str) -> None:
+    def _deliver(self, route: _Route, dest_topic: str, graph: LinkGraph | None = None
+                 ) -> None:
         key = f"{route.source}->{dest_topic}"
-        p = self._probability(route, dest_topic)
+        p = self._probability(route, dest_topic, graph)
         if p <= 0.0:
             self.counters[key]["blocked"] += 1
             return
         if not self.loss.delivered(key, p):
             self.counters[key]["dropped"] += 1
             return
-        delay = self._delay(route, dest_topic, len(route.last))
+        delay = self._delay(route, dest_topic, len(route.last), graph)
         if delay <= 0.0:
             self._publish(route, dest_topic, route.last)
             return
@@ -390,12 +419,14 @@ class RadioRelayNode(Node):
             route.in_flight[dest_topic] = item   # an older one still in flight is superseded
         heapq.heappush(self._queue, item)
 
-    def _delay(self, route: _Route, dest_topic: str, size: int) -> float:
+    def _delay(self, route: _Route, dest_topic: str, size: int,
+               graph: LinkGraph | None = None) -> float:
         """latency per hop + size / bandwidth (s)."""
         if self.latency <= 0.0 and self.bandwidth <= 0.0:
             return 0.0
-        path = self.graph.route(route.src_node, route.dests[dest_topic][0],
-                                self.loss_probability) if self.graph else None
+        g = graph if graph is not None else self.graph
+        path = g.route(route.src_node, route.dests[dest_topic][0],
+                       self.loss_probability) if g else None
         hops = len(path) - 1 if path else 1
         return self.latency * hops + (size / self.bandwidth if self.bandwidth > 0 else 0.0)
 

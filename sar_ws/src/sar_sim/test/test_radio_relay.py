@@ -391,3 +391,43 @@ def test_a_message_is_routed_by_the_graph_of_its_own_step(team):
     back.header.stamp = sec_to_time(2.0)
     send_graph(ex, relay, probe, back)            # the latched map is topped up now
     assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [3], T)
+
+
+def test_a_late_message_is_routed_by_the_graph_of_its_stamp(team):
+    """A team goal stamped 39.9 s that reaches the relay after the graph stamped 40.0 s (another
+    publisher's message overtook it) is routed by the graph of 39.5 s, as in a run where it
+    came first: blocked there even though the newer graph links r1 to r2 (seen in a default
+    mission: the late goal reached r2 in one run and not in the other). A late latched map is
+    topped up as the newer graph did on arrival."""
+    from sar_common.messages import sec_to_time
+
+    ex, relay, probe = team()
+    apart = graph_msg([(GROUND, "r1", 1.0)])
+    apart.header.stamp = sec_to_time(39.5)
+    send_graph(ex, relay, probe, apart)
+    linked = graph_msg([(GROUND, "r1", 1.0), ("r1", "r2", 1.0)])
+    linked.header.stamp = sec_to_time(40.0)
+    send_graph(ex, relay, probe, linked)
+    key = "/r1/team_goal->/r2/team_goals"
+    late = goal(7)
+    late.header.stamp = sec_to_time(39.9)
+    probe.pubs["/r1/team_goal"].publish(late)
+    assert spin_until(ex, lambda: relay.counters[key]["blocked"] == 1, T)
+    assert relay.counters[key]["relayed"] == 0 and relay._held == []
+    on_time = goal(8)
+    on_time.header.stamp = sec_to_time(40.0)
+    probe.pubs["/r1/team_goal"].publish(on_time)
+    assert spin_until(ex, lambda: [g.goal.x for g in probe.got["/r2/team_goals"]] == [8.0], T)
+
+    # r1 out of the ground's reach at 40.5 and back at 41.0; a map stamped 40.2 arrives late
+    gone = graph_msg([])
+    gone.header.stamp = sec_to_time(40.5)
+    send_graph(ex, relay, probe, gone)
+    back = graph_msg([(GROUND, "r1", 1.0)])
+    back.header.stamp = sec_to_time(41.0)
+    send_graph(ex, relay, probe, back)
+    m = map_msg(5)
+    m.header.stamp = sec_to_time(40.2)   # graph 40.0: r1 reaches the ground, delivered
+    probe.pubs["/r1/map"].publish(m)
+    assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [5], T)
+    assert relay.counters["/r1/map->/ground/r1/map"]["relayed"] == 1
