@@ -173,18 +173,24 @@ class _ExploreAdapter:
         self.input_lag = float(params.get("input_lag", 0.0))
         self.local_input_lag = float(params.get("local_input_lag", self.input_lag))
         self.scan_lag = float(params.get("scan_lag", 0.0))
+        self.late_input_period = float(params.get("late_input_period", 0.0))
+        self.released_t: float | None = None
         self.deferred: list = []
         self.scans: list = []
         self.poses: list = []
 
     def _defer(self, stamp, kind: int, tie: str, apply) -> None:
         from sar_common.messages import time_to_sec
+        from sar_explore.explore_node import gate_stamp
 
-        self.deferred.append((time_to_sec(stamp), kind, tie, apply))
+        ts, _late = gate_stamp(time_to_sec(stamp), kind, self.released_t, self.input_lag,
+                               self.local_input_lag, self.late_input_period)
+        self.deferred.append((ts, kind, tie, apply))
 
     def _release(self, t: float) -> None:
         from sar_explore.explore_node import split_due
 
+        self.released_t = t if self.released_t is None else max(self.released_t, t)
         due, self.deferred = split_due(self.deferred, t, self.input_lag, self.local_input_lag)
         for _s, _k, _tie, apply in due:
             apply()

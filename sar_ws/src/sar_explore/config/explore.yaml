@@ -16,6 +16,8 @@ explore:
     local_input_lag: 0.3
     # lockstep: merged maps, team goals and alignments (over the radio relay, which may hold a message until the next link graph: keep above the sim's radio_period) stamped t are used from the first pose >= t + input_lag (s)
     input_lag: 1.0
+    # lockstep: an input that arrives after the pose due to use it (latched state the relay hands over when a link comes back) is used input_lag after the next multiple of this (s; the simulator's radio_period)
+    late_input_period: 0.5
     # lockstep: the safety check uses the newest scan stamped <= pose stamp - scan_lag (s)
     scan_lag: 0.1
     # 'percolator' (dissertation 4.1, default), 'nearest_frontier' (its baseline) or 'utility' (eq. 4.8 without the percolator)

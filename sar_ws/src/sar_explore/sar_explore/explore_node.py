@@ -63,6 +63,27 @@ def split_due(deferred: list, t: float, input_lag: float, local_input_lag: float
     due = sorted((e for e in deferred if is_due(e)), key=lambda e: e[:3])
     return due, [e for e in deferred if not is_due(e)]
 
+def gate_stamp(ts: float, kind: int, released_t: float | None, input_lag: float,
+               local_input_lag: float, late_period: float) -> tuple[float, bool]:
+    """The stamp a lockstep input is gated by (see `split_due`), and whether it came late.
+
+    An input stamped `ts` that arrives when the pose it was due at (ts + lag) has already been
+    handled -- the radio relay hands a latched map or alignment over when a link comes back,
+    long after its stamp -- is gated as if stamped at the next multiple of `late_period` (the
+    simulator's radio_period, when the relay hands such state over) at or after the last
+    released pose `released_t` (the own map and victims, which do not pass the relay, are used
+    at the next pose). Whether it arrived just before or just after the pose of that
+    graph step, it is then used at the same pose, in the node and in the core runner."""
+    lag = local_input_lag if kind in LOCAL_INPUTS else input_lag
+    if released_t is None or ts > released_t - lag + 1e-9:
+        return ts, False
+    if kind in LOCAL_INPUTS:   # not over the relay: used at the next pose
+        return ts, True
+    if late_period <= 0:
+        return released_t, True
+    return math.ceil(released_t / late_period - 1e-6) * late_period, True
+
+
 PARAMETERS: dict[str, tuple[object, str]] = {
     "robot_id": ("", "robot id (e.g. 'r1'); empty = the node's namespace"),
     "map_frame": ("", "this robot's map frame; empty = '<robot_id>/map'"),
@@ -74,6 +95,10 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                        "input_lag (s); the relay may hold a message until the next link "
                        "graph, so this must exceed the simulator's radio_period; decisions "
                        "do not depend on message delivery times"),
+    "late_input_period": (0.5, "lockstep: an input that arrives after the pose due to use it "
+                               "(latched state the relay hands over when a link comes back) "
+                               "is used input_lag after the next multiple of this (s; the "
+                               "simulator's radio_period)"),
     "scan_lag": (0.1, "lockstep: the safety check uses the newest scan stamped <= pose stamp - "
                       "scan_lag (s)"),
     "strategy": ("percolator", "'percolator' (dissertation 4.1, default), 'nearest_frontier' "
@@ -312,7 +337,10 @@ class ExploreNode(Node):
         self.input_lag = float(self.params["input_lag"])
         self.local_input_lag = float(self.params["local_input_lag"])
         self.scan_lag = float(self.params["scan_lag"])
+        self.late_input_period = float(self.params["late_input_period"])
         self._deferred: list[tuple[float, int, str, object]] = []
+        self._release_t: float | None = None  # stamp of the last pose inputs were released at
+        self.late_inputs = 0  # lockstep inputs that arrived after the pose due to use them
         self._scans: list[tuple[float, object]] = []
         self._poses: list[tuple[float, np.ndarray]] = []
         self._alignments: dict[str, tuple[float, float, float]] = {}
@@ -354,9 +382,19 @@ class ExploreNode(Node):
         if not self.lockstep:
             apply()
             return
-        self._deferred.append((time_to_sec(stamp), kind, tie, apply))
+        ts, late = gate_stamp(time_to_sec(stamp), kind, self._release_t, self.input_lag,
+                              self.local_input_lag, self.late_input_period)
+        if late:
+            self.late_inputs += 1
+            if kind in LOCAL_INPUTS:   # used at the next pose: the run may not repeat
+                self._warn_once(f"late:{kind}", f"lockstep: an input of kind {kind} stamped "
+                                f"{time_to_sec(stamp):.2f} s arrived after the pose at "
+                                f"{self._release_t:.2f} s that was due to use it "
+                                f"(local_input_lag {self.local_input_lag} s)")
+        self._deferred.append((ts, kind, tie, apply))
 
     def _release(self, t: float) -> None:
+        self._release_t = t if self._release_t is None else max(self._release_t, t)
         due, self._deferred = split_due(self._deferred, t, self.input_lag,
                                         self.local_input_lag)
         for _stamp, _kind, _tie, apply in due:

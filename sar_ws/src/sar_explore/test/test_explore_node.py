@@ -225,3 +225,17 @@ def test_lockstep_inputs_wait_for_input_lag(rclpy_context):
         assert node.explorer._own is not None and not node._deferred
     finally:
         node.destroy_node()
+
+
+def test_late_relay_input_is_gated_by_its_hand_over_step():
+    """A merged map stamped 93.1 s that the relay hands over when the link comes back at the
+    graph of 114.5 s is used at the same pose whether it reaches the explorer just before
+    (last released pose 114.4 s) or just after (114.5 s) that step's pose."""
+    from sar_explore.explore_node import gate_stamp
+
+    assert gate_stamp(93.1, 1, 93.0, 1.0, 0.3, 0.5) == (93.1, False)     # on time
+    before = gate_stamp(93.1, 1, 114.4, 1.0, 0.3, 0.5)
+    after = gate_stamp(93.1, 1, 114.5, 1.0, 0.3, 0.5)
+    assert before == after and before[1] and before[0] == pytest.approx(114.5)
+    assert gate_stamp(93.1, 0, 114.4, 1.0, 0.3, 0.5) == (93.1, True)     # own map: next pose
+    assert gate_stamp(93.1, 3, 114.4, 1.0, 0.3, 0.0) == (114.4, True)    # no period given
