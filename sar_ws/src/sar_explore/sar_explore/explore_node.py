@@ -341,6 +341,9 @@ class ExploreNode(Node):
         self._deferred: list[tuple[float, int, str, object]] = []
         self._release_t: float | None = None  # stamp of the last pose inputs were released at
         self.late_inputs = 0  # lockstep inputs that arrived after the pose due to use them
+        self._pose_waiting: PoseWithCovarianceStamped | None = None  # for its safety scan
+        self._scan_period: float | None = None
+        self.scan_waits = 0
         self._scans: list[tuple[float, object]] = []
         self._poses: list[tuple[float, np.ndarray]] = []
         self._alignments: dict[str, tuple[float, float, float]] = {}
@@ -440,11 +443,28 @@ class ExploreNode(Node):
             clean = scan_to_clean(msg)
         except ScanValidationError as exc:
             self._warn_once("scan", f"scan dropped: {exc}")
+            clean = None
+        if not self.lockstep:
+            if clean is not None:
+                self._scan = clean
             return
-        if self.lockstep:
-            self._scans = self._scans[-20:] + [(time_to_sec(msg.header.stamp), clean)]
-        else:
-            self._scan = clean
+        ts = time_to_sec(msg.header.stamp)
+        if self._scans and ts > self._scans[-1][0] + 1e-9:
+            self._scan_period = ts - self._scans[-1][0] if self._scan_period is None else \
+                min(self._scan_period, ts - self._scans[-1][0])
+        if clean is not None:
+            self._scans = self._scans[-20:] + [(ts, clean)]
+        waiting = self._pose_waiting
+        if waiting is not None and ts >= time_to_sec(waiting.header.stamp) - self.scan_lag - 1e-9:
+            self._pose_waiting = None
+            self._handle_pose(waiting, force=True)
+
+    def _safety_scan_missing(self, t: float) -> bool:
+        """Lockstep: the scan the pose at t must use (stamped t - scan_lag) is due by the laser's
+        rate but has not arrived yet (it travels on its own topic and may be overtaken)."""
+        if not self._scans or self._scan_period is None:
+            return False
+        return self._scans[-1][0] + self._scan_period <= t - self.scan_lag + 1e-6
 
     def _input_time(self, stamp) -> float:
         """A message's stamp as its time (the node clock if unstamped)."""
@@ -509,6 +529,9 @@ class ExploreNode(Node):
         return rows, victims
 
     def on_pose(self, msg: PoseWithCovarianceStamped) -> None:
+        self._handle_pose(msg)
+
+    def _handle_pose(self, msg: PoseWithCovarianceStamped, force: bool = False) -> None:
         frame = msg.header.frame_id
         if frame and frame != self.map_frame:
             self._warn_once("pose:frame", f"pose in frame '{frame}', expected "
@@ -520,6 +543,13 @@ class ExploreNode(Node):
         if t <= 0.0:
             t = self._now()
         if self.lockstep:
+            if self._pose_waiting is not None:   # a newer pose: go on with what is there
+                waiting, self._pose_waiting = self._pose_waiting, None
+                self._handle_pose(waiting, force=True)
+            elif not force and self._safety_scan_missing(t):
+                self._pose_waiting = msg         # handled when that scan arrives
+                self.scan_waits += 1
+                return
             if self.ready is not None:
                 self.ready.stop()
             if np.all(np.isfinite(pose)):

@@ -227,6 +227,30 @@ def test_lockstep_inputs_wait_for_input_lag(rclpy_context):
         node.destroy_node()
 
 
+def test_lockstep_pose_waits_for_its_safety_scan(rclpy_context):
+    """The pose at t uses the scan stamped t - scan_lag; when that scan is overtaken by the
+    pose (another topic), the pose waits for it instead of deciding on an older scan."""
+    node = ExploreNode(context=rclpy_context, namespace="r1",
+                       parameter_overrides=[Parameter("lockstep", value=True)])
+    try:
+        node.on_map(grid_to_msg(corridor(), GridMeta(0.1, frame_id="r1/map")))
+        for k in (1, 2):
+            node.on_scan(scan_msg(0.1 * k))
+        node.on_pose(pose_msg(5.05, 2.05, 0.0, 0.3))      # scan 0.2 is there: handled
+        assert node.scan_waits == 0 and node._pose_waiting is None
+        node.on_pose(pose_msg(5.05, 2.05, 0.0, 0.4))      # scan 0.3 not yet: waits
+        assert node.scan_waits == 1 and node._pose_waiting is not None
+        assert node._release_t == pytest.approx(0.3)
+        node.on_scan(scan_msg(0.3))                        # ... and goes on with it
+        assert node._pose_waiting is None and node._release_t == pytest.approx(0.4)
+        assert node._scan is node._scans[-1][1]
+        node.on_pose(pose_msg(5.05, 2.05, 0.0, 0.6))      # scan 0.4 and 0.5 missing
+        node.on_pose(pose_msg(5.05, 2.05, 0.0, 0.7))      # a newer pose releases the wait
+        assert node._release_t == pytest.approx(0.7) and node._pose_waiting is None
+    finally:
+        node.destroy_node()
+
+
 def test_late_relay_input_is_gated_by_its_hand_over_step():
     """A merged map stamped 93.1 s that the relay hands over when the link comes back at the
     graph of 114.5 s is used at the same pose whether it reaches the explorer just before
