@@ -290,6 +290,25 @@ def _check_grid(occ: np.ndarray, meta: GridMeta) -> np.ndarray:
     return occ.astype(np.int8, copy=False)
 
 
+def _through_narrow(grid: CostGrid, cells: np.ndarray) -> bool:
+    """Whether the cell path (pruned waypoints, (K, 2) rows/cols) crosses a narrow cell of
+    `grid` (clearance between the bare radius and radius + margin), sampled every half cell
+    along its segments."""
+    if grid.narrow is None or len(cells) == 0:
+        return False
+    c = np.asarray(cells, dtype=float)
+    if len(c) == 1:
+        pts = c
+    else:
+        seg = np.diff(c, axis=0)
+        n = np.maximum(1, np.ceil(2 * np.abs(seg).max(axis=1)).astype(int))
+        pts = np.vstack([c[i] + seg[i] * np.linspace(0.0, 1.0, n[i] + 1)[:, None]
+                         for i in range(len(seg))])
+    r = np.clip(np.rint(pts[:, 0]).astype(int), 0, grid.narrow.shape[0] - 1)
+    k = np.clip(np.rint(pts[:, 1]).astype(int), 0, grid.narrow.shape[1] - 1)
+    return bool(grid.narrow[r, k].any())
+
+
 def overlay_maps(base: np.ndarray, base_meta: GridMeta, top: np.ndarray, top_meta: GridMeta
                  ) -> np.ndarray | None:
     """Paste the known cells of `top` over `base` where the two grids share resolution and
@@ -893,7 +912,8 @@ class Explorer:
         self._narrow_mode = narrow_mode
         pts = cells_to_points(cells, meta)
         pts[0] = pose[:2]
-        self.follower.set_path(pts, t, keep_progress=same)
+        self.follower.set_path(pts, t, keep_progress=same,
+                               squeeze=narrow_mode or _through_narrow(grid, cells))
 
     def _victim_moved(self) -> bool:
         if self._goal is None or self._victim is None:

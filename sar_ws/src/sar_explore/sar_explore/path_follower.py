@@ -41,9 +41,10 @@ class FollowerConfig:
         blocked_timeout [s]: blocked by the safety stop this long = stuck.
         stuck_timeout [s], stuck_progress [m]: no progress of this much in this long = stuck.
         backoff_time [s], backoff_speed [m/s], recovery_turn_time [s]: the recovery manoeuvre.
-        squeeze_distance [m], squeeze_speed [m/s]: when the arc is not clear by
-            safety_distance, the robot may still creep on at squeeze_speed if it stays
-            squeeze_distance clear: the planner routes through passages between the bare
+        squeeze_distance [m], squeeze_speed [m/s]: on a path through a narrow passage
+            (`set_path(squeeze=True)`), when the arc is not clear by safety_distance, the
+            robot may still creep on at squeeze_speed if it stays squeeze_distance clear:
+            the planner routes through passages between the bare
             radius and radius + margin (`path_cost.CostConfig.narrow_cost`), which the full
             gap would never let it pass (measured: a robot held 300 s at a 0.47 m gap).
             squeeze_distance >= safety_distance disables it.
@@ -160,18 +161,22 @@ class PathFollower:
         self.remaining = float("inf")
         self._ld = cfg.lookahead
         self._idx = 0
+        self._squeeze = False
 
     @property
     def path(self) -> np.ndarray:
         return self._path
 
-    def set_path(self, path_xy: np.ndarray | None, t: float, keep_progress: bool = False
-                 ) -> None:
+    def set_path(self, path_xy: np.ndarray | None, t: float, keep_progress: bool = False,
+                 squeeze: bool = False) -> None:
         """Follow `path_xy` ((K, 2) m) from time t; None or empty clears it (the robot stops).
 
         Args:
             keep_progress: a replanned path to the same goal keeps the stuck timer running.
+            squeeze: the path runs through a passage narrower than radius + margin (the
+                planner's narrow cells): creeping with squeeze_distance is allowed.
         """
+        self._squeeze = bool(squeeze)
         if path_xy is None or len(path_xy) == 0:
             self._path = np.zeros((0, 2))
         else:
@@ -305,7 +310,8 @@ class PathFollower:
                 horizon = abs(vs) / max(cfg.a_max, 1e-6) + 0.3
                 if scale == 0.0 or arc_is_clear(points, vs, ws, horizon, clearance):
                     break
-            if scale == 0.0 and v > 0.0 and cfg.squeeze_distance < cfg.safety_distance:
+            if scale == 0.0 and v > 0.0 and self._squeeze and \
+                    cfg.squeeze_distance < cfg.safety_distance:
                 tight = cfg.robot_radius + cfg.squeeze_distance
                 v_sq = min(v, cfg.squeeze_speed)
                 for scale in (1.0, 0.5, 0.0):

@@ -154,14 +154,17 @@ def gap_scan(pose, half_gap, post_x=0.5, max_range=6.0):
     return sanitize_scan(ranges.astype(np.float32), -np.pi, 2 * np.pi / 360, 0.05, max_range)
 
 
-@pytest.mark.parametrize("squeeze,passes", [(0.02, True), (0.05, False)])
-def test_squeezes_through_a_gap_narrower_than_the_safety_margin(squeeze, passes):
+@pytest.mark.parametrize("squeeze,narrow_path,passes", [(0.02, True, True),
+                                                        (0.05, True, False),
+                                                        (0.02, False, False)])
+def test_squeezes_through_a_gap_narrower_than_the_safety_margin(squeeze, narrow_path, passes):
     """A 0.46 m gap: the 0.2 m robot fits with 0.03 m a side, less than safety_distance
-    (0.05 m). With squeeze_distance 0.02 it creeps through at squeeze_speed without ever
-    coming closer than that; with squeezing disabled it never gets past the posts."""
+    (0.05 m). On a path the planner marked narrow, with squeeze_distance 0.02 it creeps
+    through at squeeze_speed without ever coming closer than that; with squeezing disabled,
+    or on an ordinary path, it never gets past the posts."""
     cfg = FollowerConfig(squeeze_distance=squeeze)
     f = PathFollower(cfg)
-    f.set_path(np.array([[0.0, 0.0], [1.5, 0.0]]), 0.0)
+    f.set_path(np.array([[0.0, 0.0], [1.5, 0.0]]), 0.0, squeeze=narrow_path)
     pose, t, closest = np.array([0.0, 0.0, 0.0]), 0.0, np.inf
     for _ in range(300):
         cmd, state = f.compute(t, pose, gap_scan(pose, 0.23))
