@@ -326,3 +326,16 @@ def test_trail_mask_drawn_incrementally_equals_one_full_drawing():
     shifted = GridMeta(0.1, origin_x=-1.0, frame_id="r1/map")   # other grid: redrawn
     np.testing.assert_array_equal(exp.trail_mask(np.zeros((60, 70), np.int8), shifted),
                                   once.trail_mask(np.zeros((60, 70), np.int8), shifted))
+
+
+def test_through_narrow_samples_the_pruned_segments():
+    from sar_explore.explorer import _through_narrow
+    from sar_explore.path_cost import CostGrid
+
+    narrow = np.zeros((10, 10), dtype=bool)
+    narrow[5, 5] = True
+    grid = CostGrid(np.ones((10, 10), bool), np.ones((10, 10)), np.ones((10, 10)), 0.1, narrow)
+    assert _through_narrow(grid, np.array([[5, 0], [5, 9]]))       # crosses (5, 5) between
+    assert not _through_narrow(grid, np.array([[2, 0], [2, 9], [9, 9]]))
+    assert not _through_narrow(CostGrid(grid.traversable, grid.factor, grid.obstacle_distance,
+                                        0.1, None), np.array([[5, 0], [5, 9]]))
