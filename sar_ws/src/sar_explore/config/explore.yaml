@@ -111,7 +111,7 @@ explore:
     min_lookahead: 0.25
     # gap kept between footprint and obstacles in the latest scan, ahead and along the predicted arc (m)
     safety_distance: 0.05
-    # where the arc is not clear by safety_distance, creep on at squeeze_speed if the footprint stays this clear, through passages the planner allows between the bare radius and radius + margin (m); >= safety_distance disables it
+    # on a path through the planner's narrow cells (between the bare radius and radius + margin), where the arc is not clear by safety_distance, creep on at squeeze_speed if the footprint stays this clear (m); >= safety_distance disables it
     squeeze_distance: 0.02
     # creep speed while squeezing through a tight passage (m/s)
     squeeze_speed: 0.08

@@ -63,6 +63,7 @@ def split_due(deferred: list, t: float, input_lag: float, local_input_lag: float
     due = sorted((e for e in deferred if is_due(e)), key=lambda e: e[:3])
     return due, [e for e in deferred if not is_due(e)]
 
+
 def gate_stamp(ts: float, kind: int, released_t: float | None, input_lag: float,
                local_input_lag: float, late_period: float) -> tuple[float, bool]:
     """The stamp a lockstep input is gated by (see `split_due`), and whether it came late.
@@ -157,10 +158,10 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "min_lookahead": (0.25, "look-ahead shrinks to the nearest scan return, not below this (m)"),
     "safety_distance": (0.05, "gap kept between footprint and obstacles in the latest scan, "
                         "ahead and along the predicted arc (m)"),
-    "squeeze_distance": (0.02, "where the arc is not clear by safety_distance, creep on at "
-                         "squeeze_speed if the footprint stays this clear, through passages "
-                         "the planner allows between the bare radius and radius + margin "
-                         "(m); >= safety_distance disables it"),
+    "squeeze_distance": (0.02, "on a path through the planner's narrow cells (between the "
+                         "bare radius and radius + margin), where the arc is not clear by "
+                         "safety_distance, creep on at squeeze_speed if the footprint stays "
+                         "this clear (m); >= safety_distance disables it"),
     "squeeze_speed": (0.08, "creep speed while squeezing through a tight passage (m/s)"),
     "blocked_timeout": (1.5, "blocked by the safety stop this long triggers recovery (s)"),
     "stuck_timeout": (5.0, "no path progress for this long triggers recovery (s)"),
