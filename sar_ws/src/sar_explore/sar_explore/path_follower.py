@@ -44,9 +44,9 @@ class FollowerConfig:
         squeeze_distance [m], squeeze_speed [m/s]: on a path through a narrow passage
             (`set_path(squeeze=True)`), when the arc is not clear by safety_distance, the
             robot may still creep on at squeeze_speed if it stays squeeze_distance clear:
-            the planner routes through passages between the bare
-            radius and radius + margin (`path_cost.CostConfig.narrow_cost`), which the full
-            gap would never let it pass (measured: a robot held 300 s at a 0.47 m gap).
+            the planner routes through passages between the bare radius and radius +
+            margin (`path_cost.CostConfig.narrow_cost`), which the full gap would never let
+            it pass (measured: a robot held 300 s at a 0.47 m gap).
             squeeze_distance >= safety_distance disables it.
     """
 
@@ -304,24 +304,15 @@ class PathFollower:
         # The arc actually driven must keep the footprint clear: predict it over the
         # stopping time plus a reaction margin and slow down (same curvature) until it does.
         if state != BLOCKED and scan is not None:
-            clearance = cfg.robot_radius + cfg.safety_distance
-            for scale in (1.0, 0.5, 0.25, 0.0):
-                vs, ws = v * scale, w * scale
-                horizon = abs(vs) / max(cfg.a_max, 1e-6) + 0.3
-                if scale == 0.0 or arc_is_clear(points, vs, ws, horizon, clearance):
-                    break
-            if scale == 0.0 and v > 0.0 and self._squeeze and \
+            arc = self._clear_arc(points, v, w, cfg.safety_distance, (1.0, 0.5, 0.25))
+            if arc is None and v > 0.0 and self._squeeze and \
                     cfg.squeeze_distance < cfg.safety_distance:
-                tight = cfg.robot_radius + cfg.squeeze_distance
                 v_sq = min(v, cfg.squeeze_speed)
-                for scale in (1.0, 0.5, 0.0):
-                    vs, ws = v_sq * scale, w * (v_sq / v) * scale
-                    horizon = abs(vs) / max(cfg.a_max, 1e-6) + 0.3
-                    if scale == 0.0 or arc_is_clear(points, vs, ws, horizon, tight):
-                        break
-            if scale == 0.0:
+                arc = self._clear_arc(points, v_sq, w * (v_sq / v), cfg.squeeze_distance,
+                                      (1.0, 0.5))
+            if arc is None:
                 state = BLOCKED
-            v, w = vs, ws
+            v, w = arc if arc is not None else (0.0, 0.0)
         if state == BLOCKED:
             w = float(np.clip(cfg.heading_gain * alpha, -cfg.w_max, cfg.w_max))
             if self._blocked_since is None:
@@ -329,6 +320,18 @@ class PathFollower:
         else:
             self._blocked_since = None
         return self._limit(Command(float(v), float(w)), t), state
+
+    def _clear_arc(self, points: np.ndarray, v: float, w: float, gap: float,
+                   scales: tuple[float, ...]) -> tuple[float, float] | None:
+        """The first of (v, w) scaled by `scales` whose arc, predicted over the stopping time
+        plus a reaction margin, keeps the footprint `gap` clear; None if none does."""
+        clearance = self.cfg.robot_radius + gap
+        for scale in scales:
+            vs, ws = v * scale, w * scale
+            horizon = abs(vs) / max(self.cfg.a_max, 1e-6) + 0.3
+            if arc_is_clear(points, vs, ws, horizon, clearance):
+                return vs, ws
+        return None
 
     def _escape_direction(self, points: np.ndarray) -> float:
         """Turn away from the side with the nearest obstacle (+1 = counter-clockwise)."""

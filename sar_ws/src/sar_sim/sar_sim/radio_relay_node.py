@@ -357,11 +357,8 @@ class RadioRelayNode(Node):
         then top latched state up as each newer graph did on arrival (the order a lockstep
         run without the overtaking would have had)."""
         older = [g for s, g in self._graphs if s <= ns]
-        graph = older[-1] if older else (self._graphs[0][1] if self._graphs else self.graph)
-        route.last = bytes(data)
-        route.fresh.clear()
-        for topic in route.dests:
-            self._deliver(route, topic, graph)
+        self._route(route, data, older[-1] if older else
+                    (self._graphs[0][1] if self._graphs else None))
         if route.latched and self.redeliver_latched:
             for _s, g in (x for x in self._graphs if x[0] > ns):
                 for topic in route.dests:
@@ -378,12 +375,13 @@ class RadioRelayNode(Node):
         for _ns, _k, route, data in due:
             self._route(route, data)
 
-    def _route(self, route: _Route, data: bytes) -> None:
-        """Hand a message to each destination reachable under the current graph."""
+    def _route(self, route: _Route, data: bytes, graph: LinkGraph | None = None) -> None:
+        """Hand a message to each destination reachable under `graph` (default the current
+        one)."""
         route.last = bytes(data)
         route.fresh.clear()
         for topic in route.dests:
-            self._deliver(route, topic)
+            self._deliver(route, topic, graph)
 
     # -- relay logic ------------------------------------------------------------------------
     def _probability(self, route: _Route, dest_topic: str, graph: LinkGraph | None = None

@@ -104,22 +104,8 @@ class SimNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("sim", **kwargs)
         p = declare_parameters_from(self, DEFAULTS, DESCRIPTIONS)
-        # Dynamically typed: an empty list (from YAML or an override) has no element type.
-        self.declare_parameter("lockstep_consumers", [], ParameterDescriptor(
-            description=DESCRIPTIONS["lockstep_consumers"], dynamic_typing=True))
-        consumers = self.get_parameter("lockstep_consumers").value or []
-        if isinstance(consumers, str) or not all(isinstance(c, str) for c in consumers):
-            raise ValueError(f"parameter 'lockstep_consumers' must be a list of node names, "
-                             f"got {consumers!r}")
-        consumers = [c for c in consumers if c]
-        self.declare_parameter("lockstep_radio_consumers", [], ParameterDescriptor(
-            description=DESCRIPTIONS["lockstep_radio_consumers"], dynamic_typing=True))
-        radio_consumers = self.get_parameter("lockstep_radio_consumers").value or []
-        if isinstance(radio_consumers, str) or not all(isinstance(c, str)
-                                                       for c in radio_consumers):
-            raise ValueError(f"parameter 'lockstep_radio_consumers' must be a list of node "
-                             f"names, got {radio_consumers!r}")
-        radio_consumers = [c if c.startswith("/") else "/" + c for c in radio_consumers if c]
+        consumers = self._node_names("lockstep_consumers")
+        radio_consumers = self._node_names("lockstep_radio_consumers")
         self.lockstep = bool(p["lockstep"])
         self.step_dt = float(p["step_dt"])
         self.rtf = float(p["real_time_factor"])
@@ -141,7 +127,7 @@ class SimNode(Node):
         self.sim = MultiRobotSimulator(scenario, seed=seed,
                                        robots_block_lasers=bool(p["robots_block_lasers"]))
         self.scenario = scenario
-        self.consumers = [c if c.startswith("/") else "/" + c for c in consumers]
+        self.consumers = consumers
         # The relay acks the graphs it routes by, so a step with a graph also waits for it:
         # what it forwards then reaches the robots within radio_period < input_lag.
         self.radio_consumers = set(radio_consumers)
@@ -212,6 +198,16 @@ class SimNode(Node):
             f"{scenario.world.shape[0]} cells, "
             + (f"lockstep with consumers {self.consumers}" if self.lockstep else
                f"free-running at real-time factor {self.rtf or 'max'}"))
+
+    def _node_names(self, name: str) -> list[str]:
+        """A list-of-node-names parameter, fully qualified, empty entries dropped."""
+        # Dynamically typed: an empty list (from YAML or an override) has no element type.
+        self.declare_parameter(name, [], ParameterDescriptor(description=DESCRIPTIONS[name],
+                                                             dynamic_typing=True))
+        names = self.get_parameter(name).value or []
+        if isinstance(names, str) or not all(isinstance(c, str) for c in names):
+            raise ValueError(f"parameter '{name}' must be a list of node names, got {names!r}")
+        return [c if c.startswith("/") else "/" + c for c in names if c]
 
     # --- radio --------------------------------------------------------------------------
 
