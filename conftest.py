@@ -11,6 +11,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent
 SHARED = ROOT.parent / "shared"
+# Apache-2.0 Nav2 maps vendored with their license, so a fresh clone needs no ../shared.
+VENDORED_MAPS = ROOT / "tests" / "data" / "maps"
 # Pure cores are imported from the source tree, so their unit tests need no colcon build.
 for pkg in sorted((ROOT / "sar_ws" / "src").iterdir()):
     if (pkg / "package.xml").is_file() and str(pkg) not in sys.path:
@@ -19,9 +21,22 @@ for pkg in sorted((ROOT / "sar_ws" / "src").iterdir()):
 _domain_ids = itertools.count()
 
 
+def _domain_range() -> tuple[int, int]:
+    """Test domains, [lo, hi]: SAR_TEST_DOMAINS="lo-hi" keeps concurrent suites apart."""
+    spec = os.environ.get("SAR_TEST_DOMAINS", "1-100")
+    try:
+        lo, hi = (int(v) for v in spec.split("-"))
+    except ValueError as e:
+        raise pytest.UsageError(f"SAR_TEST_DOMAINS={spec!r}: expected 'lo-hi'") from e
+    if not 0 <= lo <= hi <= 101:
+        raise pytest.UsageError(f"SAR_TEST_DOMAINS={spec!r}: domains must lie in 0-101")
+    return lo, hi
+
+
 def next_domain_id() -> int:
     """A ROS_DOMAIN_ID for one test: distinct per test in a run, spread across runs by pid."""
-    return 1 + (os.getpid() * 7 + next(_domain_ids)) % 100
+    lo, hi = _domain_range()
+    return lo + (os.getpid() * 7 + next(_domain_ids)) % (hi - lo + 1)
 
 
 @pytest.fixture
@@ -49,8 +64,7 @@ def rclpy_context(ros_domain):
 
 @pytest.fixture
 def shared_maps() -> Path:
-    """The real map_server maps in ../shared/maps (Nav2's depot, warehouse, tb3 sandbox)."""
-    path = SHARED / "maps"
-    if not path.is_dir():
-        pytest.fail(f"{path} is missing: the shared maps are part of the test data")
-    return path
+    """The real map_server maps (Nav2's depot, warehouse, tb3 sandbox), vendored in tests/data."""
+    if not VENDORED_MAPS.is_dir():
+        pytest.fail(f"{VENDORED_MAPS} is missing: the vendored maps are part of the test data")
+    return VENDORED_MAPS

@@ -2,7 +2,7 @@
 
 Builds pairs with known transforms from generated rubble worlds (``full``: perfect maps of
 each robot's window; ``slam``: maps built from noisy range beams, see
-:mod:`sar_merge.synthetic`) and from Nav2's real maps in ../shared/maps (windows cut, one
+:mod:`sar_merge.synthetic`) and from Nav2's real maps vendored in tests/data/maps (windows cut, one
 map rotated, different origins), over obstacle density 0.1-0.9, overlap 0-100 %, noise-bound
 differences 0-100 points, random rotations and translations; then runs, on the very same
 pairs, the hybrid method (SIFT + area keypoints, RANSAC, verification), the same pipeline
@@ -122,13 +122,16 @@ def _real_world(name: str, maps_dir: Path, cache: dict):
 
 
 def default_maps_dir() -> Path:
-    """../shared/maps beside the project root, found upwards from here or the cwd."""
+    """The Nav2 maps vendored in the project's tests/data/maps, found upwards from here or the
+    cwd (then ../shared/maps beside the project root)."""
     for start in (Path(__file__).resolve(), Path.cwd().resolve()):
         for p in (start, *start.parents):
-            cand = p.parent / "shared" / "maps"
-            if (p / "sar_ws").is_dir() and cand.is_dir():
-                return cand
-    return Path.cwd() / ".." / "shared" / "maps"
+            if not (p / "sar_ws").is_dir():
+                continue
+            for cand in (p / "tests" / "data" / "maps", p.parent / "shared" / "maps"):
+                if cand.is_dir():
+                    return cand
+    return Path.cwd() / "tests" / "data" / "maps"
 
 
 def _sim_world(c: Condition, seed: int, cache: dict):
@@ -276,7 +279,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--methods", default=",".join(METHODS),
                         help=f"comma-separated subset of {','.join(METHODS)}")
     parser.add_argument("--maps", default=None, help="folder of the real maps "
-                        "(default ../shared/maps)")
+                        "(default: the vendored tests/data/maps)")
     parser.add_argument("--json", default=None, help="also write the JSON summary here")
     parser.add_argument("--sim-worlds", action="store_true",
                         help="cut the generated pairs from sar_sim.world rubble fields (one "
