@@ -2,8 +2,9 @@
 
 This is test and benchmark support, not part of the robot: it plays the simulator and SLAM
 with perfect knowledge so that the explorer's decisions and control can be judged alone.
-Each step of `dt` seconds: cast the laser against the true grid, write the rays into the map
-(free along the ray, occupied at the hit), detect the victim (within range, line of sight),
+Each step of `dt` seconds: cast the laser against the true grid (the simulator's exact ray
+caster, `sar_sim.raycast`), write the rays into the map (`sim_loop.integrate_scan`: free along
+the ray, occupied at the hit), detect the victim (within range, line of sight),
 ask the explorer for a command, integrate unicycle kinematics, and count a collision (the move
 is undone) when the disc footprint would overlap an obstacle. Map frame = world frame and the
 pose is the true pose (the "true pose" variant of the issue's acceptance test).
@@ -19,28 +20,8 @@ from sar_common.grid import GridMeta
 from sar_common.motion import wrap_angle
 from sar_common.validation import sanitize_scan
 from sar_explore.explorer import VICTIM_REACHED, Explorer, ExplorerConfig
-
-
-def march_rays(occupied: np.ndarray, meta: GridMeta, origin: np.ndarray, angles: np.ndarray,
-               max_range: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Ray marching at half-cell steps against a boolean grid (outside = obstacle).
-
-    Returns:
-        ranges (R,) with +inf for no hit, and the (R, S) row/col indices of the samples
-        (for map updates; samples beyond the first hit are meaningless).
-    """
-    step = 0.5 * meta.resolution
-    ts = np.arange(step, max_range + 1e-9, step)
-    xs = origin[0] + np.cos(angles)[:, None] * ts[None, :]
-    ys = origin[1] + np.sin(angles)[:, None] * ts[None, :]
-    rows, cols = meta.world_to_cell(xs, ys)
-    h, w = occupied.shape
-    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-    hit = np.where(inside, occupied[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)], True)
-    any_hit = hit.any(axis=1)
-    first = np.argmax(hit, axis=1)
-    ranges = np.where(any_hit, ts[first], np.inf)
-    return ranges, rows, cols
+from sar_explore.sim_loop import integrate_scan
+from sar_sim.raycast import GridRaycaster
 
 
 @dataclass
@@ -71,6 +52,7 @@ class IdealLoop:
         self.explorer = Explorer(cfg or ExplorerConfig())
         self.angles = np.linspace(-np.pi, np.pi, n_beams, endpoint=False)
         self.max_range = max_range
+        self.caster = GridRaycaster(self.occupied, meta, max_range)
         self.detection_range = detection_range
         self.reach = reach_distance
         self.radius = robot_radius
@@ -104,25 +86,17 @@ class IdealLoop:
         d = np.hypot(np.broadcast_to(dx, occ.shape), np.broadcast_to(dy, occ.shape))
         return float(d[occ].min() * res)
 
+    def _cast(self, angles: np.ndarray, max_range: float) -> np.ndarray:
+        """Ranges from the robot along world angles (+inf: no return within max_range)."""
+        r = self.caster.cast(np.tile(self.pose[:2], (angles.size, 1)), angles, max_range)
+        r[r > max_range] = np.inf
+        return r
+
     def sense(self):
-        ranges, rows, cols = march_rays(self.occupied, self.meta, self.pose[:2],
-                                        self.angles + self.pose[2], self.max_range)
-        step = 0.5 * self.meta.resolution
-        finite = np.isfinite(ranges)
-        n_free = np.full(ranges.shape, rows.shape[1], dtype=np.int64)
-        n_free[finite] = np.rint(ranges[finite] / step).astype(np.int64) - 1
-        s_idx = np.arange(rows.shape[1])[None, :]
-        h, w = self.map.shape
-        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-        free = (s_idx < n_free[:, None]) & inside
-        self.map[rows[free], cols[free]] = 0
-        hit = np.isfinite(ranges)
-        hr = rows[hit, n_free[hit]]
-        hc = cols[hit, n_free[hit]]
-        ok = (hr >= 0) & (hr < h) & (hc >= 0) & (hc < w)
-        self.map[hr[ok], hc[ok]] = 100
-        r = np.where(np.isfinite(ranges), ranges, np.inf).astype(np.float32)
-        return sanitize_scan(r, -np.pi, 2 * np.pi / len(self.angles), 0.05, self.max_range)
+        ranges = self._cast(self.angles + self.pose[2], self.max_range)
+        integrate_scan(self.map, self.meta, self.pose, ranges, self.angles, self.max_range)
+        return sanitize_scan(ranges.astype(np.float32), -np.pi, 2 * np.pi / len(self.angles),
+                             0.05, self.max_range)
 
     def step(self) -> None:
         scan = self.sense()
@@ -132,9 +106,7 @@ class IdealLoop:
             d = float(np.hypot(*(self.victim - self.pose[:2])))
             if d <= self.detection_range:
                 bearing = np.arctan2(self.victim[1] - self.pose[1], self.victim[0] - self.pose[0])
-                rng, _, _ = march_rays(self.occupied, self.meta, self.pose[:2],
-                                       np.array([bearing]), d)
-                if not np.isfinite(rng[0]):
+                if not np.isfinite(self._cast(np.array([bearing]), d)[0]):
                     self.detected = True
                     self.explorer.report_victim((self.victim[0], self.victim[1]),
                                                 d <= self.reach)

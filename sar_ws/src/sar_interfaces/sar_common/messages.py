@@ -36,12 +36,23 @@ def quaternion_to_yaw(q: Quaternion) -> float:
 
 
 def time_to_sec(t: Time) -> float:
+    """A stamp in seconds, exactly as every node computes it (sec + nanosec * 1e-9; differs
+    from ns * 1e-9 in the last bit, enough to flip a threshold on stamps)."""
     return float(t.sec) + float(t.nanosec) * 1e-9
 
 
+def time_to_ns(t: Time) -> int:
+    """A stamp in integer nanoseconds."""
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
+def ns_to_time(time_ns: int) -> Time:
+    """Integer nanoseconds (the simulator's clock) as a builtin_interfaces/Time."""
+    return Time(sec=int(time_ns // 1_000_000_000), nanosec=int(time_ns % 1_000_000_000))
+
+
 def sec_to_time(seconds: float) -> Time:
-    ns = int(round(seconds * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return ns_to_time(int(round(seconds * 1e9)))
 
 
 def grid_to_msg(occ: np.ndarray, meta: GridMeta, stamp: Time | None = None) -> OccupancyGrid:

@@ -15,9 +15,8 @@ Each map lives in its own frame: the frame is placed in the world with a random 
 pair differs by an arbitrary rotation and translation. Overlap is set by the offset of the two
 explored windows (share of each window covered by the other) and reported as measured.
 
-``random_world`` is this package's own simple generator (random rectangles and ellipses of
-random size and orientation until a target obstacle density); it keeps the benchmark
-independent of the simulator package.
+``random_world`` is a rubble field of the simulator's obstacle shapes
+(``sar_sim.world.scatter_obstacles``) at a target obstacle density.
 """
 
 from __future__ import annotations
@@ -29,6 +28,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.motion import compose, inverse
+from sar_sim.world import scatter_obstacles
 
 
 def random_world(size: int, density: float, rng: np.random.Generator,
@@ -50,27 +50,9 @@ def random_world(size: int, density: float, rng: np.random.Generator,
         raise ValueError(f"density must be in [0, 0.95], got {density}")
     if size < 16:
         raise ValueError(f"size must be >= 16, got {size}")
-    img = np.zeros((size, size), np.uint8)
-    if border:
-        cv2.rectangle(img, (0, 0), (size - 1, size - 1), 1, 1)
-    target = density * size * size
-    filled = float(img.sum())
-    batch = 8
-    while filled < target:
-        for _ in range(batch):
-            cx, cy = rng.uniform(0, size, 2)
-            a, b = rng.uniform(min_obstacle, max_obstacle, 2) / 2.0
-            ang = float(rng.uniform(0, 180))
-            if rng.random() < 0.5:
-                box = cv2.boxPoints(((float(cx), float(cy)), (float(2 * a), float(2 * b)), ang))
-                cv2.fillPoly(img, [np.round(box).astype(np.int32)], 1)
-            else:
-                cv2.ellipse(img, (int(cx), int(cy)), (max(1, int(a)), max(1, int(b))), ang,
-                            0, 360, 1, -1)
-        filled = float(img.sum())
-        # grow the batch so dense worlds do not take thousands of rounds
-        batch = min(256, batch * 2) if filled < 0.5 * target else batch
-    return (img.astype(np.int8) * 100).astype(np.int8)
+    occupied = scatter_obstacles((size, size), rng, density, (min_obstacle, max_obstacle),
+                                 border_cells=1 if border else 0)
+    return (occupied.astype(np.int8) * 100).astype(np.int8)
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 
-from sar_common.messages import grid_to_msg, yaw_to_quaternion
+from sar_common.messages import grid_to_msg, ns_to_time, yaw_to_quaternion
 from sar_common.qos import ACK_QOS, CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS, sensor_qos
 from sar_common.ros_utils import declare_parameters_from, run_node
 from sar_interfaces.msg import RadioGraph, RadioLink, StepAck, VictimDetection
@@ -90,12 +90,6 @@ DESCRIPTIONS = {
     "seed": "noise seed; -1 takes the scenario's seed",
     "max_steps": "stop stepping after this many steps; 0 = no limit",
 }
-
-
-def _stamp(time_ns: int):
-    from builtin_interfaces.msg import Time
-
-    return Time(sec=int(time_ns // 1_000_000_000), nanosec=int(time_ns % 1_000_000_000))
 
 
 class SimNode(Node):
@@ -180,7 +174,7 @@ class SimNode(Node):
         self._rtf_mark = (time.monotonic(), 0)
         self.measured_rtf = 0.0
 
-        msg = grid_to_msg(scenario.world.occupancy(), scenario.world.meta, _stamp(0))
+        msg = grid_to_msg(scenario.world.occupancy(), scenario.world.meta, ns_to_time(0))
         msg.header.frame_id = "world"
         self.map_pub.publish(msg)
 
@@ -234,7 +228,7 @@ class SimNode(Node):
         graph = self._radio({o.robot_id: (float(o.true_pose[0]), float(o.true_pose[1]))
                              for o in result.robots})
         msg = RadioGraph()
-        msg.header.stamp = _stamp(result.time_ns)
+        msg.header.stamp = ns_to_time(result.time_ns)
         msg.header.frame_id = "world"
         msg.nodes = list(graph.nodes)
         msg.links = [RadioLink(a=lk.a, b=lk.b, distance=float(lk.distance),
@@ -392,7 +386,7 @@ class SimNode(Node):
         self._publish(result)
 
     def _publish(self, result: StepResult) -> None:
-        stamp = _stamp(result.time_ns)
+        stamp = ns_to_time(result.time_ns)
         self.clock_pub.publish(ClockMsg(clock=stamp))
         for o in result.robots:
             spec = self.sim.specs[self.sim.robot_ids.index(o.robot_id)]

@@ -228,7 +228,7 @@ def _fill_polygon(canvas: np.ndarray, pts_cells: np.ndarray) -> None:
     cv2.fillPoly(canvas, [p], 1, lineType=cv2.LINE_8, shift=_SHIFT)
 
 
-def _draw_random_obstacle(canvas: np.ndarray, rng: np.random.Generator, cx: float, cy: float,
+def draw_obstacle(canvas: np.ndarray, rng: np.random.Generator, cx: float, cy: float,
                           size: float) -> str:
     """Rasterise one obstacle of longest extent `size` (cells) centred at (cx, cy) (cells).
 
@@ -256,6 +256,55 @@ def _draw_random_obstacle(canvas: np.ndarray, rng: np.random.Generator, cx: floa
                    max(1, int(round(r * _SCALE))), 1, thickness=-1, lineType=cv2.LINE_8,
                    shift=_SHIFT)
     return kind
+
+
+def scatter_obstacles(shape: tuple[int, int], rng: np.random.Generator, density: float,
+                      size_cells: tuple[float, float], keep_free: np.ndarray | None = None,
+                      border_cells: int = 0, max_obstacles: int = 100_000) -> np.ndarray:
+    """A rubble field for tests and benchmarks: `draw_obstacle` shapes at uniform random
+    centres and sizes until `density` of the cells outside `keep_free` are occupied, with no
+    reachability check (`generate_world` makes the mission worlds).
+
+    Args:
+        shape: (H, W) cells.
+        rng: seeded generator.
+        density: target occupied share of the cells outside keep_free, 0..1.
+        size_cells: (smallest, largest) obstacle extent (cells).
+        keep_free: (H, W) bool cells that stay free (e.g. a corridor along a path).
+        border_cells: width of a wall drawn around the field afterwards (0 = none).
+        max_obstacles: stop after this many (a density that cannot be met still ends).
+
+    Returns:
+        (H, W) bool occupied.
+    """
+    if not 0.0 <= density <= 1.0:
+        raise ValueError(f"density must be in [0, 1], got {density}")
+    lo, hi = float(size_cells[0]), float(size_cells[1])
+    if not 0 < lo <= hi:
+        raise ValueError(f"size_cells must be 0 < smallest <= largest, got {size_cells}")
+    h, w = shape
+    canvas = np.zeros((h, w), dtype=np.uint8)
+    zone = np.ones((h, w), np.uint8) if keep_free is None else (~keep_free).astype(np.uint8)
+    target = density * int(zone.sum())
+    placed, batch = 0, 8
+    while placed < max_obstacles and cv2.countNonZero(cv2.bitwise_and(canvas, zone)) < target:
+        for _ in range(batch):
+            draw_obstacle(canvas, rng, rng.uniform(0, w), rng.uniform(0, h),
+                          rng.uniform(lo, hi))
+        placed += batch
+        # grow the batch while far from the target so dense fields take few counts
+        if cv2.countNonZero(cv2.bitwise_and(canvas, zone)) < 0.5 * target:
+            batch = min(256, 2 * batch)
+        else:
+            batch = 8
+    occupied = canvas.astype(bool)
+    if keep_free is not None:
+        occupied &= ~keep_free
+    if border_cells > 0:
+        b = int(border_cells)
+        occupied[:b, :] = occupied[-b:, :] = True
+        occupied[:, :b] = occupied[:, -b:] = True
+    return occupied
 
 
 def _draw_buildings(occ: np.ndarray, rng: np.random.Generator, res: float,
@@ -408,7 +457,7 @@ def _generate_once(params: WorldParams, rng: np.random.Generator) -> tuple:
         cx = rng.uniform(b, w - b)
         cy = rng.uniform(b, h - b)
         canvas.fill(0)
-        _draw_random_obstacle(canvas, rng, cx, cy, size)
+        draw_obstacle(canvas, rng, cx, cy, size)
         new = canvas.astype(bool) & ~occ.astype(bool) & ~protected & interior
         n_new = int(new.sum())
         if n_new == 0:

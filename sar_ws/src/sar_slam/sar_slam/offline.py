@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from sar_common.map_io import save_map
+from sar_common.messages import quaternion_to_yaw, time_to_ns, time_to_sec
 from sar_common.motion import OdometryNoise, wrap_angle
 from sar_common.validation import ScanValidationError, sanitize_scan, validate_scan_fields
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
@@ -103,17 +104,9 @@ def _decoder():
 
 
 def _stamp(header) -> tuple[int, float]:
-    """(stamp in ns, stamp in s). The seconds are computed exactly as the node computes them
-    (sar_common.messages.time_to_sec: sec + nanosec * 1e-9), not as ns * 1e-9: the two differ
-    in the last bit (6.1 vs 6.1000000000000005), which is enough to flip the filter's update
-    gating (e.g. temporal_update 3.0 s between scans 3.1 s and 6.1 s) and then the replayed
-    map no longer equals the node's."""
-    sec, nsec = int(header.stamp.sec), int(header.stamp.nanosec)
-    return sec * 1_000_000_000 + nsec, float(sec) + float(nsec) * 1e-9
-
-
-def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    """(stamp in ns, stamp in s); the seconds as the node computes them (`time_to_sec`, which
+    differs from ns * 1e-9 in the last bit: enough to flip the filter's update gating)."""
+    return time_to_ns(header.stamp), time_to_sec(header.stamp)
 
 
 class _Odometry:
@@ -303,7 +296,7 @@ def run(args: argparse.Namespace) -> dict:
             msg = decode(type_name, message.data, schema)
             _, t = _stamp(msg.header)
             p = msg.pose.pose
-            pose = np.array([p.position.x, p.position.y, _yaw(p.orientation)])
+            pose = np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)])
             if not np.all(np.isfinite(pose)):
                 warn("bad_odometry")
             elif not odom.add(t, pose):

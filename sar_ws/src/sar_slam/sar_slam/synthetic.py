@@ -1,12 +1,12 @@
 """Synthetic SLAM data with ground truth, for sar_slam's tests, benchmark and accuracy sweep.
 
-Not the project's simulator (sar_sim): a self-contained generator so SLAM can be measured on
-its own -- a rubble field of random rectangles and discs on a fine grid (or any given map), a
+Not the project's simulator loop: a generator so SLAM can be measured on its own -- a rubble
+field (sar_sim.world's obstacle shapes, kept off the path) on a fine grid (or any given map), a
 collision-free path (a closed loop, or a clearance-seeking wander through a given map), laser
-ranges by ray casting (sar_sim's exact grid caster when installed, else first occupied sample
-along each beam) with Gaussian range noise, and wheel odometry corrupted with the shared
-motion model (sar_common.motion), as the project's simulator does. Also the evaluation
-metrics: ATE RMSE (TUM-style rigid alignment) and map agreement with the true world.
+ranges by ray casting (sar_sim's exact grid caster) with Gaussian range noise, and wheel
+odometry corrupted with the shared motion model (sar_common.motion), as the project's
+simulator does. Also the evaluation metrics: ATE RMSE (TUM-style rigid alignment) and map
+agreement with the true world.
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ from sar_common.motion import (
     sample_odometry_motion,
 )
 from sar_common.validation import CleanScan, sanitize_scan
+from sar_sim.raycast import GridRaycaster
+from sar_sim.world import scatter_obstacles
 
 
 @dataclass
@@ -56,67 +58,20 @@ def loop_path(size: float, n: int) -> np.ndarray:
 
 def make_world(rng: np.random.Generator, size: float, resolution: float, density: float,
                path: np.ndarray, clearance: float = 0.7) -> tuple[np.ndarray, GridMeta]:
-    """Random rectangles and discs covering about `density` of the area away from the path,
-    plus border walls; nothing within `clearance` m of the path."""
+    """Obstacles of 0.2-1.2 m (sar_sim.world.scatter_obstacles) covering about `density` of
+    the area away from the path, plus 0.2 m border walls; nothing within `clearance` m of the
+    path."""
     import cv2
 
     n = int(round(size / resolution))
-    canvas = np.zeros((n, n), dtype=np.uint8)
     # Cells within `clearance` of the path: the path drawn as a thick closed polyline.
     corridor = np.zeros((n, n), dtype=np.uint8)
     pts = np.round(np.asarray(path) / resolution - 0.5).astype(np.int32)
     cv2.polylines(corridor, [pts], True, 1, int(round(2 * clearance / resolution)) + 1)
-    keep_free = corridor > 0
-    target = density * (~keep_free).sum()
-    zone = (~keep_free).astype(np.uint8)
-    tries = 0
-    shift = 4  # cv2 sub-pixel bits
-    scale = (1 << shift) / resolution
-    while tries < 5000:
-        tries += 1
-        cx, cy = rng.uniform(0, size, 2)
-        if rng.random() < 0.5:
-            w, h = rng.uniform(0.2, 1.2, 2)
-            th = rng.uniform(0, math.pi)
-            c, s_ = math.cos(th), math.sin(th)
-            corners = np.array([[cx + c * u - s_ * v, cy + s_ * u + c * v]
-                                for u, v in ((-w / 2, -h / 2), (w / 2, -h / 2),
-                                             (w / 2, h / 2), (-w / 2, h / 2))])
-            pts = np.round(corners * scale - (1 << shift) * 0.5).astype(np.int32)
-            cv2.fillPoly(canvas, [pts], 1, cv2.LINE_8, shift)
-        else:
-            r = rng.uniform(0.1, 0.5)
-            centre = (int(round(cx * scale - (1 << shift) * 0.5)),
-                      int(round(cy * scale - (1 << shift) * 0.5)))
-            cv2.circle(canvas, centre, int(round(r * scale)), 1, -1, cv2.LINE_8, shift)
-        if tries % 10 == 0 and cv2.countNonZero(cv2.bitwise_and(canvas, zone)) >= target:
-            break
-    world = (canvas > 0) & ~keep_free
-    b = max(1, int(0.2 / resolution))
-    world[:b, :] = world[-b:, :] = True
-    world[:, :b] = world[:, -b:] = True
+    world = scatter_obstacles((n, n), rng, density, (0.2 / resolution, 1.2 / resolution),
+                              keep_free=corridor > 0,
+                              border_cells=max(1, int(0.2 / resolution)))
     return world, GridMeta(resolution)
-
-
-def raycast(world: np.ndarray, meta: GridMeta, pose: np.ndarray, angles: np.ndarray,
-            max_range: float) -> np.ndarray:
-    """Ranges to the first occupied sample along each beam (step res/3, so within 0.017 m
-    at 0.05 m cells; the sensor noise is of that order)."""
-    step = meta.resolution / 3.0
-    t = np.arange(step, max_range + step, step)
-    a = pose[2] + angles
-    x = pose[0] + np.cos(a)[:, None] * t[None, :]
-    y = pose[1] + np.sin(a)[:, None] * t[None, :]
-    row, col = meta.world_to_cell(x, y)
-    h, w = world.shape
-    inside = (row >= 0) & (row < h) & (col >= 0) & (col < w)
-    occ = np.ones(x.shape, dtype=bool)
-    occ[inside] = world[row[inside], col[inside]]
-    first = np.argmax(occ, axis=1)
-    hit = occ[np.arange(len(angles)), first]
-    r = np.where(hit, t[first], np.inf)
-    r[r > max_range] = np.inf
-    return r
 
 
 def loop_truth(path: np.ndarray, steps: int, dt: float, speed: float) -> np.ndarray:
@@ -182,11 +137,7 @@ def wander_truth(world: np.ndarray, meta: GridMeta, rng: np.random.Generator, st
 
 
 def _caster(world: np.ndarray, meta: GridMeta, max_range: float):
-    """sar_sim's exact grid ray caster when available, else the local sampling one."""
-    try:
-        from sar_sim.raycast import GridRaycaster
-    except ImportError:
-        return lambda pose, angles: raycast(world, meta, pose, angles, max_range)
+    """The project's exact grid ray caster (sar_sim.raycast) as cast(pose, angles)."""
     rc = GridRaycaster(world, meta, max_range)
 
     def cast(pose: np.ndarray, angles: np.ndarray) -> np.ndarray:
