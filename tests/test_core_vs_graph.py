@@ -16,9 +16,9 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from sar_bringup.graph import MissionConfig  # noqa: E402
+from sar_bringup.mission.graph import MissionConfig  # noqa: E402
+from sar_bringup.mission.run_mission import generate_world_files, run  # noqa: E402
 from sar_bringup.mission_core import CoreMission  # noqa: E402
-from sar_bringup.run_mission import generate_world_files, run  # noqa: E402
 from sar_sim.scenario import load_scenario  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.system]
@@ -31,7 +31,7 @@ def _graph_truth(bag: Path, rid: str) -> dict[int, tuple[float, float]]:
     """Ground-truth positions of the graph run by stamp (ns)."""
     from rclpy.serialization import deserialize_message
 
-    from sar_bringup.bag import BagReader, import_message_type
+    from sar_common.bag import BagReader, import_message_type
 
     out = {}
     for m in BagReader(bag).read_all([f"/{rid}/ground_truth"]):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from sar_bringup.launcher import Launcher, NodeSpec, format_parameter
+from sar_bringup.mission.launcher import Launcher, NodeSpec, format_parameter
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
@@ -80,7 +80,7 @@ def test_restart_forward_and_shutdown(ros_domain):
 
 ORCHESTRATOR = textwrap.dedent('''
     import json, signal, sys, threading
-    from sar_bringup.launcher import Launcher, NodeSpec
+    from sar_bringup.mission.launcher import Launcher, NodeSpec
     pid_file, env_path = sys.argv[1], sys.argv[2]
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *a: stop.set())

@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from sar_bringup.graph import MissionConfig  # noqa: E402
-from sar_bringup.run_mission import generate_world_files, run  # noqa: E402
+from sar_bringup.mission.graph import MissionConfig  # noqa: E402
+from sar_bringup.mission.run_mission import generate_world_files, run  # noqa: E402
 from sar_sim.scenario import load_scenario  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.system]
@@ -108,8 +108,8 @@ def assert_replay_reproduces_map(bag: Path, rid: str, seed: int, work: Path) -> 
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import LaserScan
 
-    from sar_bringup.bag import BagReader, BagWriter
-    from sar_bringup.graph import package_config
+    from sar_bringup.mission.graph import package_config
+    from sar_common.bag import BagReader, BagWriter
     from sar_common.map_io import load_map
     from sar_common.messages import msg_to_grid, time_to_sec
     from sar_slam import offline

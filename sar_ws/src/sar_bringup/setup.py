@@ -22,7 +22,7 @@ setup(
     entry_points={
         "console_scripts": [
             "sar = sar_bringup.cli:main",
-            "monitor_node = sar_bringup.monitor_node:main",
+            "monitor_node = sar_bringup.nodes.monitor_node:main",
         ],
     },
 )

@@ -24,7 +24,7 @@ process, for experiments that need hundreds of missions.
 Every message crossing a node boundary is serialized and deserialized (``rclpy.serialization``,
 no ROS graph, no rclpy.init) so each core sees bit-for-bit the values the nodes see (float32
 fields such as a scan's angle_min or a map's resolution, quaternion round trips).
-Node parameters come from ``sar_bringup.graph.mission_specs``: the node defaults, then the
+Node parameters come from ``sar_bringup.mission.graph.mission_specs``: the node defaults, then the
 packages' parameter files, then the launcher overrides -- the same precedence as ``./sar run``.
 
 Two communication modes (``comm``):
@@ -485,7 +485,7 @@ class CoreMission:
                  strategy: str = "percolator", comm: str = "radio", merge: bool = True,
                  seed: int = 0, time_limit: float = 600.0, particles: int | None = None,
                  overrides: dict | None = None) -> None:
-        from sar_bringup.graph import MissionConfig, mission_specs
+        from sar_bringup.mission.graph import MissionConfig, mission_specs
         from sar_explore.explore_node import PARAMETERS as EXPLORE_PARAMETERS
         from sar_merge.merge_node import DEFAULTS as MERGE_DEFAULTS
         from sar_sim import radio
@@ -539,8 +539,8 @@ class CoreMission:
                         for r in self.robot_ids}
         merge_spec = specs.get(("", "merge"))
         if merge_spec is None:  # unlimited comm or no merging: the merge node's settings
-            from sar_bringup.graph import package_config
-            from sar_bringup.launcher import NodeSpec
+            from sar_bringup.mission.graph import package_config
+            from sar_bringup.mission.launcher import NodeSpec
 
             f = package_config("sar_merge", "merge.yaml")
             merge_spec = NodeSpec("merge", "sar_merge.merge_node", parameter_files=[f] if f
@@ -782,7 +782,7 @@ class CoreMission:
     # -- results --------------------------------------------------------------------------
     def coverage(self) -> float:
         """Share of the world's free area in the robots' last published maps."""
-        from sar_bringup import mission_metrics as mm
+        from sar_bringup.mission import metrics as mm
         from sar_common.messages import msg_to_grid
 
         world = self.scenario.world
@@ -852,7 +852,7 @@ def run_core_mission(config: dict, seed: int) -> dict:
     Raises:
         CoreMissionError: bad configuration or a world that could not be generated.
     """
-    from sar_bringup.run_mission import MissionInputError, generate_world_files
+    from sar_bringup.mission.run_mission import MissionInputError, generate_world_files
 
     known = {"robots", "strategy", "density", "size", "comm", "merge", "radio_range",
              "time_limit", "particles", "noise_pct", "overrides", "wall_limit"}

@@ -1,4 +1,4 @@
-"""bag.py: rosbag2-compatible MCAP written here, read back by mcap-ros2-support and rosbags;
+"""sar_common.bag: rosbag2-compatible MCAP written here, read back by mcap-ros2-support and rosbags;
 truncated and corrupt files give their readable prefix."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import LaserScan
 
-from sar_bringup.bag import (
+from sar_common.bag import (
     BagError,
     BagReader,
     BagWriter,

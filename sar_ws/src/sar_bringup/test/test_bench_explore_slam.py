@@ -7,7 +7,7 @@ import argparse
 
 import pytest
 
-from sar_bringup.bench_explore_slam import _comparison, add_arguments, main
+from sar_bringup.experiments.bench_explore_slam import _comparison, add_arguments, main
 
 
 def parse(*argv: str) -> argparse.Namespace:

@@ -14,8 +14,8 @@ import pytest
 
 pytest.importorskip("rclpy")  # the mission runner serializes messages
 
-from sar_bringup import experiments  # noqa: E402
-from sar_bringup.experiment_specs import (  # noqa: E402
+from sar_bringup.experiments import figures as experiments  # noqa: E402
+from sar_bringup.experiments.specs import (  # noqa: E402
     EXPERIMENTS,
     check_fig5_9,
     check_fig5_19,

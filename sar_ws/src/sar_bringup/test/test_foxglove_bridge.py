@@ -14,7 +14,7 @@ pytest.importorskip("foxglove")
 from nav_msgs.msg import OccupancyGrid  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
-from sar_bringup.foxglove_bridge import FoxgloveBridge  # noqa: E402
+from sar_bringup.nodes.foxglove_bridge import FoxgloveBridge  # noqa: E402
 from sar_common.qos import MAP_QOS  # noqa: E402
 from sar_common.ros_utils import spin_until  # noqa: E402
 

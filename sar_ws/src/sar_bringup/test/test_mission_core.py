@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("rclpy")  # message serialization (no graph, no rclpy.init)
 
+from sar_bringup.mission.run_mission import generate_world_files  # noqa: E402
 from sar_bringup.mission_core import CoreMission, CoreMissionError, run_core_mission  # noqa: E402
-from sar_bringup.run_mission import generate_world_files  # noqa: E402
 
 FAST = {"slam": {"particles": 3}}
 

@@ -10,7 +10,7 @@ import subprocess
 import sys
 import types
 
-from sar_bringup.bench_mission import MemorySampler, add_arguments, main, vm_hwm_kb
+from sar_bringup.experiments.bench_mission import MemorySampler, add_arguments, main, vm_hwm_kb
 
 
 def test_vm_hwm_of_this_process_and_of_a_gone_one():

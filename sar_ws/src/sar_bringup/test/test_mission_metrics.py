@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from sar_bringup import mission_metrics as mm
-from sar_bringup.live_view import progress_bar, summary_table
-from sar_bringup.report import render_report, write_report_json
+from sar_bringup.mission import metrics as mm
+from sar_bringup.mission.live_view import progress_bar, summary_table
+from sar_bringup.mission.report import render_report, write_report_json
 from sar_common.grid import GridMeta
 from sar_common.motion import compose
 

@@ -21,9 +21,9 @@ from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import LaserScan
 
-from sar_bringup import recorder
-from sar_bringup.bag import BagError, BagReader, type_hash
-from sar_bringup.recorder import RecorderNode
+from sar_bringup.bag import recorder
+from sar_bringup.bag.recorder import RecorderNode
+from sar_common.bag import BagError, BagReader, type_hash
 from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg, sec_to_time
 from sar_common.qos import MAP_QOS, RELIABLE_QOS
@@ -163,7 +163,7 @@ def test_bad_parameters_and_arguments(rclpy_context, tmp_path, capsys):
 
 
 def _start(args, tmp_path):
-    return subprocess.Popen([sys.executable, "-m", "sar_bringup.recorder", *args],
+    return subprocess.Popen([sys.executable, "-m", "sar_bringup.bag.recorder", *args],
                             env=source_env(), cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
 

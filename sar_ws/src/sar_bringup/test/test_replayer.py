@@ -21,10 +21,10 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 
-from sar_bringup import replayer
-from sar_bringup.bag import BagReader, BagWriter, QosOffer
-from sar_bringup.recorder import RecorderNode
-from sar_bringup.replayer import ReplayerNode, replay
+from sar_bringup.bag import replayer
+from sar_bringup.bag.recorder import RecorderNode
+from sar_bringup.bag.replayer import ReplayerNode, replay
+from sar_common.bag import BagReader, BagWriter, QosOffer
 from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg, sec_to_time
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
@@ -209,7 +209,7 @@ def test_truncated_bag_replays_its_prefix_and_says_where(rclpy_context, tmp_path
     listener = Listener(rclpy_context)
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(listener)
-    proc = subprocess.Popen([sys.executable, "-m", "sar_bringup.replayer", str(short),
+    proc = subprocess.Popen([sys.executable, "-m", "sar_bringup.bag.replayer", str(short),
                              "--rate", "20", "--delay", "5"], env=source_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -6,8 +6,8 @@ import argparse
 
 import pytest
 
-from sar_bringup import run_mission
-from sar_bringup.run_mission import MissionInputError, parse_param_overrides
+from sar_bringup.mission import run_mission
+from sar_bringup.mission.run_mission import MissionInputError, parse_param_overrides
 
 
 def test_param_overrides_parse_yaml_values_per_node():

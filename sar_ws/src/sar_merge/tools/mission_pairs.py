@@ -41,7 +41,7 @@ def extract(out: Path, runs: list[Path]) -> None:
     from nav_msgs.msg import OccupancyGrid, Odometry
     from rclpy.serialization import deserialize_message
 
-    from sar_bringup.bag import BagReader
+    from sar_common.bag import BagReader
     from sar_common.map_io import save_map
     from sar_common.messages import msg_to_grid
     from sar_common.motion import compose, inverse

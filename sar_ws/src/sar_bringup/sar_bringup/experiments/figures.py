@@ -172,7 +172,7 @@ def compare(a: list[float], b: list[float]) -> dict:
 
 def write_outputs(spec: ExperimentSpec, rows: list[dict], out: Path, quick: bool,
                   command: str) -> dict:
-    from sar_bringup.plotting import bar_chart, line_chart
+    from sar_bringup.experiments.plotting import bar_chart, line_chart
 
     write_csv(rows, out / "results.csv")
     xs, series = aggregate(rows, spec)
@@ -226,7 +226,7 @@ def write_outputs(spec: ExperimentSpec, rows: list[dict], out: Path, quick: bool
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from sar_bringup.experiment_specs import EXPERIMENTS
+    from sar_bringup.experiments.specs import EXPERIMENTS
 
     parser.add_argument("name", choices=sorted(EXPERIMENTS), help="which figure")
     parser.add_argument("--quick", action="store_true", help="few seeds and levels (CI-sized)")
@@ -236,7 +236,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from sar_bringup.experiment_specs import EXPERIMENTS
+    from sar_bringup.experiments.specs import EXPERIMENTS
 
     if args.jobs < 1:
         print(f"sar experiment: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)

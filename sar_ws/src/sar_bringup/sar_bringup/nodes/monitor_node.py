@@ -21,8 +21,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from sar_bringup import mission_metrics as mm
-from sar_bringup.report import render_report, write_report_json
+from sar_bringup.mission import metrics as mm
+from sar_bringup.mission.report import render_report, write_report_json
 from sar_common.grid import GridMeta
 from sar_common.messages import msg_to_grid, quaternion_to_yaw, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS

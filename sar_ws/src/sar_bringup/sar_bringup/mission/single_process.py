@@ -15,7 +15,7 @@ import rclpy
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
-from sar_bringup.launcher import NodeSpec
+from sar_bringup.mission.launcher import NodeSpec
 
 
 def node_class(module_name: str) -> type[Node]:

@@ -14,8 +14,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from sar_bringup.bag import BagError, QosOffer, import_message_type, message_definition
-from sar_bringup.recorder import is_hidden, request_qos
+from sar_bringup.bag.recorder import is_hidden, request_qos
+from sar_common.bag import BagError, QosOffer, import_message_type, message_definition
 from sar_common.ros_utils import report_unknown_parameters, run_node
 
 

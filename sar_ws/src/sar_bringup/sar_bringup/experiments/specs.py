@@ -23,10 +23,10 @@ import math
 
 import numpy as np
 
-from sar_bringup.experiments import ExperimentSpec
+from sar_bringup.experiments.figures import ExperimentSpec
 
 MISSION = "sar_bringup.mission_core:run_core_mission"
-MERGE = "sar_bringup.experiment_specs:run_merge_trial"
+MERGE = "sar_bringup.experiments.specs:run_merge_trial"
 
 SUCCESS_TRANSLATION = 0.3   # m, at the centre of B's map
 SUCCESS_ROTATION = 3.0      # deg

@@ -31,7 +31,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from sar_bringup.bag import (
+from sar_common.bag import (
     DEFAULT_CHUNK_SIZE,
     BagError,
     BagWriter,

@@ -151,7 +151,7 @@ def main(args: argparse.Namespace) -> int:
     except (MissionInputError, OSError) as e:
         print(f"sar run: {e}", file=sys.stderr)
         return 2
-    from sar_bringup.graph import MissionConfig
+    from sar_bringup.mission.graph import MissionConfig
 
     cfg = MissionConfig(
         scenario=str(scenario_path), robot_ids=[r.id for r in scenario.robots],
@@ -181,9 +181,9 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
     """
     import rclpy
 
-    from sar_bringup.graph import mission_specs
-    from sar_bringup.launcher import Launcher, NodeSpec
-    from sar_bringup.live_view import LiveView, summary_table
+    from sar_bringup.mission.graph import mission_specs
+    from sar_bringup.mission.launcher import Launcher, NodeSpec
+    from sar_bringup.mission.live_view import LiveView, summary_table
     from sar_common.qos import RELIABLE_QOS
     from sar_common.ros_utils import make_executor
     from sar_interfaces.msg import ExplorerStatus, MissionStatus
@@ -192,7 +192,7 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
     out_dir.mkdir(parents=True, exist_ok=True)
     specs = mission_specs(cfg)
     if cfg.record:
-        specs.append(NodeSpec("recorder", "sar_bringup.recorder",
+        specs.append(NodeSpec("recorder", "sar_bringup.bag.recorder",
                               # every topic but the lockstep acks (70 a second, no data)
                               arguments=["-o", str(out_dir / "run.mcap"), "--all",
                                          "--exclude", "/sim/step_ack"],
@@ -225,7 +225,7 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
     executor.add_node(node)
     try:
         if single_process:
-            from sar_bringup.single_process import InProcessGraph
+            from sar_bringup.mission.single_process import InProcessGraph
 
             in_process = InProcessGraph([s for s in specs if s.name != "recorder"])
             in_process.start()

@@ -13,15 +13,15 @@ import sys
 
 # name -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "run": ("sar_bringup.run_mission", "run a search-and-rescue mission end to end"),
+    "run": ("sar_bringup.mission.run_mission", "run a search-and-rescue mission end to end"),
     "world": ("sar_sim.world_cli", "generate a rubble-field world (PGM/YAML map + scenario)"),
     "slam": ("sar_slam.offline", "run particle-filter SLAM over an MCAP bag"),
     "merge": ("sar_merge.merge_cli", "align and fuse two map_server maps"),
-    "record": ("sar_bringup.recorder", "record topics of a running graph to an MCAP bag"),
-    "replay": ("sar_bringup.replayer", "replay an MCAP bag with /clock"),
-    "experiment": ("sar_bringup.experiments", "reproduce a dissertation figure"),
-    "bench": ("sar_bringup.bench", "benchmarks: sim, slam, merge, mission"),
-    "test": ("sar_bringup.test_cli", "run the whole test suite"),
+    "record": ("sar_bringup.bag.recorder", "record topics of a running graph to an MCAP bag"),
+    "replay": ("sar_bringup.bag.replayer", "replay an MCAP bag with /clock"),
+    "experiment": ("sar_bringup.experiments.figures", "reproduce a dissertation figure"),
+    "bench": ("sar_bringup.experiments.bench", "benchmarks: sim, slam, merge, mission"),
+    "test": ("sar_bringup.cli.suite", "run the whole test suite"),
 }
 
 

@@ -314,7 +314,7 @@ class BagWriter:
         except Exception as e:  # missing compression library
             self._file.close()
             raise BagError(f"cannot write {compression} chunks: {e}") from None
-        self._writer.start(profile=PROFILE, library="sar_bringup.bag (mcap python)")
+        self._writer.start(profile=PROFILE, library="sar_common.bag (mcap python)")
         self.topics: dict[str, TopicInfo] = {}
         self._schemas: dict[str, int] = {}
         self._sequence: dict[str, int] = {}

@@ -1,7 +1,7 @@
 """`./sar bench NAME`: benchmarks that print their figures, last line JSON.
 
 Each benchmark lives beside what it measures (sar_sim.bench, sar_slam.bench, sar_merge.bench,
-sar_bringup.bench_mission) and provides add_arguments(parser) / main(args).
+sar_bringup.experiments.bench_mission) and provides add_arguments(parser) / main(args).
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ BENCHMARKS = {
     "merge": ("sar_merge.bench", "merge success, false accepts and runtime per condition"),
     "explore": ("sar_explore.benchmark", "explorer closed loop on the simulator core: victims "
                 "reached, collisions, path length per strategy"),
-    "explore-slam": ("sar_bringup.bench_explore_slam", "explorer with the simulator and SLAM "
-                     "in lockstep (the mission's cores): victims reached, collisions, path "
-                     "length, one robot against a team"),
-    "mission": ("sar_bringup.bench_mission", "whole-graph real-time factor and memory"),
+    "explore-slam": ("sar_bringup.experiments.bench_explore_slam", "explorer with the "
+                     "simulator and SLAM in lockstep (the mission's cores): victims reached, "
+                     "collisions, path length, one robot against a team"),
+    "mission": ("sar_bringup.experiments.bench_mission", "whole-graph real-time factor and memory"),
 }
 
 

@@ -99,7 +99,7 @@ def _mission(config: dict, seed: int, world_robots: int | None) -> dict:
     n = int(config["robots"])
     if world_robots is None or world_robots == n:
         return run_core_mission(config, seed)
-    from sar_bringup.run_mission import MissionInputError, generate_world_files
+    from sar_bringup.mission.run_mission import MissionInputError, generate_world_files
 
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="sar_bench_explore_") as tmp:
@@ -150,7 +150,7 @@ def _comparison(base: dict, other: dict, seeds: list[int]) -> dict:
 
 
 def main(args: argparse.Namespace) -> int:
-    from sar_bringup.bench import team_sizes
+    from sar_bringup.experiments.bench import team_sizes
     from sar_bringup.mission_core import CoreMissionError
 
     try:

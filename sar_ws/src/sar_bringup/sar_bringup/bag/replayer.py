@@ -29,7 +29,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
-from sar_bringup.bag import (
+from sar_common.bag import (
     BagError,
     BagReader,
     QosOffer,

@@ -8,7 +8,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from sar_bringup.launcher import NodeSpec
+from sar_bringup.mission.launcher import NodeSpec
 
 
 def package_config(package: str, name: str) -> str | None:
@@ -127,13 +127,13 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
             parameters={**sim_time, "robot_ids": cfg.robot_ids, "lockstep": cfg.lockstep,
                         "seed": cfg.seed, **extra("merge")}, restart=cfg.restart, env=logs))
     specs.append(NodeSpec(
-        "monitor", "sar_bringup.monitor_node",
+        "monitor", "sar_bringup.nodes.monitor_node",
         parameters={**sim_time, "robot_ids": cfg.robot_ids, "time_limit": float(cfg.time_limit),
                     "report_dir": os.path.abspath(cfg.out_dir),
                     "victims_xy": [float(v) for v in cfg.victims_xy] or [0.0]},
         restart=cfg.restart, env=logs))
     if cfg.foxglove_port is not None:
-        specs.append(NodeSpec("foxglove_bridge", "sar_bringup.foxglove_bridge",
+        specs.append(NodeSpec("foxglove_bridge", "sar_bringup.nodes.foxglove_bridge",
                               parameters={"use_sim_time": True, "port": int(cfg.foxglove_port)},
                               restart=cfg.restart, env=logs))
     return specs

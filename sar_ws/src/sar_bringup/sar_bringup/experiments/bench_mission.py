@@ -98,8 +98,8 @@ class MemorySampler:
 
 def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
               wall_limit: float) -> dict:
-    from sar_bringup.graph import MissionConfig
-    from sar_bringup.run_mission import generate_world_files, run
+    from sar_bringup.mission.graph import MissionConfig
+    from sar_bringup.mission.run_mission import generate_world_files, run
     from sar_sim.scenario import load_scenario
 
     with contextlib.redirect_stdout(io.StringIO()):
@@ -126,7 +126,7 @@ def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
 
 
 def main(args: argparse.Namespace) -> int:
-    from sar_bringup.bench import team_sizes
+    from sar_bringup.experiments.bench import team_sizes
 
     try:
         counts = team_sizes(args.robots)

@@ -1,0 +1,1 @@
+"""Dissertation figures (`./sar experiment`) and benchmarks (`./sar bench`)."""

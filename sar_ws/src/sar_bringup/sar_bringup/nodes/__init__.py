@@ -1,0 +1,1 @@
+"""The orchestration nodes: the mission monitor and the Foxglove bridge."""
