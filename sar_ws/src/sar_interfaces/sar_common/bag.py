@@ -16,27 +16,23 @@ so Foxglove, ``ros2 bag`` and the independent ``rosbags`` library read our bags:
 * small chunks, each with a CRC, written to disk as soon as they are full (and on ``flush()``),
   so a killed recorder leaves a file readable up to its last complete chunk.
 
-``BagReader`` walks the records itself from the front (no summary needed): a truncated or
-corrupt file yields every message of the complete, CRC-valid chunks before the damage and
-reports where and why it stopped (``BagReader.status``).
+``BagReader`` reads with the mcap library's non-seeking stream reader from the front (no
+summary needed): a truncated or corrupt file yields every message of the complete, CRC-valid
+chunks before the damage and reports where and why it stopped (``BagReader.status``).
 """
 
 from __future__ import annotations
 
 import importlib
-import io
 import json
 import os
 import re
-import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
 import yaml
-from mcap.data_stream import ReadDataStream
-from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 from mcap.writer import CompressionType, Writer
@@ -476,6 +472,11 @@ class ReadStatus:
 class BagReader:
     """Reads a bag written by ``BagWriter`` or rosbag2 from the front, tolerating damage.
 
+    Built on the mcap library's non-seeking ``StreamReader`` (no summary needed): chunks are
+    opened one at a time and CRC-checked, so a truncated or corrupt file yields every message
+    of the complete, valid chunks before the damage and reports where and why it stopped
+    (``BagReader.status``).
+
     Raises:
         BagError: the file is missing, unreadable, or not an MCAP file at all.
     """
@@ -493,80 +494,72 @@ class BagReader:
         self.topics: dict[str, TopicInfo] = {}
         self.metadata: dict | None = None
         self.profile: str | None = None
+        self.schemas: dict[int, Schema] = {}
         self.status = ReadStatus(file_size=self.file_size)
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
         """Yield messages in file order (``topics``: only these). See ``status`` afterwards."""
+        from mcap.records import DataEnd, Footer
+        from mcap.stream_reader import StreamReader
+
         wanted = set(topics) if topics is not None else None
-        schemas: dict[int, Schema] = {}
         channels: dict[int, TopicInfo] = {}
         st = self.status = ReadStatus(file_size=self.file_size, offset=len(MCAP_MAGIC))
         self.topics = {}
-
-        def on_schema(s: Schema) -> None:
-            schemas[s.id] = s
+        self.schemas = {}
 
         def on_channel(c: Channel) -> None:
-            s = schemas.get(c.schema_id)
-            type_name = s.name if s is not None else ""
-            info = TopicInfo(c.topic, type_name, qos_from_yaml(c.metadata.get(
-                "offered_qos_profiles", "")), c.metadata.get("topic_type_hash") or None,
-                s.data.decode(errors="replace") if s is not None else "", 0, c.id)
+            s = self.schemas.get(c.schema_id)
+            info = TopicInfo(c.topic, s.name if s is not None else "", qos_from_yaml(
+                c.metadata.get("offered_qos_profiles", "")), c.metadata.get("topic_type_hash")
+                or None, s.data.decode(errors="replace") if s is not None else "", 0, c.id)
             channels[c.id] = info
             self.topics.setdefault(c.topic, info)
 
         with open(self.path, "rb") as f:
-            f.seek(len(MCAP_MAGIC))
-            offset = len(MCAP_MAGIC)
+            # record_size_limit: no record can be larger than the file (a damaged length
+            # field must not make the reader allocate gigabytes).
+            stream = StreamReader(f, emit_chunks=True, record_size_limit=self.file_size)
+            records = stream.records
             while True:
-                head = f.read(9)
-                if not head:
-                    st.reason = "file ends without a data-end record (writer did not finish)"
-                    return
-                if len(head) < 9:
-                    st.reason = f"truncated record header at byte {offset}"
-                    return
-                opcode, length = struct.unpack("<BQ", head)
-                end = offset + 9 + length
-                if end > self.file_size:
-                    st.reason = (f"truncated {_opname(opcode)} record at byte {offset} "
-                                 f"(needs {length} bytes, file ends at {self.file_size})")
-                    return
-                body = f.read(length)
+                rec = None
                 try:
-                    records = _parse(opcode, body)
-                except Exception as e:  # any damage inside a record stops the read there
-                    st.reason = f"corrupt {_opname(opcode)} record at byte {offset}: {e}"
+                    rec = next(records)
+                    inner = _open_record(rec, f.tell(), self.file_size)
+                except StopIteration:
+                    st.complete = True
+                    return
+                except Exception as e:  # noqa: BLE001 - any damage (a decompressor's own
+                    st.reason = _damage(e, st.offset, self.file_size, rec)  # error type too)
                     return
                 pending = []
-                for rec in records:
-                    if isinstance(rec, Schema):
-                        on_schema(rec)
-                    elif isinstance(rec, Channel):
-                        on_channel(rec)
-                    elif isinstance(rec, Message):
-                        info = channels.get(rec.channel_id)
+                for r in inner:
+                    if isinstance(r, Schema):
+                        self.schemas[r.id] = r
+                    elif isinstance(r, Channel):
+                        on_channel(r)
+                    elif isinstance(r, Message):
+                        info = channels.get(r.channel_id)
                         if info is None:
                             continue  # a message without its channel cannot be typed
                         info.message_count += 1
                         if wanted is None or info.topic in wanted:
-                            pending.append(BagMessage(info.topic, info.type, rec.data,
-                                                      rec.log_time))
-                    elif isinstance(rec, Header):
-                        self.profile = rec.profile
-                    elif isinstance(rec, Metadata) and rec.name == METADATA_NAME:
+                            pending.append(BagMessage(info.topic, info.type, r.data,
+                                                      r.log_time))
+                    elif isinstance(r, Header):
+                        self.profile = r.profile
+                    elif isinstance(r, Metadata) and r.name == METADATA_NAME:
                         try:
                             self.metadata = yaml.safe_load(
-                                rec.metadata.get("serialized_metadata", "")) or None
+                                r.metadata.get("serialized_metadata", "")) or None
                         except yaml.YAMLError:
                             self.metadata = None
-                offset = end
-                st.offset = offset
+                st.offset = f.tell()
                 for m in pending:
                     st.messages += 1
                     st.last_log_time = m.log_time
                     yield m
-                if opcode in (Opcode.DATA_END, Opcode.FOOTER):
+                if isinstance(rec, DataEnd | Footer):
                     st.complete = True
                     st.reason = None
                     return
@@ -574,31 +567,61 @@ class BagReader:
     def read_all(self, topics: Iterable[str] | None = None) -> list[BagMessage]:
         return list(self.messages(topics))
 
+    def topic_summary(self) -> tuple[dict[str, TopicInfo], ReadStatus | None]:
+        """Topics with message counts: from the summary when intact, else by reading through.
 
-def _opname(opcode: int) -> str:
-    try:
-        return Opcode(opcode).name.lower()
-    except ValueError:
-        return f"unknown (opcode {opcode})"
+        Returns:
+            (topic -> TopicInfo, the ReadStatus of the read, or None when the summary served).
+        """
+        from mcap.reader import make_reader
+
+        try:
+            with open(self.path, "rb") as f:
+                summary = make_reader(f).get_summary()
+            if summary is not None and summary.channels:
+                out = {}
+                counts = summary.statistics.channel_message_counts if summary.statistics \
+                    else {}
+                for c in summary.channels.values():
+                    s = summary.schemas.get(c.schema_id)
+                    out[c.topic] = TopicInfo(c.topic, s.name if s else "", qos_from_yaml(
+                        c.metadata.get("offered_qos_profiles", "")),
+                        c.metadata.get("topic_type_hash") or None,
+                        s.data.decode(errors="replace") if s else "", counts.get(c.id, 0),
+                        c.id)
+                return out, None
+        except Exception:  # noqa: BLE001 - no or damaged summary: read the data instead
+            pass
+        for _ in self.messages():
+            pass
+        return dict(self.topics), self.status
 
 
-def _parse(opcode: int, body: bytes) -> list:
-    """Records inside one top-level record (a chunk is CRC-checked and opened)."""
-    stream = ReadDataStream(io.BytesIO(body))
-    if opcode == Opcode.CHUNK:
-        chunk = Chunk.read(stream)
-        if chunk.compression == "" and len(chunk.data) != chunk.uncompressed_size:
-            raise ValueError(f"chunk holds {len(chunk.data)} bytes, its header says "
-                             f"{chunk.uncompressed_size}")
-        return breakup_chunk(chunk, validate_crc=True)   # checks the CRC when one is stored
-    if opcode == Opcode.SCHEMA:
-        return [Schema.read(stream)]
-    if opcode == Opcode.CHANNEL:
-        return [Channel.read(stream)]
-    if opcode == Opcode.MESSAGE:
-        return [Message.read(stream, len(body))]
-    if opcode == Opcode.HEADER:
-        return [Header.read(stream)]
-    if opcode == Opcode.METADATA:
-        return [Metadata.read(stream)]
-    return []   # indexes, statistics, attachments, data end, footer: nothing to yield
+def _open_record(rec, end: int, file_size: int) -> list:
+    """The records a top-level record carries (a chunk is CRC-checked and opened).
+
+    Raises:
+        ValueError: a chunk or message cut short by the end of the file.
+    """
+    if isinstance(rec, Chunk):
+        if rec.compression == "" and len(rec.data) != rec.uncompressed_size:
+            raise ValueError(f"chunk holds {len(rec.data)} bytes, its header says "
+                             f"{rec.uncompressed_size}")
+        return breakup_chunk(rec, validate_crc=True)   # checks the CRC when one is stored
+    if isinstance(rec, Message) and end >= file_size:
+        # mcap reads a cut message's data short without complaint; a whole message
+        # record never ends a bag (a data-end record follows it).
+        raise ValueError("message record cut short by the end of the file")
+    return [rec]
+
+
+def _damage(e: Exception, offset: int, file_size: int, record=None) -> str:
+    """Why a read stopped, in one line (`record`: the record read when it failed)."""
+    from mcap.exceptions import EndOfFile
+
+    if isinstance(e, EndOfFile | EOFError) or offset >= file_size:
+        if offset >= file_size:
+            return "file ends without a data-end record (writer did not finish)"
+        return f"truncated record after byte {offset} (file ends at {file_size})"
+    kind = f"{type(record).__name__.lower()} record" if record is not None else "record"
+    return f"corrupt {kind} after byte {offset}: {type(e).__name__}: {e}"

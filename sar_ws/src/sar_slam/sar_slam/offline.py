@@ -1,8 +1,9 @@
 """`./sar slam BAG.mcap --out DIR`: run the SLAM core over a rosbag2-compatible MCAP log.
 
 Reads sensor_msgs/LaserScan and nav_msgs/Odometry from the bag in one streaming pass (the
-``mcap`` package's non-seeking reader, so a bag without a summary or with a damaged tail is
-read up to the damage), decodes CDR with rclpy (fallback: mcap-ros2-support's decoder), feeds
+project's one bag reader, ``sar_common.bag``, over the mcap stream reader, so a bag without a
+summary or with a damaged tail is read up to the damage), decodes CDR with rclpy (fallback:
+mcap-ros2-support's decoder), feeds
 the scans in header-stamp order with odometry interpolated at each scan's stamp to the same
 ParticleFilterSlam the node uses, and writes
 
@@ -138,26 +139,28 @@ class _Odometry:
 
 
 def _open_messages(path: Path, topics: list[str]):
-    """Yield (topic, schema, channel, message) from a non-seeking stream over the bag."""
-    from mcap.exceptions import McapError
-    from mcap.reader import NonSeekingReader
+    """Yield (topic, schema, None, message) through the project's one bag reader
+    (``sar_common.bag``, over the mcap stream reader): a bag without a summary or with a
+    damaged tail is read up to the damage, then ("__error__", None, None, reason)."""
+    from mcap.records import Schema
+
+    from sar_common.bag import BagError, BagReader
 
     try:
-        f = path.open("rb")
-    except OSError as e:
-        raise OfflineInputError(f"cannot open {path}: {e.strerror or e}") from None
-    with f:
-        magic = f.read(8)
-        if magic != b"\x89MCAP0\r\n":
-            raise OfflineInputError(f"{path} is not an MCAP file (bad magic bytes)")
-        f.seek(0)
-        reader = NonSeekingReader(f, record_size_limit=1 << 30)
-        try:
-            for schema, channel, message in reader.iter_messages(topics=topics,
-                                                                 log_time_order=False):
-                yield channel.topic, schema, channel, message
-        except (McapError, EOFError, ValueError, OSError) as e:  # damaged tail
-            yield "__error__", None, None, f"{type(e).__name__}: {e}"
+        reader = BagReader(path)
+    except BagError as e:
+        raise OfflineInputError(str(e)) from None
+    schemas: dict[str, Schema] = {}
+    for m in reader.messages(topics):
+        schema = schemas.get(m.topic)
+        if schema is None:
+            info = reader.topics[m.topic]
+            schema = schemas[m.topic] = Schema(id=info.channel_id, name=info.type,
+                                               encoding="ros2msg",
+                                               data=info.message_definition.encode())
+        yield m.topic, schema, None, m
+    if not reader.status.complete:
+        yield "__error__", None, None, reader.status.reason
 
 
 def _tum_line(stamp_ns: int, pose: np.ndarray) -> str:

@@ -36,7 +36,6 @@ from sar_common.bag import (
     ReadStatus,
     TopicInfo,
     import_message_type,
-    qos_from_yaml,
     type_hash,
 )
 from sar_common.qos import CLOCK_QOS
@@ -68,33 +67,12 @@ def replay_qos(offers: list[QosOffer]) -> QoSProfile:
 
 
 def bag_topics(path) -> tuple[dict[str, TopicInfo], ReadStatus | None]:
-    """Topics of a bag: from its summary when intact, else by reading it through.
+    """Topics of a bag (``BagReader.topic_summary``).
 
-    Returns:
-        (topic -> TopicInfo, the ReadStatus of the scan or None when the summary was used).
     Raises:
         BagError: not an MCAP file / unreadable.
     """
-    reader = BagReader(path)   # checks the file first
-    try:
-        from mcap.reader import make_reader
-        with open(path, "rb") as f:
-            summary = make_reader(f).get_summary()
-        if summary is not None and summary.channels:
-            out = {}
-            for c in summary.channels.values():
-                s = summary.schemas.get(c.schema_id)
-                out[c.topic] = TopicInfo(c.topic, s.name if s else "", qos_from_yaml(
-                    c.metadata.get("offered_qos_profiles", "")),
-                    c.metadata.get("topic_type_hash") or None, "",
-                    summary.statistics.channel_message_counts.get(c.id, 0)
-                    if summary.statistics else 0, c.id)
-            return out, None
-    except Exception:  # no or damaged summary: read the data section instead
-        pass
-    for _ in reader.messages():
-        pass
-    return dict(reader.topics), reader.status
+    return BagReader(path).topic_summary()
 
 
 @dataclass
