@@ -38,6 +38,7 @@ from sar_common.map_io import save_map
 from sar_common.messages import quaternion_to_yaw, time_to_ns, time_to_sec
 from sar_common.motion import OdometryNoise, wrap_angle
 from sar_common.validation import ScanValidationError, sanitize_scan, validate_scan_fields
+from sar_slam.backend import refine_trajectory
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 
 SCAN_TYPES = {"sensor_msgs/msg/LaserScan", "sensor_msgs/LaserScan"}
@@ -65,6 +66,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="usable range (m); 0 = the scans' range_max capped at 10 m")
     parser.add_argument("--alphas", nargs=4, type=float, default=None,
                         metavar=("A1", "A2", "A3", "A4"), help="odometry noise alphas")
+    parser.add_argument("--backend", choices=("refine", "none"), default="refine",
+                        help="after the filter: 'refine' matches every scan against the map "
+                             "of the filter's path (sar_slam.backend), 'none' keeps the "
+                             "filter's path (default refine)")
+    parser.add_argument("--max-scans", type=int, default=0,
+                        help="use only the first N scans of the bag (0 = all)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     parser.add_argument("--params-file", default=None,
                         help="the SLAM node's ROS 2 parameter file (e.g. share/sar_slam/config/"
@@ -213,6 +220,8 @@ def run(args: argparse.Namespace) -> dict:
         raise OfflineInputError(f"--particles must be >= 1, got {args.particles}")
     if not all(math.isfinite(v) for v in args.laser_pose):
         raise OfflineInputError(f"--laser-pose must be finite, got {args.laser_pose}")
+    if getattr(args, "max_scans", 0) < 0:
+        raise OfflineInputError(f"--max-scans must be >= 0, got {args.max_scans}")
     if not (args.resolution > 0 and args.max_range >= 0):
         raise OfflineInputError("--resolution must be > 0 and --max-range >= 0")
     out = Path(args.out)
@@ -234,6 +243,9 @@ def run(args: argparse.Namespace) -> dict:
         warnings[kind] = warnings.get(kind, 0) + 1
 
     node_config = _node_config(args)
+    keep_rays = getattr(args, "backend", "none") != "none"
+    max_scans = int(getattr(args, "max_scans", 0) or 0)
+    scan_rays: list = []
 
     def make_filter(msg, odom_pose: np.ndarray) -> ParticleFilterSlam:
         if node_config is not None:   # exactly as slam_node builds it at its first scan
@@ -267,6 +279,8 @@ def run(args: argparse.Namespace) -> dict:
             pf = make_filter(msg, o)
         est = pf.process(t, o, clean)
         records.append((ns, t, est.accepted))
+        if est.accepted and keep_rays:
+            scan_rays.append(pf.scan_rays(clean))
 
     def drain(final: bool = False) -> None:
         while pending and odom.t and (final or odom.t[-1] >= pending[0][1]):
@@ -281,6 +295,8 @@ def run(args: argparse.Namespace) -> dict:
         type_name = schema.name if schema is not None else ""
         seen_topics[topic] = type_name
         if topic == args.scan_topic:
+            if max_scans and n_scans >= max_scans:
+                continue
             if type_name not in SCAN_TYPES:
                 raise OfflineInputError(f"{topic} has type {type_name}, not a LaserScan")
             msg = decode(type_name, message.data, schema)
@@ -305,6 +321,8 @@ def run(args: argparse.Namespace) -> dict:
             elif not odom.add(t, pose):
                 warn("out_of_order_odometry")
         drain()
+        if max_scans and n_scans >= max_scans and not pending:
+            break   # the excerpt is complete and every scan of it had its odometry
         now = time.monotonic()
         if not args.quiet and now - last_progress >= 2.0 and t_first is not None:
             last_progress = now
@@ -325,6 +343,10 @@ def run(args: argparse.Namespace) -> dict:
 
     # Final corrected trajectory, one pose per input scan (in input order).
     t_acc, poses = pf.trajectory()
+    backend_stats = None
+    if keep_rays:
+        poses, backend_stats = refine_trajectory(poses, scan_rays, pf.scan_odometry(),
+                                                 pf.config.resolution, pf.config.sensor)
     out.mkdir(parents=True, exist_ok=True)
     lines, dr_lines = [], []
     k = 0
@@ -354,6 +376,7 @@ def run(args: argparse.Namespace) -> dict:
         "map_cells": [int(occ.shape[0]), int(occ.shape[1])],
         "map_memory_mb": round(pf.memory_bytes() / 1e6, 2), "warnings": warnings,
         "stream_error": stream_error, "particles": args.particles, "seed": args.seed,
+        "backend": getattr(args, "backend", "none"), "backend_stats": backend_stats,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

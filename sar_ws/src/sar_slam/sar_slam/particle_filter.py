@@ -328,6 +328,14 @@ class ParticleFilterSlam:
                                               np.asarray(self._scan_update),
                                               np.asarray(self._scan_odom))
 
+    def scan_odometry(self) -> np.ndarray:
+        """(S, 3) odometry (jump-corrected, as the filter used it) of every accepted scan."""
+        return np.asarray(self._scan_odom).reshape(-1, 3)
+
+    def scan_rays(self, scan: CleanScan) -> ScanRays:
+        """The scan in the body frame as the filter maps and matches it."""
+        return self._rays(scan)
+
     def memory_bytes(self) -> int:
         """Bytes held by all particles' map tiles (shared tiles counted once), including the
         tiles that pending window write-backs will copy (the windows themselves, one per

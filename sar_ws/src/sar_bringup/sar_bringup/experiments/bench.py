@@ -12,6 +12,8 @@ import importlib
 BENCHMARKS = {
     "sim": ("sar_sim.bench", "simulator real-time factor for 1, 3 and 10 robots"),
     "slam": ("sar_slam.bench", "SLAM update time and memory for 10, 30 and 100 particles"),
+    "slam-real": ("sar_slam.bench_real", "SLAM on the real logs of ../shared/datasets/slam: "
+                  "relation error (Kuemmerle 2009), wall time, real-time factor"),
     "merge": ("sar_merge.bench", "merge success, false accepts and runtime per condition"),
     "explore": ("sar_explore.benchmark", "explorer closed loop on the simulator core: victims "
                 "reached, collisions, path length per strategy"),
