@@ -10,7 +10,13 @@ import subprocess
 import sys
 import types
 
-from sar_bringup.experiments.bench_mission import MemorySampler, add_arguments, main, vm_hwm_kb
+from sar_bringup.experiments.bench_mission import (
+    MemorySampler,
+    add_arguments,
+    cpu_seconds,
+    main,
+    vm_hwm_kb,
+)
 
 
 def test_vm_hwm_of_this_process_and_of_a_gone_one():
@@ -48,3 +54,25 @@ def test_bad_robot_list_is_one_line_exit_2(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--robots" in err[0]
     assert main(parser.parse_args(["--robots", "0"])) == 2
+
+
+def test_cpu_per_sim_second_per_role_from_proc():
+    child = subprocess.Popen([sys.executable, "-c",
+                              "import sys, time\nprint('ready', flush=True)\n"
+                              "t = time.process_time()\n"
+                              "while time.process_time() - t < 0.5: pass\n"
+                              "print('done', flush=True); sys.stdin.read()"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        launcher = types.SimpleNamespace(pids=lambda: {"r1/slam": child.pid})
+        sampler = MemorySampler()
+        sampler(launcher, types.SimpleNamespace(state="running", elapsed=0.0))
+        assert child.stdout.readline().strip() == "done"
+        sampler(launcher, types.SimpleNamespace(state="running", elapsed=2.0))
+    finally:
+        child.communicate("")
+    assert cpu_seconds(2 ** 22 + 12345) is None
+    cpu = sampler.cpu_per_sim_second()
+    assert set(cpu) == {"slam"}                      # robots' nodes are summed per role
+    assert 0.15 <= cpu["slam"] <= 0.6                # ~0.5 CPU s over 2 sim s

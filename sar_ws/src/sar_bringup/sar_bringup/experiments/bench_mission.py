@@ -10,7 +10,18 @@ lockstep, no recorder) for a short sim-time limit, and measures:
   ``real_time_factor_total`` including start-up (what `./sar run` reports);
 * ``peak_memory_mb``: the sum over the node processes (and their children) of each one's
   peak resident set size, VmHWM in /proc/<pid>/status, sampled while they run (a process that
-  ends keeps its last sample).
+  ends keeps its last sample), and ``memory_mb_per_robot``: what a team of N costs over the
+  graph's fixed nodes, (total - sim, relay, merge, monitor, recorder) / N;
+* ``cpu_per_sim_second``: per node role (every ``rK/slam`` summed as ``slam``), CPU seconds
+  (user + system, /proc/<pid>/stat) spent per sim second while the mission runs;
+* with ``--profile``: each node runs under cProfile (``sar_common.profiling``) and the bench
+  prints, per role, the functions with the largest own CPU time (``profile`` in the JSON);
+  profiling slows Python-heavy nodes, so its real-time factor is not the un-profiled one.
+
+``--repeat K`` runs each team size K times and reports the median real-time factor (and every
+run). The machine is shared: the JSON carries the load average at the start and end of each
+run and ``calibration_s``, the wall time of a fixed CPU workload measured just before it, so
+figures from a loaded machine can be told from a slow commit.
 
 The last printed line is JSON: {"robots": {N: {...}}, ...}.
 """
@@ -21,6 +32,8 @@ import argparse
 import contextlib
 import io
 import json
+import os
+import statistics
 import sys
 import tempfile
 import time
@@ -44,6 +57,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wall-limit", type=float, default=900.0,
                         help="abort one mission after this many wall seconds")
     parser.add_argument("--out", default=None, help="keep run folders here (default: temp)")
+    parser.add_argument("--record", action="store_true",
+                        help="include the recorder, as `./sar run` does by default")
+    parser.add_argument("--profile", action="store_true",
+                        help="run every node under cProfile and print its top functions")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="runs per team size; the median is reported (default 1)")
+    parser.add_argument("--top", type=int, default=8,
+                        help="functions per node role with --profile (default 8)")
 
 
 def _children(pid: int) -> list[int]:
@@ -55,6 +76,31 @@ def _children(pid: int) -> list[int]:
     except OSError:
         pass
     return out
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU seconds of a process so far (None if it is gone)."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+        fields = text[text.rindex(")") + 2:].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def calibration_seconds() -> float:
+    """Wall seconds of a fixed CPU workload (Python loop + numpy), about 0.1 s on an idle
+    core: measured beside each run, it shows how much of a slow figure the machine's load is."""
+    import numpy as np
+
+    t0 = time.perf_counter()
+    acc = 0
+    for i in range(300_000):
+        acc += i % 7
+    a = np.arange(200_000, dtype=np.float64)
+    for _ in range(20):
+        a = np.sqrt(a * a + 1.0)
+    return round(time.perf_counter() - t0, 4)
 
 
 def vm_hwm_kb(pid: int) -> int:
@@ -75,16 +121,38 @@ class MemorySampler:
         self.peak_kb: dict[int, int] = {}
         self.labels: dict[int, str] = {}
         self.samples: list[tuple[float, float]] = []   # (wall s, sim s) while running
+        # pid -> (sim s, CPU s) at the first and the latest sample while the mission runs
+        self.cpu_first: dict[int, tuple[float, float]] = {}
+        self.cpu_last: dict[int, tuple[float, float]] = {}
 
     def __call__(self, launcher, status) -> None:
+        running = status is not None and status.state in ("running", "")
         for label, pid in launcher.pids().items():
             for p in [pid, *_children(pid)]:
                 kb = vm_hwm_kb(p)
                 if kb:
                     self.peak_kb[p] = max(self.peak_kb.get(p, 0), kb)
                     self.labels.setdefault(p, label)
-        if status is not None and status.state in ("running", ""):
+                cpu = cpu_seconds(p) if running else None
+                if cpu is not None:
+                    self.cpu_first.setdefault(p, (float(status.elapsed), cpu))
+                    self.cpu_last[p] = (float(status.elapsed), cpu)
+        if running:
             self.samples.append((time.monotonic(), float(status.elapsed)))
+
+    def cpu_per_sim_second(self) -> dict[str, float]:
+        """Per node role: CPU seconds per sim second between the first and last samples."""
+        from sar_common.profiling import role_of
+
+        if len(self.samples) < 2:
+            return {}
+        sim_span = self.samples[-1][1] - self.samples[0][1]
+        out: dict[str, float] = {}
+        for p, (_, c1) in self.cpu_last.items():
+            _, c0 = self.cpu_first[p]
+            role = role_of(self.labels.get(p, str(p)))
+            out[role] = out.get(role, 0.0) + (c1 - c0) / max(sim_span, 1e-9)
+        return {k: round(v, 3) for k, v in sorted(out.items(), key=lambda kv: -kv[1])}
 
     def total_mb(self) -> float:
         return sum(self.peak_kb.values()) / 1024.0
@@ -96,8 +164,12 @@ class MemorySampler:
         return (s1 - s0) / (w1 - w0)
 
 
+FIXED_ROLES = ("sim", "radio_relay", "merge", "monitor", "recorder")
+
+
 def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
-              wall_limit: float) -> dict:
+              wall_limit: float, record: bool = False, profile: bool = False,
+              top: int = 8) -> dict:
     from sar_bringup.mission.graph import MissionConfig
     from sar_bringup.mission.run_mission import generate_world_files, run
     from sar_sim.scenario import load_scenario
@@ -107,22 +179,73 @@ def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
                                     size=size, radio_range=10.0)
     sc = load_scenario(path)
     cfg = MissionConfig(scenario=str(path), robot_ids=[r.id for r in sc.robots],
-                        out_dir=str(folder / "run"), lockstep=True, record=False,
+                        out_dir=str(folder / "run"), lockstep=True, record=record,
                         time_limit=sim_seconds, seed=seed,
                         victims_xy=[c for v in sc.victims for c in (v.x, v.y)])
+    from sar_common.profiling import PROFILE_ENV, role_of, summarize
+
     sampler = MemorySampler()
+    calibration = calibration_seconds()
+    load0 = os.getloadavg()[0]
+    prof_dir = folder / "profiles"
+    saved = os.environ.get(PROFILE_ENV)
+    if profile:
+        os.environ[PROFILE_ENV] = str(prof_dir)   # the launcher wraps every node
     t0 = time.monotonic()
-    report = run(cfg, quiet=True, wall_limit=wall_limit, faults=sampler)
+    try:
+        report = run(cfg, quiet=True, wall_limit=wall_limit, faults=sampler)
+    finally:
+        if profile:
+            if saved is None:
+                os.environ.pop(PROFILE_ENV, None)
+            else:
+                os.environ[PROFILE_ENV] = saved
     per_node: dict[str, float] = {}
     for pid, kb in sampler.peak_kb.items():
         label = sampler.labels[pid]
         per_node[label] = per_node.get(label, 0.0) + kb / 1024.0
-    return {"state": report.get("state"), "sim_seconds": report.get("sim_time_s"),
-            "wall_seconds": round(time.monotonic() - t0, 2),
-            "real_time_factor": round(sampler.steady_rtf(), 3),
-            "real_time_factor_total": round(float(report.get("real_time_factor", 0.0)), 3),
-            "peak_memory_mb": round(sampler.total_mb(), 1), "processes": len(sampler.peak_kb),
-            "peak_memory_mb_per_node": {k: round(v, 1) for k, v in sorted(per_node.items())}}
+    robots_mb = sum(v for k, v in per_node.items() if role_of(k) not in FIXED_ROLES)
+    out = {"state": report.get("state"), "sim_seconds": report.get("sim_time_s"),
+           "wall_seconds": round(time.monotonic() - t0, 2),
+           "real_time_factor": round(sampler.steady_rtf(), 3),
+           "real_time_factor_total": round(float(report.get("real_time_factor", 0.0)), 3),
+           "peak_memory_mb": round(sampler.total_mb(), 1), "processes": len(sampler.peak_kb),
+           "memory_mb_per_robot": round(robots_mb / n, 1),
+           "cpu_per_sim_second": sampler.cpu_per_sim_second(),
+           "load_average_start": round(load0, 2),
+           "load_average_end": round(os.getloadavg()[0], 2),
+           "calibration_s": calibration,
+           "peak_memory_mb_per_node": {k: round(v, 1) for k, v in sorted(per_node.items())}}
+    if profile:
+        out["profile"] = summarize(prof_dir, top=top) if prof_dir.is_dir() else {}
+    return out
+
+
+def _median_run(runs: list[dict]) -> dict:
+    """The run with the median real-time factor, with every run's factor beside it."""
+    if len(runs) == 1:
+        return runs[0]
+    ordered = sorted(runs, key=lambda r: r["real_time_factor"])
+    best = dict(ordered[(len(ordered) - 1) // 2])
+    best["real_time_factor_runs"] = [r["real_time_factor"] for r in runs]
+    best["real_time_factor"] = round(statistics.median(best["real_time_factor_runs"]), 3)
+    return best
+
+
+def print_profile(n: int, result: dict) -> None:
+    cpu = result.get("cpu_per_sim_second", {})
+    if cpu:
+        print(f"  {n} robot(s), CPU s per sim s: "
+              + ", ".join(f"{k} {v}" for k, v in cpu.items())
+              + f" (total {round(sum(cpu.values()), 3)})", flush=True)
+    for role, info in result.get("profile", {}).items():
+        print(f"  {role} ({info['files']} process(es), {info['cpu_s']} s profiled CPU):",
+              flush=True)
+        for name, own, cum in info["top"]:
+            print(f"    {own:8.3f} s own {cum:8.3f} s cum  {name}", flush=True)
+        print("    project functions by cumulative time:", flush=True)
+        for name, own, cum in info.get("top_cumulative", []):
+            print(f"    {own:8.3f} s own {cum:8.3f} s cum  {name}", flush=True)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -139,16 +262,28 @@ def main(args: argparse.Namespace) -> int:
     if not sim_seconds > 0:
         print("sar bench mission: --sim-seconds must be > 0", file=sys.stderr)
         return 2
+    if not 1 <= args.repeat <= 20:
+        print(f"sar bench mission: --repeat must be 1..20, got {args.repeat}", file=sys.stderr)
+        return 2
     results = {}
     with tempfile.TemporaryDirectory(prefix="sar_bench_mission_") as tmp:
         root = Path(args.out) if args.out else Path(tmp)
         for n in counts:
-            r = bench_one(n, sim_seconds, args.seed, args.size, root / f"robots_{n}",
-                          args.wall_limit)
+            runs = [bench_one(n, sim_seconds, args.seed, args.size,
+                              root / (f"robots_{n}" + (f"_run{k}" if args.repeat > 1 else "")),
+                              args.wall_limit, record=args.record, profile=args.profile,
+                              top=args.top)
+                    for k in range(args.repeat)]
+            r = _median_run(runs)
             results[str(n)] = r
             print(f"{n} robot(s): real-time factor {r['real_time_factor']} (with start-up "
                   f"{r['real_time_factor_total']}), peak memory {r['peak_memory_mb']} MB over "
                   f"{r['processes']} processes, {r['state']} after {r['sim_seconds']} sim s "
-                  f"in {r['wall_seconds']} wall s", flush=True)
-    print(json.dumps({"benchmark": "mission", "sim_seconds": sim_seconds, "robots": results}))
+                  f"in {r['wall_seconds']} wall s; {r['memory_mb_per_robot']} MB per robot; "
+                  f"load {r['load_average_start']}-{r['load_average_end']}, calibration "
+                  f"{r['calibration_s']} s", flush=True)
+            print_profile(n, r)
+    print(json.dumps({"benchmark": "mission", "sim_seconds": sim_seconds, "record": args.record,
+                      "profile": args.profile, "repeat": args.repeat, "cpus": os.cpu_count(),
+                      "robots": results}))
     return 0 if all(r["state"] in ("success", "timeout") for r in results.values()) else 1

@@ -75,7 +75,13 @@ class NodeSpec:
         return args
 
     def command(self) -> list[str]:
-        return [sys.executable, "-m", self.module, *self.arguments, *self.ros_args()]
+        from sar_common import profiling
+
+        if profiling.profile_dir() is not None:  # ./sar bench mission --profile
+            head = profiling.wrapped_command(self.label, self.module)
+        else:
+            head = [sys.executable, "-m", self.module]
+        return [*head, *self.arguments, *self.ros_args()]
 
 
 def format_parameter(value) -> str:
