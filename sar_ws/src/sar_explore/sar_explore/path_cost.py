@@ -169,32 +169,51 @@ def build_cost_grid(occ: np.ndarray, resolution: float, cfg: CostConfig) -> Cost
     return CostGrid(traversable, factor, dist, float(resolution), narrow)
 
 
-def _graph(grid: CostGrid) -> csr_matrix:
-    """Sparse 8-connected graph over traversable cells; edge weight = length x mean factor."""
+# The 8 neighbours in increasing flat-index order, so each CSR row comes out sorted.
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def _graph_with_source(grid: CostGrid, seeds: np.ndarray, seed_dist: np.ndarray
+                       ) -> csr_matrix:
+    """The 8-connected graph over traversable cells (edge weight = length x mean factor of
+    its two cells, no corner cutting: both side cells of a diagonal move must be
+    traversable), plus a virtual source node n = h * w linked to every seed at its distance.
+
+    Built straight in CSR form from the traversable cells alone (each row's edges in
+    increasing column order): no COO sort, no sparse addition, and no work on the blocked
+    and unknown cells that make up most of an inflated map.
+    """
     h, w = grid.shape
-    idx = np.arange(h * w).reshape(h, w)
-    trav = grid.traversable
-    srcs, dsts, wts = [], [], []
-    for dr, dc in _MOVES:
-        length = np.hypot(dr, dc) * grid.resolution
-        r0, r1 = 0, h - dr
-        c0, c1 = max(0, -dc), w - max(0, dc)
-        a = (slice(r0, r1), slice(c0, c1))
-        b = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
-        ok = trav[a] & trav[b]
+    n, wp = h * w, w + 2
+    trav = np.zeros((h + 2, wp), dtype=bool)
+    trav[1:-1, 1:-1] = grid.traversable
+    fac = np.zeros((h + 2, wp), dtype=grid.factor.dtype)
+    fac[1:-1, 1:-1] = grid.factor
+    trav, fac = trav.ravel(), fac.ravel()
+    cells = np.flatnonzero(grid.traversable)                      # row-major, ascending
+    here = (cells // w + 1) * wp + cells % w + 1                  # the same cells, padded
+    ok = np.empty((cells.size, 8), dtype=bool)
+    wt = np.empty((cells.size, 8), dtype=np.result_type(fac.dtype, np.float32))
+    for k, (dr, dc) in enumerate(_NEIGHBOURS):
+        there = here + (dr * wp + dc)
+        m = trav[there]
         if dr and dc:
-            # No corner cutting: both side cells of a diagonal move must be traversable.
-            ok &= trav[r0 + dr:r1 + dr, c0:c1] & trav[r0:r1, c0 + dc:c1 + dc]
-        s = idx[a][ok]
-        d = idx[b][ok]
-        wgt = length * 0.5 * (grid.factor[a][ok] + grid.factor[b][ok])
-        srcs += [s, d]
-        dsts += [d, s]
-        wts += [wgt, wgt]
-    src = np.concatenate(srcs) if srcs else np.zeros(0, dtype=np.int64)
-    dst = np.concatenate(dsts) if dsts else np.zeros(0, dtype=np.int64)
-    wt = np.concatenate(wts) if wts else np.zeros(0)
-    return csr_matrix((wt, (src, dst)), shape=(h * w, h * w))
+            m &= trav[here + dr * wp] & trav[here + dc]
+        ok[:, k] = m
+        wt[:, k] = np.hypot(dr, dc) * grid.resolution * 0.5 * (fac[here] + fac[there])
+    offsets = np.array([dr * w + dc for dr, dc in _NEIGHBOURS], dtype=np.int64)
+    cols = (cells[:, None].astype(np.int64) + offsets[None, :])[ok]
+    data = wt[ok].astype(np.float64)
+    counts = np.zeros(n + 1, dtype=np.int64)
+    counts[cells] = ok.sum(axis=1)
+    counts[n] = seeds.size
+    indptr = np.zeros(n + 2, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    order = np.argsort(seeds, kind="stable")
+    # csgraph drops explicit zeros, hence the tiny floor on the source's edges.
+    return csr_matrix((np.concatenate([data, np.maximum(seed_dist[order], 1e-9)]),
+                       np.concatenate([cols, seeds[order].astype(np.int64)]), indptr),
+                      shape=(n + 1, n + 1))
 
 
 def nearest_traversable(grid: CostGrid, cell: tuple[int, int], max_dist_m: float,
@@ -277,14 +296,7 @@ def wavefront(grid: CostGrid, start: tuple[int, int], escape_radius_m: float = 0
         raise PathCostError(f"start cell {start} is blocked and no traversable cell lies "
                             f"within {escape_radius_m} m")
     n = h * w
-    graph = _graph(grid)
-    # A virtual source node n linked to every seed at its distance (csgraph drops explicit
-    # zeros, hence the tiny floor).
-    src = csr_matrix((np.maximum(dist0, 1e-9), (np.full(seeds.size, n), seeds)),
-                     shape=(n + 1, n + 1))
-    graph = csr_matrix((graph.data, graph.indices, graph.indptr), shape=(n, n))
-    graph.resize((n + 1, n + 1))
-    full = (graph + src).tocsr()
+    full = _graph_with_source(grid, seeds, dist0)
     dist, pred = dijkstra(full, directed=True, indices=n, return_predecessors=True,
                           limit=limit_m)
     pred = pred[:n].copy()

@@ -72,6 +72,39 @@ def line_of_sight(traversable: np.ndarray, a: tuple[int, int], b: tuple[int, int
     return bool(traversable[rr, cc].all())
 
 
+def lines_of_sight(traversable: np.ndarray, a: tuple[int, int], bs: np.ndarray
+                   ) -> np.ndarray:
+    """`line_of_sight(traversable, a, b)` for every row b of `bs` ((K, 2) cells) at once.
+
+    The same crossings in the same floating-point operations: each segment's boundary
+    crossings come from one shared range of boundaries, those outside the segment clip to
+    t = 0 or 1 and, like repeated crossings (a corner), give empty intervals that test
+    nothing -- so each answer equals the scalar function's.
+    """
+    bs = np.asarray(bs, dtype=np.float64).reshape(-1, 2)
+    if bs.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    r0, c0 = float(a[0]), float(a[1])
+    dr, dc = bs[:, 0] - r0, bs[:, 1] - c0
+    parts = [np.zeros((bs.shape[0], 1)), np.ones((bs.shape[0], 1))]
+    for start, d, ends in ((r0, dr, bs[:, 0]), (c0, dc, bs[:, 1])):
+        lo = min(start, float(ends.min()))
+        hi = max(start, float(ends.max()))
+        ks = np.arange(np.floor(lo + 0.5), np.ceil(hi + 0.5)) + 0.5
+        moving = np.abs(d) > 1e-12
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (ks[None, :] - start) / d[:, None]
+        parts.append(np.where(moving[:, None], t, 0.0))
+    t = np.sort(np.clip(np.concatenate(parts, axis=1), 0.0, 1.0), axis=1)
+    mid = 0.5 * (t[:, :-1] + t[:, 1:])
+    rr = np.floor(r0 + mid * dr[:, None] + 0.5).astype(np.int64)
+    cc = np.floor(c0 + mid * dc[:, None] + 0.5).astype(np.int64)
+    h, w = traversable.shape
+    np.clip(rr, 0, h - 1, out=rr)   # only empty intervals can fall outside the grid
+    np.clip(cc, 0, w - 1, out=cc)
+    return (traversable[rr, cc] | ~(t[:, 1:] > t[:, :-1])).all(axis=1)
+
+
 def prune_path(cells: np.ndarray, traversable: np.ndarray, max_segment_cells: int = 40
                ) -> np.ndarray:
     """Drop intermediate cells while the straight segment stays traversable (greedy LOS)."""
@@ -82,11 +115,14 @@ def prune_path(cells: np.ndarray, traversable: np.ndarray, max_segment_cells: in
     n = len(cells)
     while i < n - 1:
         # Binary search for the farthest visible cell: every kept segment is verified, so
-        # the result is always collision-free even where visibility is not monotone.
+        # the result is always collision-free even where visibility is not monotone. The
+        # visibility of every cell the search may probe is computed in one batch.
         lo, hi = i + 1, min(n - 1, i + max_segment_cells)
+        visible = lines_of_sight(traversable, tuple(cells[i]), cells[lo:hi + 1])
+        first = lo
         while lo < hi:
             mid = (lo + hi + 1) // 2
-            if line_of_sight(traversable, tuple(cells[i]), tuple(cells[mid])):
+            if visible[mid - first]:
                 lo = mid
             else:
                 hi = mid - 1

@@ -8,11 +8,18 @@ from sar_common.map_io import load_map
 from sar_explore.path_cost import (
     CostConfig,
     PathCostError,
+    _graph_with_source,
     build_cost_grid,
     manhattan_cost,
     wavefront,
 )
-from sar_explore.planner import PlanningError, extract_path, plan_path
+from sar_explore.planner import (
+    PlanningError,
+    extract_path,
+    line_of_sight,
+    lines_of_sight,
+    plan_path,
+)
 
 META = GridMeta(0.1)
 CFG = CostConfig(robot_radius=0.2, inflation_margin=0.05)
@@ -205,3 +212,57 @@ def test_narrow_passage_traversable_only_at_its_cost():
     cost = wavefront(grid, (20, 10)).cost[20, 50]
     # through: 2 m of path, of which the narrow cells cost 1 + 4 + 5 per metre at least
     assert np.isfinite(cost) and cost > 2.0 + 9.0 * grid.narrow[20].sum() * 0.05 - 1e-6
+
+
+def test_batched_line_of_sight_equals_the_scalar_test():
+    rng = np.random.default_rng(1)
+    for _ in range(150):
+        h, w = (int(v) for v in rng.integers(5, 50, 2))
+        trav = rng.random((h, w)) < rng.uniform(0.5, 0.98)
+        a = (int(rng.integers(h)), int(rng.integers(w)))
+        bs = np.stack([rng.integers(0, h, 30), rng.integers(0, w, 30)], axis=1)
+        d = min(h - 1 - a[0], w - 1 - a[1])
+        bs[:3] = [[a[0], bs[0, 1]], [bs[1, 0], a[1]], [a[0] + d, a[1] + d]]  # axis, diagonal
+        bs = bs[(bs[:, 0] != a[0]) | (bs[:, 1] != a[1])]
+        want = [line_of_sight(trav, a, (int(r), int(c))) for r, c in bs]
+        assert lines_of_sight(trav, a, bs).tolist() == want
+
+
+def _reference_graph(grid):
+    """The 8-connected grid graph assembled from COO triplets (the slow, obvious way)."""
+    from scipy.sparse import csr_matrix
+
+    h, w = grid.shape
+    src, dst, wt = [], [], []
+    for r in range(h):
+        for c in range(w):
+            if not grid.traversable[r, c]:
+                continue
+            for dr, dc in ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0),
+                           (1, 1)):
+                rr, cc = r + dr, c + dc
+                if not (0 <= rr < h and 0 <= cc < w and grid.traversable[rr, cc]):
+                    continue
+                if dr and dc and not (grid.traversable[rr, c] and grid.traversable[r, cc]):
+                    continue
+                src.append(r * w + c)
+                dst.append(rr * w + cc)
+                wt.append(np.hypot(dr, dc) * grid.resolution * 0.5
+                          * (grid.factor[r, c] + grid.factor[rr, cc]))
+    return csr_matrix((wt, (src, dst)), shape=(h * w + 1, h * w + 1))
+
+
+def test_csr_graph_equals_the_coo_assembly():
+    rng = np.random.default_rng(2)
+    occ = np.where(rng.random((30, 40)) < 0.15, 100, 0).astype(np.int8)
+    occ[rng.random(occ.shape) < 0.1] = -1
+    grid = build_cost_grid(occ, 0.05, CostConfig(unknown_mode="cost"))
+    seeds = np.array([7 * 40 + 9, 3 * 40 + 2])
+    got = _graph_with_source(grid, seeds, np.array([0.0, 0.3]))
+    want = _reference_graph(grid)
+    assert got.has_sorted_indices
+    diff = got[:-1] - want[:-1]
+    assert abs(diff).max() < 1e-6
+    assert (got[:-1] != 0).nnz == want[:-1].nnz
+    assert got[-1].indices.tolist() == sorted(seeds.tolist())
+    assert np.allclose(got[-1].data, [0.3, 1e-9])

@@ -21,6 +21,8 @@ BENCHMARKS = {
                      "simulator and SLAM in lockstep (the mission's cores): victims reached, "
                      "collisions, path length, one robot against a team"),
     "mission": ("sar_bringup.experiments.bench_mission", "whole-graph real-time factor and memory"),
+    "core": ("sar_bringup.experiments.bench_core", "in-process mission runner (experiments) "
+             "real-time factor, profile, fig. 5.9 full-scale estimate"),
 }
 
 
