@@ -132,8 +132,14 @@ def swept_band_mask(path_xy: np.ndarray, half_width: float, meta: GridMeta,
         if length < 1e-9:
             continue
         u = seg / length
-        lo = np.minimum(a, b) - half_width
-        hi = np.maximum(a, b) + half_width
+        # Cells to test: the rectangle's own bounding box (its corners a, b +- half_width *
+        # normal) grown by a cell for rounding, within the segment's box padded by
+        # half_width -- for the short segments of a 6 m band a small part of that box.
+        normal = np.array([-u[1], u[0]]) * half_width
+        corners = np.stack([a + normal, a - normal, b + normal, b - normal])
+        margin = meta.resolution
+        lo = np.maximum(corners.min(axis=0) - margin, np.minimum(a, b) - half_width)
+        hi = np.minimum(corners.max(axis=0) + margin, np.maximum(a, b) + half_width)
         r0, c0 = meta.world_to_cell(lo[0], lo[1])
         r1, c1 = meta.world_to_cell(hi[0], hi[1])
         r0, r1 = max(0, int(r0)), min(h - 1, int(r1))
