@@ -138,6 +138,7 @@ class SimNode(Node):
         self.radio_pub = self.create_publisher(RadioGraph, "/sim/radio", RELIABLE_QOS)
         self.status_pub = self.create_publisher(DiagnosticStatus, "/sim/status", RELIABLE_QOS)
         self.pubs: dict[str, dict] = {}
+        self._messages: dict = {}   # reused outgoing messages, see _odom
         self.cmds: dict[str, tuple[float, float]] = {}
         self.cmd_time: dict[str, int] = {}
         self._bad_logged: set[str] = set()
@@ -394,17 +395,19 @@ class SimNode(Node):
             pubs["odom"].publish(self._odom(o.robot_id, stamp, o.odom_pose, o.odom_twist,
                                             f"{o.robot_id}/odom"))
             if o.scan is not None:
-                scan = LaserScan()
+                scan = self._messages.get((o.robot_id, "scan"))
+                if scan is None:
+                    scan = self._messages[(o.robot_id, "scan")] = LaserScan()
+                    scan.header.frame_id = f"{o.robot_id}/laser"
+                    las = spec.laser
+                    scan.angle_min = float(las.angle_min)
+                    scan.angle_max = float(las.angle_max)
+                    scan.angle_increment = float(las.angle_increment)
+                    scan.time_increment = 0.0
+                    scan.scan_time = float(1.0 / las.rate_hz)
+                    scan.range_min = float(las.range_min)
+                    scan.range_max = float(las.max_range)
                 scan.header.stamp = stamp
-                scan.header.frame_id = f"{o.robot_id}/laser"
-                las = spec.laser
-                scan.angle_min = float(las.angle_min)
-                scan.angle_max = float(las.angle_max)
-                scan.angle_increment = float(las.angle_increment)
-                scan.time_increment = 0.0
-                scan.scan_time = float(1.0 / las.rate_hz)
-                scan.range_min = float(las.range_min)
-                scan.range_max = float(las.max_range)
                 buf = array.array("f")
                 buf.frombytes(np.ascontiguousarray(o.scan, dtype=np.float32).tobytes())
                 scan.ranges = buf
@@ -427,13 +430,16 @@ class SimNode(Node):
         if result.step % self._status_every == 0:
             self._publish_status(result)
 
-    @staticmethod
-    def _odom(rid: str, stamp, pose: np.ndarray, twist: tuple[float, float],
+    def _odom(self, rid: str, stamp, pose: np.ndarray, twist: tuple[float, float],
               frame: str) -> Odometry:
-        m = Odometry()
+        # One message object per robot and frame, refilled each step: publish() serializes
+        # at once, and building an Odometry (two 36-element covariances) cost ~0.5 ms.
+        m = self._messages.get((rid, frame))
+        if m is None:
+            m = self._messages[(rid, frame)] = Odometry()
+            m.header.frame_id = frame
+            m.child_frame_id = f"{rid}/base_link"
         m.header.stamp = stamp
-        m.header.frame_id = frame
-        m.child_frame_id = f"{rid}/base_link"
         m.pose.pose.position.x, m.pose.pose.position.y = float(pose[0]), float(pose[1])
         m.pose.pose.orientation = yaw_to_quaternion(float(pose[2]))
         m.twist.twist.linear.x, m.twist.twist.angular.z = float(twist[0]), float(twist[1])
