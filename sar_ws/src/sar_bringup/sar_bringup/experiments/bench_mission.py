@@ -78,14 +78,21 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def cpu_seconds(pid: int) -> float | None:
-    """User + system CPU seconds of a process so far (None if it is gone)."""
+def cpu_times(pid: int) -> tuple[float, float] | None:
+    """(user, system) CPU seconds of a process so far (None if it is gone)."""
     try:
         text = Path(f"/proc/{pid}/stat").read_text()
         fields = text[text.rindex(")") + 2:].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        tick = os.sysconf("SC_CLK_TCK")
+        return int(fields[11]) / tick, int(fields[12]) / tick
     except (OSError, ValueError, IndexError):
         return None
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU seconds of a process so far (None if it is gone)."""
+    t = cpu_times(pid)
+    return None if t is None else t[0] + t[1]
 
 
 def calibration_seconds() -> float:
@@ -121,9 +128,10 @@ class MemorySampler:
         self.peak_kb: dict[int, int] = {}
         self.labels: dict[int, str] = {}
         self.samples: list[tuple[float, float]] = []   # (wall s, sim s) while running
-        # pid -> (sim s, CPU s) at the first and the latest sample while the mission runs
-        self.cpu_first: dict[int, tuple[float, float]] = {}
-        self.cpu_last: dict[int, tuple[float, float]] = {}
+        # pid -> (sim s, user CPU s, system CPU s) at the first and the latest sample while
+        # the mission runs
+        self.cpu_first: dict[int, tuple[float, float, float]] = {}
+        self.cpu_last: dict[int, tuple[float, float, float]] = {}
 
     def __call__(self, launcher, status) -> None:
         running = status is not None and status.state in ("running", "")
@@ -133,25 +141,27 @@ class MemorySampler:
                 if kb:
                     self.peak_kb[p] = max(self.peak_kb.get(p, 0), kb)
                     self.labels.setdefault(p, label)
-                cpu = cpu_seconds(p) if running else None
+                cpu = cpu_times(p) if running else None
                 if cpu is not None:
-                    self.cpu_first.setdefault(p, (float(status.elapsed), cpu))
-                    self.cpu_last[p] = (float(status.elapsed), cpu)
+                    self.cpu_first.setdefault(p, (float(status.elapsed), *cpu))
+                    self.cpu_last[p] = (float(status.elapsed), *cpu)
         if running:
             self.samples.append((time.monotonic(), float(status.elapsed)))
 
-    def cpu_per_sim_second(self) -> dict[str, float]:
-        """Per node role: CPU seconds per sim second between the first and last samples."""
+    def cpu_per_sim_second(self, system_only: bool = False) -> dict[str, float]:
+        """Per node role: CPU seconds (user + system, or system alone) per sim second between
+        the first and last samples."""
         from sar_common.profiling import role_of
 
         if len(self.samples) < 2:
             return {}
         sim_span = self.samples[-1][1] - self.samples[0][1]
         out: dict[str, float] = {}
-        for p, (_, c1) in self.cpu_last.items():
-            _, c0 = self.cpu_first[p]
+        for p, (_, u1, s1) in self.cpu_last.items():
+            _, u0, s0 = self.cpu_first[p]
+            used = (s1 - s0) if system_only else (u1 - u0) + (s1 - s0)
             role = role_of(self.labels.get(p, str(p)))
-            out[role] = out.get(role, 0.0) + (c1 - c0) / max(sim_span, 1e-9)
+            out[role] = out.get(role, 0.0) + used / max(sim_span, 1e-9)
         return {k: round(v, 3) for k, v in sorted(out.items(), key=lambda kv: -kv[1])}
 
     def total_mb(self) -> float:
@@ -212,6 +222,7 @@ def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
            "peak_memory_mb": round(sampler.total_mb(), 1), "processes": len(sampler.peak_kb),
            "memory_mb_per_robot": round(robots_mb / n, 1),
            "cpu_per_sim_second": sampler.cpu_per_sim_second(),
+           "system_cpu_per_sim_second": sampler.cpu_per_sim_second(system_only=True),
            "load_average_start": round(load0, 2),
            "load_average_end": round(os.getloadavg()[0], 2),
            "calibration_s": calibration,
@@ -237,7 +248,9 @@ def print_profile(n: int, result: dict) -> None:
     if cpu:
         print(f"  {n} robot(s), CPU s per sim s: "
               + ", ".join(f"{k} {v}" for k, v in cpu.items())
-              + f" (total {round(sum(cpu.values()), 3)})", flush=True)
+              + f" (total {round(sum(cpu.values()), 3)}, of it in the kernel "
+              f"{round(sum(result.get('system_cpu_per_sim_second', {}).values()), 3)})",
+              flush=True)
     for role, info in result.get("profile", {}).items():
         print(f"  {role} ({info['files']} process(es), {info['cpu_s']} s profiled CPU):",
               flush=True)
