@@ -55,6 +55,9 @@ import numpy as np
 from sar_common.motion import compose, inverse
 
 COMMS = ("radio", "unlimited")
+# what the runner takes from the explore component's outputs
+_EXPLORE_OUTPUTS = frozenset({"cmd_vel", "team_goal"})
+_SLAM_OUTPUTS = frozenset({"pose", "map"})
 
 
 class CoreMissionError(ValueError):
@@ -70,10 +73,11 @@ def _wire(msg):
     return deserialize_message(serialize_message(msg), type(msg))
 
 
-def _stamp(time_ns: int):
-    from builtin_interfaces.msg import Time
+def ns_to_time(time_ns: int):
+    """sar_common.messages.ns_to_time, imported when a mission runs."""
+    from sar_common.messages import ns_to_time as convert
 
-    return Time(sec=int(time_ns // 1_000_000_000), nanosec=int(time_ns % 1_000_000_000))
+    return convert(time_ns)
 
 
 def _node_parameters(spec, defaults: dict) -> dict:
@@ -88,239 +92,6 @@ def _node_parameters(spec, defaults: dict) -> dict:
 
 
 # ----- per-node glue (mirrors of the nodes' callbacks, on deserialized messages) -------------
-
-class _SlamAdapter:
-    """slam_node.SlamNode's scan handling: odometry buffer, filter, pose, map every period."""
-
-    def __init__(self, rid: str, params: dict) -> None:
-        from sar_slam.particle_filter import ParticleFilterSlam
-        from sar_slam.slam_node import OdometryBuffer, config_from_parameters
-
-        self.config = config_from_parameters(params)
-        self._rng = np.random.default_rng(int(params["seed"]))
-        self._make_filter = lambda start: ParticleFilterSlam(self.config, self._rng,
-                                                              initial_pose=start)
-        # As the node: the filter is built at the first usable scan, starting at its odometry
-        # pose when start_at_odometry is set.
-        self.start_at_odometry = bool(params.get("start_at_odometry", False))
-        self.filter = None
-        self.odom = OdometryBuffer(float(params["odom_buffer"]))
-        self.frame = f"{rid}/map"
-        self.map_period = float(params["map_publish_period"])
-        self.last_map_t = -math.inf
-        self.warnings: dict[str, int] = {}
-
-    def on_odom(self, msg) -> None:
-        from sar_common.messages import quaternion_to_yaw, time_to_sec
-
-        p = msg.pose.pose
-        self.odom.add(time_to_sec(msg.header.stamp),
-                      np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)]))
-
-    def on_scan(self, msg):
-        """Returns (pose message, map message or None), as the node publishes them."""
-        from geometry_msgs.msg import PoseWithCovarianceStamped
-
-        from sar_common.messages import grid_to_msg, scan_to_clean, time_to_sec, yaw_to_quaternion
-
-        t = time_to_sec(msg.header.stamp)
-        odom = self.odom.at(t)
-        if odom is None:
-            odom = np.zeros(3)
-        scan = scan_to_clean(msg)
-        if self.filter is None:
-            self.filter = self._make_filter(odom.copy() if self.start_at_odometry else None)
-        try:
-            est = self.filter.process(t, odom, scan)
-            pose_xyt, updated = est.pose, est.updated
-            if est.warning:
-                self.warnings[est.warning] = self.warnings.get(est.warning, 0) + 1
-        except (ValueError, FloatingPointError):  # the node drops such a scan, as here
-            self.warnings["filter_error"] = self.warnings.get("filter_error", 0) + 1
-            pose_xyt, updated = self.filter.odometry_estimate(odom)[0], False
-        pose = PoseWithCovarianceStamped()
-        pose.header.stamp = msg.header.stamp
-        pose.header.frame_id = self.frame
-        pose.pose.pose.position.x = float(pose_xyt[0])
-        pose.pose.pose.position.y = float(pose_xyt[1])
-        pose.pose.pose.orientation = yaw_to_quaternion(float(pose_xyt[2]))
-        map_msg = None
-        if updated and (t - self.last_map_t >= self.map_period
-                            or self.last_map_t == -math.inf):
-            occ, meta = self.filter.map(self.frame)
-            map_msg = grid_to_msg(occ, meta, msg.header.stamp)
-            self.last_map_t = t
-        return pose, map_msg
-
-
-class _ExploreAdapter:
-    """explore_node.ExploreNode's callbacks around one Explorer (same order, same conversions)."""
-
-    def __init__(self, rid: str, params: dict) -> None:
-        from sar_explore.explore_node import config_from_parameters
-        from sar_explore.explorer import Explorer
-
-        self.robot_id = params["robot_id"] or rid
-        self.map_frame = params["map_frame"] or f"{self.robot_id}/map"
-        self.explorer = Explorer(config_from_parameters(params))
-        self.scan = None
-        self.pending_victims: list[tuple[float, float, bool]] = []
-        self.alignments: dict[str, tuple[float, float, float]] = {}
-        self.team: dict[str, tuple[float, float, float, float, str]] = {}
-        self.decision = None
-        self.dropped = 0
-        # explore_node's lockstep input gating (always on here: the core is lockstep)
-        self.input_lag = float(params.get("input_lag", 0.0))
-        self.local_input_lag = float(params.get("local_input_lag", self.input_lag))
-        self.scan_lag = float(params.get("scan_lag", 0.0))
-        self.late_input_period = float(params.get("late_input_period", 0.0))
-        self.released_t: float | None = None
-        self.deferred: list = []
-        self.scans: list = []
-        self.poses: list = []
-
-    def _defer(self, stamp, kind: int, tie: str, apply) -> None:
-        from sar_common.messages import time_to_sec
-        from sar_explore.explore_node import gate_stamp
-
-        ts, _late = gate_stamp(time_to_sec(stamp), kind, self.released_t, self.input_lag,
-                               self.local_input_lag, self.late_input_period)
-        self.deferred.append((ts, kind, tie, apply))
-
-    def _release(self, t: float) -> None:
-        from sar_explore.explore_node import split_due
-
-        self.released_t = t if self.released_t is None else max(self.released_t, t)
-        due, self.deferred = split_due(self.deferred, t, self.input_lag, self.local_input_lag)
-        for _s, _k, _tie, apply in due:
-            apply()
-
-    def on_map(self, msg) -> None:
-        self._defer(msg.header.stamp, 0, "", lambda: self._apply_map(msg))
-
-    def _apply_map(self, msg) -> None:
-        from sar_common.messages import msg_to_grid
-        from sar_common.validation import GridValidationError
-        from sar_explore.explorer import ExplorerError
-
-        try:
-            occ, meta = msg_to_grid(msg)
-            self.explorer.set_map(occ, meta)
-        except (GridValidationError, ExplorerError):
-            self.dropped += 1
-
-    def on_global_map(self, msg, now: float) -> None:
-        self._defer(msg.header.stamp, 1, "", lambda: self._apply_global_map(msg))
-
-    def _apply_global_map(self, msg) -> None:
-        from sar_common.messages import msg_to_grid, time_to_sec
-        from sar_common.validation import GridValidationError
-        from sar_explore.explorer import ExplorerError
-
-        try:
-            occ, meta = msg_to_grid(msg)
-            if meta.frame_id and meta.frame_id != self.map_frame:
-                raise ExplorerError(f"global map in frame '{meta.frame_id}'")
-            self.explorer.set_global_map(occ, meta, time_to_sec(msg.header.stamp))
-        except (GridValidationError, ExplorerError):
-            self.dropped += 1
-
-    def on_scan(self, msg) -> None:
-        from sar_common.messages import scan_to_clean, time_to_sec
-
-        self.scans = self.scans[-20:] + [(time_to_sec(msg.header.stamp), scan_to_clean(msg))]
-
-    def on_victim(self, msg) -> None:
-        from sar_common.messages import time_to_sec
-
-        x, y = float(msg.position.x), float(msg.position.y)
-        if math.isfinite(x) and math.isfinite(y):
-            tv, reached = time_to_sec(msg.header.stamp), bool(msg.reached)
-            self._defer(msg.header.stamp, 4, msg.victim_id,
-                        lambda: self._apply_victim(tv, x, y, reached))
-
-    def _apply_victim(self, tv: float, bx: float, by: float, reached: bool) -> None:
-        pose = None
-        for tp, p in self.poses:
-            if tp <= tv + 1e-9:
-                pose = p
-        if pose is None:
-            self.pending_victims.append((bx, by, reached))
-            return
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        self.explorer.report_victim((pose[0] + c * bx - s * by, pose[1] + s * bx + c * by),
-                                    reached)
-
-    def on_alignments(self, msg) -> None:
-        self._defer(msg.header.stamp, 2, "", lambda: self._apply_alignments(msg))
-
-    def _apply_alignments(self, msg) -> None:
-        for a in msg.alignments:
-            vals = (float(a.x), float(a.y), float(a.theta))
-            if a.accepted and all(math.isfinite(v) for v in vals):
-                self.alignments[a.robot_id] = vals
-                self.alignments[a.source_frame] = vals
-
-    def on_team_goal(self, msg, now: float) -> None:
-        if msg.robot_id == self.robot_id:
-            return
-        from sar_common.messages import time_to_sec
-
-        x, y, r = float(msg.goal.x), float(msg.goal.y), float(msg.radius)
-        if all(math.isfinite(v) for v in (x, y, r)):
-            rid, frame, victim = msg.robot_id, msg.header.frame_id, bool(msg.victim)
-            ts = time_to_sec(msg.header.stamp) or now
-            self._defer(msg.header.stamp, 3, rid,
-                        lambda: self.team.__setitem__(rid, (x, y, r, ts, frame, victim)))
-
-    def on_pose(self, msg, now: float):
-        """Returns ((v, w) command, team goal message or None)."""
-        from geometry_msgs.msg import Point
-
-        from sar_common.messages import quaternion_to_yaw, time_to_sec
-        from sar_explore.explore_node import team_goals_in_frame
-        from sar_interfaces.msg import TeamGoal
-
-        p = msg.pose.pose
-        pose = np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)])
-        t = time_to_sec(msg.header.stamp)
-        if t <= 0.0:
-            t = now
-        if np.all(np.isfinite(pose)):
-            self.poses = self.poses[-50:] + [(t, pose.copy())]
-        self._release(t)
-        usable = [sc for ts, sc in self.scans if ts <= t - self.scan_lag + 1e-9]
-        self.scan = usable[-1] if usable else None
-        if np.all(np.isfinite(pose)):
-            c, s = math.cos(pose[2]), math.sin(pose[2])
-            for bx, by, reached in self.pending_victims:
-                self.explorer.report_victim((pose[0] + c * bx - s * by,
-                                             pose[1] + s * bx + c * by), reached)
-            self.pending_victims.clear()
-        if self.team:
-            self.team = {k: v for k, v in self.team.items()
-                         if t - v[3] <= self.explorer.cfg.team_goal_timeout}
-            rows, victims, _ = team_goals_in_frame(self.team, self.alignments,
-                                                   self.map_frame, self.robot_id)
-            self.explorer.set_team_goals(rows, t, victims)
-        try:
-            dec = self.explorer.step(t, pose, self.scan)
-        except (ValueError, IndexError):  # as the node: a failed step stops the robot
-            self.dropped += 1
-            return (0.0, 0.0), None
-        self.decision = dec
-        team = None
-        if dec.announce and dec.status.goal is not None:
-            gx, gy = dec.status.goal
-            team = TeamGoal()
-            team.header.stamp = msg.header.stamp
-            team.header.frame_id = self.map_frame
-            team.robot_id = self.robot_id
-            team.goal = Point(x=float(gx), y=float(gy), z=0.0)
-            team.radius = float(self.explorer.cfg.team_goal_radius)
-            team.victim = bool(dec.victim_goal)
-        return (float(dec.command.v), float(dec.command.w)), team
-
 
 class _MergeStation:
     """merge_node.MergeNode's message glue around the shared sar_merge.ground_station core
@@ -369,7 +140,7 @@ class _MergeStation:
         out = self.core.tick(now)
         if out is None:
             return None
-        stamp = _stamp(int(round(out.stamp * 1e9)))
+        stamp = ns_to_time(int(round(out.stamp * 1e9)))
         amsg = alignments_msg(out.alignments, stamp, self.global_frame, out.accepted_count,
                               out.rejected_count)
         globals_ = {rid: grid_to_msg(occ, meta, stamp) for rid, (occ, meta)
@@ -486,13 +257,17 @@ class CoreMission:
                  seed: int = 0, time_limit: float = 600.0, particles: int | None = None,
                  overrides: dict | None = None) -> None:
         from sar_bringup.mission.graph import MissionConfig, mission_specs
-        from sar_explore.explore_node import PARAMETERS as EXPLORE_PARAMETERS
+        from sar_explore.explore_messages import ExplorePort
+        from sar_explore.explore_settings import PARAMETERS as EXPLORE_PARAMETERS
+        from sar_explore.explore_settings import inputs_from_parameters
         from sar_merge.merge_node import DEFAULTS as MERGE_DEFAULTS
         from sar_sim import radio
         from sar_sim.scenario import ScenarioError, load_scenario
         from sar_sim.sim_node import DEFAULTS as SIM_DEFAULTS
         from sar_sim.simulator import MultiRobotSimulator
+        from sar_slam.slam_messages import SlamPort
         from sar_slam.slam_node import PARAMETERS as SLAM_PARAMETERS
+        from sar_slam.slam_node import inputs_from_parameters as slam_from_parameters
 
         if comm not in COMMS:
             raise CoreMissionError(f"comm must be one of {COMMS}, got {comm!r}")
@@ -531,12 +306,12 @@ class CoreMission:
         self.relay = _Relay(self.robot_ids, relay_p)
         slam_defaults = {k: v[0] for k, v in SLAM_PARAMETERS.items()}
         explore_defaults = {k: v[0] for k, v in EXPLORE_PARAMETERS.items()}
-        self.slam = {r: _SlamAdapter(r, _node_parameters(specs[(f"/{r}", "slam")],
-                                                         slam_defaults))
-                     for r in self.robot_ids}
-        self.explore = {r: _ExploreAdapter(r, _node_parameters(specs[(f"/{r}", "explore")],
-                                                               explore_defaults))
-                        for r in self.robot_ids}
+        self.slam = {r: SlamPort(slam_from_parameters(
+            _node_parameters(specs[(f"/{r}", "slam")], slam_defaults), f"{r}/map"))
+            for r in self.robot_ids}
+        self.explore = {r: ExplorePort(inputs_from_parameters(
+            _node_parameters(specs[(f"/{r}", "explore")], explore_defaults), f"/{r}"))
+            for r in self.robot_ids}
         merge_spec = specs.get(("", "merge"))
         if merge_spec is None:  # unlimited comm or no merging: the merge node's settings
             from sar_bringup.mission.graph import package_config
@@ -579,6 +354,7 @@ class CoreMission:
         self.joint_last_t: float | None = None
         self.joint_changed: set[str] = set()
         self.joint_merges = 0
+        self.last_joint: dict[str, object] = {}   # unlimited comm: last joint map per robot
         self.prev_true = {r: starts[r].copy() for r in self.robot_ids}
         self.path = {r: 0.0 for r in self.robot_ids}
         self.linked_time = {r: 0.0 for r in self.robot_ids}
@@ -597,7 +373,7 @@ class CoreMission:
         graph = radio.compute_link_graph(
             {o.robot_id: (float(o.true_pose[0]), float(o.true_pose[1])) for o in result.robots},
             self.radio_params, self._occ_world, self.scenario.world.meta)
-        return msg_to_link_graph(_wire(link_graph_to_msg(graph, _stamp(result.time_ns))))
+        return msg_to_link_graph(_wire(link_graph_to_msg(graph, ns_to_time(result.time_ns))))
 
     def _deliver_to_robot(self, topic: str, msg, now: float) -> None:
         _, rid, kind = topic.split("/", 2)
@@ -629,12 +405,25 @@ class CoreMission:
             for rid in maps:
                 occ, meta = fused_map(maps, placed, rid, self.station.weights or None,
                                       f"{rid}/map", self.station.p["fusion_mode"])
-                out.append((f"/{rid}/global_map", _wire(grid_to_msg(occ, meta,
-                                                                     _stamp(round(now * 1e9))))))
+                self.last_joint[rid] = _wire(grid_to_msg(occ, meta,
+                                                         ns_to_time(round(now * 1e9))))
+                out.append((f"/{rid}/global_map", self.last_joint[rid]))
         except FusionError:
             return []
         self.joint_merges += 1
         return out
+
+    def _decided(self, rid: str, steps: list):
+        """The explorer's decisions: the command goes to the simulator's next step; returns
+        the last team goal message to relay (or None)."""
+        team = None
+        for decided in steps:
+            for topic, out in self.explore[rid].outputs(decided, _EXPLORE_OUTPUTS):
+                if topic == "team_goal":
+                    team = out
+            self.cmds[rid] = (decided.v, decided.w)
+            self.cmd_time[rid] = self.sim.time_ns
+        return team
 
     # -- stepping -------------------------------------------------------------------------
     def step(self) -> str:
@@ -656,7 +445,7 @@ class CoreMission:
             cmds[rid] = cmd
         result = self.sim.step(self.step_ns * 1e-9, cmds)
         self.steps = result.step
-        stamp = _stamp(result.time_ns)
+        stamp = ns_to_time(result.time_ns)
         now = time_to_sec(stamp)  # as every node reads its clock and stamps
         self.t = now
         if now >= self.time_limit:  # the monitor checks the clock before the step's data
@@ -724,7 +513,7 @@ class CoreMission:
             scan.range_max = float(las.max_range)
             scan.ranges = o.scan.astype(np.float32).tolist()
             scan = _wire(scan)
-            ex.on_scan(scan)
+            waited = ex.on_scan(scan)   # (a pose never waits here: scans come first)
             for v in o.victims:
                 det = VictimDetection()
                 det.header.stamp = stamp
@@ -733,14 +522,16 @@ class CoreMission:
                 det.range, det.bearing, det.reached = float(v.range), float(v.bearing), \
                     v.reached
                 ex.on_victim(_wire(det))
-            pose_msg, map_msg = self.slam[rid].on_scan(scan)
-            (v, w), team = ex.on_pose(_wire(pose_msg), now)
+            slammed = self.slam[rid].on_scan(scan)
+            if not slammed:
+                continue  # waits for its odometry (never here: odometry comes first)
+            outs = dict(self.slam[rid].outputs(slammed[-1], topics=_SLAM_OUTPUTS))
+            pose_msg, map_msg = outs["pose"], outs.get("map")
+            team = self._decided(rid, waited + ex.on_pose(_wire(pose_msg), now))
             if self.trace is not None:
                 p = pose_msg.pose.pose.position
                 self.trace.append((result.time_ns, rid, o.true_pose.tolist(), (p.x, p.y),
-                                   (v, w), bool(map_msg is not None)))
-            self.cmds[rid] = (v, w)
-            self.cmd_time[rid] = self.sim.time_ns
+                                   self.cmds.get(rid), bool(map_msg is not None)))
             if map_msg is not None:
                 map_msg = _wire(map_msg)
                 ex.on_map(map_msg)

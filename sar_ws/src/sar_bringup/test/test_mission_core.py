@@ -44,7 +44,8 @@ def test_radio_out_of_range_robot_never_reaches_the_ground(tmp_path):
     res = m.run()
     assert res["state"] in ("timeout", "success")
     assert "r2" not in m.station.maps, "an unlinked robot's map reached the ground station"
-    assert m.explore["r2"].explorer._global is None, "an unlinked robot got a merged map"
+    last = m.explore["r2"].inputs.decision
+    assert not last.status.using_global_map, "an unlinked robot got a merged map"
     assert res["linked_time"][1] == 0.0
     assert res["linked_time"][0] > 0.0 and "r1" in m.station.maps
 
@@ -56,13 +57,15 @@ def test_unlimited_comm_gives_every_robot_the_joint_map(tmp_path):
     res = m.run()
     assert res["joint_maps"] >= 2
     for rid in ("r1", "r2"):
-        glob = m.explore[rid].explorer._global
-        assert glob is not None and glob[1].frame_id == f"{rid}/map"
+        # a merged map in another frame would be dropped, not used
+        assert m.explore[rid].inputs.decision.status.using_global_map, rid
         # The joint map knows at least as many cells as the robot's own.
-        own = m.explore[rid].explorer._own
-        assert (glob[0] >= 0).sum() >= (own[0] >= 0).sum()
+        from sar_common.messages import msg_to_grid
+
+        joint, own = msg_to_grid(m.last_joint[rid])[0], msg_to_grid(m.last_maps[rid])[0]
+        assert (joint >= 0).sum() >= (own >= 0).sum()
         # Team mates' frames are known: alignments hold the true relative start poses.
-        assert set(m.explore[rid].alignments) >= {"r1", "r2"}
+        assert set(m.explore[rid].inputs.alignments) >= {"r1", "r2"}
     assert res["merges_accepted"] == 0 and math.isnan(res["merge_translation_error"])
 
 

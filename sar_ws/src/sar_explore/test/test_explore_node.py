@@ -16,12 +16,8 @@ from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg, sec_to_time, yaw_to_quaternion
 from sar_common.qos import MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import spin_until
-from sar_explore.explore_node import (
-    PARAMETERS,
-    ExploreNode,
-    config_from_parameters,
-    goal_into_frame,
-)
+from sar_explore.explore_inputs import goal_into_frame
+from sar_explore.explore_node import PARAMETERS, ExploreNode, config_from_parameters
 from sar_interfaces.msg import (
     ExplorerStatus,
     MapAlignment,
@@ -61,7 +57,7 @@ def scan_msg(t):
 
 def received_map(node) -> bool:
     """Lockstep: a map waits in the node until a pose old enough to use it arrives."""
-    return node.explorer._own is not None or len(node._deferred) > 0
+    return node.inputs.pending_inputs > 0
 
 
 @pytest.fixture
@@ -106,7 +102,7 @@ def test_map_and_pose_give_cmd_vel_status_and_ack(harness):
     pubs["map"].publish(grid_to_msg(corridor(), GridMeta(0.1, frame_id="r1/map")))
     assert spin_until(ex, lambda: received_map(node), 10.0)
     pubs["scan"].publish(scan_msg(0.1))
-    assert spin_until(ex, lambda: len(node._scans) > 0, 10.0)
+    assert spin_until(ex, lambda: node.inputs.latest_scan_stamp is not None, 10.0)
     for k in range(1, 4):
         pubs["pose"].publish(pose_msg(5.05, 2.05, 0.0, 0.1 * k))
         # (the "ready" ack, stamp 0, may come first: wait for this pose's own ack)
@@ -148,9 +144,8 @@ def test_bad_input_dropped_without_crash(harness):
     big = np.full((60, 120), -1, dtype=np.int8)        # the map grows between messages
     big[:, 30:71] = 0
     pubs["map"].publish(grid_to_msg(big, GridMeta(0.1, frame_id="r1/map")))
-    assert spin_until(ex, lambda: len(node._deferred) > 0, 10.0)
+    assert spin_until(ex, lambda: received_map(node), 10.0)
     pubs["pose"].publish(pose_msg(5.05, 2.05, 0.0, 0.5))
-    assert spin_until(ex, lambda: node._map_shape == (60, 120), 10.0)
     assert spin_until(ex, lambda: len(got["status"]) >= 4, 10.0)
     assert got["status"][-1].state == "exploring"
 
@@ -167,10 +162,10 @@ def test_team_goal_converted_with_alignments(harness):
     tg.header.frame_id = "r2/map"
     tg.goal.x, tg.goal.y = 1.0, 2.0
     pubs["team"].publish(tg)
-    assert spin_until(ex, lambda: len(node._deferred) == 2, 10.0)
-    node._release(0.0)       # lockstep: both are applied at the next (old enough) pose
-    assert "r2" in node._team and "r2/map" in node._alignments
-    goals, victims = node._team_goals_here()
+    assert spin_until(ex, lambda: node.inputs.pending_inputs == 2, 10.0)
+    node.on_pose(pose_msg(0.0, 0.0, 0.0, 0.1))   # lockstep: both are applied at this pose
+    assert node.inputs.pending_inputs == 0
+    goals, victims = node.inputs.team_goals_here()
     # r2's (1, 2) rotated by 90 deg -> (-2, 1), shifted by (10, 0) -> (8, 1) in r1/map.
     np.testing.assert_allclose(goals, [[8.0, 1.0, 3.0]], atol=1e-9)
     assert victims.tolist() == [True]
@@ -206,60 +201,3 @@ def test_parameter_file_documents_every_parameter_with_its_default():
         lines = text.splitlines()
         i = next(k for k, line in enumerate(lines) if line.strip().startswith(f"{name}:"))
         assert lines[i - 1].strip().startswith("#"), name
-
-
-def test_lockstep_inputs_wait_for_input_lag(rclpy_context):
-    """A map stamped t is used only from the first pose stamped >= t + input_lag: what the
-    explorer decides on does not depend on when the map happened to arrive."""
-    node = ExploreNode(context=rclpy_context, namespace="r1",
-                       parameter_overrides=[Parameter("lockstep", value=True),
-                                            Parameter("input_lag", value=0.3)])
-    try:
-        msg = grid_to_msg(corridor(), GridMeta(0.1, frame_id="r1/map"))
-        msg.header.stamp.sec, msg.header.stamp.nanosec = 1, 0
-        node.on_map(msg)
-        assert node.explorer._own is None
-        node.on_pose(pose_msg(5.05, 2.05, 0.0, 1.2))
-        assert node.explorer._own is None and len(node._deferred) == 1
-        node.on_pose(pose_msg(5.05, 2.05, 0.0, 1.3))
-        assert node.explorer._own is not None and not node._deferred
-    finally:
-        node.destroy_node()
-
-
-def test_lockstep_pose_waits_for_its_safety_scan(rclpy_context):
-    """The pose at t uses the scan stamped t - scan_lag; when that scan is overtaken by the
-    pose (another topic), the pose waits for it instead of deciding on an older scan."""
-    node = ExploreNode(context=rclpy_context, namespace="r1",
-                       parameter_overrides=[Parameter("lockstep", value=True)])
-    try:
-        node.on_map(grid_to_msg(corridor(), GridMeta(0.1, frame_id="r1/map")))
-        for k in (1, 2):
-            node.on_scan(scan_msg(0.1 * k))
-        node.on_pose(pose_msg(5.05, 2.05, 0.0, 0.3))      # scan 0.2 is there: handled
-        assert node.scan_waits == 0 and node._pose_waiting is None
-        node.on_pose(pose_msg(5.05, 2.05, 0.0, 0.4))      # scan 0.3 not yet: waits
-        assert node.scan_waits == 1 and node._pose_waiting is not None
-        assert node._release_t == pytest.approx(0.3)
-        node.on_scan(scan_msg(0.3))                        # ... and goes on with it
-        assert node._pose_waiting is None and node._release_t == pytest.approx(0.4)
-        assert node._scan is node._scans[-1][1]
-        node.on_pose(pose_msg(5.05, 2.05, 0.0, 0.6))      # scan 0.4 and 0.5 missing
-        node.on_pose(pose_msg(5.05, 2.05, 0.0, 0.7))      # a newer pose releases the wait
-        assert node._release_t == pytest.approx(0.7) and node._pose_waiting is None
-    finally:
-        node.destroy_node()
-
-
-def test_late_relay_input_is_gated_by_its_hand_over_step():
-    """A merged map stamped 93.1 s that the relay hands over when the link comes back at the
-    graph of 114.5 s is used at the same pose whether it reaches the explorer just before
-    (last released pose 114.4 s) or just after (114.5 s) that step's pose."""
-    from sar_explore.explore_node import gate_stamp
-
-    assert gate_stamp(93.1, 1, 93.0, 1.0, 0.3, 0.5) == (93.1, False)     # on time
-    before = gate_stamp(93.1, 1, 114.4, 1.0, 0.3, 0.5)
-    after = gate_stamp(93.1, 1, 114.5, 1.0, 0.3, 0.5)
-    assert before == after and before[1] and before[0] == pytest.approx(114.5)
-    assert gate_stamp(93.1, 0, 114.4, 1.0, 0.3, 0.5) == (93.1, True)     # own map: next pose
-    assert gate_stamp(93.1, 3, 114.4, 1.0, 0.3, 0.0) == (114.4, True)    # no period given

@@ -40,6 +40,7 @@ from sar_common.motion import OdometryNoise, wrap_angle
 from sar_common.validation import ScanValidationError, sanitize_scan, validate_scan_fields
 from sar_slam.backend import refine_trajectory
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
+from sar_slam.slam_inputs import OdometryBuffer
 
 SCAN_TYPES = {"sensor_msgs/msg/LaserScan", "sensor_msgs/LaserScan"}
 ODOM_TYPES = {"nav_msgs/msg/Odometry", "nav_msgs/Odometry"}
@@ -115,34 +116,6 @@ def _stamp(header) -> tuple[int, float]:
     """(stamp in ns, stamp in s); the seconds as the node computes them (`time_to_sec`, which
     differs from ns * 1e-9 in the last bit: enough to flip the filter's update gating)."""
     return time_to_ns(header.stamp), time_to_sec(header.stamp)
-
-
-class _Odometry:
-    """All odometry seen so far, for interpolation at scan stamps."""
-
-    def __init__(self) -> None:
-        self.t: list[float] = []
-        self.p: list[np.ndarray] = []
-
-    def add(self, t: float, pose: np.ndarray) -> bool:
-        if self.t and t <= self.t[-1]:
-            return False
-        self.t.append(t)
-        self.p.append(pose)
-        return True
-
-    def at(self, t: float) -> np.ndarray:
-        i = bisect.bisect_left(self.t, t)
-        if i == 0:
-            return self.p[0].copy()
-        if i >= len(self.t):
-            return self.p[-1].copy()
-        t0, t1 = self.t[i - 1], self.t[i]
-        a, b = self.p[i - 1], self.p[i]
-        f = (t - t0) / (t1 - t0)
-        out = a + f * (b - a)
-        out[2] = float(wrap_angle(a[2] + f * float(wrap_angle(b[2] - a[2]))))
-        return out
 
 
 def _open_messages(path: Path, topics: list[str]):
@@ -226,7 +199,7 @@ def run(args: argparse.Namespace) -> dict:
         raise OfflineInputError("--resolution must be > 0 and --max-range >= 0")
     out = Path(args.out)
     decode = _decoder()
-    odom = _Odometry()
+    odom = OdometryBuffer()   # the node's, with no horizon: the whole log
     pending: list[tuple[int, float, object]] = []    # scans waiting for odometry
     records: list[tuple[int, float, bool]] = []       # every input scan: stamp, accepted
     pf: ParticleFilterSlam | None = None

@@ -1,0 +1,230 @@
+"""Messages <-> `explore_inputs` types, one function per direction (no rclpy): the explore
+node and the experiments' in-process runner convert through these, so the component sees the
+same values in both.
+
+An unstamped input (stamp 0) is gated by that stamp in lockstep (used at the next pose) and
+aged from `now`, the receiver's clock.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped, Twist
+from nav_msgs.msg import OccupancyGrid
+from sensor_msgs.msg import LaserScan
+from visualization_msgs.msg import Marker, MarkerArray
+
+from sar_common.messages import (
+    msg_to_grid,
+    ns_to_time,
+    quaternion_to_yaw,
+    scan_to_clean,
+    time_to_ns,
+    time_to_sec,
+)
+from sar_common.validation import CleanScan, GridValidationError, ScanValidationError
+from sar_explore.explore_inputs import (
+    ExploreInputs,
+    ExploreStep,
+    FrameAlignment,
+    GridInput,
+    PoseInput,
+    TeamGoalInput,
+    VictimInput,
+)
+from sar_explore.explorer import Decision
+from sar_interfaces.msg import ExplorerStatus, MapAlignmentArray, TeamGoal, VictimDetection
+
+# what the explore node publishes (relative names)
+OUTPUT_TOPICS = frozenset({"cmd_vel", "explore/status", "explore/goal", "team_goal",
+                           "explore/frontiers"})
+
+
+def _stamp_or(stamp, now: float) -> float:
+    t = time_to_sec(stamp)
+    return t if t > 0.0 else now
+
+
+def grid_input(msg: OccupancyGrid, now: float = 0.0) -> GridInput:
+    """Raises GridValidationError for a malformed grid."""
+    occ, meta = msg_to_grid(msg)
+    return GridInput(time_to_sec(msg.header.stamp), _stamp_or(msg.header.stamp, now), occ, meta)
+
+
+def scan_input(msg: LaserScan) -> tuple[float, CleanScan]:
+    """(stamp s, cleaned scan); raises ScanValidationError for a malformed scan."""
+    return time_to_sec(msg.header.stamp), scan_to_clean(msg)
+
+
+def pose_input(msg: PoseWithCovarianceStamped, now: float = 0.0) -> PoseInput:
+    p = msg.pose.pose
+    pose = np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)])
+    return PoseInput(time_to_ns(msg.header.stamp), _stamp_or(msg.header.stamp, now),
+                     msg.header.frame_id, pose)
+
+
+def victim_input(msg: VictimDetection) -> VictimInput:
+    return VictimInput(time_to_sec(msg.header.stamp), msg.victim_id, float(msg.position.x),
+                       float(msg.position.y), bool(msg.reached))
+
+
+def alignments_input(msg: MapAlignmentArray) -> tuple[float, list[FrameAlignment]]:
+    return time_to_sec(msg.header.stamp), [
+        FrameAlignment(a.robot_id, a.source_frame, float(a.x), float(a.y), float(a.theta),
+                       bool(a.accepted)) for a in msg.alignments]
+
+
+def team_goal_input(msg: TeamGoal, now: float = 0.0) -> TeamGoalInput:
+    return TeamGoalInput(time_to_sec(msg.header.stamp), _stamp_or(msg.header.stamp, now),
+                         msg.robot_id, msg.header.frame_id,
+                         float(msg.goal.x), float(msg.goal.y), float(msg.radius),
+                         bool(msg.victim))
+
+
+# ----- outputs -------------------------------------------------------------------------------
+
+def cmd_msg(step: ExploreStep) -> Twist:
+    cmd = Twist()
+    cmd.linear.x = step.v
+    cmd.angular.z = step.w
+    return cmd
+
+
+def team_goal_msg(step: ExploreStep, robot_id: str, map_frame: str) -> TeamGoal:
+    g = step.team_goal
+    team = TeamGoal()
+    team.header.stamp = ns_to_time(step.stamp_ns)
+    team.header.frame_id = map_frame
+    team.robot_id = robot_id
+    team.goal = Point(x=g.x, y=g.y, z=0.0)
+    team.radius = g.radius
+    team.victim = g.victim
+    return team
+
+
+def goal_msg(step: ExploreStep, map_frame: str) -> PoseStamped:
+    goal = PoseStamped()
+    goal.header.stamp = ns_to_time(step.stamp_ns)
+    goal.header.frame_id = map_frame
+    goal.pose.position.x, goal.pose.position.y = step.team_goal.x, step.team_goal.y
+    goal.pose.orientation.w = 1.0
+    return goal
+
+
+def status_msg(dec: Decision, stamp_ns: int, robot_id: str, map_frame: str) -> ExplorerStatus:
+    s = dec.status
+    out = ExplorerStatus()
+    out.header.stamp = ns_to_time(stamp_ns)
+    out.header.frame_id = map_frame
+    out.robot_id = robot_id
+    out.state = s.state
+    out.strategy = s.strategy
+    out.p_find = float(s.p_find)
+    out.utility = float(s.utility)
+    if s.goal is not None:
+        out.goal = Point(x=float(s.goal[0]), y=float(s.goal[1]), z=0.0)
+    out.frontier_count = int(s.frontier_count)
+    out.distance_travelled = float(s.distance_travelled)
+    out.using_global_map = bool(s.using_global_map)
+    return out
+
+
+def markers_msg(dec: Decision, stamp_ns: int, map_frame: str) -> MarkerArray:
+    """Frontier cells, the goal and the path as RViz/Foxglove markers."""
+    arr = MarkerArray()
+    clear = Marker()
+    clear.action = Marker.DELETEALL
+    arr.markers.append(clear)
+    pts = Marker()
+    pts.header.stamp = ns_to_time(stamp_ns)
+    pts.header.frame_id = map_frame
+    pts.ns, pts.id, pts.type, pts.action = "frontiers", 0, Marker.POINTS, Marker.ADD
+    pts.scale.x = pts.scale.y = 0.08
+    pts.color.r, pts.color.g, pts.color.b, pts.color.a = 0.1, 0.4, 1.0, 1.0
+    pts.pose.orientation.w = 1.0
+    for group in dec.frontiers:
+        pts.points.extend(Point(x=float(x), y=float(y), z=0.0) for x, y in group)
+    arr.markers.append(pts)
+    if dec.status.goal is not None:
+        g = Marker()
+        g.header = pts.header
+        g.ns, g.id, g.type, g.action = "goal", 1, Marker.SPHERE, Marker.ADD
+        g.pose.position.x, g.pose.position.y = map(float, dec.status.goal)
+        g.pose.orientation.w = 1.0
+        g.scale.x = g.scale.y = g.scale.z = 0.3
+        g.color.r, g.color.a = 1.0, 1.0
+        arr.markers.append(g)
+    if len(dec.path):
+        path = Marker()
+        path.header = pts.header
+        path.ns, path.id, path.type, path.action = "path", 2, Marker.LINE_STRIP, Marker.ADD
+        path.scale.x = 0.04
+        path.pose.orientation.w = 1.0
+        path.color.g, path.color.a = 0.8, 1.0
+        path.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in dec.path]
+        arr.markers.append(path)
+    return arr
+
+
+class ExplorePort:
+    """The explore node's subscriptions and publications around one `ExploreInputs`:
+    message in -> conversion -> component -> messages out. The node maps its topics onto
+    these calls; the experiments' in-process runner calls the same on its bus.
+
+    Malformed grids and scans are dropped with a warning (a scan that cannot be read still
+    counts as the laser's step: a pose waiting for it goes on without it)."""
+
+    def __init__(self, inputs: ExploreInputs) -> None:
+        self.inputs = inputs
+
+    def on_map(self, msg: OccupancyGrid, now: float = 0.0) -> None:
+        try:
+            self.inputs.on_map(grid_input(msg, now))
+        except GridValidationError as exc:
+            self.inputs.warn(f"map:{type(exc).__name__}", f"map dropped: {exc}")
+
+    def on_global_map(self, msg: OccupancyGrid, now: float = 0.0) -> None:
+        try:
+            self.inputs.on_merged_map(grid_input(msg, now))
+        except GridValidationError as exc:
+            self.inputs.warn(f"global:{type(exc).__name__}", f"global map dropped: {exc}")
+
+    def on_scan(self, msg: LaserScan) -> list[ExploreStep]:
+        try:
+            stamp, clean = scan_input(msg)
+        except ScanValidationError as exc:
+            self.inputs.warn("scan", f"scan dropped: {exc}")
+            stamp, clean = time_to_sec(msg.header.stamp), None
+        return self.inputs.on_scan(stamp, clean)
+
+    def on_victim(self, msg: VictimDetection) -> None:
+        self.inputs.on_victim(victim_input(msg))
+
+    def on_alignments(self, msg: MapAlignmentArray) -> None:
+        self.inputs.on_alignments(*alignments_input(msg))
+
+    def on_team_goal(self, msg: TeamGoal, now: float = 0.0) -> None:
+        self.inputs.on_team_goal(team_goal_input(msg, now))
+
+    def on_pose(self, msg: PoseWithCovarianceStamped, now: float = 0.0) -> list[ExploreStep]:
+        return self.inputs.on_pose(pose_input(msg, now))
+
+    def outputs(self, step: ExploreStep, topics: frozenset[str] = OUTPUT_TOPICS
+                ) -> list[tuple[str, object]]:
+        """(relative topic, message) to publish for one step, in publication order (the
+        lockstep ack follows "cmd_vel"); only `topics` are built."""
+        rid, frame = self.inputs.robot_id, self.inputs.map_frame
+        out: list[tuple[str, object]] = [("cmd_vel", cmd_msg(step))]
+        dec = step.decision
+        if dec is None:
+            return out
+        if "explore/status" in topics:
+            out.append(("explore/status", status_msg(dec, step.stamp_ns, rid, frame)))
+        if step.team_goal is not None:
+            if "explore/goal" in topics:
+                out.append(("explore/goal", goal_msg(step, frame)))
+            if "team_goal" in topics:
+                out.append(("team_goal", team_goal_msg(step, rid, frame)))
+        if step.markers_due and "explore/frontiers" in topics:
+            out.append(("explore/frontiers", markers_msg(dec, step.stamp_ns, frame)))
+        return out

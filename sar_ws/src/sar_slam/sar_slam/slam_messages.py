@@ -1,0 +1,87 @@
+"""Messages <-> `slam_inputs` types (no rclpy): the SLAM node and the experiments' in-process
+runner convert through `SlamPort`, so the component sees the same values in both."""
+
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+from sensor_msgs.msg import LaserScan
+
+from sar_common.messages import (
+    grid_to_msg,
+    ns_to_time,
+    quaternion_to_yaw,
+    scan_to_clean,
+    time_to_ns,
+    time_to_sec,
+    yaw_to_quaternion,
+)
+from sar_common.validation import ScanValidationError
+from sar_slam.slam_inputs import ScanInput, SlamInputs, SlamStep
+
+# what the SLAM node publishes (relative names)
+OUTPUT_TOPICS = frozenset({"pose", "map", "slam/status"})
+
+
+def scan_input(msg: LaserScan) -> ScanInput:
+    try:
+        clean, error = scan_to_clean(msg), ""
+    except ScanValidationError as e:
+        clean, error = None, str(e)
+    return ScanInput(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp), clean, error)
+
+
+def pose_msg(step: SlamStep, frame: str) -> PoseWithCovarianceStamped:
+    out = PoseWithCovarianceStamped()
+    out.header.stamp = ns_to_time(step.stamp_ns)
+    out.header.frame_id = frame
+    out.pose.pose.position.x = float(step.pose[0])
+    out.pose.pose.position.y = float(step.pose[1])
+    out.pose.pose.orientation = yaw_to_quaternion(float(step.pose[2]))
+    c = np.zeros((6, 6))
+    c[np.ix_([0, 1, 5], [0, 1, 5])] = step.covariance
+    c[2, 2] = c[3, 3] = c[4, 4] = 1e6  # z, roll, pitch: not estimated
+    out.pose.covariance = [float(v) for v in c.ravel()]
+    return out
+
+
+def status_msg(inputs: SlamInputs, name: str) -> DiagnosticStatus:
+    warn, message, values = inputs.status()
+    st = DiagnosticStatus(level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+                          name=name, message=message)
+    st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    return st
+
+
+class SlamPort:
+    """The SLAM node's subscriptions and publications around one `SlamInputs`."""
+
+    def __init__(self, inputs: SlamInputs) -> None:
+        self.inputs = inputs
+
+    def on_odom(self, msg: Odometry) -> list[SlamStep]:
+        p = msg.pose.pose
+        pose = np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)])
+        return self.inputs.on_odom(time_to_sec(msg.header.stamp), pose)
+
+    def on_scan(self, msg: LaserScan) -> list[SlamStep]:
+        return self.inputs.on_scan(scan_input(msg))
+
+    def outputs(self, step: SlamStep, name: str = "slam",
+                topics: frozenset[str] = OUTPUT_TOPICS) -> list[tuple[str, object]]:
+        """(relative topic, message) for one handled scan, in publication order (the
+        lockstep ack follows the last); `name` is the status's node name."""
+        frame = self.inputs.frame
+        out: list[tuple[str, object]] = [("pose", pose_msg(step, frame))]
+        if step.map_due and "map" in topics:
+            occ, meta = self.inputs.map()
+            out.append(("map", map_msg_of(occ, meta, step)))
+        if step.status_due and "slam/status" in topics:
+            out.append(("slam/status", status_msg(self.inputs, name)))
+        return out
+
+
+def map_msg_of(occ, meta, step: SlamStep) -> OccupancyGrid:
+    return grid_to_msg(occ, meta, ns_to_time(step.stamp_ns))
