@@ -150,26 +150,42 @@ def assert_replay_reproduces_map(bag: Path, rid: str, seed: int, work: Path) -> 
     assert same == 1.0, f"replayed map agrees on {same:.4%} of cells"
 
 
-def test_mission_survives_killed_slam_and_ground_station(tmp_path, ros_domain):
-    """SIGKILL r1's SLAM and the merge node mid-mission: the launcher restarts both (a
-    restarted SLAM starts a new map at the robot's odometry pose, so its frame stays the
-    robot's start frame) and the mission still ends in success."""
+def test_mission_survives_killed_slam_station_relay_and_recorder(tmp_path, ros_domain):
+    """SIGKILL r1's SLAM, the merge node, the radio relay and the recorder mid-mission: the
+    launcher restarts the three nodes (a restarted SLAM starts a new map at the robot's
+    odometry pose, so its frame stays the robot's start frame), the mission still ends in
+    success, the report lists each restart once, and the bag the killed recorder left is
+    repaired into one that the mcap library's seeking reader and rosbags both open."""
+    from mcap.reader import make_reader
+
     cfg = small_mission(tmp_path, seed=3, time_limit=300.0)
     killed: dict[str, float] = {}
+    plan = (("r1/slam", 15.0), ("merge", 25.0), ("radio_relay", 30.0), ("recorder", 35.0))
 
     def faults(launcher, status):
         if status is None:
             return
-        for label, at in (("r1/slam", 15.0), ("merge", 25.0)):
+        for label, at in plan:
             if label not in killed and status.elapsed >= at and launcher.alive(label):
                 launcher.kill(label)
                 killed[label] = status.elapsed
 
     report = run(cfg, quiet=True, wall_limit=500, faults=faults)
-    assert set(killed) == {"r1/slam", "merge"}, killed
-    restarted = {label for label, _n in report["restarts"]}
-    assert {"r1/slam", "merge"} <= restarted, report["restarts"]
+    assert set(killed) == {label for label, _ in plan}, killed
+    assert dict(report["restarts"]) == {"r1/slam": 1, "merge": 1, "radio_relay": 1}, \
+        report["restarts"]
     assert report["state"] == "success", report
+    check = report["bag_check"]
+    assert check["state"] == "repaired" and check["messages"] > 0, check
+    bag = Path(report["bag"])
+    with open(bag, "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_summary() is not None
+        n = sum(1 for _ in reader.iter_messages())
+    assert n == check["messages"]
+    counts = read_bag_with_rosbags(bag)
+    assert counts.get("/r1/scan", 0) > 0 and sum(counts.values()) == n
+    assert Path(check["original"]).is_file()
 
 
 def test_single_process_mission(tmp_path, ros_domain):

@@ -320,8 +320,10 @@ class BagWriter:
         self.closed = False
 
     def add_topic(self, topic: str, type_name: str, qos: Iterable[QosOffer] | None = None,
-                  topic_type_hash: str | None = None) -> TopicInfo:
-        """Declare a topic (once). The schema text and type hash come from the installed type.
+                  topic_type_hash: str | None = None,
+                  definition: str | None = None) -> TopicInfo:
+        """Declare a topic (once). The schema text and type hash come from the installed type
+        unless given (``definition``: a bag's own schema text, e.g. when repairing it).
 
         Raises:
             BagError: bad topic name, unknown type, or the topic exists with another type.
@@ -337,7 +339,7 @@ class BagWriter:
                                f" not {full}")
             return self.topics[topic]
         if full not in self._schemas:
-            definition = message_definition(full)
+            definition = definition or message_definition(full)
             self._schemas[full] = self._writer.register_schema(full, SCHEMA_ENCODING,
                                                                definition.encode())
         offers = list(qos or [])
@@ -432,12 +434,14 @@ class BagWriter:
 
 # -- reading ---------------------------------------------------------------------------------
 class BagMessage(NamedTuple):
-    """One message read back: topic, type ``pkg/msg/Type``, CDR bytes, log time (ns)."""
+    """One message read back: topic, type ``pkg/msg/Type``, CDR bytes, log and publish
+    time (ns)."""
 
     topic: str
     type: str
     data: bytes
     log_time: int
+    publish_time: int = 0
 
 
 @dataclass
@@ -545,7 +549,7 @@ class BagReader:
                         info.message_count += 1
                         if wanted is None or info.topic in wanted:
                             pending.append(BagMessage(info.topic, info.type, r.data,
-                                                      r.log_time))
+                                                      r.log_time, r.publish_time))
                     elif isinstance(r, Header):
                         self.profile = r.profile
                     elif isinstance(r, Metadata) and r.name == METADATA_NAME:
@@ -625,3 +629,46 @@ def _damage(e: Exception, offset: int, file_size: int, record=None) -> str:
         return f"truncated record after byte {offset} (file ends at {file_size})"
     kind = f"{type(record).__name__.lower()} record" if record is not None else "record"
     return f"corrupt {kind} after byte {offset}: {type(e).__name__}: {e}"
+
+
+def bag_is_complete(path: str | os.PathLike) -> bool:
+    """Did the writer finish the bag (footer and summary intact)? Cheap: reads the summary."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as f:
+            return make_reader(f).get_summary() is not None
+    except Exception:  # noqa: BLE001 - any reader error means the end of the file is damaged
+        return False
+
+
+def repair_bag(src: str | os.PathLike, dst: str | os.PathLike,
+               compression: str = "zstd") -> ReadStatus:
+    """Rewrite a bag whose writer did not finish (like ``ros2 bag reindex``): every message up
+    to the last complete, CRC-valid chunk, with its topics' schemas, QoS and type hashes, into
+    a finished bag (summary, footer, rosbag2 metadata) every MCAP reader opens.
+
+    Returns:
+        How far the damaged bag could be read.
+    Raises:
+        BagError: `src` is not an MCAP file, `dst` exists or cannot be written, or they are
+            the same file.
+    """
+    src, dst = Path(src), Path(dst)
+    if dst.exists() and src.exists() and dst.resolve() == src.resolve():
+        raise BagError(f"{dst} is the bag being repaired: write the repaired bag elsewhere")
+    reader = BagReader(src)
+    writer = BagWriter(dst, compression=compression)
+    try:
+        for m in reader.messages():
+            if m.topic not in writer.topics:
+                info = reader.topics[m.topic]
+                writer.add_topic(m.topic, info.type, info.qos, info.type_hash,
+                                 info.message_definition or None)
+            writer.write(m.topic, m.data, m.log_time, m.publish_time)
+    except BaseException:
+        writer.close()
+        dst.unlink(missing_ok=True)
+        raise
+    writer.close()
+    return reader.status

@@ -52,6 +52,9 @@ def read_map_yaml(yaml_path: str | os.PathLike) -> dict:
         doc = yaml.safe_load(path.read_text())
     except OSError as e:
         raise MapFileError(f"{path}: cannot read ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise MapFileError(f"{path}: not a text file (a map YAML is expected, e.g. the .yaml "
+                           "beside the .pgm)") from None
     except yaml.YAMLError as e:
         raise MapFileError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
     if not isinstance(doc, dict):
@@ -86,7 +89,15 @@ def _read_image(image_path: Path) -> np.ndarray:
 
     if not image_path.is_file():
         raise MapFileError(f"{image_path}: image file not found")
-    img = cv2.imread(str(image_path), cv2.IMREAD_UNCHANGED)
+    # OpenCV logs its own [ERROR] line for a damaged image: the one-line error below says it.
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+        img = cv2.imread(str(image_path), cv2.IMREAD_UNCHANGED)
+    except cv2.error:
+        img = None
+    finally:
+        cv2.utils.logging.setLogLevel(level)
     if img is None or img.size == 0:
         raise MapFileError(f"{image_path}: not a readable image")
     if img.dtype != np.uint8:

@@ -35,6 +35,9 @@ def load_parameter_file(path: str | os.PathLike, node_name: str,
         doc = yaml.safe_load(p.read_text()) or {}
     except OSError as e:
         raise ParameterFileError(f"{p}: cannot read ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise ParameterFileError(f"{p}: not a text file (a parameter YAML is expected)") \
+            from None
     except yaml.YAMLError as e:
         raise ParameterFileError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
     if not isinstance(doc, dict):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -76,7 +77,8 @@ def draw_matches(path: str, occ_a: np.ndarray, occ_b: np.ndarray, result) -> Non
 
 def main(args: argparse.Namespace) -> int:
     from sar_common.grid import GridMeta
-    from sar_common.map_io import MapFileError, load_map, save_map
+    from sar_common.map_io import MapFileError, load_map, read_map_yaml, save_map
+    from sar_common.outputs import OutputPathError, check_output
     from sar_merge.fusion import FusionError, fuse_pair
     from sar_merge.merger import MergeInputError, MergeParams, estimate_transform
     from sar_merge.render import rescale_grid
@@ -86,7 +88,14 @@ def main(args: argparse.Namespace) -> int:
     try:
         occ_a, meta_a = load_map(args.map_a, frame_id="a/map")
         occ_b, meta_b = load_map(args.map_b, frame_id="b/map")
-    except MapFileError as e:
+        inputs = [args.map_a, args.map_b, read_map_yaml(args.map_a)["image"],
+                  read_map_yaml(args.map_b)["image"]]
+        if args.output:   # the fused map's YAML and the PGM written beside it
+            check_output(args.output, inputs, option="-o")
+            check_output(Path(args.output).with_suffix(".pgm"), inputs, option="-o")
+        if args.png:
+            check_output(args.png, inputs, option="--png")
+    except (MapFileError, OutputPathError) as e:
         return _bad(str(e))
     try:
         result = estimate_transform(occ_a, meta_a, occ_b, meta_b,

@@ -116,6 +116,9 @@ DESCRIPTIONS = {
     "same_translation": "stability: new transform within this (m) of the published = same",
     "same_rotation": "stability: new transform within this (rad) of the published = same",
     "replace_margin": "stability: a different transform must be this much more confident",
+    # declared with a double-array type (a one-element default cannot say "empty")
+    "robot_noise": "range-noise level per robot, same order as robot_ids, for the eq. 4.49 "
+                   "reliability weights; [0.0] or fewer entries = equal",
 }
 
 
@@ -129,8 +132,7 @@ class MergeNode(Node):
             "robot_noise", [0.0],
             ParameterDescriptor(
                 type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                description="range-noise level per robot, same order as robot_ids, for the "
-                            "eq. 4.49 reliability weights; [0.0] or fewer entries = equal"))
+                description=DESCRIPTIONS["robot_noise"]))
         report_unknown_parameters(self)
         self.p = p
         noise = list(self.get_parameter("robot_noise").value)

@@ -145,42 +145,43 @@ def _topology(graph) -> frozenset:
     return frozenset(frozenset((lk.a, lk.b)) for lk in graph.links)
 
 
+# name -> (default, description, read-only). The one list of the relay's parameters (also read
+# by `./sar run --param` checking).
+PARAMETERS: dict[str, tuple[object, str, bool]] = {
+    "robot_ids": (["r1", "r2", "r3"], "robot namespaces to relay for (string array, e.g. "
+                  "[r1, r2])", True),
+    "loss_probability": (0.0, "base probability in [0, 1) that a message is lost on a perfect "
+                         "hop; per hop delivery = link quality * (1 - loss_probability)", False),
+    "seed": (0, "seed of the message-loss draws (>= 0)", True),
+    "redeliver_latched": (True, "hand the last map/global map/alignments to a destination that "
+                          "missed it (link down, or lost) as soon as the link is up again",
+                          False),
+    "discovery_period": (0.5, "how often to check that source publishers' QoS match the "
+                         "relay's subscriptions (wall s, > 0); mismatched ones are "
+                         "resubscribed", False),
+    "latency": (0.0, "delivery delay per radio hop (s, node clock; 0 = immediate)", False),
+    "bandwidth": (0.0, "link throughput (bytes/s) adding size/bandwidth to the delay; 0 = "
+                  "unlimited", False),
+    "order_by_stamp": (True, "route a message by the newest /sim/radio graph stamped at or "
+                       "before its header stamp (held until that graph is known), so lockstep "
+                       "runs do not depend on whether a message or the step's graph arrives "
+                       "first", False),
+    "lockstep": (False, "acknowledge every /sim/radio graph on /sim/step_ack (StepAck, stamp = "
+                 "the graph's stamp) once it is handled, so a lockstep simulator can wait for "
+                 "the relay", True),
+    "status_period": (1.0, "period of the /radio/status diagnostics (s, node clock; 0 = only "
+                      "after graph changes)", False),
+}
+
+
 class RadioRelayNode(Node):
     """Relays robot <-> ground and robot <-> robot topics across live radio links only."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("radio_relay", **kwargs)
-        d = ParameterDescriptor
-        self.declare_parameter("robot_ids", ["r1", "r2", "r3"], d(
-            description="robot namespaces to relay for (string array, e.g. [r1, r2])",
-            read_only=True))
-        self.declare_parameter("loss_probability", 0.0, d(
-            description="base probability in [0, 1) that a message is lost on a perfect hop; "
-                        "per hop delivery = link quality * (1 - loss_probability)"))
-        self.declare_parameter("seed", 0, d(description="seed of the message-loss draws (>= 0)",
-                                            read_only=True))
-        self.declare_parameter("redeliver_latched", True, d(
-            description="hand the last map/global map/alignments to a destination that missed "
-                        "it (link down, or lost) as soon as the link is up again"))
-        self.declare_parameter("discovery_period", 0.5, d(
-            description="how often to check that source publishers' QoS match the relay's "
-                        "subscriptions (wall s, > 0); mismatched ones are resubscribed"))
-        self.declare_parameter("latency", 0.0, d(
-            description="delivery delay per radio hop (s, node clock; 0 = immediate)"))
-        self.declare_parameter("bandwidth", 0.0, d(
-            description="link throughput (bytes/s) adding size/bandwidth to the delay; "
-                        "0 = unlimited"))
-        self.declare_parameter("order_by_stamp", True, d(
-            description="route a message by the newest /sim/radio graph stamped at or before "
-                        "its header stamp (held until that graph is known), so lockstep runs "
-                        "do not depend on whether a message or the step's graph arrives first"))
-        self.declare_parameter("lockstep", False, d(
-            description="acknowledge every /sim/radio graph on /sim/step_ack (StepAck, stamp = "
-                        "the graph's stamp) once it is handled, so a lockstep simulator can "
-                        "wait for the relay", read_only=True))
-        self.declare_parameter("status_period", 1.0, d(
-            description="period of the /radio/status diagnostics (s, node clock; 0 = only "
-                        "after graph changes)"))
+        for name, (default, text, read_only) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text,
+                                                                      read_only=read_only))
         robots = [str(r) for r in self.get_parameter("robot_ids").value]
         self.loss_probability = float(self.get_parameter("loss_probability").value)
         seed = int(self.get_parameter("seed").value)

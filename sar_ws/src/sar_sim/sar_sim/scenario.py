@@ -320,6 +320,8 @@ def load_scenario(path: str | os.PathLike, load_world_map: bool = True) -> Scena
         text = path.read_text()
     except OSError as e:
         raise ScenarioError(f"{path}: cannot read ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a text file (a scenario YAML is expected)") from None
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as e:

@@ -563,6 +563,11 @@ def place_in_world(world: World, n_robots: int, n_victims: int, radius: float,
     """
     res = world.meta.resolution
     cfree = free_configuration_space(world.occupied, res, max(radius, clearance))
+    # Beyond the map is no free space (the simulator and check_scenario treat it as
+    # obstacle): keep the footprint and clearance inside the map on maps without a wall.
+    margin = int(math.ceil(max(radius, clearance) / res))
+    cfree[:margin, :] = cfree[-margin:, :] = False
+    cfree[:, :margin] = cfree[:, -margin:] = False
     n, labels = cv2.connectedComponents(cfree.astype(np.uint8), connectivity=4)
     if n <= 1:
         raise WorldGenerationError("no free space large enough for the robot footprint")

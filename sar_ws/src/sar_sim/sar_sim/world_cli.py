@@ -24,7 +24,15 @@ import cv2
 import numpy as np
 
 from sar_common.map_io import MapFileError
-from sar_sim.scenario import LaserSpec, RobotSpec, Scenario, VictimSpec, save_scenario
+from sar_sim.scenario import (
+    LaserSpec,
+    RobotSpec,
+    Scenario,
+    ScenarioError,
+    VictimSpec,
+    check_scenario,
+    save_scenario,
+)
 from sar_sim.world import (
     WorldGenerationError,
     WorldParams,
@@ -116,12 +124,10 @@ def main(args: argparse.Namespace) -> int:
             world = load_world(args.from_map)
             starts, victims = place_in_world(world, args.robots, args.victims,
                                              args.robot_radius, rng)
-        except MapFileError as e:
-            print(f"sar world: {e}", file=sys.stderr)
+        except (MapFileError, WorldGenerationError) as e:   # the given map is the problem
+            print(f"sar world: {args.from_map}: {e}" if isinstance(e, WorldGenerationError)
+                  else f"sar world: {e}", file=sys.stderr)
             return 2
-        except WorldGenerationError as e:
-            print(f"sar world: {e}", file=sys.stderr)
-            return 1
         info = {"generator": "sar_sim.world from map", "source_map": str(args.from_map),
                 "density_definition": "occupied share of the whole map (unknown = occupied)",
                 "density_achieved": round(occupied_share(world, border=False), 4),
@@ -140,18 +146,23 @@ def main(args: argparse.Namespace) -> int:
             print(f"sar world: {e}", file=sys.stderr)
             return 1
         world, starts, victims, info = gen.world, gen.starts, gen.victims, gen.info()
+    robots = tuple(RobotSpec(f"r{i + 1}", float(s[0]), float(s[1]), float(s[2]),
+                             radius=args.robot_radius, laser=LaserSpec(noise_uniform_pct=noise[i]))
+                   for i, s in enumerate(starts))
+    vics = tuple(VictimSpec(f"v{j + 1}", float(v[0]), float(v[1]))
+                 for j, v in enumerate(victims))
+    radio = {"range_m": float(args.radio_range), "ground_x": float(starts[0][0]),
+             "ground_y": float(starts[0][1])}
+    map_yaml = out / f"{name}.yaml"
+    sc = Scenario(map_yaml, robots, vics, radio, int(args.seed), name, info, world)
+    try:   # the rules `./sar run` applies: never write a world it would refuse
+        check_scenario(sc, out / "scenario.yaml")
+    except ScenarioError as e:
+        print(f"sar world: {e}", file=sys.stderr)
+        return 2 if args.from_map else 1
     try:
         out.mkdir(parents=True, exist_ok=True)
-        map_yaml = save_world(out / f"{name}.yaml", world, info)
-        robots = tuple(RobotSpec(f"r{i + 1}", float(s[0]), float(s[1]), float(s[2]),
-                                 radius=args.robot_radius,
-                                 laser=LaserSpec(noise_uniform_pct=noise[i]))
-                       for i, s in enumerate(starts))
-        vics = tuple(VictimSpec(f"v{j + 1}", float(v[0]), float(v[1]))
-                     for j, v in enumerate(victims))
-        radio = {"range_m": float(args.radio_range), "ground_x": float(starts[0][0]),
-                 "ground_y": float(starts[0][1])}
-        sc = Scenario(map_yaml, robots, vics, radio, int(args.seed), name, info, world)
+        map_yaml = save_world(map_yaml, world, info)
         sc_path = save_scenario(out / "scenario.yaml", sc)
         cv2.imwrite(str(out / "preview.png"), preview_image(world, starts, victims))
     except (OSError, MapFileError) as e:

@@ -55,12 +55,13 @@ def test_world_bad_input_one_line(tmp_path, capsys, argv, code) -> None:
     assert err and "\n" not in err
 
 
-def test_world_that_cannot_be_populated_exits_1(tmp_path, capsys) -> None:
+def test_map_that_cannot_be_populated_is_bad_input(tmp_path, capsys) -> None:
+    """A given map without room for the team is the user's input at fault: exit 2."""
     from sar_common.grid import GridMeta
     from sar_common.map_io import save_map
 
     solid = save_map(tmp_path / "solid.yaml", np.full((20, 20), 100, np.int8), GridMeta(0.1))
-    assert _run(world_cli, ["-o", str(tmp_path / "x"), "--from-map", str(solid)]) == 1
+    assert _run(world_cli, ["-o", str(tmp_path / "x"), "--from-map", str(solid)]) == 2
     err = capsys.readouterr().err.strip()
     assert "footprint" in err and "\n" not in err
 

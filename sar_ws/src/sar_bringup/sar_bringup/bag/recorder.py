@@ -59,7 +59,8 @@ def is_hidden(topic: str) -> bool:
 class RecorderNode(Node):
     """Records topics to an MCAP bag; call ``close()`` to finalise the file.
 
-    Parameters (ROS): output, topics, all, queue_depth, poll_period, flush_period, chunk_size.
+    Parameters (ROS): output, topics, all, queue_depth, poll_period, flush_period, chunk_size,
+    compression.
     Raises:
         BagError: the output cannot be created; ValueError: bad parameters.
     """
@@ -82,6 +83,9 @@ class RecorderNode(Node):
             description="write the open chunk to disk at least this often (wall s), > 0"))
         self.declare_parameter("chunk_size", DEFAULT_CHUNK_SIZE, d(
             description="chunk size (bytes) before a chunk is written, > 0"))
+        self.declare_parameter("compression", "zstd", d(
+            description="chunk compression: 'zstd' (default, as rosbag2's MCAP plugin "
+                        "offers), 'lz4' or 'none'"))
         output = str(self.get_parameter("output").value)
         self.wanted = {t for t in self.get_parameter("topics").value if t}
         self.record_all = bool(self.get_parameter("all").value)
@@ -90,6 +94,7 @@ class RecorderNode(Node):
         poll = float(self.get_parameter("poll_period").value)
         flush = float(self.get_parameter("flush_period").value)
         chunk = int(self.get_parameter("chunk_size").value)
+        compression = str(self.get_parameter("compression").value)
         if not output:
             raise ValueError("parameter 'output' (bag file) is required")
         if not self.wanted and not self.record_all:
@@ -99,7 +104,7 @@ class RecorderNode(Node):
             raise ValueError(f"topics must be absolute names, got {bad}")
         if self.depth < 1 or not poll > 0 or not flush > 0:
             raise ValueError("queue_depth must be >= 1, poll_period and flush_period > 0")
-        self.bag = BagWriter(output, chunk_size=chunk)
+        self.bag = BagWriter(output, chunk_size=chunk, compression=compression)
         self.counts: dict[str, int] = {}
         self._subs: dict[str, object] = {}
         self._skipped: set[str] = set()
@@ -216,6 +221,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write buffered messages to disk at least every S wall seconds")
     parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="BYTES",
                         help="MCAP chunk size")
+    parser.add_argument("--compression", default="zstd", choices=("zstd", "lz4", "none"),
+                        help="chunk compression (default zstd)")
 
 
 def _bad(text: str) -> int:
@@ -257,7 +264,8 @@ def main(args: argparse.Namespace | None = None) -> int:
                      Parameter("topics", value=list(args.topics) or [""]),
                      Parameter("exclude", value=list(args.exclude) or [""]),
                      Parameter("flush_period", value=float(args.flush_period)),
-                     Parameter("chunk_size", value=int(args.chunk_size))]
+                     Parameter("chunk_size", value=int(args.chunk_size)),
+                     Parameter("compression", value=str(args.compression))]
         if args.use_sim_time:
             overrides.append(Parameter("use_sim_time", value=True))
         try:

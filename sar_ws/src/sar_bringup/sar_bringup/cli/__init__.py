@@ -21,8 +21,16 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("sar_bringup.bag.replayer", "replay an MCAP bag with /clock"),
     "experiment": ("sar_bringup.experiments.figures", "reproduce a dissertation figure"),
     "bench": ("sar_bringup.experiments.bench", "benchmarks: sim, slam, merge, mission"),
+    "bag": ("sar_bringup.bag.tools", "inspect or repair an MCAP bag (info, repair)"),
     "test": ("sar_bringup.cli.suite", "run the whole test suite"),
 }
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Usage errors as one line on stderr and exit 2 (``--help`` still prints the usage)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {message} (try --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return 2
         raise
-    sub = argparse.ArgumentParser(prog=f"sar {name}", description=help_text)
+    sub = OneLineParser(prog=f"sar {name}", description=help_text)
     module.add_arguments(sub)
     if getattr(module, "PASSTHROUGH", False):
         # Every argument belongs to the wrapped tool (e.g. pytest for `sar test`).

@@ -241,8 +241,15 @@ def main(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print(f"sar experiment: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
         return 2
+    from sar_common.outputs import OutputPathError, check_output
+
     spec = EXPERIMENTS[args.name]
     out = Path(args.out or f"results/{spec.name}{'_quick' if args.quick else ''}")
+    try:
+        check_output(out, folder=True, option="--out")
+    except OutputPathError as e:
+        print(f"sar experiment: {e}", file=sys.stderr)
+        return 2
     t0 = time.monotonic()
     rows = run_trials(spec, out, args.quick, args.jobs)
     command = "./sar experiment " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 \

@@ -3,11 +3,17 @@ files, prefixed log forwarding, restart policies and a bounded clean shutdown.
 
 Each node runs as ``python -m <module> --ros-args ...`` in its own process group, so stopping
 it also stops anything it started. ``Launcher.shutdown`` sends SIGINT, then SIGTERM, then
-SIGKILL, and returns only when every child is reaped (within ``shutdown_timeout``, default 5 s).
+SIGKILL, and returns only when every child is reaped (within ``shutdown_timeout``, default 5 s;
+a node's ``stop_grace`` may extend it, e.g. for the recorder to finish its bag).
+
+No child outlives the launcher: each is started with ``prctl(PR_SET_PDEATHSIG)``, so the
+kernel signals it (``NodeSpec.death_signal``, SIGKILL by default; the recorder takes SIGTERM
+to close its bag) when the launcher dies, however it dies (SIGKILL included).
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -38,6 +44,9 @@ class NodeSpec:
         restart_delay: wall seconds before a restart.
         env: extra environment variables for this node.
         arguments: command-line arguments for the module before ``--ros-args``.
+        death_signal: what the kernel sends the node when the launcher dies.
+        stop_grace: wall seconds the node may take to stop at shutdown (at least the
+            launcher's shutdown_timeout).
     """
 
     name: str
@@ -51,6 +60,8 @@ class NodeSpec:
     restart_delay: float = 0.5
     env: dict = field(default_factory=dict)
     arguments: list[str] = field(default_factory=list)
+    death_signal: int = signal.SIGKILL
+    stop_grace: float = 0.0
 
     def __post_init__(self) -> None:
         if self.restart not in RESTART_POLICIES:
@@ -114,17 +125,38 @@ class _Child:
         self.reader: threading.Thread | None = None
 
 
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(sig: int) -> Callable[[], None]:
+    """preexec_fn: the kernel sends `sig` to the child when its parent exits."""
+    parent = os.getpid()
+
+    def preexec() -> None:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+        if os.getppid() != parent:   # the parent died before prctl took effect
+            os.kill(os.getpid(), int(sig))
+    return preexec
+
+
 class Launcher:
-    """Runs a set of nodes; use as a context manager so children never outlive it."""
+    """Runs a set of nodes; use as a context manager so children never outlive it.
+
+    Args:
+        env: environment every child gets on top of this process's (e.g. ROS_DOMAIN_ID).
+    """
 
     def __init__(self, output: TextIO | None = None, log_dir: str | os.PathLike | None = None,
                  on_event: Callable[[LaunchEvent], None] | None = None,
-                 shutdown_timeout: float = 5.0, poll_period: float = 0.1):
+                 shutdown_timeout: float = 5.0, poll_period: float = 0.1,
+                 env: dict[str, str] | None = None):
         self._output = output if output is not None else sys.stdout
         self._log_dir = Path(log_dir) if log_dir else None
         self._on_event = on_event
         self._shutdown_timeout = shutdown_timeout
         self._poll_period = poll_period
+        self._env = dict(env or {})
         self._children: list[_Child] = []
         self._lock = threading.RLock()
         self._out_lock = threading.Lock()
@@ -158,12 +190,20 @@ class Launcher:
                 if c.spec.label == label and c.proc is not None and c.proc.poll() is None:
                     _signal_group(c.proc, sig)
 
+    def restart_counts(self) -> dict[str, int]:
+        """{label: restarts done} for every node restarted at least once."""
+        with self._lock:
+            return {c.spec.label: c.restarts for c in self._children if c.restarts}
+
     def shutdown(self) -> None:
-        """Stop every child: SIGINT, then SIGTERM, then SIGKILL; bounded by shutdown_timeout."""
+        """Stop every child: SIGINT, then SIGTERM, then SIGKILL; bounded by shutdown_timeout
+        (or the longest stop_grace of a node still running)."""
         self._stopping.set()
-        deadline = time.monotonic() + self._shutdown_timeout
         with self._lock:
             children = [c for c in self._children if c.proc is not None]
+        grace = max([self._shutdown_timeout] + [c.spec.stop_grace for c in children
+                                                if c.proc.poll() is None])
+        deadline = time.monotonic() + grace
         for sig, share in ((signal.SIGINT, 0.5), (signal.SIGTERM, 0.8), (signal.SIGKILL, 1.0)):
             for c in children:
                 if c.proc.poll() is None:
@@ -199,13 +239,14 @@ class Launcher:
     def _spawn(self, child: _Child) -> None:
         spec = child.spec
         env = dict(os.environ)
+        env.update(self._env)
         env.update({k: str(v) for k, v in spec.env.items()})
         env["PYTHONUNBUFFERED"] = "1"
         env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{time}] {message}")
         child.proc = subprocess.Popen(
             spec.command(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL, env=env, start_new_session=True, bufsize=1, text=True,
-            errors="replace")
+            errors="replace", preexec_fn=_die_with_parent(spec.death_signal))
         child.restart_at = None
         log_file = None
         if self._log_dir is not None:

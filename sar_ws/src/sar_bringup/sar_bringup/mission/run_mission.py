@@ -3,7 +3,13 @@
 Starts the simulator, the radio relay, per-robot SLAM and explorer, the ground-station merge
 node, the mission monitor and the recorder (each its own process, or all in one process with
 --single-process), shows a live view, and ends when a robot reaches a victim or at the time
-limit. Exit 0 on success, 1 when no victim was reached in time, 2 on bad input.
+limit. Exit 0 on success, 1 when no victim was reached in time, 2 on bad input (one line on
+stderr, nothing started, nothing written).
+
+Each run claims a ROS domain of its own (``--domain-id``, or the first free one of
+``SAR_DOMAIN_RANGE``) with discovery on this machine only, writes into a new run folder (an
+existing one is refused), and checks every ``--param`` against the parameters the node
+declares before anything starts.
 """
 
 from __future__ import annotations
@@ -49,7 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no live view")
     parser.add_argument("--foxglove", action="store_true",
                         help="serve a Foxglove WebSocket on 127.0.0.1 to watch the mission")
-    parser.add_argument("--foxglove-port", type=int, default=8765)
+    parser.add_argument("--foxglove-port", type=int, default=8765,
+                        help="port of the Foxglove WebSocket, 1..65535 (default 8765)")
+    parser.add_argument("--domain-id", type=int, default=None,
+                        help="ROS_DOMAIN_ID of this run, 0..101 (default: the first domain of "
+                        "SAR_DOMAIN_RANGE, default 1-101, no other ./sar run is using)")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="set a node parameter, e.g. explore:input_lag=1.0 (NODE: "
                         f"{', '.join(PARAM_NODES)}; VALUE in YAML); repeatable")
@@ -59,12 +69,15 @@ PARAM_NODES = ("sim", "radio_relay", "slam", "explore", "merge")
 
 
 def parse_param_overrides(items: list[str]) -> dict:
-    """``NODE:NAME=VALUE`` strings -> {node: {name: value}} (VALUE parsed as YAML).
+    """``NODE:NAME=VALUE`` strings -> {node: {name: value}} (VALUE parsed as YAML), each
+    checked against the parameters the node declares (name and type).
 
     Raises:
-        MissionInputError: a malformed item or an unknown node.
+        MissionInputError: a malformed item, an unknown node or parameter, a wrong type.
     """
     import yaml
+
+    from sar_bringup.mission.parameters import ParameterCheckError, check_overrides
 
     out: dict = {}
     for item in items:
@@ -82,6 +95,10 @@ def parse_param_overrides(items: list[str]) -> dict:
         if value is None or isinstance(value, dict):
             raise MissionInputError(f"--param: {text!r} is not a parameter value")
         out.setdefault(node, {})[name.strip()] = value
+    try:
+        check_overrides(out)
+    except ParameterCheckError as e:
+        raise MissionInputError(str(e)) from None
     return out
 
 
@@ -100,7 +117,55 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise MissionInputError(f"--real-time-factor must be >= 0, got {args.real_time_factor}")
     if args.particles is not None and not 1 <= args.particles <= 1000:
         raise MissionInputError(f"--particles must be 1..1000, got {args.particles}")
+    if not (math.isfinite(args.size) and args.size > 0):
+        raise MissionInputError(f"--size must be > 0 m, got {args.size}")
+    if args.wall_limit is not None and not (math.isfinite(args.wall_limit)
+                                            and args.wall_limit > 0):
+        raise MissionInputError(f"--wall-limit must be > 0 s, got {args.wall_limit}")
+    if not 1 <= args.foxglove_port <= 65535:
+        raise MissionInputError(f"--foxglove-port must be 1..65535, got {args.foxglove_port}")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 101:
+        raise MissionInputError(f"--domain-id must be 0..101, got {args.domain_id}")
+    if args.scenario:   # read and checked now: a bad one must not leave a run folder
+        from sar_sim.scenario import ScenarioError, load_scenario
+
+        try:
+            load_scenario(args.scenario)
+        except ScenarioError as e:
+            raise MissionInputError(str(e)) from None
     parse_param_overrides(args.param)
+
+
+def new_run_folder(out: str | None) -> Path:
+    """The run folder, created now: --out must not exist yet (or be an empty folder); the
+    default runs/<time> gets a -2, -3 ... suffix when a run started in the same second.
+
+    Raises:
+        MissionInputError: --out exists (a run folder is never reused).
+    """
+    from sar_common.outputs import OutputPathError, check_output
+
+    if out is not None:
+        try:
+            folder = check_output(out, folder=True, option="--out")
+        except OutputPathError as e:
+            raise MissionInputError(str(e)) from None
+        if folder.exists():
+            if not (folder.is_dir() and not any(folder.iterdir())):
+                raise MissionInputError(f"--out {out} exists already (a run folder is never "
+                                        "reused: give a new one)")
+            return folder
+        folder.mkdir(parents=True)
+        return folder
+    base = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    for k in range(1, 1000):
+        folder = (base if k == 1 else base.with_name(f"{base.name}-{k}")).resolve()
+        try:
+            folder.mkdir(parents=True)
+            return folder
+        except FileExistsError:
+            continue
+    raise MissionInputError(f"cannot find a free run folder next to {base}")
 
 
 def generate_world_files(folder: Path, density: float, seed: int, n_robots: int, size: float,
@@ -143,15 +208,29 @@ def prepare_scenario(args: argparse.Namespace, out_dir: Path):
 
 
 def main(args: argparse.Namespace) -> int:
+    from sar_bringup.mission.domain import DomainError, claim_domain
+
+    out_dir = None
     try:
         check_arguments(args)
-        out_dir = Path(args.out or f"runs/{time.strftime('%Y%m%d-%H%M%S')}").resolve()
-        out_dir.mkdir(parents=True, exist_ok=True)
+        claim = claim_domain(args.domain_id)
+        existed = args.out is not None and Path(args.out).is_dir()
+        out_dir = new_run_folder(args.out)
         scenario_path, scenario = prepare_scenario(args, out_dir)
-    except (MissionInputError, OSError) as e:
+    except (MissionInputError, DomainError, OSError) as e:
+        if out_dir is not None and out_dir.is_dir():   # leave nothing behind on bad input
+            import shutil
+
+            shutil.rmtree(out_dir, ignore_errors=True)
+            if existed:   # the user's empty folder stays
+                out_dir.mkdir(exist_ok=True)
         print(f"sar run: {e}", file=sys.stderr)
         return 2
     from sar_bringup.mission.graph import MissionConfig
+
+    if not args.quiet:
+        print(f"[sar run] run folder {out_dir}, ROS domain {claim.domain_id} "
+              f"(discovery {claim.discovery_range})", flush=True)
 
     cfg = MissionConfig(
         scenario=str(scenario_path), robot_ids=[r.id for r in scenario.robots],
@@ -163,12 +242,13 @@ def main(args: argparse.Namespace) -> int:
         overrides=parse_param_overrides(args.param),
         foxglove_port=args.foxglove_port if args.foxglove else None)
     result = run(cfg, single_process=args.single_process, quiet=args.quiet,
-                 wall_limit=args.wall_limit)
+                 wall_limit=args.wall_limit, domain=claim)
+    claim.release()
     return 0 if result.get("state") == "success" else 1
 
 
 def run(cfg, single_process: bool = False, quiet: bool = False,
-        wall_limit: float | None = None, faults=None) -> dict:
+        wall_limit: float | None = None, faults=None, domain=None) -> dict:
     """Run a mission graph to its end and return the report (also in cfg.out_dir).
 
     Args:
@@ -178,7 +258,10 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
         wall_limit: abort after this many wall seconds.
         faults: optional callable(launcher, mission_status) called on every status, for fault
             injection in system tests.
+        domain: the run's DomainClaim (None: the ROS_DOMAIN_ID of the environment).
     """
+    import os
+
     import rclpy
 
     from sar_bringup.mission.graph import mission_specs
@@ -196,7 +279,12 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
                               # every topic but the lockstep acks (70 a second, no data)
                               arguments=["-o", str(out_dir / "run.mcap"), "--all",
                                          "--exclude", "/sim/step_ack"],
-                              parameters={"use_sim_time": True}, restart="never"))
+                              parameters={"use_sim_time": True}, restart="never",
+                              # SIGTERM, not SIGKILL, if `sar run` dies: the bag is closed
+                              death_signal=signal.SIGTERM, stop_grace=30.0))
+    domain_env = domain.env() if domain is not None else {}
+    saved_env = {k: os.environ.get(k) for k in domain_env}
+    os.environ.update(domain_env)   # this process's own context and --single-process nodes
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("sar_run", context=context)
@@ -218,7 +306,8 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
         if ev.kind in ("restarting", "gave_up") or (ev.kind == "exited" and ev.returncode):
             print(f"[sar run] {ev.label} {ev.kind} (exit code {ev.returncode})", flush=True)
 
-    launcher = Launcher(output=log, log_dir=out_dir / "logs", on_event=on_event)
+    launcher = Launcher(output=log, log_dir=out_dir / "logs", on_event=on_event,
+                        env=domain_env)
     t0 = time.monotonic()
     in_process = None
     executor = make_executor(context=context)
@@ -271,6 +360,11 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
         log.close()
         for s, h in previous.items():
             signal.signal(s, h)
+        for k, v in saved_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
     report_file = out_dir / "report.json"
     try:
         report = json.loads(report_file.read_text())
@@ -280,10 +374,40 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
     sim_elapsed = float(report.get("sim_time_s") or (m.elapsed if m is not None else 0.0))
     report["wall_time_s"] = wall
     report["real_time_factor"] = sim_elapsed / wall if wall > 0 else 0.0
-    report["restarts"] = [(e.label, e.restarts) for e in launcher.events if e.kind == "restarting"]
+    report["restarts"] = sorted(launcher.restart_counts().items())
+    report["ros_domain_id"] = int(os.environ.get("ROS_DOMAIN_ID", "0") if domain is None
+                                  else domain.domain_id)
     report["bag"] = str(out_dir / "run.mcap") if cfg.record else None
+    if cfg.record:
+        report["bag_check"] = check_bag(out_dir / "run.mcap")
+        bag_file = out_dir / "run.mcap"
+        if bag_file.is_file() and sim_elapsed > 0:
+            report["bag_mb"] = round(bag_file.stat().st_size / 1e6, 2)
+            report["bag_mb_per_sim_min"] = round(report["bag_mb"] / (sim_elapsed / 60.0), 2)
     report_file.write_text(json.dumps(report, indent=2))
     if not quiet:
         print(summary_table(report), flush=True)
         print(f"report: {report_file}", flush=True)
     return report
+
+
+def check_bag(path: Path) -> dict:
+    """Is the run's bag complete? If the recorder did not close it (killed), repair it in
+    place: the damaged file is kept as ``run.damaged.mcap`` and ``run.mcap`` is rewritten
+    with every message up to the last complete chunk, readable by any MCAP reader."""
+    from sar_common.bag import BagError, bag_is_complete, repair_bag
+
+    if not path.is_file():
+        return {"state": "missing"}
+    try:
+        if bag_is_complete(path):
+            return {"state": "complete"}
+        damaged = path.with_name(path.stem + ".damaged.mcap")
+        path.replace(damaged)
+        status = repair_bag(damaged, path)
+    except (BagError, OSError) as e:
+        return {"state": "unreadable", "reason": str(e)}
+    print(f"[sar run] the recorder did not close {path.name}: repaired ({status.describe()}); "
+          f"the original is {damaged.name}", flush=True)
+    return {"state": "repaired", "messages": status.messages, "reason": status.reason,
+            "original": str(damaged)}

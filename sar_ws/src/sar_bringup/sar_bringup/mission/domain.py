@@ -1,0 +1,106 @@
+"""A ROS domain of its own for each `./sar run`, so missions on one machine never mix.
+
+A run holds an exclusive ``flock`` on ``<lock dir>/domain-<N>.lock`` for as long as it lives;
+the kernel drops the lock when the process ends in any way (SIGKILL included), so a domain is
+never left claimed by a dead run. The automatic choice takes the first free domain of
+``SAR_DOMAIN_RANGE`` ("lo-hi", default 1-101: 0 is where other ROS software on the machine
+talks by default, and Linux DDS port numbers stay valid up to 101). Discovery is confined to
+this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless the user's environment sets
+another range (see the README on running nodes on several machines).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+DEFAULT_RANGE = (1, 101)
+MAX_DOMAIN = 101
+
+
+class DomainError(ValueError):
+    """No free domain, a bad range, or the requested domain is held by another run."""
+
+
+def lock_dir() -> Path:
+    return Path(os.environ.get("SAR_DOMAIN_LOCK_DIR", Path(tempfile.gettempdir())
+                               / "sar-ros-domains"))
+
+
+def domain_range(text: str | None = None) -> tuple[int, int]:
+    """``SAR_DOMAIN_RANGE`` ("lo-hi") -> (lo, hi).
+
+    Raises:
+        DomainError: not "lo-hi" with 0 <= lo <= hi <= 101.
+    """
+    text = os.environ.get("SAR_DOMAIN_RANGE") if text is None else text
+    if not text:
+        return DEFAULT_RANGE
+    try:
+        lo, hi = (int(v) for v in text.split("-"))
+    except ValueError:
+        raise DomainError(f"SAR_DOMAIN_RANGE={text!r}: expected 'lo-hi', e.g. 1-101") from None
+    if not 0 <= lo <= hi <= MAX_DOMAIN:
+        raise DomainError(f"SAR_DOMAIN_RANGE={text!r}: domains must lie in 0-{MAX_DOMAIN}")
+    return lo, hi
+
+
+@dataclass
+class DomainClaim:
+    """A claimed domain; the claim lasts until ``release()`` or the end of the process."""
+
+    domain_id: int
+    discovery_range: str
+    _fd: int | None = None
+
+    def env(self) -> dict[str, str]:
+        """The environment every node of the run gets."""
+        return {"ROS_DOMAIN_ID": str(self.domain_id),
+                "ROS_AUTOMATIC_DISCOVERY_RANGE": self.discovery_range}
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def _try_lock(domain_id: int) -> int | None:
+    folder = lock_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder / f"domain-{domain_id}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    return fd
+
+
+def claim_domain(requested: int | None = None) -> DomainClaim:
+    """Claim `requested`, or the first free domain of the range.
+
+    Raises:
+        DomainError: the requested domain is out of range or held by another run, or every
+            domain of the range is held.
+    """
+    discovery = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "LOCALHOST"
+    if requested is not None:
+        if not 0 <= requested <= MAX_DOMAIN:
+            raise DomainError(f"--domain-id must be 0..{MAX_DOMAIN}, got {requested}")
+        fd = _try_lock(requested)
+        if fd is None:
+            raise DomainError(f"ROS domain {requested} is in use by another ./sar run on "
+                              "this machine (leave out --domain-id to get a free one)")
+        return DomainClaim(requested, discovery, fd)
+    lo, hi = domain_range()
+    for domain_id in range(lo, hi + 1):   # flock decides races between runs started together
+        fd = _try_lock(domain_id)
+        if fd is not None:
+            return DomainClaim(domain_id, discovery, fd)
+    raise DomainError(f"every ROS domain in {lo}-{hi} is in use by another ./sar run "
+                      "(set SAR_DOMAIN_RANGE or --domain-id)")
