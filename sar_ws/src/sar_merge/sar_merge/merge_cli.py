@@ -66,8 +66,11 @@ def draw_matches(path: str, occ_a: np.ndarray, occ_b: np.ndarray, result) -> Non
             v = (p[:, 1] + 0.5) / s - 0.5
             return np.column_stack([u + dx, h - 1 - v]).round().astype(int)
 
-        pa = to_px(corr.pts_a, ia.shape, 0)
-        pb = to_px(corr.pts_b, ib.shape, ia.shape[1] + 10)
+        # correspondences are in the known-area crops: back to the whole maps
+        (ra, ca), (rb, cb) = result.details.get("crop_a", (0, 0)), result.details.get(
+            "crop_b", (0, 0))
+        pa = to_px(corr.pts_a + s * np.array([ca, ra]), ia.shape, 0)
+        pb = to_px(corr.pts_b + s * np.array([cb, rb]), ib.shape, ia.shape[1] + 10)
         for k in np.argsort(inl):  # inliers drawn last, on top
             colour = (0, 200, 0) if inl[k] else (0, 0, 220)
             cv2.line(img, tuple(pa[k]), tuple(pb[k]), colour, 1, cv2.LINE_AA)

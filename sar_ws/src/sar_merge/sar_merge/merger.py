@@ -310,6 +310,30 @@ def _coarse_to_fine(scale: float) -> tuple[np.ndarray, np.ndarray]:
     return C2F, np.linalg.inv(C2F)
 
 
+CROP_MARGIN = 4   # cells of unknown kept around the known bounding box
+
+
+def _crop_to_known(grid: np.ndarray, meta: GridMeta, resolution: float
+                   ) -> tuple[np.ndarray, GridMeta, tuple[int, int]]:
+    """The grid cut to the bounding box of its known cells (plus CROP_MARGIN), the meta of
+    the cut grid (same frame: the origin moves to the cut's corner) and (row0, col0)."""
+    import dataclasses
+
+    rows = np.flatnonzero((grid >= 0).any(axis=1))
+    cols = np.flatnonzero((grid >= 0).any(axis=0))
+    if rows.size == 0:
+        return grid, meta, (0, 0)
+    r0, r1 = max(0, rows[0] - CROP_MARGIN), min(grid.shape[0], rows[-1] + 1 + CROP_MARGIN)
+    c0, c1 = max(0, cols[0] - CROP_MARGIN), min(grid.shape[1], cols[-1] + 1 + CROP_MARGIN)
+    if (r0, c0, r1, c1) == (0, 0) + grid.shape:
+        return grid, meta, (0, 0)
+    c, s = np.cos(meta.origin_yaw), np.sin(meta.origin_yaw)
+    dx, dy = c0 * resolution, r0 * resolution
+    cut = dataclasses.replace(meta, origin_x=meta.origin_x + c * dx - s * dy,
+                              origin_y=meta.origin_y + s * dx + c * dy)
+    return np.ascontiguousarray(grid[r0:r1, c0:c1]), cut, (int(r0), int(c0))
+
+
 def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
                        meta_b: GridMeta, params: MergeParams | None = None) -> MergeResult:
     """Estimate the rigid transform taking B's frame into A's (p_A = R p_B + t).
@@ -346,6 +370,11 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
         why = _usable(name, g, params)
         if why:
             return done(MergeResult(False, reason=why))
+    # Only the known part of a map carries evidence: crop each to its known bounding box
+    # (the frame is kept through the origin), so a small explored area on a large canvas is
+    # not shrunk to a few cells by max_work_dim.
+    wa, meta_a, crop_a = _crop_to_known(wa, meta_a, res)
+    wb, meta_b, crop_b = _crop_to_known(wb, meta_b, res)
     scale = min(1.0, params.max_work_dim / max(wa.shape + wb.shape))
     ca = downsample_grid(wa, scale, params.occupied_threshold, params.free_threshold)
     cb = downsample_grid(wb, scale, params.occupied_threshold, params.free_threshold)
@@ -367,7 +396,7 @@ def estimate_transform(grid_a: np.ndarray, meta_a: GridMeta, grid_b: np.ndarray,
     corr = Correspondences.concatenate(parts)
     details: dict = {"n_intensity": int((corr.kind == INTENSITY).sum()),
                      "n_area": int((corr.kind == AREA).sum()), "resolution": res,
-                     "work_scale": scale, "corr": corr}
+                     "work_scale": scale, "corr": corr, "crop_a": crop_a, "crop_b": crop_b}
     hyps = ransac_rigid(corr, params.ransac, rng, use_two_point=True,
                         use_one_area=params.keypoints != "sift") if len(corr) else []
     hyps = hyps[: params.max_candidates]

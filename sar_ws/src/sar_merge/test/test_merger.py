@@ -108,3 +108,23 @@ def test_repeatable_with_seed():
     r1 = estimate_transform(pr.occ_a, pr.meta_a, pr.occ_b, pr.meta_b, MergeParams(seed=3))
     r2 = estimate_transform(pr.occ_a, pr.meta_a, pr.occ_b, pr.meta_b, MergeParams(seed=3))
     assert (r1.accepted, r1.x, r1.y, r1.theta) == (r2.accepted, r2.x, r2.y, r2.theta)
+
+
+def _on_canvas(occ: np.ndarray, meta: GridMeta, side: int, row: int, col: int):
+    """The map pasted into a side x side unknown canvas at (row, col), same frame."""
+    big = np.full((side, side), -1, np.int8)
+    big[row:row + occ.shape[0], col:col + occ.shape[1]] = occ
+    r = meta.resolution
+    return big, GridMeta(r, meta.origin_x - col * r, meta.origin_y - row * r, meta.origin_yaw)
+
+
+def test_small_known_area_on_a_large_unknown_canvas_is_merged():
+    """Issue 16, finding 11: 13 m explored windows inside 200 m unknown canvases (2000 cells a
+    side). Shrinking the whole canvas to max_work_dim would leave each area a few cells wide;
+    the merger crops to the known bounding box first."""
+    pr = pair(1)
+    big_a, meta_a = _on_canvas(pr.occ_a, pr.meta_a, 2000, 900, 700)
+    big_b, meta_b = _on_canvas(pr.occ_b, pr.meta_b, 2000, 300, 1500)
+    r = estimate_transform(big_a, meta_a, big_b, meta_b)
+    assert r.accepted, r.reason
+    assert is_correct(r, pr), (r.x, r.y, r.theta, pr.truth)

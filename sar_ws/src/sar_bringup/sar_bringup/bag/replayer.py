@@ -253,7 +253,8 @@ def main(args: argparse.Namespace | None = None) -> int:
         return _bad(f"nothing replayed from {args.bag}{where}")
     st = result.status
     if st is not None and not st.complete and not result.stopped:
-        print(f"sar replay: bag damaged, replayed what was readable: {st.describe()}")
+        print(f"sar replay: bag damaged, replayed what was readable: {st.describe()}",
+              file=sys.stderr)
     print(f"sar replay: published {result.published} messages in {result.loops} pass(es)"
           + (", stopped" if result.stopped else ""))
     return 0
