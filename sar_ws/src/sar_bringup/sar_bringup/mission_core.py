@@ -47,7 +47,6 @@ import io
 import math
 import tempfile
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -148,89 +147,6 @@ class _MergeStation:
         return amsg, globals_
 
 
-@dataclass
-class _Route:
-    """One relayed source topic (radio_relay_node._Route): last message, fresh destinations."""
-
-    source: str
-    src_node: str
-    latched: bool
-    dests: dict[str, str]                  # destination topic -> destination radio node
-    last: object = None
-    fresh: set = field(default_factory=set)
-
-
-class _Relay:
-    """radio_relay_node.RadioRelayNode's delivery rules (no latency/bandwidth)."""
-
-    def __init__(self, robots: list[str], params: dict) -> None:
-        from sar_sim.radio import GROUND, LossModel
-
-        if float(params.get("latency", 0.0)) > 0 or float(params.get("bandwidth", 0.0)) > 0:
-            raise CoreMissionError("the core runner models an immediate radio "
-                                   "(latency = bandwidth = 0)")
-        self.loss_probability = float(params.get("loss_probability", 0.0))
-        self.redeliver = bool(params.get("redeliver_latched", True))
-        self.loss = LossModel(int(params.get("seed", 0)))
-        self.graph = None
-        self.routes: dict[str, _Route] = {}
-        self.counters = {"relayed": 0, "dropped": 0, "blocked": 0}
-        for k in robots:
-            self.routes[f"/{k}/map"] = _Route(f"/{k}/map", k, True, {f"/ground/{k}/map": GROUND})
-            self.routes[f"/ground/{k}/global_map"] = _Route(
-                f"/ground/{k}/global_map", GROUND, True, {f"/{k}/global_map": k})
-            self.routes[f"/{k}/team_goal"] = _Route(
-                f"/{k}/team_goal", k, False, {f"/{j}/team_goals": j for j in robots if j != k})
-        self.routes["/ground/alignments"] = _Route(
-            "/ground/alignments", GROUND, True, {f"/{k}/alignments": k for k in robots})
-        self.ground = GROUND
-
-    def _probability(self, route: _Route, dest: str) -> float:
-        g = self.graph
-        if g is None:
-            return 0.0
-        dst = route.dests[dest]
-        robot = dst if route.src_node == self.ground else route.src_node
-        if (route.src_node == self.ground or dst == self.ground) and \
-                not g.reaches_ground(robot):
-            return 0.0
-        return g.delivery_probability(route.src_node, dst, self.loss_probability)
-
-    def _deliver(self, route: _Route, dest: str, out: list) -> None:
-        p = self._probability(route, dest)
-        if p <= 0.0:
-            self.counters["blocked"] += 1
-            return
-        if not self.loss.delivered(f"{route.source}->{dest}", p):
-            self.counters["dropped"] += 1
-            return
-        out.append((dest, route.last))
-        route.fresh.add(dest)
-        self.counters["relayed"] += 1
-
-    def on_graph(self, graph) -> list:
-        """A new /sim/radio graph; returns the (topic, message) redeliveries it triggers."""
-        self.graph = graph
-        out: list = []
-        if self.redeliver:
-            for route in self.routes.values():
-                if route.latched and route.last is not None:
-                    for dest in route.dests:
-                        if dest not in route.fresh and self._probability(route, dest) > 0.0:
-                            self._deliver(route, dest, out)
-        return out
-
-    def on_message(self, source: str, msg) -> list:
-        """A message on a source topic; returns the (topic, message) deliveries."""
-        route = self.routes[source]
-        route.last = msg
-        route.fresh.clear()
-        out: list = []
-        for dest in route.dests:
-            self._deliver(route, dest, out)
-        return out
-
-
 # ----- the mission ---------------------------------------------------------------------------
 
 class CoreMission:
@@ -262,6 +178,7 @@ class CoreMission:
         from sar_explore.explore_settings import inputs_from_parameters
         from sar_merge.merge_node import DEFAULTS as MERGE_DEFAULTS
         from sar_sim import radio
+        from sar_sim.relay import relay_from_parameters
         from sar_sim.scenario import ScenarioError, load_scenario
         from sar_sim.sim_node import DEFAULTS as SIM_DEFAULTS
         from sar_sim.simulator import MultiRobotSimulator
@@ -303,7 +220,10 @@ class CoreMission:
         self.radio_params = radio.RadioParams.from_dict(dict(self.scenario.radio))
         self._occ_world = self.scenario.world.occupancy()
         relay_p = _node_parameters(specs[("", "radio_relay")], {})
-        self.relay = _Relay(self.robot_ids, relay_p)
+        try:
+            self.relay = relay_from_parameters(self.robot_ids, relay_p)
+        except ValueError as e:
+            raise CoreMissionError(str(e)) from None
         slam_defaults = {k: v[0] for k, v in SLAM_PARAMETERS.items()}
         explore_defaults = {k: v[0] for k, v in EXPLORE_PARAMETERS.items()}
         self.slam = {r: SlamPort(slam_from_parameters(
@@ -374,6 +294,13 @@ class CoreMission:
             {o.robot_id: (float(o.true_pose[0]), float(o.true_pose[1])) for o in result.robots},
             self.radio_params, self._occ_world, self.scenario.world.meta)
         return msg_to_link_graph(_wire(link_graph_to_msg(graph, ns_to_time(result.time_ns))))
+
+    def _relay(self, source: str, msg, now_ns: int) -> list:
+        """A message into the relay component; returns its (topic, message) deliveries."""
+        from sar_common.messages import time_to_ns
+
+        return [(d.topic, d.payload) for d in self.relay.on_message(
+            source, msg, time_to_ns(msg.header.stamp), 0, now_ns)]
 
     def _deliver_to_robot(self, topic: str, msg, now: float) -> None:
         _, rid, kind = topic.split("/", 2)
@@ -476,10 +403,13 @@ class CoreMission:
                 if rid in self.linked_time and self._last_graph_t is not None:
                     self.linked_time[rid] += now - self._last_graph_t
             self._last_graph_t = now
-            early = self.relay.on_graph(graph)
+            released, _ = self.relay.on_graph(result.time_ns, graph, result.time_ns)
+            early = [(d.topic, d.payload) for d in released]
+        if self.comm == "radio":   # deliveries with latency > 0 that came due
+            early += [(d.topic, d.payload) for d in self.relay.release_due(result.time_ns)]
         if self.comm == "radio" and self.merge_enabled:
             for source, msg in self._pending_ground_out:
-                late += self.relay.on_message(source, msg)
+                late += self._relay(source, msg, result.time_ns)
         for topic, msg in early:
             if topic.startswith("/ground/"):
                 self.station.on_map(topic.split("/")[2], msg)
@@ -538,12 +468,12 @@ class CoreMission:
                 self.last_maps[rid] = map_msg
                 self.joint_changed.add(rid)
                 if self.comm == "radio":
-                    for topic, m in self.relay.on_message(f"/{rid}/map", map_msg):
+                    for topic, m in self._relay(f"/{rid}/map", map_msg, result.time_ns):
                         self.station.on_map(topic.split("/")[2], m)
             if team is not None:
                 team = _wire(team)
                 if self.comm == "radio":
-                    team_out += self.relay.on_message(f"/{rid}/team_goal", team)
+                    team_out += self._relay(f"/{rid}/team_goal", team, result.time_ns)
                 else:
                     team_out += [(f"/{j}/team_goals", team) for j in self.robot_ids if j != rid]
 

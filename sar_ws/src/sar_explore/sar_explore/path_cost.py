@@ -19,6 +19,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from sar_common.distance import euclidean_distance
 from sar_common.grid import trinary
 
 UNKNOWN_MODES = ("lethal", "free", "cost")
@@ -129,8 +130,7 @@ def obstacle_distance(occ: np.ndarray, resolution: float, occupied_from: int = 6
     occupied = np.asarray(occ) >= occupied_from
     if not occupied.any():
         return np.full(occupied.shape, np.inf, dtype=np.float32)
-    # distanceTransform measures to the nearest zero pixel.
-    d = cv2.distanceTransform((~occupied).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    d = euclidean_distance(~occupied)   # measures to the nearest zero (occupied) cell
     return d.astype(np.float32) * float(resolution)
 
 

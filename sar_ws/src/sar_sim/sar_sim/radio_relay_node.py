@@ -24,12 +24,10 @@ Counters of relayed / dropped (lost) / blocked (no link) messages go to ``/radio
 from __future__ import annotations
 
 import functools
-import heapq
-import itertools
 import math
 import struct
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from nav_msgs.msg import OccupancyGrid
@@ -38,14 +36,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from sar_common.messages import time_to_sec
+from sar_common.messages import time_to_ns, time_to_sec
 from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import LockstepReady, run_node
 from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, StepAck, TeamGoal
-from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
+from sar_sim.radio import GROUND, Link, LinkGraph
+from sar_sim.relay import Delivery, relay_from_parameters
 
 STATUS_QOS = QoSProfile(depth=10)
-GRAPH_HISTORY = 64  # graphs kept for late messages (32 s at the default radio_period)
 
 
 def _compatible(sub: QoSProfile, offer: QoSProfile) -> bool:
@@ -99,34 +97,14 @@ def msg_to_link_graph(msg: RadioGraph) -> LinkGraph:
     return LinkGraph(tuple(nodes), tuple(links), frozenset(reach - {GROUND}), bool(msg.multi_hop))
 
 
-@dataclass(order=True)
-class _InFlight:
-    """A delivery that passed the loss draw and is due at ``due_ns`` (node clock)."""
-
-    due_ns: int
-    seq: int
-    route: _Route = field(compare=False)
-    dest: str = field(compare=False)
-    data: bytes = field(compare=False)
-
-
 @dataclass
-class _Route:
-    """One source topic and the destinations the relay may hand its messages to."""
+class _Source:
+    """A relayed source topic's subscription (QoS may be renegotiated, see check_sources)."""
 
     source: str
-    src_node: str
-    latched: bool
     msg_type: type
     qos: QoSProfile
     sub: object = None
-    # latched routes: the one delivery per destination topic still in flight
-    in_flight: dict[str, _InFlight] = field(default_factory=dict)
-    # destination topic -> (destination radio node, publisher)
-    dests: dict[str, tuple[str, object]] = field(default_factory=dict)
-    last: bytes | None = None
-    # destination topics that already have ``last``
-    fresh: set[str] = field(default_factory=set)
 
 
 def header_stamp_ns(data: bytes) -> int | None:
@@ -138,11 +116,6 @@ def header_stamp_ns(data: bytes) -> int | None:
         return None
     sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
     return int(sec) * 1_000_000_000 + int(nsec)
-
-
-def _topology(graph) -> frozenset:
-    """The set of linked pairs of a link graph."""
-    return frozenset(frozenset((lk.a, lk.b)) for lk in graph.links)
 
 
 # name -> (default, description, read-only). The one list of the relay's parameters (also read
@@ -183,52 +156,30 @@ class RadioRelayNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=text,
                                                                       read_only=read_only))
         robots = [str(r) for r in self.get_parameter("robot_ids").value]
-        self.loss_probability = float(self.get_parameter("loss_probability").value)
-        seed = int(self.get_parameter("seed").value)
-        self.redeliver_latched = bool(self.get_parameter("redeliver_latched").value)
         status_period = float(self.get_parameter("status_period").value)
         discovery_period = float(self.get_parameter("discovery_period").value)
         self.lockstep = bool(self.get_parameter("lockstep").value)
-        self.order_by_stamp = bool(self.get_parameter("order_by_stamp").value)
-        self.graph_stamp_ns = -1
-        # Recent graphs by stamp: a message that arrives after a newer graph (another
-        # publisher's message overtook it) is still routed by the graph of its own step.
-        self._graphs: list[tuple[int, LinkGraph]] = []
-        self._held: list[tuple[int, int, _Route, bytes]] = []
-        self._held_seq = itertools.count()   # arrival order among equal stamps
-        self.latency = float(self.get_parameter("latency").value)
-        self.bandwidth = float(self.get_parameter("bandwidth").value)
-        if not (math.isfinite(self.latency) and self.latency >= 0
-                and math.isfinite(self.bandwidth) and self.bandwidth >= 0):
-            raise ValueError(f"latency and bandwidth must be finite and >= 0, got "
-                             f"{self.latency}, {self.bandwidth}")
-        self._queue: list[_InFlight] = []
-        self._seq = itertools.count()
+        self.relay = relay_from_parameters(robots, {
+            name: self.get_parameter(name).value for name in (
+                "loss_probability", "seed", "redeliver_latched", "latency", "bandwidth",
+                "order_by_stamp")})
         if not discovery_period > 0:
             raise ValueError(f"discovery_period must be > 0, got {discovery_period}")
-        bad = [r for r in robots if not r or r == GROUND or "/" in r]
-        if bad or len(set(robots)) != len(robots):
-            raise ValueError(f"robot_ids must be distinct names without '/' and not "
-                             f"'{GROUND}', got {robots}")
-        if not 0.0 <= self.loss_probability < 1.0:
-            raise ValueError(f"loss_probability must be in [0, 1), got {self.loss_probability}")
         self.robots = robots
-        self.loss = LossModel(seed)
-        self.graph: LinkGraph | None = None
-        self.counters: dict[str, dict[str, int]] = {}
+        self.latency, self.bandwidth = self.relay.latency, self.relay.bandwidth
         self._warned: set[str] = set()
-        self._routes: list[_Route] = []
+        self.sources: list[_Source] = []
         self._pubs: dict[str, object] = {}
 
-        for k in robots:
-            self._add_route(f"/{k}/map", k, OccupancyGrid, MAP_QOS, latched=True,
-                            dests=[(f"/ground/{k}/map", GROUND)])
-            self._add_route(f"/ground/{k}/global_map", GROUND, OccupancyGrid, MAP_QOS,
-                            latched=True, dests=[(f"/{k}/global_map", k)])
-            self._add_route(f"/{k}/team_goal", k, TeamGoal, RELIABLE_QOS, latched=False,
-                            dests=[(f"/{j}/team_goals", j) for j in robots if j != k])
-        self._add_route("/ground/alignments", GROUND, MapAlignmentArray, MAP_QOS, latched=True,
-                        dests=[(f"/{k}/alignments", k) for k in robots])
+        for route in self.relay.routes.values():
+            msg_type, qos = (TeamGoal, RELIABLE_QOS) if not route.latched else (
+                (MapAlignmentArray, MAP_QOS) if route.source.endswith("alignments")
+                else (OccupancyGrid, MAP_QOS))
+            for topic in route.dests:
+                self._publisher(msg_type, topic, qos)
+            src = _Source(route.source, msg_type, qos)
+            self.sources.append(src)
+            self._subscribe(src, qos)
 
         self.status_pub = self.create_publisher(DiagnosticStatus, "/radio/status", STATUS_QOS)
         self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS) \
@@ -242,26 +193,16 @@ class RadioRelayNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         if self.latency > 0 or self.bandwidth > 0:
             self.create_timer(0.02, self.release_due)
-        self.get_logger().info(f"relaying for {robots}, loss {self.loss_probability}")
+        self.get_logger().info(f"relaying for {robots}, loss {self.relay.loss_probability}")
 
     # -- setup ------------------------------------------------------------------------------
-    def _add_route(self, source: str, src_node: str, msg_type, qos: QoSProfile, latched: bool,
-                   dests: list[tuple[str, str]]) -> None:
-        # Publishers are shared by topic: /rJ/team_goals is fed by every other robot's route.
-        route = _Route(source, src_node, latched, msg_type, qos)
-        for topic, node in dests:
-            route.dests[topic] = (node, self._publisher(msg_type, topic, qos))
-            self.counters[f"{source}->{topic}"] = {"relayed": 0, "dropped": 0, "blocked": 0}
-        self._routes.append(route)
-        self._subscribe(route, qos)
-
-    def _subscribe(self, route: _Route, qos: QoSProfile) -> None:
-        if route.sub is not None:
-            self.destroy_subscription(route.sub)
-        route.qos = qos
-        route.sub = self.create_subscription(route.msg_type, route.source,
-                                             functools.partial(self.on_message, route), qos,
-                                             raw=True)
+    def _subscribe(self, src: _Source, qos: QoSProfile) -> None:
+        if src.sub is not None:
+            self.destroy_subscription(src.sub)
+        src.qos = qos
+        src.sub = self.create_subscription(src.msg_type, src.source,
+                                           functools.partial(self.on_message, src.source), qos,
+                                           raw=True)
 
     def check_sources(self) -> None:
         """Resubscribe a source whose publishers offer a QoS the subscription cannot match.
@@ -269,7 +210,7 @@ class RadioRelayNode(Node):
         The subscriptions start with the contract's QoS (maps transient local, goals reliable);
         a publisher offering less (volatile, best effort) would otherwise be silently cut off.
         """
-        for route in self._routes:
+        for route in self.sources:
             offers = [i.qos_profile for i in self.get_publishers_info_by_topic(route.source)]
             if not offers or all(_compatible(route.qos, o) for o in offers):
                 continue
@@ -297,9 +238,24 @@ class RadioRelayNode(Node):
             self._warned.add(key)
             self.get_logger().warning(text)
 
-    # -- callbacks --------------------------------------------------------------------------
+    # -- callbacks: the component routes, the node publishes -------------------------------
+    @property
+    def graph(self) -> LinkGraph | None:
+        return self.relay.graph
+
+    @property
+    def counters(self) -> dict[str, dict[str, int]]:
+        return self.relay.counters
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _publish(self, deliveries: list[Delivery]) -> None:
+        for d in deliveries:
+            self._pubs[d.topic].publish(d.payload)
+
     def on_radio_graph(self, msg: RadioGraph) -> None:
-        """New link graph: remember it, then top up latched destinations that became reachable."""
+        """New link graph: route what it releases, top up latched destinations."""
         if self.ready is not None:
             self.ready.stop()
         try:
@@ -308,24 +264,8 @@ class RadioRelayNode(Node):
             self._warn_once(f"graph:{e}", f"ignoring malformed /sim/radio message: {e}")
             self._ack(msg)   # handled (by ignoring it): a bad graph must not stall lockstep
             return
-        # a change of topology, not of the distances and qualities every step brings
-        changed = self.graph is None or (_topology(graph), graph.reachable_ground) != (
-            _topology(self.graph), self.graph.reachable_ground)
-        g_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-        self._release_held(g_ns, inclusive=False)   # older messages: the previous graph
-        self.graph = graph
-        self.graph_stamp_ns = g_ns
-        self._graphs = [x for x in self._graphs if x[0] < g_ns][-(GRAPH_HISTORY - 1):] + \
-            [(g_ns, graph)]
-        self.release_due()
-        if self.redeliver_latched:
-            for route in self._routes:
-                if route.latched and route.last is not None:
-                    for topic in route.dests:
-                        if (topic not in route.fresh and topic not in route.in_flight
-                                and self._probability(route, topic) > 0.0):
-                            self._deliver(route, topic)
-        self._release_held(g_ns, inclusive=True)    # the step's own messages: this graph
+        out, changed = self.relay.on_graph(time_to_ns(msg.header.stamp), graph, self._now_ns())
+        self._publish(out)
         if changed:
             self.get_logger().debug(
                 f"radio graph at t={time_to_sec(msg.header.stamp):.1f}: "
@@ -338,130 +278,21 @@ class RadioRelayNode(Node):
             self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
                                          stamp=msg.header.stamp))
 
-    def on_message(self, route: _Route, data: bytes) -> None:
-        """A message on a source topic: route it by the newest link graph stamped at or before
-        the message's own stamp (so a message and the graph of the same step meet in the same
-        order whichever arrives first, as in a lockstep run); a message newer than every
-        graph seen waits here for the next graph."""
-        if self.order_by_stamp:
-            ns = header_stamp_ns(data)
-            if ns is not None and (self.graph is None or ns > self.graph_stamp_ns):
-                self._held.append((ns, next(self._held_seq), route, bytes(data)))
-                return
-            if ns is not None and ns < self.graph_stamp_ns:
-                self._route_late(route, data, ns)
-                return
-        self._route(route, data)
-
-    def _route_late(self, route: _Route, data: bytes, ns: int) -> None:
-        """A message stamped before the current graph: route it by the graph of its stamp,
-        then top latched state up as each newer graph did on arrival (the order a lockstep
-        run without the overtaking would have had)."""
-        older = [g for s, g in self._graphs if s <= ns]
-        self._route(route, data, older[-1] if older else
-                    (self._graphs[0][1] if self._graphs else None))
-        if route.latched and self.redeliver_latched:
-            for _s, g in (x for x in self._graphs if x[0] > ns):
-                for topic in route.dests:
-                    if (topic not in route.fresh and topic not in route.in_flight
-                            and self._probability(route, topic, g) > 0.0):
-                        self._deliver(route, topic, g)
-
-    def _release_held(self, upto_ns: int, inclusive: bool) -> None:
-        due = sorted(h for h in self._held if h[0] < upto_ns or (inclusive and h[0] == upto_ns))
-        if not due:
-            return
-        self._held = [h for h in self._held if not (h[0] < upto_ns
-                                                    or (inclusive and h[0] == upto_ns))]
-        for _ns, _k, route, data in due:
-            self._route(route, data)
-
-    def _route(self, route: _Route, data: bytes, graph: LinkGraph | None = None) -> None:
-        """Hand a message to each destination reachable under `graph` (default the current
-        one)."""
-        route.last = bytes(data)
-        route.fresh.clear()
-        for topic in route.dests:
-            self._deliver(route, topic, graph)
-
-    # -- relay logic ------------------------------------------------------------------------
-    def _probability(self, route: _Route, dest_topic: str, graph: LinkGraph | None = None
-                     ) -> float:
-        """Delivery probability of ``route`` to ``dest_topic`` under ``graph`` (default the
-        current one)."""
-        g = graph if graph is not None else self.graph
-        if g is None:
-            return 0.0
-        dst_node = route.dests[dest_topic][0]
-        robot = dst_node if route.src_node == GROUND else route.src_node
-        if (route.src_node == GROUND or dst_node == GROUND) and not g.reaches_ground(robot):
-            return 0.0
-        return g.delivery_probability(route.src_node, dst_node, self.loss_probability)
-
-    def _deliver(self, route: _Route, dest_topic: str, graph: LinkGraph | None = None
-                 ) -> None:
-        key = f"{route.source}->{dest_topic}"
-        p = self._probability(route, dest_topic, graph)
-        if p <= 0.0:
-            self.counters[key]["blocked"] += 1
-            return
-        if not self.loss.delivered(key, p):
-            self.counters[key]["dropped"] += 1
-            return
-        delay = self._delay(route, dest_topic, len(route.last), graph)
-        if delay <= 0.0:
-            self._publish(route, dest_topic, route.last)
-            return
-        item = _InFlight(self.get_clock().now().nanoseconds + int(round(delay * 1e9)),
-                         next(self._seq), route, dest_topic, route.last)
-        if route.latched:
-            route.in_flight[dest_topic] = item   # an older one still in flight is superseded
-        heapq.heappush(self._queue, item)
-
-    def _delay(self, route: _Route, dest_topic: str, size: int,
-               graph: LinkGraph | None = None) -> float:
-        """latency per hop + size / bandwidth (s)."""
-        if self.latency <= 0.0 and self.bandwidth <= 0.0:
-            return 0.0
-        g = graph if graph is not None else self.graph
-        path = g.route(route.src_node, route.dests[dest_topic][0],
-                       self.loss_probability) if g else None
-        hops = len(path) - 1 if path else 1
-        return self.latency * hops + (size / self.bandwidth if self.bandwidth > 0 else 0.0)
-
-    def _publish(self, route: _Route, dest_topic: str, data: bytes) -> None:
-        route.dests[dest_topic][1].publish(data)
-        route.fresh.add(dest_topic)
-        self.counters[f"{route.source}->{dest_topic}"]["relayed"] += 1
+    def on_message(self, source: str, data: bytes) -> None:
+        """A serialized message on a source topic (routed by its header stamp)."""
+        data = bytes(data)
+        self._publish(self.relay.on_message(source, data, header_stamp_ns(data), len(data),
+                                            self._now_ns()))
 
     def release_due(self) -> None:
-        """Hand over the deliveries that are due; those whose link broke meanwhile are lost."""
-        now = self.get_clock().now().nanoseconds
-        while self._queue and self._queue[0].due_ns <= now:
-            item = heapq.heappop(self._queue)
-            route, dest = item.route, item.dest
-            key = f"{route.source}->{dest}"
-            if route.latched:
-                if route.in_flight.get(dest) is not item:
-                    self.counters[key]["dropped"] += 1     # superseded by a newer message
-                    continue
-                del route.in_flight[dest]
-            if self._probability(route, dest) <= 0.0:
-                self.counters[key]["dropped"] += 1         # the link went down in flight
-                continue
-            self._publish(route, dest, item.data)
+        self._publish(self.relay.release_due(self._now_ns()))
 
     def in_flight(self) -> int:
         """Deliveries waiting for their due time."""
-        return len(self._queue)
+        return self.relay.in_flight()
 
     def totals(self) -> dict[str, int]:
-        """Summed counters over every route: relayed, dropped (lost), blocked (no link)."""
-        out = {"relayed": 0, "dropped": 0, "blocked": 0}
-        for c in self.counters.values():
-            for k in out:
-                out[k] += c[k]
-        return out
+        return self.relay.totals()
 
     def publish_status(self) -> None:
         tot = self.totals()
@@ -470,7 +301,7 @@ class RadioRelayNode(Node):
         st.message = (f"relayed {tot['relayed']}, dropped {tot['dropped']}, "
                       f"blocked {tot['blocked']}")
         values = [KeyValue(key=k, value=str(v)) for k, v in tot.items()]
-        values.append(KeyValue(key="in_flight", value=str(len(self._queue))))
+        values.append(KeyValue(key="in_flight", value=str(self.relay.in_flight())))
         g = self.graph
         values.append(KeyValue(key="reachable_ground",
                                value=",".join(sorted(g.reachable_ground)) if g else ""))

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 
+from sar_common.distance import euclidean_distance
 from sar_common.grid import GridMeta
 
 
@@ -67,8 +67,7 @@ class GridRaycaster:
         self.width = padded.shape[1]
         self.flat = padded.ravel()
         self.height = padded.shape[0]
-        edt = cv2.distanceTransform((~padded).astype(np.uint8), cv2.DIST_L2,
-                                    cv2.DIST_MASK_PRECISE)
+        edt = euclidean_distance(~padded)
         # Safe skip (cells) from any point of a cell: D - 1.5 (see the class docstring).
         self.skip = np.maximum(edt - 1.5, 0.0).astype(np.float64).ravel()
         # Crossings of one axis inside a window of w cells: at most w + 1.

@@ -24,6 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from sar_common.distance import euclidean_distance
 from sar_common.grid import FREE, OCCUPIED, GridMeta
 from sar_common.map_io import load_map, save_map
 
@@ -76,9 +77,7 @@ class World:
 
     def clearance(self) -> np.ndarray:
         """Distance (m) from each cell centre to the nearest obstacle cell centre (EDT)."""
-        free = (~self.occupied).astype(np.uint8)
-        return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * float(
-            self.meta.resolution)
+        return euclidean_distance(~self.occupied) * float(self.meta.resolution)
 
 
 @dataclass(frozen=True)
@@ -194,8 +193,7 @@ def free_configuration_space(occupied: np.ndarray, resolution: float,
     cell stays clear of all obstacle squares when that distance exceeds radius + one cell
     diagonal (conservative, so a path found here is also collision-free in the simulator).
     """
-    free = (~occupied).astype(np.uint8)
-    dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * float(resolution)
+    dist = euclidean_distance(~occupied) * float(resolution)
     return dist > radius + resolution * math.sqrt(2.0)
 
 

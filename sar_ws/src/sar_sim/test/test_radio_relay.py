@@ -286,7 +286,7 @@ def test_source_published_with_another_qos_is_resubscribed(team, rclpy_context):
     volatile = merge.create_publisher(MapAlignmentArray, "/ground/alignments", RELIABLE_QOS)
     ex.add_node(merge)
     try:
-        route = next(r for r in relay._routes if r.source == "/ground/alignments")
+        route = next(r for r in relay.sources if r.source == "/ground/alignments")
         assert route.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL   # the contract's
         # a volatile publisher cannot reach a transient-local subscription: the relay adapts
         assert spin_until(ex, lambda: route.qos.durability == DurabilityPolicy.VOLATILE
@@ -307,7 +307,7 @@ def test_lockstep_acks_every_graph_after_handling_it(team, rclpy_context):
     probe.create_subscription(StepAck, "/sim/step_ack", acks.append, RELIABLE_QOS)
     assert spin_until(ex, lambda: relay.ack_pub.get_subscription_count() >= 1, T)
     probe.pubs["/r1/map"].publish(map_msg(5))            # no graph yet: held back
-    assert spin_until(ex, lambda: len(relay._held) == 1, T)
+    assert spin_until(ex, lambda: relay.relay.held() == 1, T)
     for k, links in enumerate([[], [(GROUND, "r1", 1.0)]], start=1):
         msg = graph_msg(links)
         msg.header.stamp = sec_to_time(0.1 * k)
@@ -318,7 +318,7 @@ def test_lockstep_acks_every_graph_after_handling_it(team, rclpy_context):
                                                                  msg.header.stamp.nanosec)
         if k == 1:   # routed by the first graph, which has no link
             assert relay.counters["/r1/map->/ground/r1/map"]["blocked"] == 1
-            assert relay._held == []
+            assert relay.relay.held() == 0
     # by the time the step that restored the link was acknowledged, the map was handed over
     assert relay.counters["/r1/map->/ground/r1/map"]["relayed"] == 1
     assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [5], T)
@@ -330,9 +330,8 @@ def test_latency_supersede_and_loss_in_flight(team):
     ex, relay, probe = team(latency=0.3, bandwidth=10000.0)
     linked = graph_msg([(GROUND, "r1", 1.0), ("r1", "r2", 1.0)])
     send_graph(ex, relay, probe, linked)
-    route = next(r for r in relay._routes if r.source == "/r1/map")
     # delay = 0.3 s per hop + size / bandwidth
-    assert relay._delay(route, "/ground/r1/map", 5000) == pytest.approx(0.3 + 0.5)
+    assert relay.relay.delay("/r1/map", "/ground/r1/map", 5000) == pytest.approx(0.3 + 0.5)
     key = "/r1/map->/ground/r1/map"
 
     t0 = time.monotonic()
@@ -380,12 +379,12 @@ def test_a_message_is_routed_by_the_graph_of_its_own_step(team):
     early.header.stamp = sec_to_time(1.5)
     assert header_stamp_ns(serialize_message(early)) == 1_500_000_000
     probe.pubs["/r1/map"].publish(early)
-    assert spin_until(ex, lambda: len(relay._held) == 1, T)
+    assert spin_until(ex, lambda: relay.relay.held() == 1, T)
     assert relay.counters[key]["relayed"] == 0
     down = graph_msg([])
     down.header.stamp = sec_to_time(1.5)
     send_graph(ex, relay, probe, down)
-    assert relay._held == [] and relay.counters[key]["blocked"] == 1
+    assert relay.relay.held() == 0 and relay.counters[key]["blocked"] == 1
     assert relay.counters[key]["relayed"] == 0
     back = graph_msg([(GROUND, "r1", 1.0)])
     back.header.stamp = sec_to_time(2.0)
@@ -413,7 +412,7 @@ def test_a_late_message_is_routed_by_the_graph_of_its_stamp(team):
     late.header.stamp = sec_to_time(39.9)
     probe.pubs["/r1/team_goal"].publish(late)
     assert spin_until(ex, lambda: relay.counters[key]["blocked"] == 1, T)
-    assert relay.counters[key]["relayed"] == 0 and relay._held == []
+    assert relay.counters[key]["relayed"] == 0 and relay.relay.held() == 0
     on_time = goal(8)
     on_time.header.stamp = sec_to_time(40.0)
     probe.pubs["/r1/team_goal"].publish(on_time)

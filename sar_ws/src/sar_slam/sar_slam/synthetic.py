@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sar_common.distance import euclidean_distance
 from sar_common.grid import GridMeta
 from sar_common.motion import (
     OdometryNoise,
@@ -94,9 +95,7 @@ def wander_truth(world: np.ndarray, meta: GridMeta, rng: np.random.Generator, st
     """A collision-free wander through any map: steer toward the heading whose look-ahead
     point has the most clearance (distance transform of the free space); spin in place when
     nothing ahead is clear. Starts in the cell with the most room of a random sample."""
-    import cv2
-    free = (~world).astype(np.uint8)
-    dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * meta.resolution
+    dist = euclidean_distance(~world) * meta.resolution
 
     def clear(x, y):
         r, c = meta.world_to_cell(x, y)

@@ -1,0 +1,293 @@
+"""The radio relay's routing rules as a plain component (no rclpy, no messages).
+
+`RadioRelay` decides which message reaches which destination topic, and when, across the live
+links of the simulator's link graphs (``sar_sim.radio``): robot maps to the ground station,
+merged maps and alignments back to the robots, team goals to every other robot a robot
+reaches. Maps, merged maps and alignments are latched: the last one per source is handed to a
+destination that missed it as soon as a graph says the link is up again. Team goals are
+events. Each delivery is drawn against its route's probability by a seeded ``LossModel``.
+
+Lockstep ordering (``order_by_stamp``): a message is routed by the newest graph stamped at or
+before its own stamp; one newer than every graph seen waits for the next graph, one older than
+the current graph is routed by the graph of its stamp (the last ``GRAPH_HISTORY`` are kept)
+and then topped up as each newer graph did. So whether a message or its step's graph arrives
+first does not matter.
+
+Optional delay: ``latency`` s per hop plus size / ``bandwidth``; a delivery whose link is gone
+when due is lost, and a newer latched message supersedes one still in flight.
+
+Payloads are opaque: the node relays serialized bytes, the in-process runner message objects;
+each caller passes the payload's header stamp and size. ``radio_relay_node`` is the adapter.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from dataclasses import dataclass, field
+
+from sar_sim.radio import GROUND, LinkGraph, LossModel
+
+GRAPH_HISTORY = 64  # graphs kept for late messages (32 s at the default radio_period)
+
+
+@dataclass(frozen=True)
+class Delivery:
+    """A payload to publish on a destination topic."""
+
+    topic: str
+    payload: object
+
+
+@dataclass(order=True)
+class _InFlight:
+    """A delivery that passed the loss draw and is due at ``due_ns``."""
+
+    due_ns: int
+    seq: int
+    route: Route = field(compare=False)
+    dest: str = field(compare=False)
+    payload: object = field(compare=False)
+
+
+@dataclass
+class Route:
+    """One source topic and the destinations the relay may hand its messages to."""
+
+    source: str
+    src_node: str
+    latched: bool
+    dests: dict[str, str]                 # destination topic -> destination radio node
+    last: object = None
+    last_size: int = 0
+    fresh: set[str] = field(default_factory=set)   # destinations that already have `last`
+    in_flight: dict[str, _InFlight] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Held:
+    stamp_ns: int
+    seq: int
+    source: str
+    payload: object
+    size: int
+
+
+def relay_routes(robots: list[str]) -> list[Route]:
+    """The relay's routes for a team (DESIGN.md, "Topics")."""
+    routes = []
+    for k in robots:
+        routes.append(Route(f"/{k}/map", k, True, {f"/ground/{k}/map": GROUND}))
+        routes.append(Route(f"/ground/{k}/global_map", GROUND, True, {f"/{k}/global_map": k}))
+        routes.append(Route(f"/{k}/team_goal", k, False,
+                            {f"/{j}/team_goals": j for j in robots if j != k}))
+    routes.append(Route("/ground/alignments", GROUND, True,
+                        {f"/{k}/alignments": k for k in robots}))
+    return routes
+
+
+def relay_from_parameters(robots: list[str], p: dict) -> RadioRelay:
+    """The relay from the node's parameter values (missing ones take the node's defaults).
+
+    Raises:
+        ValueError: a value out of range.
+    """
+    return RadioRelay(robots, loss_probability=float(p.get("loss_probability", 0.0)),
+                      seed=int(p.get("seed", 0)),
+                      redeliver_latched=bool(p.get("redeliver_latched", True)),
+                      latency=float(p.get("latency", 0.0)),
+                      bandwidth=float(p.get("bandwidth", 0.0)),
+                      order_by_stamp=bool(p.get("order_by_stamp", True)))
+
+
+def _topology(graph: LinkGraph) -> tuple:
+    return (frozenset(frozenset((lk.a, lk.b)) for lk in graph.links), graph.reachable_ground)
+
+
+class RadioRelay:
+    """Routing, loss, latched re-delivery and delay of the radio relay (module docstring).
+
+    Raises:
+        ValueError: bad robot ids, loss probability, latency or bandwidth.
+    """
+
+    def __init__(self, robots: list[str], loss_probability: float = 0.0, seed: int = 0,
+                 redeliver_latched: bool = True, latency: float = 0.0, bandwidth: float = 0.0,
+                 order_by_stamp: bool = True) -> None:
+        bad = [r for r in robots if not r or r == GROUND or "/" in r]
+        if bad or len(set(robots)) != len(robots):
+            raise ValueError(f"robot_ids must be distinct names without '/' and not "
+                             f"'{GROUND}', got {robots}")
+        if not 0.0 <= loss_probability < 1.0:
+            raise ValueError(f"loss_probability must be in [0, 1), got {loss_probability}")
+        if not (latency >= 0 and bandwidth >= 0 and latency < float("inf")
+                and bandwidth < float("inf")):
+            raise ValueError(f"latency and bandwidth must be finite and >= 0, got "
+                             f"{latency}, {bandwidth}")
+        self.robots = list(robots)
+        self.loss_probability = float(loss_probability)
+        self.redeliver_latched = bool(redeliver_latched)
+        self.latency, self.bandwidth = float(latency), float(bandwidth)
+        self.order_by_stamp = bool(order_by_stamp)
+        self.loss = LossModel(int(seed))
+        self.routes: dict[str, Route] = {r.source: r for r in relay_routes(self.robots)}
+        self.counters = {f"{r.source}->{d}": {"relayed": 0, "dropped": 0, "blocked": 0}
+                         for r in self.routes.values() for d in r.dests}
+        self.graph: LinkGraph | None = None
+        self.graph_stamp_ns = -1
+        self._graphs: list[tuple[int, LinkGraph]] = []
+        self._held: list[_Held] = []
+        self._held_seq = itertools.count()   # arrival order among equal stamps
+        self._queue: list[_InFlight] = []
+        self._seq = itertools.count()
+
+    # ----- inputs ---------------------------------------------------------------------------
+    def on_graph(self, stamp_ns: int, graph: LinkGraph, now_ns: int = 0
+                 ) -> tuple[list[Delivery], bool]:
+        """A new link graph: release the messages it routes and top up latched destinations
+        that became reachable. Returns (deliveries, whether the topology changed)."""
+        out: list[Delivery] = []
+        changed = self.graph is None or _topology(graph) != _topology(self.graph)
+        self._release_held(stamp_ns, False, now_ns, out)   # older messages: previous graph
+        self.graph, self.graph_stamp_ns = graph, stamp_ns
+        self._graphs = [x for x in self._graphs if x[0] < stamp_ns][-(GRAPH_HISTORY - 1):] + \
+            [(stamp_ns, graph)]
+        out += self.release_due(now_ns)
+        if self.redeliver_latched:
+            for route in self.routes.values():
+                self._top_up(route, None, now_ns, out)
+        self._release_held(stamp_ns, True, now_ns, out)    # the step's own: this graph
+        return out, changed
+
+    def on_message(self, source: str, payload: object, stamp_ns: int | None, size: int = 0,
+                   now_ns: int = 0) -> list[Delivery]:
+        """A message on a source topic (stamp None: unknown); returns the deliveries now."""
+        out: list[Delivery] = []
+        if self.order_by_stamp and stamp_ns is not None:
+            if self.graph is None or stamp_ns > self.graph_stamp_ns:
+                self._held.append(_Held(stamp_ns, next(self._held_seq), source, payload, size))
+                return out
+            if stamp_ns < self.graph_stamp_ns:
+                self._route_late(self.routes[source], payload, size, stamp_ns, now_ns, out)
+                return out
+        self._route(self.routes[source], payload, size, None, now_ns, out)
+        return out
+
+    def release_due(self, now_ns: int) -> list[Delivery]:
+        """Deliveries whose delay has passed; those whose link broke meanwhile are lost."""
+        out: list[Delivery] = []
+        while self._queue and self._queue[0].due_ns <= now_ns:
+            item = heapq.heappop(self._queue)
+            route, dest = item.route, item.dest
+            key = f"{route.source}->{dest}"
+            if route.latched:
+                if route.in_flight.get(dest) is not item:
+                    self.counters[key]["dropped"] += 1     # superseded by a newer message
+                    continue
+                del route.in_flight[dest]
+            if self._probability(route, dest) <= 0.0:
+                self.counters[key]["dropped"] += 1         # the link went down in flight
+                continue
+            self._hand_over(route, dest, item.payload, out)
+        return out
+
+    # ----- routing --------------------------------------------------------------------------
+    def _route_late(self, route: Route, payload, size: int, ns: int, now_ns: int,
+                    out: list) -> None:
+        """Route by the graph of the message's stamp, then top latched state up as each newer
+        graph did on arrival (the order a lockstep run without the overtaking would have)."""
+        older = [g for s, g in self._graphs if s <= ns]
+        self._route(route, payload, size, older[-1] if older else
+                    (self._graphs[0][1] if self._graphs else None), now_ns, out)
+        if route.latched and self.redeliver_latched:
+            for _s, g in (x for x in self._graphs if x[0] > ns):
+                self._top_up(route, g, now_ns, out)
+
+    def _release_held(self, upto_ns: int, inclusive: bool, now_ns: int, out: list) -> None:
+        def ready(h: _Held) -> bool:
+            return h.stamp_ns < upto_ns or (inclusive and h.stamp_ns == upto_ns)
+
+        due = sorted((h for h in self._held if ready(h)), key=lambda h: (h.stamp_ns, h.seq))
+        if due:
+            self._held = [h for h in self._held if not ready(h)]
+            for h in due:
+                self._route(self.routes[h.source], h.payload, h.size, None, now_ns, out)
+
+    def _route(self, route: Route, payload, size: int, graph: LinkGraph | None, now_ns: int,
+               out: list) -> None:
+        route.last, route.last_size = payload, size
+        route.fresh.clear()
+        for dest in route.dests:
+            self._deliver(route, dest, graph, now_ns, out)
+
+    def _top_up(self, route: Route, graph: LinkGraph | None, now_ns: int, out: list) -> None:
+        if route.latched and route.last is not None:
+            for dest in route.dests:
+                if (dest not in route.fresh and dest not in route.in_flight
+                        and self._probability(route, dest, graph) > 0.0):
+                    self._deliver(route, dest, graph, now_ns, out)
+
+    def _probability(self, route: Route, dest: str, graph: LinkGraph | None = None) -> float:
+        g = graph if graph is not None else self.graph
+        if g is None:
+            return 0.0
+        dst_node = route.dests[dest]
+        robot = dst_node if route.src_node == GROUND else route.src_node
+        if (route.src_node == GROUND or dst_node == GROUND) and not g.reaches_ground(robot):
+            return 0.0
+        return g.delivery_probability(route.src_node, dst_node, self.loss_probability)
+
+    def _deliver(self, route: Route, dest: str, graph: LinkGraph | None, now_ns: int,
+                 out: list) -> None:
+        key = f"{route.source}->{dest}"
+        p = self._probability(route, dest, graph)
+        if p <= 0.0:
+            self.counters[key]["blocked"] += 1
+            return
+        if not self.loss.delivered(key, p):
+            self.counters[key]["dropped"] += 1
+            return
+        delay = self._delay(route, dest, route.last_size, graph)
+        if delay <= 0.0:
+            self._hand_over(route, dest, route.last, out)
+            return
+        item = _InFlight(now_ns + int(round(delay * 1e9)), next(self._seq), route, dest,
+                         route.last)
+        if route.latched:
+            route.in_flight[dest] = item   # an older one still in flight is superseded
+        heapq.heappush(self._queue, item)
+
+    def _delay(self, route: Route, dest: str, size: int, graph: LinkGraph | None) -> float:
+        """latency per hop + size / bandwidth (s)."""
+        if self.latency <= 0.0 and self.bandwidth <= 0.0:
+            return 0.0
+        g = graph if graph is not None else self.graph
+        path = g.route(route.src_node, route.dests[dest], self.loss_probability) if g else None
+        hops = len(path) - 1 if path else 1
+        return self.latency * hops + (size / self.bandwidth if self.bandwidth > 0 else 0.0)
+
+    def _hand_over(self, route: Route, dest: str, payload, out: list) -> None:
+        out.append(Delivery(dest, payload))
+        route.fresh.add(dest)
+        self.counters[f"{route.source}->{dest}"]["relayed"] += 1
+
+    # ----- status ---------------------------------------------------------------------------
+    def held(self) -> int:
+        """Messages waiting for the graph of their step."""
+        return len(self._held)
+
+    def delay(self, source: str, dest: str, size: int) -> float:
+        """Delivery delay (s) of `size` bytes from `source` to `dest` under the current graph."""
+        return self._delay(self.routes[source], dest, size, None)
+
+    def in_flight(self) -> int:
+        """Deliveries waiting for their due time."""
+        return len(self._queue)
+
+    def totals(self) -> dict[str, int]:
+        """Summed counters over every route: relayed, dropped (lost), blocked (no link)."""
+        out = {"relayed": 0, "dropped": 0, "blocked": 0}
+        for c in self.counters.values():
+            for k in out:
+                out[k] += c[k]
+        return out
