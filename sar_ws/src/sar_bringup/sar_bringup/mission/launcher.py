@@ -47,6 +47,8 @@ class NodeSpec:
         death_signal: what the kernel sends the node when the launcher dies.
         stop_grace: wall seconds the node may take to stop at shutdown (at least the
             launcher's shutdown_timeout).
+        prefix: command the node runs under, e.g. ["ip", "netns", "exec", "robot1"] to put
+            it on another (network) host.
     """
 
     name: str
@@ -62,6 +64,7 @@ class NodeSpec:
     arguments: list[str] = field(default_factory=list)
     death_signal: int = signal.SIGKILL
     stop_grace: float = 0.0
+    prefix: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.restart not in RESTART_POLICIES:
@@ -92,7 +95,7 @@ class NodeSpec:
             head = profiling.wrapped_command(self.label, self.module)
         else:
             head = [sys.executable, "-m", self.module]
-        return [*head, *self.arguments, *self.ros_args()]
+        return [*self.prefix, *head, *self.arguments, *self.ros_args()]
 
 
 def format_parameter(value) -> str:

@@ -248,7 +248,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def run(cfg, single_process: bool = False, quiet: bool = False,
-        wall_limit: float | None = None, faults=None, domain=None) -> dict:
+        wall_limit: float | None = None, faults=None, domain=None, placement=None) -> dict:
     """Run a mission graph to its end and return the report (also in cfg.out_dir).
 
     Args:
@@ -259,6 +259,8 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
         faults: optional callable(launcher, mission_status) called on every status, for fault
             injection in system tests.
         domain: the run's DomainClaim (None: the ROS_DOMAIN_ID of the environment).
+        placement: optional callable(NodeSpec) run on every node before it starts, e.g. to
+            put robots' nodes on other hosts (``hosts.NetnsTeam.place``).
     """
     import os
 
@@ -282,6 +284,9 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
                               parameters={"use_sim_time": True}, restart="never",
                               # SIGTERM, not SIGKILL, if `sar run` dies: the bag is closed
                               death_signal=signal.SIGTERM, stop_grace=30.0))
+    if placement is not None:
+        for s in specs:
+            placement(s)
     domain_env = domain.env() if domain is not None else {}
     saved_env = {k: os.environ.get(k) for k in domain_env}
     os.environ.update(domain_env)   # this process's own context and --single-process nodes

@@ -1,0 +1,185 @@
+"""Robots as separate hosts: each robot's SLAM and explorer on its own (network) host, the
+station (simulator, radio relay, merge, monitor) on another, over DDS.
+
+On real machines, each computer runs its nodes with the same ``ROS_DOMAIN_ID`` and a Fast DDS
+profile (``fastdds_profile``) listing the interfaces it may use and the addresses of its peers
+(README, "Running the nodes on several machines"). Here the hosts are Linux network
+namespaces (``NetnsTeam``, root only): robot K's namespace is joined to the station by two
+veth links,
+
+* the *body* link (10.231.K.0/24): what a robot's own sensors and motors would carry -- the
+  simulator's scans, odometry, clock and steps to the robot, its velocity commands back; the
+  simulator only listens on body links;
+* the *radio* link (10.232.K.0/24): robot <-> radio relay (maps, team goals, global map,
+  alignments); the relay only listens on radio links,
+
+so ``ip link set <radio link> down`` is a real radio loss for that robot and nothing else:
+it keeps exploring on its own map, and the station hears from it again when the link is up.
+Shared-memory transport is off everywhere (``useBuiltinTransports`` false), so no DDS traffic
+passes between namespaces except through these links.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+BODY_NET = "10.231"
+RADIO_NET = "10.232"
+
+
+def fastdds_profile(interfaces: list[str], peers: list[str]) -> str:
+    """A Fast DDS XML profile: UDPv4 only, on these interface addresses, discovering these
+    peer addresses (unicast; each address covers up to 16 participants)."""
+    allowed = "".join(f"<address>{a}</address>" for a in interfaces)
+    initial = "".join(f"<locator><udpv4><address>{a}</address></udpv4></locator>"
+                      for a in peers)
+    return f"""<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com">
+ <profiles>
+  <transport_descriptors>
+   <transport_descriptor>
+    <transport_id>sar_udp</transport_id>
+    <type>UDPv4</type>
+    <maxInitialPeersRange>16</maxInitialPeersRange>
+    <interfaceWhiteList>{allowed}</interfaceWhiteList>
+   </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="sar_host" is_default_profile="true">
+   <rtps>
+    <userTransports><transport_id>sar_udp</transport_id></userTransports>
+    <useBuiltinTransports>false</useBuiltinTransports>
+    <builtin><initialPeersList>{initial}</initialPeersList></builtin>
+   </rtps>
+  </participant>
+ </profiles>
+</dds>
+"""
+
+
+class NetnsError(RuntimeError):
+    """Network namespaces cannot be made here (not root, no iproute2, not permitted)."""
+
+
+def _ip(*args: str, netns: str | None = None) -> None:
+    cmd = ["ip", *(["netns", "exec", netns, "ip"] if netns else []), *args]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise NetnsError(f"{' '.join(cmd)}: {done.stderr.strip() or done.returncode}")
+
+
+def netns_available() -> str | None:
+    """None if network namespaces can be made here, else why not."""
+    if shutil.which("ip") is None:
+        return "needs iproute2 ('ip netns')"
+    if os.geteuid() != 0:
+        return "needs root to create network namespaces"
+    name = f"sarprobe{os.getpid()}"
+    try:
+        _ip("netns", "add", name)
+    except NetnsError as e:
+        return f"network namespaces not permitted here ({e})"
+    subprocess.run(["ip", "netns", "del", name], capture_output=True)
+    return None
+
+
+class NetnsTeam:
+    """One network namespace per robot, joined to the station by a body and a radio link.
+
+    Use as a context manager; everything is removed on exit. ``profiles`` holds the Fast DDS
+    profile file of every role; ``place(spec)`` puts a NodeSpec on its host.
+    """
+
+    def __init__(self, robot_ids: list[str], folder: str | os.PathLike) -> None:
+        self.robot_ids = list(robot_ids)
+        self.folder = Path(folder)
+        tag = os.getpid() % 100000
+        self.netns = {rid: f"sar{tag}{rid}" for rid in self.robot_ids}
+        self.links = {rid: (f"sb{tag}{k}", f"sr{tag}{k}")   # station ends: body, radio
+                      for k, rid in enumerate(self.robot_ids, start=1)}
+        self.index = {rid: k for k, rid in enumerate(self.robot_ids, start=1)}
+        self.profiles: dict[str, Path] = {}
+
+    def station_address(self, rid: str, link: str) -> str:
+        return f"{BODY_NET if link == 'body' else RADIO_NET}.{self.index[rid]}.1"
+
+    def robot_address(self, rid: str, link: str) -> str:
+        return f"{BODY_NET if link == 'body' else RADIO_NET}.{self.index[rid]}.2"
+
+    def radio_link(self, rid: str) -> str:
+        """The station-side name of a robot's radio link (for ``ip link set ... down``)."""
+        return self.links[rid][1]
+
+    def __enter__(self) -> NetnsTeam:
+        try:
+            self._create()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _create(self) -> None:
+        for rid in self.robot_ids:
+            ns = self.netns[rid]
+            _ip("netns", "add", ns)
+            _ip("link", "set", "lo", "up", netns=ns)
+            for link, host_end in zip(("body", "radio"), self.links[rid], strict=True):
+                peer_end = host_end + "p"
+                _ip("link", "add", host_end, "type", "veth", "peer", "name", peer_end)
+                _ip("link", "set", peer_end, "netns", ns)
+                _ip("addr", "add", self.station_address(rid, link) + "/24", "dev", host_end)
+                _ip("link", "set", host_end, "up")
+                _ip("addr", "add", self.robot_address(rid, link) + "/24", "dev", peer_end,
+                    netns=ns)
+                _ip("link", "set", peer_end, "up", netns=ns)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        body = [self.station_address(r, "body") for r in self.robot_ids]
+        radio = [self.station_address(r, "radio") for r in self.robot_ids]
+        roles = {
+            "station_body": (["127.0.0.1", *body],
+                             ["127.0.0.1", *(self.robot_address(r, "body")
+                                             for r in self.robot_ids)]),
+            "station_radio": (["127.0.0.1", *radio],
+                              ["127.0.0.1", *(self.robot_address(r, "radio")
+                                              for r in self.robot_ids)]),
+            "station_local": (["127.0.0.1"], ["127.0.0.1"]),
+        }
+        for rid in self.robot_ids:
+            mine = [self.robot_address(rid, "body"), self.robot_address(rid, "radio")]
+            roles[f"robot_{rid}"] = (["127.0.0.1", *mine],
+                                     ["127.0.0.1", self.station_address(rid, "body"),
+                                      self.station_address(rid, "radio")])
+        for role, (interfaces, peers) in roles.items():
+            path = self.folder / f"fastdds_{role}.xml"
+            path.write_text(fastdds_profile(interfaces, peers))
+            self.profiles[role] = path
+
+    def place(self, spec) -> None:
+        """Run a robot's nodes in its namespace; give every node its host's DDS profile."""
+        rid = spec.namespace.strip("/")
+        if rid in self.netns:
+            spec.prefix = ["ip", "netns", "exec", self.netns[rid]]
+            role = f"robot_{rid}"
+        elif spec.name == "radio_relay":
+            role = "station_radio"
+        elif spec.name == "merge":
+            role = "station_local"
+        else:   # simulator, monitor, recorder: the station's body side (and loopback)
+            role = "station_body"
+        spec.env = {**spec.env,   # a copy: specs may share one env dict
+                    "FASTRTPS_DEFAULT_PROFILES_FILE": str(self.profiles[role]),
+                    "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}   # the profile decides
+
+    def set_radio(self, rid: str, up: bool) -> None:
+        _ip("link", "set", self.radio_link(rid), "up" if up else "down")
+
+    def close(self) -> None:
+        for rid in self.robot_ids:
+            for host_end in self.links[rid]:
+                subprocess.run(["ip", "link", "del", host_end], capture_output=True)
+            subprocess.run(["ip", "netns", "del", self.netns[rid]], capture_output=True)
