@@ -227,6 +227,9 @@ def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
            "load_average_end": round(os.getloadavg()[0], 2),
            "calibration_s": calibration,
            "peak_memory_mb_per_node": {k: round(v, 1) for k, v in sorted(per_node.items())}}
+    if record:   # the bag a user keeps: zstd chunks (the report's figure)
+        out["bag_mb"] = report.get("bag_mb")
+        out["bag_mb_per_sim_min"] = report.get("bag_mb_per_sim_min")
     if profile:
         out["profile"] = summarize(prof_dir, top=top) if prof_dir.is_dir() else {}
     return out
