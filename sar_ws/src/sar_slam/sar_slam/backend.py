@@ -38,6 +38,10 @@ class BackendConfig:
 
     Attributes:
         iterations: map-match-optimise rounds.
+        keyframe_distance, keyframe_turn: the map is built from the scans moved / turned
+            this much (m, rad) since the previous such scan (refine_trajectory's caller
+            passes the filter's linear_update / angular_update): every scan at a standstill
+            or in slow motion would add its small pose errors and moving people again.
         max_beams: end points per scan used for matching (evenly subsampled).
         rotation_sweep: half-width (rad) of the initial rotation sweep of every scan.
         rotation_steps: candidates of the sweep (odd).
@@ -49,8 +53,8 @@ class BackendConfig:
     """
 
     iterations: int = 2
-    keyframe_distance: float = 0.1
-    keyframe_turn: float = 0.05
+    keyframe_distance: float = 0.5
+    keyframe_turn: float = 0.3
     max_beams: int = 180
     rotation_sweep: float = 0.06
     rotation_steps: int = 13

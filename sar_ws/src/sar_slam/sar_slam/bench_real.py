@@ -5,7 +5,8 @@ every ``NAME.mcap`` with a ``NAME.relations`` beside it in the datasets director
 ``../shared/datasets/slam`` beside the project root, or beside one of its parent directories)
 and prints per log the metric of Kümmerle et al. 2009 (sar_slam.relations: mean +- std of the
 translational (m) and rotational (deg) error over the relations, and the largest), the wall
-time and the real-time factor (log duration / wall time), with the machine load beside them.
+time and the real-time factor (log duration / wall time) and the same for the process's CPU
+time (what the run costs when other work shares the machine), with the machine load.
 Skips with a reason when no log is found. The last line printed is JSON.
 """
 
@@ -102,7 +103,9 @@ def main(args: argparse.Namespace) -> int:
                 continue
             m = evaluate(out, rel)
             r = {**m, "wall_s": summary["wall_s"], "log_s": summary["log_duration_s"],
-                 "realtime_factor": summary["speedup"], "scans": summary["scans"],
+                 "realtime_factor": summary["speedup"], "cpu_s": summary["cpu_s"],
+                 "cpu_realtime_factor": summary["cpu_speedup"], "scans": summary["scans"],
+                 "poor_updates": summary["poor_updates"],
                  "settings": summary.get("settings", {}),
                  "load_before": load_before, "load_after": _load()}
             results[bag.stem] = r
@@ -110,7 +113,9 @@ def main(args: argparse.Namespace) -> int:
                   f"{m['rot_mean_deg']:.2f} +- {m['rot_std_deg']:.2f} deg "
                   f"(max {m['trans_max_m']:.2f} m, {m['rot_max_deg']:.1f} deg; "
                   f"{m['relations']} relations), {summary['scans']} scans, "
-                  f"wall {summary['wall_s']:.1f} s, {summary['speedup']:.1f}x real time "
+                  f"wall {summary['wall_s']:.1f} s, {summary['speedup']:.1f}x real time, "
+                  f"CPU {summary['cpu_s']:.1f} s ({summary['cpu_speedup']:.1f}x), "
+                  f"{summary['poor_updates']} poor updates "
                   f"(load {load_before} -> {r['load_after']})", flush=True)
     print(json.dumps({"benchmark": "slam-real", "backend": args.backend,
                       "particles": args.particles, "seed": args.seed, "logs": results}))

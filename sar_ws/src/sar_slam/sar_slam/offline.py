@@ -38,7 +38,7 @@ from sar_common.map_io import save_map
 from sar_common.messages import quaternion_to_yaw, time_to_ns, time_to_sec
 from sar_common.motion import OdometryNoise, wrap_angle
 from sar_common.validation import ScanValidationError, sanitize_scan, validate_scan_fields
-from sar_slam.backend import refine_trajectory
+from sar_slam.backend import BackendConfig, refine_trajectory
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 from sar_slam.slam_inputs import OdometryBuffer
 
@@ -56,15 +56,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scan-topic", default="/scan", help="LaserScan topic (default /scan)")
     parser.add_argument("--odom-topic", default="/odom", help="Odometry topic (default /odom)")
     parser.add_argument("--laser-pose", nargs=3, type=float, metavar=("X", "Y", "YAW"),
-                        default=(0.0, 0.0, 0.0),
-                        help="laser pose in the base frame (m, m, rad; default 0 0 0)")
+                        default=None,
+                        help="laser pose in the base frame (m, m, rad; default: from the "
+                             "bag's /tf_static (or /tf) transform from the odometry's "
+                             "child frame to the scans' frame, else 0 0 0)")
     parser.add_argument("--particles", type=int, default=30, help="particles (default 30)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--proposal", choices=("scan_match", "odometry"), default="scan_match",
                         help="proposal distribution (default scan_match)")
     parser.add_argument("--resolution", type=float, default=0.05, help="map cell (m)")
     parser.add_argument("--max-range", type=float, default=0.0,
-                        help="usable range (m); 0 = the scans' range_max capped at 10 m")
+                        help="usable range (m); 0 = from the data: the 99th percentile of "
+                             "the returns of the first 300 scans, within [1, 15] m and below "
+                             "range_max (the filter's cost grows with its square)")
     parser.add_argument("--alphas", nargs=4, type=float, default=None,
                         metavar=("A1", "A2", "A3", "A4"), help="odometry noise alphas")
     parser.add_argument("--backend", choices=("refine", "none"), default="refine",
@@ -143,6 +147,79 @@ def _open_messages(path: Path, topics: list[str]):
         yield "__error__", None, None, reader.status.reason
 
 
+PROBE_SCANS = 300       # scans read ahead to choose the data-driven defaults
+RANGE_QUANTILE = 0.99   # max_range_used: this quantile of the returns of those scans ...
+RANGE_LIMITS = (1.0, 15.0)  # ... within these bounds (m): per-update cost grows with range^2
+
+
+def _pose2d(tf) -> tuple[str, str, np.ndarray]:
+    t, q = tf.transform.translation, tf.transform.rotation
+    return (tf.header.frame_id.lstrip("/"), tf.child_frame_id.lstrip("/"),
+            np.array([t.x, t.y, quaternion_to_yaw(q)]))
+
+
+def probe(bag: Path, scan_topic: str, odom_topic: str, decode) -> dict:
+    """Look ahead in the bag for the data-driven defaults: the returns of the first
+    PROBE_SCANS scans (their RANGE_QUANTILE quantile), the scans' and odometry's frames and
+    the static transforms between them (/tf_static, else /tf)."""
+    from mcap_ros2.decoder import DecoderFactory
+
+    from sar_common.motion import compose
+
+    schema_decoders = DecoderFactory()   # /tf from its schema: tf2_msgs may not be installed
+    returns: list[np.ndarray] = []
+    scan_frame = base_frame = ""
+    edges: dict[str, tuple[str, np.ndarray]] = {}
+    range_max = math.inf
+    n = 0
+    for topic, schema, _c, message in _open_messages(bag, [scan_topic, odom_topic,
+                                                           "/tf_static", "/tf"]):
+        if topic == "__error__" or schema is None:
+            break
+        try:
+            if topic in ("/tf_static", "/tf"):
+                msg = schema_decoders.decoder_for("cdr", schema)(message.data)
+            else:
+                msg = decode(schema.name, message.data, schema)
+        except Exception:  # noqa: BLE001 -- the main pass reports undecodable messages
+            continue
+        if topic == scan_topic and schema.name in SCAN_TYPES:
+            r = np.asarray(msg.ranges, dtype=np.float64)
+            range_max = float(msg.range_max)
+            ok = np.isfinite(r) & (r > msg.range_min) & (r < msg.range_max)
+            returns.append(r[ok])
+            scan_frame = msg.header.frame_id.lstrip("/")
+            n += 1
+        elif topic == odom_topic and schema.name in ODOM_TYPES:
+            base_frame = msg.child_frame_id.lstrip("/") or base_frame
+        elif topic in ("/tf_static", "/tf") and hasattr(msg, "transforms"):
+            for tf in msg.transforms:
+                parent, child, pose = _pose2d(tf)
+                if topic == "/tf_static" or child not in edges:
+                    edges[child] = (parent, pose)
+        if n >= PROBE_SCANS and base_frame:
+            break
+    out: dict = {"scans": n, "scan_frame": scan_frame, "base_frame": base_frame}
+    finite = np.concatenate(returns) if returns else np.zeros(0)
+    if finite.size:
+        q = float(np.quantile(finite, RANGE_QUANTILE))
+        out["max_range"] = float(np.clip(q, *RANGE_LIMITS))
+        if math.isfinite(range_max):
+            out["max_range"] = min(out["max_range"], range_max - 1e-3)
+    # The laser's pose in the base frame: walk the transform tree up from the scan frame.
+    if scan_frame and base_frame:
+        pose, frame = np.zeros(3), scan_frame
+        for _ in range(8):
+            if frame == base_frame:
+                out["laser_pose"] = tuple(float(v) for v in pose)
+                break
+            if frame not in edges:
+                break
+            parent, rel = edges[frame]
+            pose, frame = compose(rel, pose), parent
+    return out
+
+
 def _tum_line(stamp_ns: int, pose: np.ndarray) -> str:
     qz, qw = math.sin(pose[2] / 2.0), math.cos(pose[2] / 2.0)
     return (f"{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d} "
@@ -191,7 +268,7 @@ def run(args: argparse.Namespace) -> dict:
         raise OfflineInputError(f"bag not found: {bag}")
     if args.particles < 1:
         raise OfflineInputError(f"--particles must be >= 1, got {args.particles}")
-    if not all(math.isfinite(v) for v in args.laser_pose):
+    if args.laser_pose is not None and not all(math.isfinite(v) for v in args.laser_pose):
         raise OfflineInputError(f"--laser-pose must be finite, got {args.laser_pose}")
     if getattr(args, "max_scans", 0) < 0:
         raise OfflineInputError(f"--max-scans must be >= 0, got {args.max_scans}")
@@ -209,6 +286,7 @@ def run(args: argparse.Namespace) -> dict:
     n_scans = 0
     t_first = t_last = None
     wall0 = time.monotonic()
+    cpu0 = time.process_time()
     last_progress = wall0
     dr_poses: list[np.ndarray] = []
 
@@ -219,17 +297,38 @@ def run(args: argparse.Namespace) -> dict:
     keep_rays = getattr(args, "backend", "none") != "none"
     max_scans = int(getattr(args, "max_scans", 0) or 0)
     scan_rays: list = []
+    settings: dict = {}
+    probed = {} if node_config is not None else probe(bag, args.scan_topic, args.odom_topic,
+                                                      decode)
 
     def make_filter(msg, odom_pose: np.ndarray) -> ParticleFilterSlam:
         if node_config is not None:   # exactly as slam_node builds it at its first scan
             config, at_odom = node_config
             return ParticleFilterSlam(config, np.random.default_rng(args.seed),
                                       initial_pose=odom_pose.copy() if at_odom else None)
-        max_range = args.max_range or min(float(msg.range_max) - 1e-3, 10.0)
+        max_range = args.max_range or probed.get("max_range",
+                                                 min(float(msg.range_max) - 1e-3, 10.0))
+        laser = args.laser_pose if args.laser_pose is not None else probed.get(
+            "laser_pose", (0.0, 0.0, 0.0))
         noise = OdometryNoise(*args.alphas) if args.alphas else OdometryNoise()
         cfg = SlamConfig(particles=args.particles, proposal=args.proposal, noise=noise,
-                         resolution=args.resolution, laser_pose=tuple(args.laser_pose),
+                         resolution=args.resolution, laser_pose=tuple(laser),
                          max_range_used=max_range)
+        settings.update({
+            "max_range_used": round(max_range, 3),
+            "max_range_from": "--max-range" if args.max_range else (
+                f"q{RANGE_QUANTILE:g} of {probed.get('scans', 0)} scans"
+                if "max_range" in probed else "range_max capped at 10 m"),
+            "laser_pose": [round(float(v), 4) for v in laser],
+            "laser_pose_from": "--laser-pose" if args.laser_pose is not None else (
+                f"tf {probed['base_frame']} -> {probed['scan_frame']}"
+                if "laser_pose" in probed else "default 0 0 0"),
+            "noise": [noise.alpha1, noise.alpha2, noise.alpha3, noise.alpha4],
+            "noise_from": "--alphas" if args.alphas else "default alphas",
+            "particles": args.particles})
+        if not args.quiet:
+            print("slam: settings: " + ", ".join(f"{k}={v}" for k, v in settings.items()),
+                  file=sys.stderr)
         return ParticleFilterSlam(cfg, np.random.default_rng(args.seed))
 
     def handle(ns: int, t: float, msg) -> None:
@@ -318,8 +417,10 @@ def run(args: argparse.Namespace) -> dict:
     t_acc, poses = pf.trajectory()
     backend_stats = None
     if keep_rays:
-        poses, backend_stats = refine_trajectory(poses, scan_rays, pf.scan_odometry(),
-                                                 pf.config.resolution, pf.config.sensor)
+        c = pf.config
+        poses, backend_stats = refine_trajectory(
+            poses, scan_rays, pf.scan_odometry(), c.resolution, c.sensor,
+            BackendConfig(keyframe_distance=c.linear_update, keyframe_turn=c.angular_update))
     out.mkdir(parents=True, exist_ok=True)
     lines, dr_lines = [], []
     k = 0
@@ -338,18 +439,23 @@ def run(args: argparse.Namespace) -> dict:
     for kk, v in pf.warnings.items():
         warnings[kk] = warnings.get(kk, 0) + v
     wall = time.monotonic() - wall0
+    cpu = time.process_time() - cpu0
     duration = (t_last - t_first) if t_first is not None else 0.0
     times = np.asarray(pf.update_times_ms)
     summary = {
         "ok": True, "scans": n_scans, "poses_written": len(lines), "updates": pf.n_updates,
         "log_duration_s": round(duration, 3), "wall_s": round(wall, 3),
         "speedup": round(duration / wall, 2) if wall > 0 else None,
+        # CPU time of the process (all threads): what the run costs on a shared machine
+        "cpu_s": round(cpu, 3), "cpu_speedup": round(duration / cpu, 2) if cpu > 0 else None,
+        "poor_updates": pf.poor_updates, "particles_final": int(pf.poses.shape[0]),
         "update_ms_median": round(float(np.median(times)), 3),
         "update_ms_p95": round(float(np.percentile(times, 95)), 3),
         "map_cells": [int(occ.shape[0]), int(occ.shape[1])],
         "map_memory_mb": round(pf.memory_bytes() / 1e6, 2), "warnings": warnings,
         "stream_error": stream_error, "particles": args.particles, "seed": args.seed,
         "backend": getattr(args, "backend", "none"), "backend_stats": backend_stats,
+        "settings": settings,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -26,6 +26,7 @@ first scan. Stamps are seconds (float) in any epoch (sim time or Unix time).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -92,6 +93,17 @@ class SlamConfig:
         window_margin: extra half-width (m) of the map window beyond max_range_used.
         max_odom_jump: odometry moving more than this (m) between two scans is a jump: it is
             ignored (odometry re-anchored) and counted as a warning.
+        recovery_particles: particles while recovering from a poor update (0 = 2 x
+            particles); see _recover.
+        recovery_updates: updates a recovery lasts after the last poor one.
+        poor_match_fraction: an update is poor when fewer than this fraction of the particles'
+            scan matches pass min_score_per_beam (even after the wide search) ...
+        collapse_fraction: ... or when N_eff falls below this fraction of N (weight collapse)
+            ...
+        poor_gain_ratio: ... or when the best particle's per-beam match gain falls below this
+            fraction of the median of the last 20 good updates' (the scan no longer fits).
+        wide_search: on a poor match the failed particles are matched again from their motion
+            sample with initial steps this many times larger (0 = no wide search).
         update_map: False = localisation only on the map the filter was given.
         sensor: inverse sensor model (eq. 3.15).
         likelihood: likelihood-field measurement model.
@@ -113,6 +125,12 @@ class SlamConfig:
     likelihood_gain: float = 0.1
     window_margin: float = 0.45
     max_odom_jump: float = 1.0
+    recovery_particles: int = 0
+    recovery_updates: int = 10
+    poor_match_fraction: float = 0.5
+    collapse_fraction: float = 0.05
+    poor_gain_ratio: float = 0.75
+    wide_search: float = 4.0
     update_map: bool = True
     sensor: InverseSensorModel = field(default_factory=InverseSensorModel)
     likelihood: LikelihoodFieldModel = field(default_factory=LikelihoodFieldModel)
@@ -133,6 +151,10 @@ class SlamConfig:
             raise ValueError("resample_threshold must be in [0, 1]")
         if self.likelihood_gain <= 0:
             raise ValueError("likelihood_gain must be > 0")
+        if self.recovery_particles < 0 or self.recovery_updates < 0 or self.wide_search < 0:
+            raise ValueError("recovery_particles, recovery_updates, wide_search must be >= 0")
+        if not (0.0 <= self.poor_match_fraction <= 1.0 and 0.0 <= self.collapse_fraction <= 1.0):
+            raise ValueError("poor_match_fraction and collapse_fraction must be in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -236,6 +258,10 @@ class ParticleFilterSlam:
         self._next_tok = 1
         self._lut = lookup_table(config.likelihood, config.resolution)
         self.match_rate = 1.0
+        self.recovering = 0        # updates left in the current recovery
+        self.poor_updates = 0      # updates found poor (counted, also in warnings)
+        self.last_gain = math.nan  # best particle's per-beam match gain at the last update
+        self._gains: list[float] = []
 
     # -- public --------------------------------------------------------------------------
     def process(self, stamp: float, odom_pose: np.ndarray, scan: CleanScan) -> ScanEstimate:
@@ -341,7 +367,7 @@ class ParticleFilterSlam:
         tiles that pending window write-backs will copy (the windows themselves, one per
         particle, are working buffers and not counted)."""
         pending = [(int(self._wtile[i, 0]), int(self._wtile[i, 1]), self._wdirty[i])
-                   if self._wvalid[i] else None for i in range(self.config.particles)]
+                   if self._wvalid[i] else None for i in range(self.poses.shape[0])]
         return shared_memory_bytes(self.grids, pending)
 
     def flush(self, release: bool = False) -> None:
@@ -352,7 +378,7 @@ class ParticleFilterSlam:
             release: also drop the windows: the next update reads them from the tiles again
                 (same results; for handing `grids` to code that changes them).
         """
-        for i in range(self.config.particles):
+        for i in range(self.poses.shape[0]):
             self._flush(i)
         if release:
             self._wvalid[:] = False
@@ -387,6 +413,34 @@ class ParticleFilterSlam:
         self._update_odom.append(odom.copy())
         self._last_update_stamp = float(stamp)
         self.n_updates = 1
+
+    def _recover(self, match_rate: float) -> int | None:
+        """Never diverge: after a poor update (too few particles matched, or N_eff collapsed)
+        the filter runs with recovery_particles (more hypotheses) for recovery_updates
+        updates, then returns to `particles`; the failed particles already kept their
+        odometry samples (the proposal's fallback). Returns the particle count the next
+        resampling must produce when it differs from the current one (forcing it), else
+        None."""
+        c = self.config
+        n = self.poses.shape[0]
+        n_eff = 1.0 / float(np.sum(normalized_weights(self.log_weights) ** 2))
+        # The best match's gain against the recent typical one: a scale-free test, as the
+        # absolute gain depends on the surroundings (clutter scores near something anyway).
+        g = self.last_gain
+        dropped = (len(self._gains) >= 5 and math.isfinite(g)
+                   and g < c.poor_gain_ratio * float(np.median(self._gains)))
+        poor = (match_rate < c.poor_match_fraction or n_eff < c.collapse_fraction * n
+                or dropped)
+        if math.isfinite(g) and not poor:
+            self._gains = [*self._gains[-19:], g]
+        if poor:
+            self.poor_updates += 1
+            self._count("poor_update")
+            self.recovering = c.recovery_updates
+        elif self.recovering:
+            self.recovering -= 1
+        want = (c.recovery_particles or 2 * c.particles) if self.recovering else c.particles
+        return want if want != n else None
 
     def _half_extent(self, rays: ScanRays) -> float:
         return max(ray_extent(rays), 1.0) + self.config.window_margin
@@ -595,6 +649,7 @@ class ParticleFilterSlam:
     def _update(self, scan: CleanScan, odom: np.ndarray, delta: tuple[float, float, float],
                 stamp: float) -> bool:
         c = self.config
+        n = self.poses.shape[0]
         rays = self._rays(scan)
         predicted = sample_odometry_motion(self.poses, delta, c.noise, self.rng)
         points = subsample_points(rays.hits, c.matcher.max_beams)
@@ -602,7 +657,7 @@ class ParticleFilterSlam:
         windows, origins, findex, reps = self._windows(predicted, rays)
         if points.shape[0] == 0:
             # Nothing to match or weigh against: trust odometry, keep weights.
-            new_poses, ll = predicted, np.zeros(c.particles)
+            new_poses, ll = predicted, np.zeros(n)
         else:
             fields, forig = self._fields(windows, origins, findex, reps, predicted, points)
             ll_p = score_poses(fields, findex, forig, predicted[:, None, :], points,
@@ -613,7 +668,21 @@ class ParticleFilterSlam:
                 far = float(lut[255])
                 gain_per_beam = (ll_m - far * points.shape[0]) / points.shape[0]
                 good = gain_per_beam >= c.matcher.min_score_per_beam
-                jitter = self.rng.normal(size=(c.particles, 3)) * np.array(
+                if c.wide_search > 0 and good.mean() < c.poor_match_fraction:
+                    # Poor match: search wider from the motion samples of the failed ones.
+                    bad = np.flatnonzero(~good)
+                    wide = dataclasses.replace(
+                        c.matcher, linear_step=c.matcher.linear_step * c.wide_search,
+                        angular_step=c.matcher.angular_step * c.wide_search,
+                        iterations=c.matcher.iterations + 4)
+                    m2, l2 = hill_climb(fields, findex[bad], forig[bad], predicted[bad],
+                                        points, c.resolution, wide)
+                    g2 = (l2 - far * points.shape[0]) / points.shape[0]
+                    better = l2 > ll_m[bad]
+                    matched[bad[better]] = m2[better]
+                    ll_m[bad[better]] = l2[better]
+                    good[bad] = g2 >= c.matcher.min_score_per_beam
+                jitter = self.rng.normal(size=(n, 3)) * np.array(
                     [c.matcher.proposal_sigma_xy, c.matcher.proposal_sigma_xy,
                      c.matcher.proposal_sigma_theta])
                 new_poses = np.where(good[:, None], matched + jitter, predicted)
@@ -624,6 +693,7 @@ class ParticleFilterSlam:
                 # Weight of the improved proposal ~ likelihood at the mode (GMapping).
                 ll = np.where(good, ll_m, ll_p)
                 self.match_rate = float(good.mean())
+                self.last_gain = float(gain_per_beam.max())
             else:
                 new_poses, ll = predicted, ll_p
         new_poses[:, 2] = wrap_angle(new_poses[:, 2])
@@ -637,7 +707,9 @@ class ParticleFilterSlam:
         self._update_odom.append(odom.copy())
         self._last_update_stamp = float(stamp)
         self.n_updates += 1
-        idx, self.n_eff = resample_if_needed(self.log_weights, c.resample_threshold, self.rng)
+        target = self._recover(self.match_rate if c.proposal == "scan_match" else 1.0)
+        idx, self.n_eff = resample_if_needed(self.log_weights, c.resample_threshold, self.rng,
+                                             count=target)
         if idx is None:
             return False
         best_old = self.best
@@ -657,7 +729,7 @@ class ParticleFilterSlam:
         self._wdirty = self._wdirty[idx]
         self._wvalid = self._wvalid[idx]
         self._wtok = self._wtok[idx]
-        self.log_weights = np.zeros(c.particles)
+        self.log_weights = np.zeros(idx.size)
         self.best = int(np.flatnonzero(idx == best_old)[0])
-        self.n_eff = float(c.particles)
+        self.n_eff = float(idx.size)
         return True

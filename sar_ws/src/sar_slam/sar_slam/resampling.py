@@ -30,32 +30,35 @@ def effective_sample_size(log_weights: np.ndarray) -> float:
     return float(1.0 / np.sum(w * w))
 
 
-def low_variance_indices(log_weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def low_variance_indices(log_weights: np.ndarray, rng: np.random.Generator,
+                         count: int | None = None) -> np.ndarray:
     """Low-variance (systematic) resampling.
 
     Args:
         log_weights: (N,) log weights.
         rng: seeded generator (one uniform draw).
+        count: particles to draw (default N; more or fewer resizes the set).
 
     Returns:
-        (N,) int indices of the surviving parents, non-decreasing.
+        (count,) int indices of the surviving parents, non-decreasing.
     """
     w = normalized_weights(log_weights)
-    n = w.size
+    n = w.size if count is None else int(count)
     pointers = (rng.random() + np.arange(n)) / n
     cdf = np.cumsum(w)
     cdf[-1] = 1.0  # guard against round-off leaving the last pointer past the end
-    return np.searchsorted(cdf, pointers, side="right").clip(0, n - 1)
+    return np.searchsorted(cdf, pointers, side="right").clip(0, w.size - 1)
 
 
-def resample_if_needed(log_weights: np.ndarray, threshold: float, rng: np.random.Generator
-                       ) -> tuple[np.ndarray | None, float]:
+def resample_if_needed(log_weights: np.ndarray, threshold: float, rng: np.random.Generator,
+                       count: int | None = None) -> tuple[np.ndarray | None, float]:
     """Adaptive resampling decision.
 
     Args:
         log_weights: (N,) log weights.
         threshold: resample when N_eff < threshold * N (0..1; GMapping uses 0.5).
         rng: seeded generator.
+        count: when given, resample now to this many particles (the set is resized).
 
     Returns:
         (indices or None when no resampling is due, N_eff before resampling).
@@ -63,6 +66,8 @@ def resample_if_needed(log_weights: np.ndarray, threshold: float, rng: np.random
     if not 0.0 <= threshold <= 1.0:
         raise ValueError(f"threshold must be in [0, 1], got {threshold}")
     n_eff = effective_sample_size(log_weights)
+    if count is not None:
+        return low_variance_indices(log_weights, rng, count), n_eff
     if n_eff < threshold * len(log_weights):
         return low_variance_indices(log_weights, rng), n_eff
     return None, n_eff

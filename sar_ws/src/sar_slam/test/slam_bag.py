@@ -61,8 +61,11 @@ def stamp(msg, t_ns: int) -> None:
 
 
 def write_bag(path: Path, run, scan_topic: str = "/scan", odom_topic: str = "/odom",
-              scan_every: int = 1, t0_ns: int = 0) -> int:
-    """Scans every `scan_every` steps of the run, odometry every step. Returns scan count."""
+              scan_every: int = 1, t0_ns: int = 0,
+              laser_tf: tuple[float, float, float] | None = None) -> int:
+    """Scans every `scan_every` steps of the run, odometry every step; with `laser_tf` a
+    /tf_static base_link -> base_mount -> laser (x, y, yaw split over the two). Returns the
+    scan count."""
     with open(path, "wb") as f:
         w = Writer(f, compression=CompressionType.NONE)
         w.start(profile="ros2", library="sar_slam tests")
@@ -72,6 +75,28 @@ def write_bag(path: Path, run, scan_topic: str = "/scan", odom_topic: str = "/od
                                    message_definition("nav_msgs/msg/Odometry").encode())
         c_scan = w.register_channel(scan_topic, "cdr", s_scan)
         c_odom = w.register_channel(odom_topic, "cdr", s_odom)
+        if laser_tf is not None:
+            # tf2_msgs is not installed: its schema is written out and the message encoded
+            # from it (mcap_ros2's dynamic encoder), as a recorder with tf2_msgs would.
+            from mcap_ros2._dynamic import serialize_dynamic
+
+            text = ("geometry_msgs/TransformStamped[] transforms\n" + "=" * 80
+                    + "\nMSG: geometry_msgs/TransformStamped\n"
+                    + message_definition("geometry_msgs/msg/TransformStamped"))
+            s_tf = w.register_schema("tf2_msgs/msg/TFMessage", "ros2msg", text.encode())
+            c_tf = w.register_channel("/tf_static", "cdr", s_tf)
+            x, y, yaw = laser_tf
+            sec, nsec = t0_ns // 1_000_000_000, t0_ns % 1_000_000_000
+            transforms = [
+                {"header": {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": parent},
+                 "child_frame_id": child,
+                 "transform": {"translation": {"x": tx, "y": ty, "z": 0.0},
+                               "rotation": {"x": 0.0, "y": 0.0, "z": math.sin(a / 2),
+                                            "w": math.cos(a / 2)}}}
+                for parent, child, (tx, ty, a) in (("base_link", "base_mount", (x, 0.0, 0.0)),
+                                                   ("base_mount", "laser", (0.0, y, yaw)))]
+            encode = serialize_dynamic("tf2_msgs/msg/TFMessage", text)["tf2_msgs/msg/TFMessage"]
+            w.add_message(c_tf, t0_ns, encode({"transforms": transforms}), t0_ns, 0)
         n = 0
         for k in range(len(run.stamps)):
             t_ns = t0_ns + int(round(run.stamps[k] * 1e9))

@@ -91,3 +91,21 @@ def test_refine_makes_scan_to_scan_motion_more_accurate():
     assert r1 < 0.8 * r0, (r0, r1)
     assert t1 < 1.05 * t0, (t0, t1)
     assert stats["rounds"][-1]["matched"] > 0.95
+
+
+def test_a_poor_match_brings_more_particles_then_the_filter_returns_to_its_size():
+    # The scans of the second half come from another world: no particle can match them.
+    run = ts.simulate(seed=3, density=0.3, duration=30.0)
+    other = ts.simulate(seed=8, density=0.5, duration=30.0)
+    cfg = SlamConfig(particles=8, recovery_updates=3)
+    pf = ParticleFilterSlam(cfg, np.random.default_rng(0))
+    sizes = []
+    half = len(run.stamps) // 2
+    for k in range(len(run.stamps)):
+        scan = (other if half <= k < half + 60 else run).clean(k)
+        pf.process(float(run.stamps[k]), run.odom[k], scan)
+        sizes.append(pf.poses.shape[0])
+    assert pf.poor_updates >= 1 and pf.warnings.get("poor_update", 0) == pf.poor_updates
+    assert max(sizes) == 16          # 2 x particles while recovering
+    assert sizes[-1] == 8            # back to its size once the matches are good again
+    assert sizes[half - 1] == 8

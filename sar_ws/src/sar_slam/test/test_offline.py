@@ -67,6 +67,28 @@ def test_offline_run_writes_trajectory_and_map(sim_bag, tmp_path):
     assert meta.resolution == pytest.approx(0.05)
 
 
+def test_laser_pose_and_range_come_from_the_bag(tmp_path):
+    # The laser 0.15 m ahead and 0.05 m left of the base, turned 0.1 rad, written as two
+    # static transforms; no --laser-pose given.
+    lp = (0.15, 0.05, 0.1)
+    run = ts.simulate(seed=32, density=0.4, duration=30.0, dt=0.1, beams=181, fov=math.pi,
+                      laser_pose=lp)
+    bag = tmp_path / "tf.mcap"
+    n = slam_bag.write_bag(bag, run, t0_ns=T0, laser_tf=lp)
+    out = tmp_path / "out"
+    summary = offline.run(args_for(bag, out, particles=10, seed=2))
+    s = summary["settings"]
+    assert s["laser_pose"] == pytest.approx(list(lp), abs=1e-4), s
+    assert s["laser_pose_from"] == "tf base_link -> laser"
+    returns = run.ranges[np.isfinite(run.ranges)]
+    assert s["max_range_used"] == pytest.approx(min(np.quantile(returns, 0.99),
+                                                    run.range_max - 1e-3), abs=0.1)
+    stamps, est = read_tum(out / "trajectory.txt")
+    assert len(stamps) == n
+    ate = ts.ate_rmse(est, ts.relative_to_start(run.truth))
+    assert ate <= 0.10, ate
+
+
 def test_same_bag_and_seed_give_the_same_trajectory(sim_bag, tmp_path):
     bag, _, _, lp = sim_bag
     texts = []
