@@ -90,16 +90,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _decoder():
     """(type name -> deserialize(bytes)) factory: rclpy's CDR, else mcap-ros2-support."""
     try:
+        import importlib
+
         from rclpy.serialization import deserialize_message
-        from rosidl_runtime_py.utilities import get_message
 
         cache: dict[str, object] = {}
 
         def decode(type_name: str, data: bytes, schema=None):
             cls = cache.get(type_name)
             if cls is None:
-                name = type_name if "/msg/" in type_name else type_name.replace("/", "/msg/")
-                cls = cache[type_name] = get_message(name)
+                # "pkg/msg/Type" -> pkg.msg.Type (rclpy's C deserialiser: ~10x faster than
+                # decoding from the schema in Python)
+                pkg, _, typ = (type_name if "/msg/" in type_name
+                               else type_name.replace("/", "/msg/")).split("/")
+                cls = cache[type_name] = getattr(importlib.import_module(f"{pkg}.msg"), typ)
             return deserialize_message(data, cls)
         return decode
     except ImportError:  # no ROS: decode from the schema stored in the bag

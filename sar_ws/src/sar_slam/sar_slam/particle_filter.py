@@ -729,7 +729,10 @@ class ParticleFilterSlam:
         self._wdirty = self._wdirty[idx]
         self._wvalid = self._wvalid[idx]
         self._wtok = self._wtok[idx]
+        # Shrinking back after a recovery may drop the best particle: then the best survivor.
+        kept = np.flatnonzero(idx == best_old)
+        best = int(kept[0]) if kept.size else int(np.argmax(self.log_weights[idx]))
         self.log_weights = np.zeros(idx.size)
-        self.best = int(np.flatnonzero(idx == best_old)[0])
+        self.best = best
         self.n_eff = float(idx.size)
         return True
