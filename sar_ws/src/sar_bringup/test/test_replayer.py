@@ -224,7 +224,10 @@ def test_truncated_bag_replays_its_prefix_and_says_where(rclpy_context, tmp_path
         ex.shutdown()
         listener.destroy_node()
     assert proc.returncode == 0, err
-    assert "replayed what was readable" in out and "stopped at byte" in out
+    # the damage is a warning: on stderr, in one line (issue 16, finding 10)
+    assert "replayed what was readable" in err and "stopped at byte" in err
+    assert "replayed what was readable" not in out
+    assert len([line for line in err.splitlines() if "damaged" in line]) == 1
     assert f"published {len(prefix)} messages" in out
     want = [deserialize_message(m.data, LaserScan) for m in prefix if m.topic == "/r1/scan"]
     assert listener.got["/r1/scan"] == want
