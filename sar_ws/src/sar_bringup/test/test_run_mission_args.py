@@ -38,3 +38,26 @@ def test_main_exits_2_with_one_line_on_a_bad_param(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown node" in err[0]
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("item, text", [
+    ("slam:particles=abc", "particles is an integer, got a string"),
+    ("slam:particles=1.5", "particles is an integer, got a double"),
+    ("sim:lockstep=1", "lockstep is a bool, got an integer"),
+    ("explore:input_lag=true", "input_lag is a double, got a bool"),
+    ("slam:laser_pose=[0, x, 0]", "laser_pose is a double array"),
+    ("slam:no_such_param=1", "slam declares no parameter 'no_such_param'"),
+    ("radio_relay:latency=fast", "latency is a double, got a string"),
+    ("sim:lockstep_consumers=abc", "lockstep_consumers is a list"),
+])
+def test_param_overrides_are_checked_against_the_declared_parameters(item, text):
+    """Issue 16, finding 4: name and type checked before anything starts (an int for a double
+    is fine, as rclpy widens it; a bool is neither)."""
+    with pytest.raises(MissionInputError, match=text.replace("[", r"\[")):
+        parse_param_overrides([item])
+
+
+def test_declared_types_accept_what_rclpy_accepts():
+    got = parse_param_overrides(["explore:input_lag=1", "slam:laser_pose=[0, 0.1, 0]",
+                                 "sim:lockstep_consumers=[/r1/slam]", "radio_relay:seed=3"])
+    assert got["explore"] == {"input_lag": 1} and got["radio_relay"] == {"seed": 3}

@@ -109,5 +109,6 @@ def check_overrides(overrides: dict[str, dict[str, object]]) -> None:
             default = declared[name]
             if not _matches(default, value):
                 want = "list" if default is _ANY_LIST else _type_name(default)
-                raise ParameterCheckError(f"--param {node}:{name}={value!r}: {name} is a "
-                                          f"{want}, got a {_type_name(value)}")
+                raise ParameterCheckError(f"--param {node}:{name}={value!r}: {name} is "
+                                          f"{_article(want)}, got "
+                                          f"{_article(_type_name(value))}")
