@@ -12,8 +12,11 @@ functions with the largest own time, so the bottleneck of the runner is visible 
 
 ``--fig5-9 K`` estimates the wall time of fig. 5.9 at full scale (1/2/3 robots x percolator /
 nearest frontier x 20 seeds, 25 m, 600 s, SLAM on, unlimited communication, as
-``./sar experiment fig5_9`` at that scale) from K measured missions per configuration:
-sum over configurations of (mean wall seconds x 20), divided by ``--jobs``.
+``./sar experiment fig5_9`` at that scale) from K measured missions per configuration (seeds
+1..K): sum over configurations of (mean CPU seconds of a mission x 20), divided by
+``--jobs`` -- the wall time on ``--jobs`` otherwise idle cores (the missions are single-
+threaded); the wall-clock figure of the same sum is printed beside it, which on a shared
+machine is larger.
 
 The last printed line is JSON.
 """
@@ -136,10 +139,11 @@ def _fig5_9_mission(item: tuple[dict, int]) -> dict:
     from sar_bringup.mission_core import run_core_mission
 
     config, seed = item
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out = run_core_mission(config, seed)
     return {"robots": config["robots"], "strategy": config["strategy"], "seed": seed,
             "wall_seconds": round(time.perf_counter() - t0, 2),
+            "cpu_seconds": round(time.process_time() - c0, 2),
             "sim_seconds": round(out["sim_time"], 1), "success": bool(out["success"])}
 
 
@@ -165,13 +169,16 @@ def fig5_9_estimate(k: int, jobs: int) -> dict:
             per_config[f"{n}/{s}"] = {
                 "missions": len(rs),
                 "mean_wall_s": round(statistics.mean(r["wall_seconds"] for r in rs), 2),
+                "mean_cpu_s": round(statistics.mean(r["cpu_seconds"] for r in rs), 2),
                 "mean_sim_s": round(statistics.mean(r["sim_seconds"] for r in rs), 1),
                 "successes": sum(r["success"] for r in rs)}
-    serial = sum(v["mean_wall_s"] * 20 for v in per_config.values())
+    serial = sum(v["mean_cpu_s"] * 20 for v in per_config.values())
+    serial_wall = sum(v["mean_wall_s"] * 20 for v in per_config.values())
     return {"missions_measured": len(runs), "jobs": jobs,
             "measured_elapsed_s": round(elapsed, 1),
             "estimate_minutes": round(serial / jobs / 60.0, 1),
             "estimate_serial_minutes": round(serial / 60.0, 1),
+            "estimate_wall_clock_minutes": round(serial_wall / jobs / 60.0, 1),
             "per_config": per_config, "runs": runs}
 
 
@@ -216,9 +223,11 @@ def main(args: argparse.Namespace) -> int:
         out["fig5_9"] = est
         print(f"fig. 5.9 full scale: {est['missions_measured']} missions measured in "
               f"{est['measured_elapsed_s']} s with {args.jobs} jobs; estimate for 120 missions "
-              f"{est['estimate_minutes']} min", flush=True)
+              f"{est['estimate_minutes']} min on {args.jobs} idle cores (from CPU time; from "
+              f"this machine's wall clock {est['estimate_wall_clock_minutes']} min)", flush=True)
         for name, v in est["per_config"].items():
-            print(f"  {name}: {v['mean_wall_s']} s wall per mission, {v['mean_sim_s']} sim s, "
+            print(f"  {name}: {v['mean_cpu_s']} CPU s ({v['mean_wall_s']} s wall) per mission, "
+                  f"{v['mean_sim_s']} sim s, "
                   f"{v['successes']}/{v['missions']} reached the victim", flush=True)
     print(json.dumps(out))
     return 0
