@@ -65,6 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="runs per team size; the median is reported (default 1)")
     parser.add_argument("--top", type=int, default=8,
                         help="functions per node role with --profile (default 8)")
+    parser.add_argument("--plot", default=None, metavar="PNG",
+                        help="draw CPU s per sim s by node role against the team size")
 
 
 def _children(pid: int) -> list[int]:
@@ -246,6 +248,27 @@ def _median_run(runs: list[dict]) -> dict:
     return best
 
 
+def plot_growth(results: dict, path: str | Path) -> Path:
+    """Line chart of CPU seconds per sim second by node role (and their total) against the
+    team size, from the ``robots`` part of this benchmark's JSON."""
+    import math
+
+    from sar_bringup.experiments.plotting import line_chart
+
+    sizes = sorted(results, key=int)
+    roles = sorted({r for n in sizes for r in results[n].get("cpu_per_sim_second", {})},
+                   key=lambda r: -max(results[n].get("cpu_per_sim_second", {}).get(r, 0.0)
+                                      for n in sizes))
+    series = {"total": ([sum(results[n].get("cpu_per_sim_second", {}).values()) for n in sizes],
+                        [math.nan] * len(sizes))}
+    for role in roles:
+        series[role] = ([results[n].get("cpu_per_sim_second", {}).get(role, math.nan)
+                         for n in sizes], [math.nan] * len(sizes))
+    return line_chart(path, [int(n) for n in sizes], series,
+                      "Mission graph: CPU seconds per sim second by node role",
+                      "robots", "CPU s / sim s")
+
+
 def print_profile(n: int, result: dict) -> None:
     cpu = result.get("cpu_per_sim_second", {})
     if cpu:
@@ -299,6 +322,8 @@ def main(args: argparse.Namespace) -> int:
                   f"load {r['load_average_start']}-{r['load_average_end']}, calibration "
                   f"{r['calibration_s']} s", flush=True)
             print_profile(n, r)
+    if args.plot:
+        print(f"plot: {plot_growth(results, args.plot)}", flush=True)
     print(json.dumps({"benchmark": "mission", "sim_seconds": sim_seconds, "record": args.record,
                       "profile": args.profile, "repeat": args.repeat, "cpus": os.cpu_count(),
                       "robots": results}))
