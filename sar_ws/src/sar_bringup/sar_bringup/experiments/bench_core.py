@@ -6,9 +6,12 @@ a mission for ``--sim-seconds`` (or to the victim) ``--repeat`` times and report
 real-time factor (sim seconds per wall second of ``CoreMission.run``), with the load average
 and a calibration workload beside each run (``bench_mission.calibration_seconds``).
 
-``--profile`` runs the missions under cProfile and prints, per component (simulator, SLAM,
-explorer, ground station, radio relay, message round trips), the share of the time and the
-functions with the largest own time, so the bottleneck of the runner is visible in one run.
+Every run also reports ``components_cpu_s``: the thread CPU seconds spent in each component
+(simulator step, SLAM, explorer, ground station, message round trips), timed by light
+wrappers around the runner's calls, so the split is not skewed by a profiler's per-call cost.
+``--profile`` runs the missions under cProfile and prints, per component, the share of the
+time and the functions with the largest own time, so the bottleneck of the runner is visible
+in one run.
 
 ``--fig5-9 K`` estimates the wall time of fig. 5.9 at full scale (1/2/3 robots x percolator /
 nearest frontier x 20 seeds, 25 m, 600 s, SLAM on, unlimited communication, as
@@ -78,6 +81,31 @@ def _world(folder: Path, n: int, seed: int, size: float, density: float) -> Path
                                     radio_range=10.0)
 
 
+class _Timed:
+    """Callable wrapper adding the thread CPU time of each call to `totals[name]`."""
+
+    def __init__(self, fn, totals: dict, name: str) -> None:
+        self.fn, self.totals, self.name = fn, totals, name
+
+    def __call__(self, *args, **kwargs):
+        t0 = time.thread_time()
+        try:
+            return self.fn(*args, **kwargs)
+        finally:
+            self.totals[self.name] = self.totals.get(self.name, 0.0) + time.thread_time() - t0
+
+
+def _time_components(mission, totals: dict) -> None:
+    """Wrap the runner's component calls (instance attributes, and the module's message
+    round trip) so their CPU time is summed in `totals`."""
+    mission.sim.step = _Timed(mission.sim.step, totals, "simulator")
+    for adapter in mission.slam.values():
+        adapter.on_scan = _Timed(adapter.on_scan, totals, "slam")
+    for adapter in mission.explore.values():
+        adapter.on_pose = _Timed(adapter.on_pose, totals, "explorer")
+    mission.station.tick = _Timed(mission.station.tick, totals, "ground_station")
+
+
 def _components(stats) -> dict[str, float]:
     out = {}
     for name, (path_part, func) in COMPONENTS.items():
@@ -90,6 +118,7 @@ def bench_one(n: int, args: argparse.Namespace, folder: Path) -> dict:
     import cProfile
     import pstats
 
+    from sar_bringup import mission_core
     from sar_bringup.experiments.bench_mission import calibration_seconds
     from sar_bringup.mission_core import CoreMission
     from sar_common.profiling import _short
@@ -99,19 +128,28 @@ def bench_one(n: int, args: argparse.Namespace, folder: Path) -> dict:
     load0 = os.getloadavg()[0]
     mission = CoreMission(path, strategy=args.strategy, comm=args.comm, seed=args.seed,
                           time_limit=args.sim_seconds, particles=args.particles)
+    totals: dict[str, float] = {}
+    _time_components(mission, totals)
+    wire = mission_core._wire
+    mission_core._wire = _Timed(wire, totals, "message_round_trips")
     profiler = cProfile.Profile() if args.profile else None
     t0, c0 = time.perf_counter(), time.process_time()
-    if profiler is not None:
-        profiler.enable()
-    result = mission.run()
-    if profiler is not None:
-        profiler.disable()
+    try:
+        if profiler is not None:
+            profiler.enable()
+        result = mission.run()
+        if profiler is not None:
+            profiler.disable()
+    finally:
+        mission_core._wire = wire
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = {"state": result["state"], "sim_seconds": round(result["sim_time"], 2),
            "wall_seconds": round(wall, 3), "cpu_seconds": round(cpu, 3),
            "real_time_factor": round(result["sim_time"] / wall, 3),
            "cpu_real_time_factor": round(result["sim_time"] / max(cpu, 1e-9), 3),
            "path_length_total": round(result["path_length_total"], 4),
+           "components_cpu_s": {k: round(v, 3) for k, v in
+                                sorted(totals.items(), key=lambda kv: -kv[1])},
            "load_average_start": round(load0, 2),
            "load_average_end": round(os.getloadavg()[0], 2), "calibration_s": calibration}
     if profiler is not None:
@@ -207,6 +245,11 @@ def main(args: argparse.Namespace) -> int:
                   f"{r['cpu_real_time_factor']}, {r['state']} after {r['sim_seconds']} sim s, "
                   f"path {r['path_length_total']} m; load {r['load_average_start']}-"
                   f"{r['load_average_end']}, calibration {r['calibration_s']} s", flush=True)
+            comp = r["components_cpu_s"]
+            print("  CPU s per sim s: " + ", ".join(
+                f"{k} {v / max(r['sim_seconds'], 1e-9):.4f}" for k, v in comp.items())
+                + f" (process {r['cpu_seconds'] / max(r['sim_seconds'], 1e-9):.4f})",
+                flush=True)
             prof = r.get("profile")
             if prof:
                 total = max(prof["total_s"], 1e-9)
