@@ -185,13 +185,16 @@ def _graph_with_source(grid: CostGrid, seeds: np.ndarray, seed_dist: np.ndarray
     """
     h, w = grid.shape
     n, wp = h * w, w + 2
+    # int32 indices when they fit: csgraph works on int32 and would convert int64 arrays.
+    itype = np.int32 if n + 1 < 2 ** 31 else np.int64
     trav = np.zeros((h + 2, wp), dtype=bool)
     trav[1:-1, 1:-1] = grid.traversable
     fac = np.zeros((h + 2, wp), dtype=grid.factor.dtype)
     fac[1:-1, 1:-1] = grid.factor
     trav, fac = trav.ravel(), fac.ravel()
-    cells = np.flatnonzero(grid.traversable)                      # row-major, ascending
+    cells = np.flatnonzero(grid.traversable).astype(itype)      # row-major, ascending
     here = (cells // w + 1) * wp + cells % w + 1                  # the same cells, padded
+    fac_here = fac[here]
     ok = np.empty((cells.size, 8), dtype=bool)
     wt = np.empty((cells.size, 8), dtype=np.result_type(fac.dtype, np.float32))
     for k, (dr, dc) in enumerate(_NEIGHBOURS):
@@ -200,20 +203,18 @@ def _graph_with_source(grid: CostGrid, seeds: np.ndarray, seed_dist: np.ndarray
         if dr and dc:
             m &= trav[here + dr * wp] & trav[here + dc]
         ok[:, k] = m
-        wt[:, k] = np.hypot(dr, dc) * grid.resolution * 0.5 * (fac[here] + fac[there])
-    offsets = np.array([dr * w + dc for dr, dc in _NEIGHBOURS], dtype=np.int64)
-    cols = (cells[:, None].astype(np.int64) + offsets[None, :])[ok]
-    data = wt[ok].astype(np.float64)
-    counts = np.zeros(n + 1, dtype=np.int64)
-    counts[cells] = ok.sum(axis=1)
-    counts[n] = seeds.size
-    indptr = np.zeros(n + 2, dtype=np.int64)
-    np.cumsum(counts, out=indptr[1:])
+        wt[:, k] = np.hypot(dr, dc) * grid.resolution * 0.5 * (fac_here + fac[there])
+    offsets = np.array([dr * w + dc for dr, dc in _NEIGHBOURS], dtype=itype)
     order = np.argsort(seeds, kind="stable")
+    indices = np.concatenate([(cells[:, None] + offsets[None, :])[ok],
+                              seeds[order].astype(itype)])
     # csgraph drops explicit zeros, hence the tiny floor on the source's edges.
-    return csr_matrix((np.concatenate([data, np.maximum(seed_dist[order], 1e-9)]),
-                       np.concatenate([cols, seeds[order].astype(np.int64)]), indptr),
-                      shape=(n + 1, n + 1))
+    data = np.concatenate([wt[ok].astype(np.float64), np.maximum(seed_dist[order], 1e-9)])
+    indptr = np.zeros(n + 2, dtype=itype)
+    indptr[cells + 1] = ok.sum(axis=1, dtype=itype)
+    indptr[n + 1] = seeds.size
+    np.cumsum(indptr, out=indptr)
+    return csr_matrix((data, indices, indptr), shape=(n + 1, n + 1))
 
 
 def nearest_traversable(grid: CostGrid, cell: tuple[int, int], max_dist_m: float,
