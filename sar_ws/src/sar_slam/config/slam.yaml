@@ -65,6 +65,18 @@
     min_match_score: 1.0
     # odometry moving more than this between scans is ignored (m)
     max_odom_jump: 1.0
+    # particles after a poor update (0 = 2 x particles)
+    recovery_particles: 0
+    # updates a recovery lasts after the last poor one (>= 0)
+    recovery_updates: 10
+    # an update is poor when fewer particles than this fraction match (0..1)
+    poor_match_fraction: 0.5
+    # ... or when N_eff < this fraction of N (0..1)
+    collapse_fraction: 0.05
+    # ... or when the best match's per-beam gain < this ratio of the median of the last 20 good updates
+    poor_gain_ratio: 0.75
+    # failed matches are retried with initial steps this many times larger (0: no retry)
+    wide_search: 4.0
     # seed of the filter's random generator (>= 0)
     seed: 0
     # reliable scan/odom QoS and a StepAck after every handled scan

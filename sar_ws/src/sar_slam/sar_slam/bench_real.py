@@ -52,7 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep each log's output in OUT/NAME (default: a temporary dir)")
     parser.add_argument("--backend", choices=("refine", "none"), default="refine",
                         help="sar slam's back end (default refine)")
-    parser.add_argument("--particles", type=int, default=30, help="particles (default 30)")
+    parser.add_argument("--particles", type=int, default=15,
+                        help="particles (default 15, as ./sar slam)")
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
 
 

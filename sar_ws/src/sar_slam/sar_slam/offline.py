@@ -60,7 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="laser pose in the base frame (m, m, rad; default: from the "
                              "bag's /tf_static (or /tf) transform from the odometry's "
                              "child frame to the scans' frame, else 0 0 0)")
-    parser.add_argument("--particles", type=int, default=30, help="particles (default 30)")
+    parser.add_argument("--particles", type=int, default=15,
+                        help="particles (default 15: the back end refines every scan; a poor "
+                             "update doubles them for a while, SlamConfig.recovery_*)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--proposal", choices=("scan_match", "odometry"), default="scan_match",
                         help="proposal distribution (default scan_match)")

@@ -151,8 +151,10 @@ class SlamConfig:
             raise ValueError("resample_threshold must be in [0, 1]")
         if self.likelihood_gain <= 0:
             raise ValueError("likelihood_gain must be > 0")
-        if self.recovery_particles < 0 or self.recovery_updates < 0 or self.wide_search < 0:
-            raise ValueError("recovery_particles, recovery_updates, wide_search must be >= 0")
+        if min(self.recovery_particles, self.recovery_updates, self.wide_search,
+               self.poor_gain_ratio) < 0:
+            raise ValueError("recovery_particles, recovery_updates, wide_search and "
+                             "poor_gain_ratio must be >= 0")
         if not (0.0 <= self.poor_match_fraction <= 1.0 and 0.0 <= self.collapse_fraction <= 1.0):
             raise ValueError("poor_match_fraction and collapse_fraction must be in [0, 1]")
 

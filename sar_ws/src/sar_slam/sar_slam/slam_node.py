@@ -76,6 +76,15 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "proposal_sigma_theta": (0.002, "std of the proposal Gaussian around the match (rad)"),
     "min_match_score": (1.0, "mean per-beam log-likelihood gain needed to trust a match"),
     "max_odom_jump": (1.0, "odometry moving more than this between scans is ignored (m)"),
+    "recovery_particles": (0, "particles after a poor update (0 = 2 x particles)"),
+    "recovery_updates": (10, "updates a recovery lasts after the last poor one (>= 0)"),
+    "poor_match_fraction": (0.5, "an update is poor when fewer particles than this fraction "
+                                 "match (0..1)"),
+    "collapse_fraction": (0.05, "... or when N_eff < this fraction of N (0..1)"),
+    "poor_gain_ratio": (0.75, "... or when the best match's per-beam gain < this ratio of "
+                              "the median of the last 20 good updates"),
+    "wide_search": (4.0, "failed matches are retried with initial steps this many times "
+                         "larger (0: no retry)"),
     "seed": (0, "seed of the filter's random generator (>= 0)"),
     "lockstep": (False, "reliable scan/odom QoS and a StepAck after every handled scan"),
     "start_at_odometry": (True, "begin at the odometry pose of the first scan: the odometry "
@@ -102,6 +111,11 @@ def config_from_parameters(p: dict) -> SlamConfig:
         temporal_update=float(p["temporal_update"]),
         resample_threshold=float(p["resample_threshold"]),
         likelihood_gain=float(p["likelihood_gain"]), max_odom_jump=float(p["max_odom_jump"]),
+        recovery_particles=int(p["recovery_particles"]),
+        recovery_updates=int(p["recovery_updates"]),
+        poor_match_fraction=float(p["poor_match_fraction"]),
+        collapse_fraction=float(p["collapse_fraction"]),
+        poor_gain_ratio=float(p["poor_gain_ratio"]), wide_search=float(p["wide_search"]),
         sensor=InverseSensorModel(p_free=float(p["p_free"]), p_occ=float(p["p_occ"]),
                                   clear_no_return=bool(p["clear_no_return"])),
         likelihood=LikelihoodFieldModel(sigma=float(p["sigma_hit"]), z_hit=float(p["z_hit"]),
