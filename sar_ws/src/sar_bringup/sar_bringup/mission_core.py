@@ -93,18 +93,20 @@ def _node_parameters(spec, defaults: dict) -> dict:
 # ----- per-node glue (mirrors of the nodes' callbacks, on deserialized messages) -------------
 
 class _MergeStation:
-    """merge_node.MergeNode's message glue around the shared sar_merge.ground_station core
-    (without discovery): validated maps in, alignment and global-map messages out."""
+    """The merge node's subscriptions and publications around the shared
+    sar_merge.ground_station core (without discovery): the node's conversions in and out."""
 
-    def __init__(self, params: dict, noise: list[float]) -> None:
+    def __init__(self, params: dict, noise: list[float], known_starts: list[float]) -> None:
         from sar_merge.ground_station import GroundStation
 
         # computed at the tick it starts, handed out merge_latency later: the node's output
-        self.core = GroundStation(params, noise, background=False, global_map=False)
+        self.core = GroundStation(params, noise, background=False, global_map=False,
+                                  known_starts=known_starts)
         self.p = params
         self.reference = self.core.reference
         self.global_frame = self.core.global_frame
-        self.weights = self.core.weights
+        self.outputs = 0
+        self.published: dict[str, object] = {}   # the last message on each output topic
 
     @property
     def alignments(self) -> dict:
@@ -120,31 +122,25 @@ class _MergeStation:
         return self.core.maps
 
     def on_map(self, rid: str, msg) -> None:
-        from sar_common.messages import msg_to_grid, time_to_sec
-        from sar_common.validation import GridValidationError, validate_grid_values
+        from sar_common.validation import GridValidationError
+        from sar_merge.merge_node import map_input
 
         try:
-            grid, meta = msg_to_grid(msg, int(self.p["max_grid_dim"]),
-                                     int(self.p["max_cells"]))
-            validate_grid_values(grid)
+            self.core.add_map(rid, *map_input(msg, self.p))
         except GridValidationError:
             return
-        self.core.add_map(rid, time_to_sec(msg.header.stamp), grid, meta)
 
-    def tick(self, now: float):
-        """The /clock handler: returns (alignments msg, {rid: global map msg}) or None."""
-        from sar_common.messages import grid_to_msg
-        from sar_merge.merge_node import alignments_msg
+    def tick(self, now: float) -> list:
+        """The /clock handler: the (topic, message) list the node would publish."""
+        from sar_merge.merge_node import output_messages
 
         out = self.core.tick(now)
         if out is None:
-            return None
-        stamp = ns_to_time(int(round(out.stamp * 1e9)))
-        amsg = alignments_msg(out.alignments, stamp, self.global_frame, out.accepted_count,
-                              out.rejected_count)
-        globals_ = {rid: grid_to_msg(occ, meta, stamp) for rid, (occ, meta)
-                    in out.per_robot.items()}
-        return amsg, globals_
+            return []
+        self.outputs += 1
+        msgs = output_messages(out, self.global_frame)
+        self.published.update(msgs)
+        return msgs
 
 
 # ----- the mission ---------------------------------------------------------------------------
@@ -204,7 +200,7 @@ class CoreMission:
         self.time_limit = float(time_limit)
         cfg = MissionConfig(scenario=str(scenario_path), robot_ids=self.robot_ids,
                             out_dir=tempfile.gettempdir(), lockstep=True, strategy=strategy,
-                            merge=self.merge_enabled and comm == "radio", record=False,
+                            merge=self.merge_enabled, comm=comm, record=False,
                             time_limit=self.time_limit, seed=int(seed), particles=particles,
                             overrides=dict(overrides or {}))
         specs = {(s.namespace, s.name): s for s in mission_specs(cfg)}
@@ -233,7 +229,7 @@ class CoreMission:
             _node_parameters(specs[(f"/{r}", "explore")], explore_defaults), f"/{r}"))
             for r in self.robot_ids}
         merge_spec = specs.get(("", "merge"))
-        if merge_spec is None:  # unlimited comm or no merging: the merge node's settings
+        if merge_spec is None:  # no merging: the merge node's settings (for the report)
             from sar_bringup.mission.graph import package_config
             from sar_bringup.mission.launcher import NodeSpec
 
@@ -243,8 +239,11 @@ class CoreMission:
                                                        "seed": int(seed),
                                                        **cfg.overrides.get("merge", {})})
         merge_p = _node_parameters(merge_spec, MERGE_DEFAULTS)
-        self.station = _MergeStation(merge_p, [float(v) for v in merge_p.get("robot_noise",
-                                                                             [0.0])])
+        try:
+            self.station = _MergeStation(merge_p, [float(v) for v in merge_p.get(
+                "robot_noise", [0.0])], [float(v) for v in merge_p.get("known_starts", [])])
+        except ValueError as e:
+            raise CoreMissionError(str(e)) from None
         self.merge_period = float(merge_p["merge_period"])
         starts = {r.id: np.array([r.x, r.y, r.yaw], float) for r in robots}
         self.starts = starts
@@ -253,28 +252,10 @@ class CoreMission:
         self.true_rel = {r: compose(inverse(starts[ref]), starts[r]) for r in self.robot_ids}
         self.reference = ref
         self.trace: list | None = None  # set to [] to record (ns, rid, true pose, est xy, cmd)
-        self._pending_ground_out: list = []
         self._last_graph_t: float | None = None
-        if comm == "unlimited":
-            # Known start poses stand in for the ground station's alignments (team goals of
-            # the others are converted with them, as the node does with /rK/alignments).
-            from sar_interfaces.msg import MapAlignment, MapAlignmentArray
-
-            amsg = MapAlignmentArray()
-            for r in self.robot_ids:
-                x, y, th = (float(v) for v in self.true_rel[r])
-                amsg.alignments.append(MapAlignment(robot_id=r, source_frame=f"{r}/map",
-                                                    target_frame="global", x=x, y=y, theta=th,
-                                                    accepted=True, method="known_start"))
-            for ex in self.explore.values():
-                ex.on_alignments(_wire(amsg))
         self.cmds: dict[str, tuple[float, float]] = {}
         self.cmd_time: dict[str, int] = {}
         self.last_maps: dict[str, object] = {}
-        self.joint_last_t: float | None = None
-        self.joint_changed: set[str] = set()
-        self.joint_merges = 0
-        self.last_joint: dict[str, object] = {}   # unlimited comm: last joint map per robot
         self.prev_true = {r: starts[r].copy() for r in self.robot_ids}
         self.path = {r: 0.0 for r in self.robot_ids}
         self.linked_time = {r: 0.0 for r in self.robot_ids}
@@ -311,34 +292,6 @@ class CoreMission:
             ex.on_alignments(msg)
         elif kind == "team_goals":
             ex.on_team_goal(msg, now)
-
-    def _joint_map(self, now: float) -> list:
-        """Unlimited comm: fuse the maps with the known start poses, every merge period."""
-        from sar_common.messages import grid_to_msg, msg_to_grid
-        from sar_merge.fusion import FusionError
-        from sar_merge.multi_robot import Alignment, fused_map
-
-        if not self.joint_changed:
-            return []
-        if self.joint_last_t is not None and now - self.joint_last_t < self.merge_period - 1e-9:
-            return []
-        self.joint_last_t = now
-        self.joint_changed = set()
-        maps = {r: msg_to_grid(m) for r, m in self.last_maps.items()}
-        placed = {r: Alignment(r, *map(float, self.true_rel[r]), 1.0, 0, "known_start", True)
-                  for r in maps}
-        out = []
-        try:
-            for rid in maps:
-                occ, meta = fused_map(maps, placed, rid, self.station.weights or None,
-                                      f"{rid}/map", self.station.p["fusion_mode"])
-                self.last_joint[rid] = _wire(grid_to_msg(occ, meta,
-                                                         ns_to_time(round(now * 1e9))))
-                out.append((f"/{rid}/global_map", self.last_joint[rid]))
-        except FusionError:
-            return []
-        self.joint_merges += 1
-        return out
 
     def _decided(self, rid: str, steps: list):
         """The explorer's decisions: the command goes to the simulator's next step; returns
@@ -383,21 +336,12 @@ class CoreMission:
                                                       - self.prev_true[o.robot_id][:2])))
             self.prev_true[o.robot_id] = o.true_pose.copy()
 
-        # Ground station tick at t_k (before the step's data reaches it).
-        late: list = []        # reaches the explorers after their step k
-        if self.comm == "radio" and self.merge_enabled:
-            out = self.station.tick(now)
-            if out is not None:
-                amsg, globals_ = out
-                late_src = [("/ground/alignments", _wire(amsg))]
-                late_src += [(f"/ground/{r}/global_map", _wire(m)) for r, m in globals_.items()]
-                self._pending_ground_out = late_src
-            else:
-                self._pending_ground_out = []
-        elif self._pending_ground_out:
-            self._pending_ground_out = []
+        # Ground station tick at t_k (before the step's data reaches it); what it publishes
+        # reaches the explorers after their step k.
+        ground_out = [(topic, _wire(m)) for topic, m in self.station.tick(now)] \
+            if self.merge_enabled else []
         early: list = []       # reaches the explorers before their step k
-        if self.comm == "radio" and (result.step % self.radio_every == 0 or result.step == 1):
+        if result.step % self.radio_every == 0 or result.step == 1:
             graph = self._link_graph(result)
             for rid in graph.reachable_ground:
                 if rid in self.linked_time and self._last_graph_t is not None:
@@ -405,10 +349,10 @@ class CoreMission:
             self._last_graph_t = now
             released, _ = self.relay.on_graph(result.time_ns, graph, result.time_ns)
             early = [(d.topic, d.payload) for d in released]
-        if self.comm == "radio":   # deliveries with latency > 0 that came due
-            early += [(d.topic, d.payload) for d in self.relay.release_due(result.time_ns)]
-        if self.comm == "radio" and self.merge_enabled:
-            for source, msg in self._pending_ground_out:
+        early += [(d.topic, d.payload) for d in self.relay.release_due(result.time_ns)]
+        late: list = []
+        for source, msg in ground_out:
+            if source != "/ground/merged_map":
                 late += self._relay(source, msg, result.time_ns)
         for topic, msg in early:
             if topic.startswith("/ground/"):
@@ -466,16 +410,10 @@ class CoreMission:
                 map_msg = _wire(map_msg)
                 ex.on_map(map_msg)
                 self.last_maps[rid] = map_msg
-                self.joint_changed.add(rid)
-                if self.comm == "radio":
-                    for topic, m in self._relay(f"/{rid}/map", map_msg, result.time_ns):
-                        self.station.on_map(topic.split("/")[2], m)
+                for topic, m in self._relay(f"/{rid}/map", map_msg, result.time_ns):
+                    self.station.on_map(topic.split("/")[2], m)
             if team is not None:
-                team = _wire(team)
-                if self.comm == "radio":
-                    team_out += self._relay(f"/{rid}/team_goal", team, result.time_ns)
-                else:
-                    team_out += [(f"/{j}/team_goals", team) for j in self.robot_ids if j != rid]
+                team_out += self._relay(f"/{rid}/team_goal", _wire(team), result.time_ns)
 
         # The monitor ends the mission on the first "reached" detection of this step.
         for o in result.robots:
@@ -484,8 +422,6 @@ class CoreMission:
                 self.time_to_victim = now
                 self.reached_by = o.robot_id
                 return self.state
-        if self.comm == "unlimited" and self.merge_enabled:
-            late += self._joint_map(now)
         for topic, msg in late + team_out:
             self._deliver_to_robot(topic, msg, now)
         return self.state
@@ -545,7 +481,7 @@ class CoreMission:
             "coverage": self.coverage(),
             "merges_accepted": int(self.station.core.accepted_count),
             "merges_rejected": int(self.station.core.rejected_count),
-            "joint_maps": self.joint_merges,
+            "joint_maps": self.station.outputs if self.comm == "unlimited" else 0,
             "merge_translation_error": te,
             "merge_rotation_error_deg": re_,
             "linked_time": [self.linked_time[r] for r in self.robot_ids],

@@ -62,11 +62,14 @@ def test_unlimited_comm_gives_every_robot_the_joint_map(tmp_path):
         # The joint map knows at least as many cells as the robot's own.
         from sar_common.messages import msg_to_grid
 
-        joint, own = msg_to_grid(m.last_joint[rid])[0], msg_to_grid(m.last_maps[rid])[0]
+        joint = msg_to_grid(m.station.published[f"/ground/{rid}/global_map"])[0]
+        own = msg_to_grid(m.last_maps[rid])[0]
         assert (joint >= 0).sum() >= (own >= 0).sum()
         # Team mates' frames are known: alignments hold the true relative start poses.
         assert set(m.explore[rid].inputs.alignments) >= {"r1", "r2"}
-    assert res["merges_accepted"] == 0 and math.isnan(res["merge_translation_error"])
+    # no keypoint merging: the alignments are the known start poses, exact
+    assert res["merges_accepted"] == 0
+    assert res["merge_translation_error"] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_bad_configuration_is_refused(tmp_path):

@@ -18,6 +18,10 @@ merge_latency (waiting for the worker only if it is not done by then). The resul
 same function of the same inputs, published at a fixed sim time, so lockstep runs stay
 deterministic; meanwhile the robots keep moving, as they would while a real ground station
 computes. No new merge starts while one is in flight.
+
+Known start poses (``known_starts``, dissertation 5.2 / 5.5, figs. 5.9 and 5.26: every robot
+knows the others' start poses): no keypoint merging; the alignments are the true relative
+start poses, handed out at the first tick, and every merge fuses the maps with them.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sar_common.grid import GridMeta
+from sar_common.motion import compose, inverse
 from sar_merge.correlation_search import CorrelationParams
 from sar_merge.fusion import FusionError
 from sar_merge.merger import MergeInputError, MergeParams, MergeResult, estimate_transform
@@ -108,7 +113,7 @@ class GroundStation:
     """
 
     def __init__(self, p: dict, noise: list[float] | None = None, background: bool = True,
-                 global_map: bool = True) -> None:
+                 global_map: bool = True, known_starts: list[float] | None = None) -> None:
         self.p = p
         self.reference = str(p["reference_robot"])
         self.global_frame = str(p["global_frame"])
@@ -146,6 +151,28 @@ class GroundStation:
         self._pool: ThreadPoolExecutor | None = None
         self._job: Future | MergeOutput | None = None
         self._job_due = 0.0
+        self.known_alignments = self._known_alignments(list(known_starts or []))
+        self._announced = False
+
+    def _known_alignments(self, starts: list[float]) -> dict[str, Alignment]:
+        """Alignments from known start poses (x, y, yaw per robot in robot_ids order, in one
+        world frame): each map frame's pose in the reference's (eqs. 4.47-4.48)."""
+        if not starts:
+            return {}
+        if len(starts) != 3 * len(self.robot_ids):
+            raise ValueError(f"known_starts needs 3 values per robot of {self.robot_ids}, got "
+                             f"{len(starts)}")
+        poses = {rid: np.array(starts[3 * i:3 * i + 3], dtype=float)
+                 for i, rid in enumerate(self.robot_ids)}
+        if self.reference not in poses or not all(np.all(np.isfinite(v)) for v in poses.values()):
+            raise ValueError(f"known_starts must be finite and include the reference "
+                             f"{self.reference}")
+        ref = inverse(poses[self.reference])
+        out = {}
+        for rid, pose in poses.items():
+            x, y, th = (float(v) for v in compose(ref, pose))
+            out[rid] = Alignment(rid, x, y, th, 1.0, 0, "known_start", True)
+        return out
 
     # ---- maps --------------------------------------------------------------------------
     def add_robot(self, rid: str) -> None:
@@ -181,6 +208,10 @@ class GroundStation:
         """Handle the tick at sim time `now`; returns a merge's output when one is due."""
         if self.lockstep:
             self._release_pending(now)
+        if self.known_alignments and not self._announced:   # frames known from the start
+            self._announced = True
+            self.alignments = dict(self.known_alignments)
+            return MergeOutput(now, now, dict(self.known_alignments), 0, 0)
         out = None
         if self._job is not None and now >= self._job_due - 1e-9:
             job, self._job = self._job, None
@@ -239,13 +270,16 @@ class GroundStation:
             except MergeInputError as e:
                 return MergeResult(False, reason=str(e))
 
-        done = self.aligner.estimate_pairs(maps, self._grown(maps, changed), estimator)
-        for a, b in done:
-            for rid in (a, b):
-                self._estimated_known[rid] = int((maps[rid][0] >= 0).sum())
-        pairs = [(a, b, bool(self.aligner.pairs[(a, b)].accepted),
-                  self.aligner.pairs[(a, b)].reason) for a, b in done]
-        alignments = self.aligner.solve(sorted(set(maps) | known))
+        if self.known_alignments:
+            alignments, pairs = dict(self.known_alignments), []
+        else:
+            done = self.aligner.estimate_pairs(maps, self._grown(maps, changed), estimator)
+            for a, b in done:
+                for rid in (a, b):
+                    self._estimated_known[rid] = int((maps[rid][0] >= 0).sum())
+            pairs = [(a, b, bool(self.aligner.pairs[(a, b)].accepted),
+                      self.aligner.pairs[(a, b)].reason) for a, b in done]
+            alignments = self.aligner.solve(sorted(set(maps) | known))
         out = MergeOutput(now, now, alignments, int(self.aligner.accepted_count),
                           int(self.aligner.rejected_count), pairs)
         placed = {k: a for k, a in alignments.items() if a.accepted and k in maps}

@@ -25,11 +25,12 @@ import numpy as np
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
-from rclpy.time import Time
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from sar_common.messages import grid_to_msg, msg_to_grid, time_to_sec
+from sar_common.messages import grid_to_msg, msg_to_grid, ns_to_time, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import (
     LockstepReady,
@@ -119,6 +120,9 @@ DESCRIPTIONS = {
     # declared with a double-array type (a one-element default cannot say "empty")
     "robot_noise": "range-noise level per robot, same order as robot_ids, for the eq. 4.49 "
                    "reliability weights; [0.0] or fewer entries = equal",
+    "known_starts": "unlimited communication (dissertation 5.2, fig. 5.9): start poses "
+                    "[x, y, yaw] per robot of robot_ids in one world frame; the maps are "
+                    "fused with them instead of keypoint merging (unset = estimate)",
 }
 
 
@@ -133,12 +137,20 @@ class MergeNode(Node):
             ParameterDescriptor(
                 type=ParameterType.PARAMETER_DOUBLE_ARRAY,
                 description=DESCRIPTIONS["robot_noise"]))
+        self.declare_parameter(
+            "known_starts", Parameter.Type.DOUBLE_ARRAY,
+            ParameterDescriptor(type=ParameterType.PARAMETER_DOUBLE_ARRAY, read_only=True,
+                                description=DESCRIPTIONS["known_starts"]))
         report_unknown_parameters(self)
         self.p = p
         noise = list(self.get_parameter("robot_noise").value)
+        try:
+            known = list(self.get_parameter("known_starts").value)
+        except ParameterUninitializedException:
+            known = []
         ids = list(p["robot_ids"])
         # the store, the merge schedule and the merge itself, shared with mission_core
-        self.station = GroundStation(p, noise, background=True)
+        self.station = GroundStation(p, noise, background=True, known_starts=known)
         self.reference = self.station.reference
         self.global_frame = self.station.global_frame
         self.merge_period = self.station.merge_period
@@ -189,14 +201,10 @@ class MergeNode(Node):
 
     def on_map(self, rid: str, msg: OccupancyGrid) -> None:
         try:
-            grid, meta = msg_to_grid(msg, int(self.p["max_grid_dim"]),
-                                     int(self.p["max_cells"]))
-            validate_grid_values(grid)
+            self.station.add_map(rid, *map_input(msg, self.p))
         except GridValidationError as e:
             self._log_once(f"{rid}:{type(e).__name__}:{str(e)[:40]}",
                            f"dropping map of {rid}: {e}")
-            return
-        self.station.add_map(rid, time_to_sec(msg.header.stamp), grid, meta)
 
     @property
     def maps(self) -> dict:
@@ -234,20 +242,20 @@ class MergeNode(Node):
     def publish_output(self, out: MergeOutput) -> None:
         """Alignments, the merged map and every placed robot's global map, stamped with the
         tick they are published at."""
-        stamp = Time(seconds=out.stamp).to_msg()
         for a, b, accepted, reason in out.pairs:
             self.get_logger().debug(f"{a}<-{b}: accepted={accepted} {reason}")
-        self.publish_alignments(out.alignments, stamp, out.accepted_count,
-                                out.rejected_count)
         for e in out.errors:
             self._log_once(f"fusion:{e[:40]}", f"cannot fuse: {e}")
-        if out.merged is not None:
-            self.merged_pub.publish(grid_to_msg(*out.merged, stamp))
-        for rid, (occ_k, meta_k) in out.per_robot.items():
-            if rid not in self.global_pubs:
-                self.global_pubs[rid] = self.create_publisher(
-                    OccupancyGrid, f"/ground/{rid}/global_map", MAP_QOS)
-            self.global_pubs[rid].publish(grid_to_msg(occ_k, meta_k, stamp))
+        for topic, msg in output_messages(out, self.global_frame):
+            if topic == "/ground/alignments":
+                self.align_pub.publish(msg)
+            elif topic == "/ground/merged_map":
+                self.merged_pub.publish(msg)
+            else:
+                if topic not in self.global_pubs:
+                    self.global_pubs[topic] = self.create_publisher(OccupancyGrid, topic,
+                                                                    MAP_QOS)
+                self.global_pubs[topic].publish(msg)
         placed = sorted(out.per_robot) or sorted(
             k for k, a in out.alignments.items() if a.accepted)
         self.get_logger().info(
@@ -258,9 +266,28 @@ class MergeNode(Node):
         self.station.close()
         super().destroy_node()
 
-    def publish_alignments(self, alignments, stamp, accepted: int, rejected: int) -> None:
-        self.align_pub.publish(alignments_msg(alignments, stamp, self.global_frame, accepted,
-                                              rejected))
+
+
+def map_input(msg: OccupancyGrid, p: dict) -> tuple[float, np.ndarray, object]:
+    """(stamp s, grid, meta) of a robot map for the station; raises GridValidationError for
+    a malformed one or one above ``max_grid_dim`` / ``max_cells``."""
+    grid, meta = msg_to_grid(msg, int(p["max_grid_dim"]), int(p["max_cells"]))
+    validate_grid_values(grid)
+    return time_to_sec(msg.header.stamp), grid, meta
+
+
+def output_messages(out: MergeOutput, global_frame: str) -> list[tuple[str, object]]:
+    """(topic, message) of one merge output, in publication order: /ground/alignments, the
+    merged map, each placed robot's /ground/rK/global_map; stamped with the tick (exact ns).
+    The node and the in-process runner publish through this."""
+    stamp = ns_to_time(int(round(out.stamp * 1e9)))
+    msgs: list[tuple[str, object]] = [("/ground/alignments", alignments_msg(
+        out.alignments, stamp, global_frame, out.accepted_count, out.rejected_count))]
+    if out.merged is not None:
+        msgs.append(("/ground/merged_map", grid_to_msg(*out.merged, stamp)))
+    for rid, (occ_k, meta_k) in out.per_robot.items():
+        msgs.append((f"/ground/{rid}/global_map", grid_to_msg(occ_k, meta_k, stamp)))
+    return msgs
 
 
 def alignments_msg(alignments: dict, stamp, global_frame: str, accepted: int,

@@ -142,6 +142,8 @@ PARAMETERS: dict[str, tuple[object, str, bool]] = {
     "lockstep": (False, "acknowledge every /sim/radio graph on /sim/step_ack (StepAck, stamp = "
                  "the graph's stamp) once it is handled, so a lockstep simulator can wait for "
                  "the relay", True),
+    "unlimited": (False, "unlimited communication (dissertation 5.2, fig. 5.9): deliver every "
+                  "message whatever the radio links (graphs still order them by stamp)", True),
     "status_period": (1.0, "period of the /radio/status diagnostics (s, node clock; 0 = only "
                       "after graph changes)", False),
 }
@@ -162,7 +164,7 @@ class RadioRelayNode(Node):
         self.relay = relay_from_parameters(robots, {
             name: self.get_parameter(name).value for name in (
                 "loss_probability", "seed", "redeliver_latched", "latency", "bandwidth",
-                "order_by_stamp")})
+                "order_by_stamp", "unlimited")})
         if not discovery_period > 0:
             raise ValueError(f"discovery_period must be > 0, got {discovery_period}")
         self.robots = robots

@@ -13,6 +13,9 @@ the current graph is routed by the graph of its stamp (the last ``GRAPH_HISTORY`
 and then topped up as each newer graph did. So whether a message or its step's graph arrives
 first does not matter.
 
+Unlimited communication (``unlimited``, dissertation 5.2 / fig. 5.9): every route delivers
+whatever the links; the graphs still order messages by stamp.
+
 Optional delay: ``latency`` s per hop plus size / ``bandwidth``; a delivery whose link is gone
 when due is lost, and a newer latched message supersedes one still in flight.
 
@@ -97,7 +100,8 @@ def relay_from_parameters(robots: list[str], p: dict) -> RadioRelay:
                       redeliver_latched=bool(p.get("redeliver_latched", True)),
                       latency=float(p.get("latency", 0.0)),
                       bandwidth=float(p.get("bandwidth", 0.0)),
-                      order_by_stamp=bool(p.get("order_by_stamp", True)))
+                      order_by_stamp=bool(p.get("order_by_stamp", True)),
+                      unlimited=bool(p.get("unlimited", False)))
 
 
 def _topology(graph: LinkGraph) -> tuple:
@@ -113,7 +117,7 @@ class RadioRelay:
 
     def __init__(self, robots: list[str], loss_probability: float = 0.0, seed: int = 0,
                  redeliver_latched: bool = True, latency: float = 0.0, bandwidth: float = 0.0,
-                 order_by_stamp: bool = True) -> None:
+                 order_by_stamp: bool = True, unlimited: bool = False) -> None:
         bad = [r for r in robots if not r or r == GROUND or "/" in r]
         if bad or len(set(robots)) != len(robots):
             raise ValueError(f"robot_ids must be distinct names without '/' and not "
@@ -129,6 +133,7 @@ class RadioRelay:
         self.redeliver_latched = bool(redeliver_latched)
         self.latency, self.bandwidth = float(latency), float(bandwidth)
         self.order_by_stamp = bool(order_by_stamp)
+        self.unlimited = bool(unlimited)
         self.loss = LossModel(int(seed))
         self.routes: dict[str, Route] = {r.source: r for r in relay_routes(self.robots)}
         self.counters = {f"{r.source}->{d}": {"relayed": 0, "dropped": 0, "blocked": 0}
@@ -231,6 +236,8 @@ class RadioRelay:
         g = graph if graph is not None else self.graph
         if g is None:
             return 0.0
+        if self.unlimited:   # every route delivers (the graphs still order by stamp)
+            return 1.0
         dst_node = route.dests[dest]
         robot = dst_node if route.src_node == GROUND else route.src_node
         if (route.src_node == GROUND or dst_node == GROUND) and not g.reaches_ground(robot):

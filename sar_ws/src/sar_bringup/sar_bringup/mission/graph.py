@@ -34,6 +34,8 @@ class MissionConfig:
         real_time_factor: pace in free-running mode (0 = as fast as possible).
         strategy: explorer strategy ("percolator", "nearest_frontier", "utility").
         merge: run the ground-station merge node.
+        comm: "radio" (limited range, keypoint merging) or "unlimited" (dissertation 5.2,
+            fig. 5.9: every message arrives, the maps are fused with the known start poses).
         record: record the run to out_dir/run.mcap.
         time_limit: mission time limit (s of sim time).
         seed: base seed; each node derives its own from it.
@@ -51,6 +53,7 @@ class MissionConfig:
     real_time_factor: float = 0.0
     strategy: str = "percolator"
     merge: bool = True
+    comm: str = "radio"
     record: bool = True
     time_limit: float = 600.0
     seed: int = 0
@@ -59,6 +62,18 @@ class MissionConfig:
     overrides: dict = field(default_factory=dict)
     restart: str = "on-failure"
     foxglove_port: int | None = None
+
+
+def known_starts(cfg: MissionConfig) -> dict:
+    """Unlimited comm: the merge node's ``known_starts`` (x, y, yaw of every robot's start in
+    the scenario's world frame), else nothing."""
+    if cfg.comm != "unlimited":
+        return {}
+    from sar_sim.scenario import load_scenario
+
+    sc = load_scenario(cfg.scenario)
+    return {"known_starts": [float(v) for rid in cfg.robot_ids
+                             for v in (sc.robot(rid).x, sc.robot(rid).y, sc.robot(rid).yaw)]}
 
 
 # A mission is a dozen processes on a few cores: thread pools in OpenBLAS, OpenMP and OpenCV
@@ -106,7 +121,8 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
     specs.append(NodeSpec(
         "radio_relay", "sar_sim.radio_relay_node", parameter_files=files("sar_sim", "radio.yaml"),
         parameters={**sim_time, "robot_ids": cfg.robot_ids, "seed": cfg.seed,
-                    "lockstep": cfg.lockstep, **extra("radio_relay")}, restart=cfg.restart,
+                    "lockstep": cfg.lockstep, "unlimited": cfg.comm == "unlimited",
+                    **extra("radio_relay")}, restart=cfg.restart,
         env=logs))
     for i, rid in enumerate(cfg.robot_ids):
         slam = {**sim_time, "lockstep": cfg.lockstep, "seed": cfg.seed * 100 + i, **extra("slam")}
@@ -125,7 +141,8 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
         specs.append(NodeSpec(
             "merge", "sar_merge.merge_node", parameter_files=files("sar_merge", "merge.yaml"),
             parameters={**sim_time, "robot_ids": cfg.robot_ids, "lockstep": cfg.lockstep,
-                        "seed": cfg.seed, **extra("merge")}, restart=cfg.restart, env=logs))
+                        "seed": cfg.seed, **known_starts(cfg), **extra("merge")},
+            restart=cfg.restart, env=logs))
     specs.append(NodeSpec(
         "monitor", "sar_bringup.nodes.monitor_node",
         parameters={**sim_time, "robot_ids": cfg.robot_ids, "time_limit": float(cfg.time_limit),

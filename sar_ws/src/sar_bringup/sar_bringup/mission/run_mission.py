@@ -39,6 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--size", type=float, default=25.0, help="generated area side (m)")
     parser.add_argument("--strategy", default="percolator", choices=STRATEGIES)
     parser.add_argument("--no-merge", action="store_true", help="no ground-station merging")
+    parser.add_argument("--comm", choices=("radio", "unlimited"), default="radio",
+                        help="'radio' (limited range, keypoint merging; default) or "
+                             "'unlimited' (dissertation fig. 5.9: every message arrives, maps "
+                             "fused with the known start poses)")
     parser.add_argument("--radio-range", type=float, default=None,
                         help="radio range (m); default from the scenario (generated: 10)")
     parser.add_argument("--real-time-factor", type=float, default=None,
@@ -236,7 +240,7 @@ def main(args: argparse.Namespace) -> int:
         scenario=str(scenario_path), robot_ids=[r.id for r in scenario.robots],
         out_dir=str(out_dir), lockstep=args.real_time_factor is None,
         real_time_factor=args.real_time_factor or 0.0, strategy=args.strategy,
-        merge=not args.no_merge, record=args.record, time_limit=args.time_limit,
+        merge=not args.no_merge, comm=args.comm, record=args.record, time_limit=args.time_limit,
         seed=args.seed, particles=args.particles,
         victims_xy=[c for v in scenario.victims for c in (v.x, v.y)],
         overrides=parse_param_overrides(args.param),
