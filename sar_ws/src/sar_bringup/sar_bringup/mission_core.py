@@ -176,7 +176,9 @@ class CoreMission:
         from sar_sim import radio
         from sar_sim.relay import relay_from_parameters
         from sar_sim.scenario import ScenarioError, load_scenario
+        from sar_sim.sim_messages import StepMessages
         from sar_sim.sim_node import DEFAULTS as SIM_DEFAULTS
+        from sar_sim.sim_step import SimStepper
         from sar_sim.simulator import MultiRobotSimulator
         from sar_slam.slam_messages import SlamPort
         from sar_slam.slam_node import PARAMETERS as SLAM_PARAMETERS
@@ -205,16 +207,18 @@ class CoreMission:
                             overrides=dict(overrides or {}))
         specs = {(s.namespace, s.name): s for s in mission_specs(cfg)}
         sim_p = _node_parameters(specs[("", "sim")], SIM_DEFAULTS)
-        self.step_ns = int(round(float(sim_p["step_dt"]) * 1e9))
-        self.cmd_timeout_ns = int(round(float(sim_p["cmd_timeout"]) * 1e9))
-        self.radio_every = max(1, int(round(float(sim_p["radio_period"])
-                                            / float(sim_p["step_dt"]))))
         sim_seed = int(sim_p["seed"]) if int(sim_p["seed"]) >= 0 else self.scenario.seed
         robots = tuple(self.scenario.robot(r) for r in self.robot_ids)
         self.sim = MultiRobotSimulator(self.scenario, seed=sim_seed, robots=robots,
                                        robots_block_lasers=bool(sim_p["robots_block_lasers"]))
-        self.radio_params = radio.RadioParams.from_dict(dict(self.scenario.radio))
-        self._occ_world = self.scenario.world.occupancy()
+        radio_params = radio.RadioParams.from_dict(dict(self.scenario.radio))
+        occ_world = self.scenario.world.occupancy()
+        self.stepper = SimStepper(
+            self.sim, float(sim_p["step_dt"]), float(sim_p["cmd_timeout"]),
+            float(sim_p["radio_period"]),
+            lambda xy: radio.compute_link_graph(xy, radio_params, occ_world,
+                                                self.scenario.world.meta))
+        self.step_messages = StepMessages(self.sim.specs, ground_truth=False)
         relay_p = _node_parameters(specs[("", "radio_relay")], {})
         try:
             self.relay = relay_from_parameters(self.robot_ids, relay_p)
@@ -253,8 +257,6 @@ class CoreMission:
         self.reference = ref
         self.trace: list | None = None  # set to [] to record (ns, rid, true pose, est xy, cmd)
         self._last_graph_t: float | None = None
-        self.cmds: dict[str, tuple[float, float]] = {}
-        self.cmd_time: dict[str, int] = {}
         self.last_maps: dict[str, object] = {}
         self.prev_true = {r: starts[r].copy() for r in self.robot_ids}
         self.path = {r: 0.0 for r in self.robot_ids}
@@ -267,15 +269,6 @@ class CoreMission:
         self.t = 0.0
 
     # -- helpers --------------------------------------------------------------------------
-    def _link_graph(self, result):
-        from sar_sim import radio
-        from sar_sim.radio_relay_node import link_graph_to_msg, msg_to_link_graph
-
-        graph = radio.compute_link_graph(
-            {o.robot_id: (float(o.true_pose[0]), float(o.true_pose[1])) for o in result.robots},
-            self.radio_params, self._occ_world, self.scenario.world.meta)
-        return msg_to_link_graph(_wire(link_graph_to_msg(graph, ns_to_time(result.time_ns))))
-
     def _relay(self, source: str, msg, now_ns: int) -> list:
         """A message into the relay component; returns its (topic, message) deliveries."""
         from sar_common.messages import time_to_ns
@@ -301,32 +294,24 @@ class CoreMission:
             for topic, out in self.explore[rid].outputs(decided, _EXPLORE_OUTPUTS):
                 if topic == "team_goal":
                     team = out
-            self.cmds[rid] = (decided.v, decided.w)
-            self.cmd_time[rid] = self.sim.time_ns
+            self.stepper.on_cmd_vel(rid, decided.v, decided.w)
         return team
 
     # -- stepping -------------------------------------------------------------------------
     def step(self) -> str:
         """One lockstep step; returns the mission state ("running", "success", "timeout")."""
-        from nav_msgs.msg import Odometry
-        from sensor_msgs.msg import LaserScan
 
-        from sar_common.messages import time_to_sec, yaw_to_quaternion
-        from sar_interfaces.msg import VictimDetection
+        from sar_common.messages import time_to_sec
 
         if self.state != "running":
             return self.state
-        cmds = {}
-        for rid in self.robot_ids:
-            cmd = self.cmds.get(rid, (0.0, 0.0))
-            if self.cmd_timeout_ns > 0 and rid in self.cmd_time and \
-                    self.sim.time_ns - self.cmd_time[rid] > self.cmd_timeout_ns:
-                cmd = (0.0, 0.0)
-            cmds[rid] = cmd
-        result = self.sim.step(self.step_ns * 1e-9, cmds)
+        step = self.stepper.step()
+        result = step.result
         self.steps = result.step
-        stamp = ns_to_time(result.time_ns)
-        now = time_to_sec(stamp)  # as every node reads its clock and stamps
+        msgs: dict[str, list] = {}   # the sim node's messages of this step, by topic
+        for topic, m in self.step_messages.messages(step):
+            msgs.setdefault(topic, []).append(_wire(m))
+        now = time_to_sec(msgs["/clock"][0].clock)  # as every node reads its clock and stamps
         self.t = now
         if now >= self.time_limit:  # the monitor checks the clock before the step's data
             self.state = "timeout"
@@ -341,8 +326,10 @@ class CoreMission:
         ground_out = [(topic, _wire(m)) for topic, m in self.station.tick(now)] \
             if self.merge_enabled else []
         early: list = []       # reaches the explorers before their step k
-        if result.step % self.radio_every == 0 or result.step == 1:
-            graph = self._link_graph(result)
+        if "/sim/radio" in msgs:
+            from sar_sim.radio_relay_node import msg_to_link_graph
+
+            graph = msg_to_link_graph(msgs["/sim/radio"][0])
             for rid in graph.reachable_ground:
                 if rid in self.linked_time and self._last_graph_t is not None:
                     self.linked_time[rid] += now - self._last_graph_t
@@ -361,41 +348,16 @@ class CoreMission:
                 self._deliver_to_robot(topic, msg, now)
 
         team_out: list = []
-        for i, o in enumerate(result.robots):
+        for o in result.robots:
             rid = o.robot_id
-            spec = self.sim.specs[i]
-            odom = Odometry()
-            odom.header.stamp = stamp
-            odom.header.frame_id = f"{rid}/odom"
-            odom.child_frame_id = f"{rid}/base_link"
-            odom.pose.pose.position.x = float(o.odom_pose[0])
-            odom.pose.pose.position.y = float(o.odom_pose[1])
-            odom.pose.pose.orientation = yaw_to_quaternion(float(o.odom_pose[2]))
-            self.slam[rid].on_odom(_wire(odom))
+            self.slam[rid].on_odom(msgs[f"/{rid}/odom"][0])
             ex = self.explore[rid]
-            if o.scan is None:
+            if f"/{rid}/scan" not in msgs:
                 continue  # no scan this step: no pose, no decision (as in the graph)
-            las = spec.laser
-            scan = LaserScan()
-            scan.header.stamp = stamp
-            scan.header.frame_id = f"{rid}/laser"
-            scan.angle_min = float(las.angle_min)
-            scan.angle_max = float(las.angle_max)
-            scan.angle_increment = float(las.angle_increment)
-            scan.scan_time = float(1.0 / las.rate_hz)
-            scan.range_min = float(las.range_min)
-            scan.range_max = float(las.max_range)
-            scan.ranges = o.scan.astype(np.float32).tolist()
-            scan = _wire(scan)
+            scan = msgs[f"/{rid}/scan"][0]
             waited = ex.on_scan(scan)   # (a pose never waits here: scans come first)
-            for v in o.victims:
-                det = VictimDetection()
-                det.header.stamp = stamp
-                det.robot_id, det.victim_id = rid, v.victim_id
-                det.position.x, det.position.y = float(v.x), float(v.y)
-                det.range, det.bearing, det.reached = float(v.range), float(v.bearing), \
-                    v.reached
-                ex.on_victim(_wire(det))
+            for det in msgs.get(f"/{rid}/victim", []):
+                ex.on_victim(det)
             slammed = self.slam[rid].on_scan(scan)
             if not slammed:
                 continue  # waits for its odometry (never here: odometry comes first)
@@ -405,7 +367,7 @@ class CoreMission:
             if self.trace is not None:
                 p = pose_msg.pose.pose.position
                 self.trace.append((result.time_ns, rid, o.true_pose.tolist(), (p.x, p.y),
-                                   self.cmds.get(rid), bool(map_msg is not None)))
+                                   self.stepper.cmds.get(rid), bool(map_msg is not None)))
             if map_msg is not None:
                 map_msg = _wire(map_msg)
                 ex.on_map(map_msg)

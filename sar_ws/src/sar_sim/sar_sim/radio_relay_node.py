@@ -39,9 +39,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sar_common.messages import time_to_ns, time_to_sec
 from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import LockstepReady, run_node
-from sar_interfaces.msg import MapAlignmentArray, RadioGraph, RadioLink, StepAck, TeamGoal
+from sar_interfaces.msg import MapAlignmentArray, RadioGraph, StepAck, TeamGoal
 from sar_sim.radio import GROUND, Link, LinkGraph
 from sar_sim.relay import Delivery, relay_from_parameters
+from sar_sim.sim_messages import link_graph_msg as link_graph_to_msg
+
+__all__ = ["RadioRelayNode", "header_stamp_ns", "link_graph_to_msg", "main",
+           "msg_to_link_graph"]
 
 STATUS_QOS = QoSProfile(depth=10)
 
@@ -53,21 +57,6 @@ def _compatible(sub: QoSProfile, offer: QoSProfile) -> bool:
         return False
     return not (sub.durability == DurabilityPolicy.TRANSIENT_LOCAL
                 and offer.durability != DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def link_graph_to_msg(graph: LinkGraph, stamp=None, frame_id: str = "world") -> RadioGraph:
-    """sar_sim.radio.LinkGraph -> sar_interfaces/RadioGraph (for the simulator's /sim/radio)."""
-    msg = RadioGraph()
-    msg.header.frame_id = frame_id
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.nodes = list(graph.nodes)
-    msg.links = [RadioLink(a=lk.a, b=lk.b, distance=float(lk.distance),
-                           quality=float(lk.quality), attenuation_db=float(lk.attenuation_db))
-                 for lk in graph.links]
-    msg.reachable_ground = sorted(graph.reachable_ground)
-    msg.multi_hop = bool(graph.multi_hop)
-    return msg
 
 
 def msg_to_link_graph(msg: RadioGraph) -> LinkGraph:

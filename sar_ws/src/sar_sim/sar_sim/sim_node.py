@@ -21,12 +21,10 @@ The loop runs on steady-clock (wall) timers: the node never follows sim time its
 
 from __future__ import annotations
 
-import array
 import math
 import sys
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -36,11 +34,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 
-from sar_common.messages import grid_to_msg, ns_to_time, yaw_to_quaternion
+from sar_common.messages import grid_to_msg, ns_to_time
 from sar_common.qos import ACK_QOS, CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS, sensor_qos
 from sar_common.ros_utils import declare_parameters_from, run_node
-from sar_interfaces.msg import RadioGraph, RadioLink, StepAck, VictimDetection
+from sar_interfaces.msg import RadioGraph, StepAck, VictimDetection
 from sar_sim.scenario import ScenarioError, load_scenario
+from sar_sim.sim_messages import StepMessages
+from sar_sim.sim_step import SimStep, SimStepper
 from sar_sim.simulator import MultiRobotSimulator, StepResult
 
 DEFAULTS = {
@@ -106,7 +106,6 @@ class SimNode(Node):
         self.timeout = float(p["lockstep_timeout"])
         self.startup_timeout = float(p["startup_timeout"])
         self.settle = float(p["command_settle"])
-        self.cmd_timeout_ns = int(round(float(p["cmd_timeout"]) * 1e9))
         self.publish_gt = bool(p["publish_ground_truth"])
         self.max_steps = int(p["max_steps"])
         for name, ok in (("step_dt", math.isfinite(self.step_dt) and self.step_dt > 0),
@@ -127,9 +126,10 @@ class SimNode(Node):
         self.radio_consumers = set(radio_consumers)
         self.consumers += [c for c in radio_consumers if c not in self.consumers]
         self._graph_step = False
-        self._radio_every = max(1, int(round(float(p["radio_period"]) / self.step_dt)))
         self._status_every = max(1, int(round(float(p["status_period"]) / self.step_dt)))
-        self._radio = self._make_radio()
+        self.stepper = SimStepper(self.sim, self.step_dt, float(p["cmd_timeout"]),
+                                  float(p["radio_period"]), self._make_radio())
+        self.step_messages = StepMessages(self.sim.specs, self.publish_gt)
 
         # Publishers.
         sqos = sensor_qos(self.lockstep)
@@ -137,21 +137,17 @@ class SimNode(Node):
         self.map_pub = self.create_publisher(OccupancyGrid, "/sim/world_map", MAP_QOS)
         self.radio_pub = self.create_publisher(RadioGraph, "/sim/radio", RELIABLE_QOS)
         self.status_pub = self.create_publisher(DiagnosticStatus, "/sim/status", RELIABLE_QOS)
-        self.pubs: dict[str, dict] = {}
-        self._messages: dict = {}   # reused outgoing messages, see _odom
-        self.cmds: dict[str, tuple[float, float]] = {}
-        self.cmd_time: dict[str, int] = {}
+        self.pubs: dict[str, object] = {"/clock": self.clock_pub, "/sim/radio": self.radio_pub}
         self._bad_logged: set[str] = set()
         cmd_qos = RELIABLE_QOS if self.lockstep else SCAN_QOS  # best effort matches both
         for spec in self.sim.specs:
             rid = spec.id
-            self.pubs[rid] = {
-                "scan": self.create_publisher(LaserScan, f"/{rid}/scan", sqos),
-                "odom": self.create_publisher(Odometry, f"/{rid}/odom", sqos),
-                "gt": self.create_publisher(Odometry, f"/{rid}/ground_truth",
-                                            RELIABLE_QOS if self.lockstep else SCAN_QOS),
-                "victim": self.create_publisher(VictimDetection, f"/{rid}/victim", RELIABLE_QOS),
-            }
+            self.pubs[f"/{rid}/scan"] = self.create_publisher(LaserScan, f"/{rid}/scan", sqos)
+            self.pubs[f"/{rid}/odom"] = self.create_publisher(Odometry, f"/{rid}/odom", sqos)
+            self.pubs[f"/{rid}/ground_truth"] = self.create_publisher(
+                Odometry, f"/{rid}/ground_truth", RELIABLE_QOS if self.lockstep else SCAN_QOS)
+            self.pubs[f"/{rid}/victim"] = self.create_publisher(
+                VictimDetection, f"/{rid}/victim", RELIABLE_QOS)
             self.create_subscription(Twist, f"/{rid}/cmd_vel",
                                      lambda msg, rid=rid: self._on_cmd_vel(rid, msg), cmd_qos)
         # Created after cmd_vel: when both are ready at once the executor takes cmd_vel first.
@@ -222,31 +218,11 @@ class SimNode(Node):
         return lambda positions: radio.compute_link_graph(positions, params, occ,
                                                           self.scenario.world.meta)
 
-    def _publish_radio(self, result: StepResult) -> bool:
-        """Publish the step's link graph; False when there is no radio model."""
-        if self._radio is None:
-            return False
-        graph = self._radio({o.robot_id: (float(o.true_pose[0]), float(o.true_pose[1]))
-                             for o in result.robots})
-        msg = RadioGraph()
-        msg.header.stamp = ns_to_time(result.time_ns)
-        msg.header.frame_id = "world"
-        msg.nodes = list(graph.nodes)
-        msg.links = [RadioLink(a=lk.a, b=lk.b, distance=float(lk.distance),
-                               quality=float(lk.quality), attenuation_db=float(lk.attenuation_db))
-                     for lk in graph.links]
-        msg.reachable_ground = sorted(graph.reachable_ground)
-        msg.multi_hop = bool(graph.multi_hop)
-        self.radio_pub.publish(msg)
-        return True
-
     # --- callbacks ----------------------------------------------------------------------
 
     def _on_cmd_vel(self, rid: str, msg: Twist) -> None:
-        v, w = float(msg.linear.x), float(msg.angular.z)
         # Non-finite commands go to the core, which ignores them (robot stops) and warns.
-        self.cmds[rid] = (v, w)
-        self.cmd_time[rid] = self.sim.time_ns
+        self.stepper.on_cmd_vel(rid, float(msg.linear.x), float(msg.angular.z))
         self.cmd_seen.add(rid)
         if self.lockstep and self.started and self._all_acked():
             # the command came after its explorer's ack: the step can go now
@@ -362,88 +338,27 @@ class SimNode(Node):
             # Nobody (alive) to wait for: step again as soon as the executor is free.
             self.settle_timer.reset()
 
-    def _commands(self) -> dict[str, tuple[float, float]]:
-        out = {}
-        for rid in self.sim.robot_ids:
-            cmd = self.cmds.get(rid, (0.0, 0.0))
-            if self.cmd_timeout_ns > 0 and rid in self.cmd_time and \
-                    self.sim.time_ns - self.cmd_time[rid] > self.cmd_timeout_ns:
-                cmd = (0.0, 0.0)
-            out[rid] = cmd
-        return out
-
     def _step(self) -> None:
         if self.max_steps and self.sim.step_index >= self.max_steps:
             self.finished = True
             self.get_logger().info(f"reached max_steps={self.max_steps}; stopped")
             return
-        result = self.sim.step(self.step_ns * 1e-9, self._commands())
+        step = self.stepper.step()
+        result = step.result
         for w in result.warnings:
             rid = w.split(":", 1)[0]
             if rid not in self._bad_logged:  # log once per robot, count in /sim/status
                 self._bad_logged.add(rid)
                 self.get_logger().warning(w + " (further bad commands are only counted)")
         self.last_result = result
-        self._publish(result)
+        self._publish(step)
 
-    def _publish(self, result: StepResult) -> None:
-        stamp = ns_to_time(result.time_ns)
-        self.clock_pub.publish(ClockMsg(clock=stamp))
-        for o in result.robots:
-            spec = self.sim.specs[self.sim.robot_ids.index(o.robot_id)]
-            pubs = self.pubs[o.robot_id]
-            pubs["odom"].publish(self._odom(o.robot_id, stamp, o.odom_pose, o.odom_twist,
-                                            f"{o.robot_id}/odom"))
-            if o.scan is not None:
-                scan = self._messages.get((o.robot_id, "scan"))
-                if scan is None:
-                    scan = self._messages[(o.robot_id, "scan")] = LaserScan()
-                    scan.header.frame_id = f"{o.robot_id}/laser"
-                    las = spec.laser
-                    scan.angle_min = float(las.angle_min)
-                    scan.angle_max = float(las.angle_max)
-                    scan.angle_increment = float(las.angle_increment)
-                    scan.time_increment = 0.0
-                    scan.scan_time = float(1.0 / las.rate_hz)
-                    scan.range_min = float(las.range_min)
-                    scan.range_max = float(las.max_range)
-                scan.header.stamp = stamp
-                buf = array.array("f")
-                buf.frombytes(np.ascontiguousarray(o.scan, dtype=np.float32).tobytes())
-                scan.ranges = buf
-                pubs["scan"].publish(scan)
-            if self.publish_gt:
-                pubs["gt"].publish(self._odom(o.robot_id, stamp, o.true_pose, o.true_twist,
-                                              "world"))
-            for v in o.victims:
-                det = VictimDetection()
-                det.header.stamp = stamp
-                det.header.frame_id = f"{o.robot_id}/base_link"
-                det.robot_id = o.robot_id
-                det.victim_id = v.victim_id
-                det.position.x, det.position.y = float(v.x), float(v.y)
-                det.range, det.bearing, det.reached = float(v.range), float(v.bearing), v.reached
-                pubs["victim"].publish(det)
-        self._graph_step = False
-        if result.step % self._radio_every == 0 or result.step == 1:
-            self._graph_step = self._publish_radio(result)
-        if result.step % self._status_every == 0:
-            self._publish_status(result)
-
-    def _odom(self, rid: str, stamp, pose: np.ndarray, twist: tuple[float, float],
-              frame: str) -> Odometry:
-        # One message object per robot and frame, refilled each step: publish() serializes
-        # at once, and building an Odometry (two 36-element covariances) cost ~0.5 ms.
-        m = self._messages.get((rid, frame))
-        if m is None:
-            m = self._messages[(rid, frame)] = Odometry()
-            m.header.frame_id = frame
-            m.child_frame_id = f"{rid}/base_link"
-        m.header.stamp = stamp
-        m.pose.pose.position.x, m.pose.pose.position.y = float(pose[0]), float(pose[1])
-        m.pose.pose.orientation = yaw_to_quaternion(float(pose[2]))
-        m.twist.twist.linear.x, m.twist.twist.angular.z = float(twist[0]), float(twist[1])
-        return m
+    def _publish(self, step: SimStep) -> None:
+        for topic, msg in self.step_messages.messages(step):
+            self.pubs[topic].publish(msg)
+        self._graph_step = step.graph is not None
+        if step.result.step % self._status_every == 0:
+            self._publish_status(step.result)
 
     def _publish_status(self, result: StepResult) -> None:
         now = time.monotonic()
