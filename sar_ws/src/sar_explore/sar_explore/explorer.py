@@ -19,12 +19,13 @@ Goals that prove unreachable, or show no progress within a timeout, are blacklis
 while. A victim detection overrides exploration; a reached victim stops the robot for good.
 With no reachable frontier left the state is "explored" and the robot stands still.
 
-Deterministic: no clock and no randomness inside; time (s) is an argument.
+Deterministic: no clock and no randomness inside; time (s) is an argument. Settings, states
+and the step's result types are in `explorer_config`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -32,10 +33,25 @@ import numpy as np
 from sar_common.grid import GridMeta
 from sar_common.motion import wrap_angle
 from sar_common.validation import CleanScan
+from sar_explore.explorer_config import (  # re-exported: the explorer's public types
+    COST_MODELS,
+    EXPLORED,
+    EXPLORING,
+    IDLE,
+    LEAVING,
+    RECOVERING_STATE,
+    STANDBY,
+    STRATEGIES,
+    TO_VICTIM,
+    VICTIM_REACHED,
+    Decision,
+    ExplorerConfig,
+    ExplorerError,
+    ExplorerStatusData,
+)
 from sar_explore.frontiers import Frontier, frontier_cells, frontier_mask, group_frontiers
 from sar_explore.information_gain import information_gain_map
 from sar_explore.path_cost import (
-    CostConfig,
     CostField,
     CostGrid,
     PathCostError,
@@ -48,7 +64,6 @@ from sar_explore.path_follower import (
     REACHED,
     RECOVERING,
     Command,
-    FollowerConfig,
     PathFollower,
 )
 from sar_explore.percolation_cluster import (
@@ -56,225 +71,14 @@ from sar_explore.percolation_cluster import (
     cluster_weight_factor,
     local_free_density,
 )
-from sar_explore.percolator import Percolator, PercolatorConfig
+from sar_explore.percolator import Percolator
 from sar_explore.planner import cells_to_points, plan_on_field
 from sar_explore.search_coverage import SearchCoverage, search_view
-from sar_explore.utility import UtilityWeights, team_coverage, team_partition, utility
+from sar_explore.utility import team_coverage, team_partition, utility
 
-STRATEGIES = ("percolator", "nearest_frontier", "utility")
-COST_MODELS = ("wavefront", "manhattan")
-
-# Explorer states (sar_interfaces/ExplorerStatus.state).
-IDLE, EXPLORING, LEAVING, TO_VICTIM, VICTIM_REACHED, EXPLORED, RECOVERING_STATE, STANDBY = (
-    "idle", "exploring", "leaving", "to_victim", "victim_reached", "explored", "recovering",
-    "standby")
-
-
-class ExplorerError(ValueError):
-    """Bad configuration or input to the explorer (the input is dropped, state unchanged)."""
-
-
-@dataclass(frozen=True)
-class ExplorerConfig:
-    """Every tunable of the explorer (units in brackets). Sub-configs carry their own.
-
-    Attributes:
-        strategy: "percolator" | "nearest_frontier" | "utility".
-        cost_model: "wavefront" (true path cost, default) | "manhattan" (eq. 4.11).
-        region_radius [m]: half side of the square R of eq. 4.9.
-        min_frontier_extent [m]: frontier groups spanning less are dropped (4.1.2); NaN =
-            2 x (robot radius + inflation margin), the robot's inflated diameter.
-        weights: U_I / U_C weights and team reduction (eq. 4.8).
-        team_goal_radius [m]: radius this robot announces around its own goal.
-        goal_tolerance [m]: a frontier goal is reached within this distance.
-        frontier_reach [m]: a frontier cell counts as reachable when a reachable
-            traversable cell lies within this distance (frontiers beside obstacles or in
-            gaps narrower than the robot are looked into from there).
-        min_goal_gain [bits]: a goal whose U_I fell below this is used up (seen), reselect.
-        replan_period [s]: re-plan the path and re-evaluate goals at least this often.
-        idle_replan_period [s]: with no goal ("explored", or the last plan failed) look for
-            one at most this often (a new map still triggers it at once): planning at every
-            step of a robot with nothing to do held a lockstep mission at 1.7x real time
-            instead of 2.7x.
-        switch_margin [bits]: a new frontier replaces the current goal only if its utility
-            is higher by this much (no dithering between near-equal goals).
-        goal_keep_radius [m]: frontier cells this close to the current goal count as the
-            same target when goals are re-evaluated.
-        progress_timeout [s], progress_min [m]: the remaining path cost must drop by
-            progress_min within progress_timeout or the goal is blacklisted.
-        blacklist_radius [m], blacklist_timeout [s]: blacklisted goals block candidates
-            within the radius for the timeout.
-        max_recoveries: follower recoveries on one goal before it is blacklisted.
-        narrow_fallback: with no reachable frontier, plan once more without the inflation
-            margin and with unknown cells passable at a cost before reporting "explored".
-        leave_hysteresis: P_find must exceed threshold + this to stop leaving.
-        leave_min_distance [m]: while leaving, candidates closer than this are skipped when
-            farther ones exist (leave the crowded region, not circle in it).
-        crowded_radius [m], crowded_memory [s], crowded_gain_factor: where the percolator
-            fired, a disc of this radius (NaN = the sensing range S_max, the half-width of
-            the band eq. 4.12 judged) is remembered as crowded for `crowded_memory`
-            seconds; frontier gains inside it are multiplied by the factor (0..1) and the
-            robot stops leaving only once outside every such disc -- so it does not turn
-            straight back into the region it just decided to leave.
-        trail_traversable: cells the robot's centre has passed through (its own trail,
-            estimated poses) stay traversable for the planner even where the inflated
-            obstacles close them: the robot demonstrably fits there. Without it a robot
-            that slipped through a gap just wider than itself, which the inflation (radius
-            + margin) then closes, is walled into a pocket and reports "explored".
-        use_cluster_estimate, cluster_radius [m], cluster_weight: the optional percolation-
-            cluster factor on U_I (`percolation_cluster`).
-        percolator_period [s]: P_find is re-evaluated at most this often.
-        victim_approach_distance [m]: within this (estimated) distance of a victim drive
-            straight at it; the simulator's "reached" flag ends the mission.
-        global_map_timeout [s]: a merged map older than this is ignored.
-        team_goal_timeout [s]: team mates' goals older than this are forgotten.
-        team_partition, partition_share: frontiers nearer (straight line) to a team mate's
-            announced goal than to this robot count as covered by that team mate to this
-            share (0..1; their gain is cut by team_reduction x share): the team splits the
-            frontiers like a Voronoi partition instead of only around the goals' radius.
-        stand_down_timeout [s]: while a team mate announces a victim it has in sight and is
-            heading for, this robot stops ("standby") for up to this long -- the mission
-            ends when the victim is reached, so driving on only adds path -- then resumes
-            exploring (the finder may be unable to get there). 0 = never stand down.
-        jump_distance [m]: pose jumps longer than this are not added to distance travelled.
-        search_range [m]: the victim sensor's range (sar_sim's victim_sensor.range, 3 m):
-            besides the laser frontiers, the edges of the area the victim sensor has covered
-            from this close are candidates, and uncovered free cells add to U_I
-            (`search_coverage`); 0 = plain occupancy frontiers, the dissertation's.
-        search_weight [bits per cell]: U_I of a free cell the victim sensor has not covered
-            (an unknown cell counts 1 bit): below 1, laser frontiers come first and pockets
-            the victim sensor missed are looked into when near (measured in
-            `search_coverage`).
-        search_team_map: free cells known only from team mates' maps (the merged map) count
-            as not covered too (default: they are the team mates' to search).
-        free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
-    """
-
-    strategy: str = "percolator"
-    cost_model: str = "wavefront"
-    region_radius: float = 1.0
-    min_frontier_extent: float = float("nan")
-    weights: UtilityWeights = field(default_factory=UtilityWeights)
-    cost: CostConfig = field(default_factory=CostConfig)
-    percolator: PercolatorConfig = field(default_factory=PercolatorConfig)
-    follower: FollowerConfig = field(default_factory=FollowerConfig)
-    team_goal_radius: float = 3.0
-    goal_tolerance: float = 0.3
-    frontier_reach: float = 0.5
-    min_goal_gain: float = 5.0
-    replan_period: float = 2.0
-    idle_replan_period: float = 0.5
-    switch_margin: float = 50.0
-    goal_keep_radius: float = 1.5
-    progress_timeout: float = 15.0
-    progress_min: float = 0.3
-    blacklist_radius: float = 0.5
-    blacklist_timeout: float = 60.0
-    max_recoveries: int = 2
-    narrow_fallback: bool = True
-    leave_hysteresis: float = 0.05
-    leave_min_distance: float = 3.0
-    crowded_radius: float = float("nan")
-    crowded_memory: float = 120.0
-    crowded_gain_factor: float = 0.25
-    use_cluster_estimate: bool = False
-    cluster_radius: float = 1.5
-    cluster_weight: float = 0.5
-    victim_approach_distance: float = 0.6
-    trail_traversable: bool = True
-    percolator_period: float = 0.5
-    global_map_timeout: float = 30.0
-    team_goal_timeout: float = 30.0
-    stand_down_timeout: float = 60.0
-    team_partition: bool = True
-    partition_share: float = 0.5
-    jump_distance: float = 1.0
-    search_range: float = 3.0
-    search_weight: float = 0.3
-    search_team_map: bool = False
-    free_below: int = 25
-    occupied_from: int = 65
-
-    def __post_init__(self) -> None:
-        if self.strategy not in STRATEGIES:
-            raise ExplorerError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
-        if self.cost_model not in COST_MODELS:
-            raise ExplorerError(f"cost_model must be one of {COST_MODELS}, got "
-                                f"{self.cost_model!r}")
-        for name in ("region_radius", "team_goal_radius", "goal_tolerance", "frontier_reach",
-                     "replan_period", "idle_replan_period",
-                     "progress_timeout", "blacklist_radius", "blacklist_timeout",
-                     "leave_min_distance", "cluster_radius", "victim_approach_distance",
-                     "global_map_timeout", "team_goal_timeout", "percolator_period",
-                     "jump_distance", "min_goal_gain", "switch_margin", "goal_keep_radius",
-                     "progress_min", "leave_hysteresis", "crowded_memory", "search_range",
-                     "stand_down_timeout", "search_weight"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
-        if not (np.isnan(self.crowded_radius) or self.crowded_radius >= 0):
-            raise ExplorerError(f"crowded_radius must be >= 0 or NaN, got {self.crowded_radius}")
-        if not 0.0 <= self.crowded_gain_factor <= 1.0:
-            raise ExplorerError(f"crowded_gain_factor must be in [0, 1], got "
-                                f"{self.crowded_gain_factor}")
-        if not 0.0 <= self.partition_share <= 1.0:
-            raise ExplorerError(f"partition_share must be in [0, 1], got {self.partition_share}")
-        if not 0.0 <= self.cluster_weight <= 1.0:
-            raise ExplorerError(f"cluster_weight must be in [0, 1], got {self.cluster_weight}")
-        if not (0 <= self.free_below <= self.occupied_from <= 100):
-            raise ExplorerError("need 0 <= free_below <= occupied_from <= 100")
-
-    @property
-    def crowded_extent(self) -> float:
-        if np.isfinite(self.crowded_radius):
-            return float(self.crowded_radius)
-        return float(self.percolator.sensing_range)
-
-    @property
-    def frontier_extent(self) -> float:
-        if np.isfinite(self.min_frontier_extent):
-            return float(self.min_frontier_extent)
-        return 2.0 * self.cost.lethal_radius
-
-
-@dataclass(frozen=True)
-class ExplorerStatusData:
-    """What the node publishes on explore/status (see sar_interfaces/ExplorerStatus)."""
-
-    state: str = IDLE
-    strategy: str = "percolator"
-    p_find: float = float("nan")
-    utility: float = float("nan")
-    goal: tuple[float, float] | None = None
-    frontier_count: int = 0
-    distance_travelled: float = 0.0
-    using_global_map: bool = False
-    follower_state: str = ""
-    warnings: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class Decision:
-    """Output of one `Explorer.step`.
-
-    Attributes:
-        command: velocity command (m/s, rad/s).
-        status: the status.
-        goal_changed: the goal differs from the previous step's.
-        announce: send the goal to the team now (it changed, or the robot is heading for a
-            victim and the last announcement is a third of team_goal_timeout old).
-        victim_goal: the goal is a victim in sight (the TeamGoal's `victim` flag).
-        path: (K, 2) waypoints being followed (m, own map frame).
-        frontiers: list of (K, 2) frontier cell centres per group (m), for visualisation.
-    """
-
-    command: Command
-    status: ExplorerStatusData
-    goal_changed: bool = False
-    announce: bool = False
-    victim_goal: bool = False
-    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    frontiers: tuple[np.ndarray, ...] = ()
+__all__ = ["COST_MODELS", "EXPLORED", "EXPLORING", "IDLE", "LEAVING", "RECOVERING_STATE",
+           "STANDBY", "STRATEGIES", "TO_VICTIM", "VICTIM_REACHED", "Decision", "Explorer",
+           "ExplorerConfig", "ExplorerError", "ExplorerStatusData", "overlay_maps"]
 
 
 def _check_grid(occ: np.ndarray, meta: GridMeta) -> np.ndarray:
