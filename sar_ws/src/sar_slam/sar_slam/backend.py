@@ -5,11 +5,15 @@ updates get the best particle's pose composed with odometry, whose rotation drif
 on real robots. Most benchmark relations (Kümmerle et al. 2009) are between such scans a few
 tenths of a second apart, so their error is the odometry's, not the map's.
 
-The back end (1) builds one map from the best particle's path of every scan, (2) matches every
-scan against it on the likelihood field (measurement_model), all scans at once, by a short
-rotation sweep and hill climbing, and (3) optimises a pose graph over all scans
-(pose_graph.optimise): odometry edges between consecutive scans and the scan-to-map matches.
-Steps 1-3 repeat `iterations` times, each on the map of the previous result.
+The back end (1) builds one map (eqs. 3.14/3.15) from the best particle's path of the keyframe
+scans, (2) matches every scan against it on the likelihood field (measurement_model), all scans
+at once, by a short rotation sweep and hill climbing, and (3) takes the matched poses of the
+scans that matched well ('refine'), or ('graph', use_odometry) optimises a sparse pose graph
+over all scans (pose_graph.optimise): calibrated odometry edges between consecutive scans and
+the scan-to-map matches. Steps 1-3 repeat `iterations` times, each on the map of the previous
+result. Measured (2026-12-18, filter at 10 m range): 'graph' gave Intel 0.036 m / 0.61 deg and
+MIT CSAIL 0.037 m / 0.69 deg against 0.030 m / 0.37 deg and 0.033 m / 0.52 deg for 'refine',
+so 'refine' is the default.
 """
 
 from __future__ import annotations
@@ -49,7 +53,16 @@ class BackendConfig:
         match_iterations: hill-climbing iterations.
         min_score_per_beam: mean per-beam log-likelihood gain over "far" below which a
             scan's match is not used (the scan keeps its filter pose).
+        wide_sweep: scans below it are matched again over +-wide_sweep rad (0.01 rad
+            steps, coarser hill climbing); 0 = no retry.
         likelihood: field of the matching.
+        use_odometry: ('graph') instead of taking the matched poses, optimise a pose graph of
+            all scans: odometry edges between consecutive scans (gain and noise calibrated
+            against the first round's matched steps, calibrate_odometry) and the matches as
+            unary edges with their empirical Fisher information (match_information).
+        info_gain: factor on that information (the beams' errors are correlated).
+        robust: Cauchy scale of both edge kinds (whitened residual units).
+        graph_iterations: Gauss-Newton steps per round.
     """
 
     iterations: int = 2
@@ -62,9 +75,9 @@ class BackendConfig:
     angular_step: float = 0.01
     match_iterations: int = 12
     min_score_per_beam: float = 1.0
+    wide_sweep: float = 0.6
     likelihood: LikelihoodFieldModel = LikelihoodFieldModel()
     info_gain: float = 0.1
-    vce_rounds: int = 1
     robust: float = 3.0
     graph_iterations: int = 5
     use_odometry: bool = False
@@ -353,6 +366,21 @@ def refine_trajectory(poses: np.ndarray, rays: list[ScanRays], odom: np.ndarray,
         field, forigin = field_of(grid, origin, resolution, config.likelihood)
         matched, gain = match_scans(field, forigin, x, pts, ok, resolution, config)
         good = gain >= config.min_score_per_beam
+        retry = np.flatnonzero(~good)
+        if retry.size and config.wide_sweep > 0:
+            # A scan that does not fit where the filter put it (a fast turn the odometry
+            # missed, a bad filter update): search +-wide_sweep rad with coarser steps.
+            wide = dataclasses.replace(
+                config, rotation_sweep=config.wide_sweep,
+                rotation_steps=2 * int(np.ceil(config.wide_sweep / 0.01)) + 1,
+                linear_step=4 * config.linear_step, angular_step=2 * config.angular_step,
+                match_iterations=config.match_iterations + 4)
+            m2, g2 = match_scans(field, forigin, x[retry], pts[retry], ok[retry], resolution,
+                                 wide)
+            ok2 = g2 > gain[retry]
+            matched[retry[ok2]] = m2[ok2]
+            gain[retry[ok2]] = g2[ok2]
+            good = gain >= config.min_score_per_beam
         t2 = time.perf_counter()
         if config.use_odometry:
             if model is None:

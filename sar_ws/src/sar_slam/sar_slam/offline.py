@@ -73,10 +73,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "range_max (the filter's cost grows with its square)")
     parser.add_argument("--alphas", nargs=4, type=float, default=None,
                         metavar=("A1", "A2", "A3", "A4"), help="odometry noise alphas")
-    parser.add_argument("--backend", choices=("refine", "none"), default="refine",
+    parser.add_argument("--backend", choices=("refine", "graph", "none"), default="refine",
                         help="after the filter: 'refine' matches every scan against the map "
-                             "of the filter's path (sar_slam.backend), 'none' keeps the "
-                             "filter's path (default refine)")
+                             "of the filter's path (sar_slam.backend), 'graph' also fuses "
+                             "the calibrated odometry in a sparse pose graph (less accurate "
+                             "on the benchmark logs), 'none' keeps the filter's path "
+                             "(default refine)")
     parser.add_argument("--max-scans", type=int, default=0,
                         help="use only the first N scans of the bag (0 = all)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -426,7 +428,8 @@ def run(args: argparse.Namespace) -> dict:
         c = pf.config
         poses, backend_stats = refine_trajectory(
             poses, scan_rays, pf.scan_odometry(), c.resolution, c.sensor,
-            BackendConfig(keyframe_distance=c.linear_update, keyframe_turn=c.angular_update))
+            BackendConfig(keyframe_distance=c.linear_update, keyframe_turn=c.angular_update,
+                          use_odometry=args.backend == "graph"))
     out.mkdir(parents=True, exist_ok=True)
     lines, dr_lines = [], []
     k = 0

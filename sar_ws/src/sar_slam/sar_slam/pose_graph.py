@@ -11,8 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
 
 from sar_common.motion import wrap_angle
 
@@ -74,6 +72,10 @@ def optimise(x0: np.ndarray, groups: list[Edges], iterations: int = 10,
         fixed: a node held fixed (gauge) when no unary edge anchors the graph.
         tol: stop when the largest step is below this (m / rad).
     """
+    # scipy only here: importing it costs ~1 s of CPU that `./sar slam` without a graph saves
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
+
     x = np.asarray(x0, dtype=np.float64).copy()
     n = x.shape[0]
     for _ in range(iterations):

@@ -5,6 +5,7 @@ run makes its scan-to-scan motion more accurate."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import sar_slam.synthetic as ts
 from sar_common.motion import compose, inverse, wrap_angle
@@ -80,12 +81,14 @@ def test_pose_graph_closes_a_loop():
     assert before > 0.2 and after < 0.2 * before
 
 
-def test_refine_makes_scan_to_scan_motion_more_accurate():
+@pytest.mark.parametrize("graph", [False, True])
+def test_refine_makes_scan_to_scan_motion_more_accurate(graph):
     run, pf, rays = _run()
     _, poses = pf.trajectory()
     truth = _rel(run.truth)
     refined, stats = backend.refine_trajectory(poses, rays, pf.scan_odometry(), 0.05,
-                                               pf.config.sensor)
+                                               pf.config.sensor,
+                                               backend.BackendConfig(use_odometry=graph))
     t0, r0 = _step_errors(poses, truth)
     t1, r1 = _step_errors(refined, truth)
     assert r1 < 0.8 * r0, (r0, r1)

@@ -127,3 +127,30 @@ def test_sar_command_dispatches_to_offline(tmp_path):
                           str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert res.returncode == 2
     assert "bag not found" in res.stderr.strip().splitlines()[-1]
+
+
+def test_long_range_laser_with_an_odometry_jump(tmp_path):
+    # A 40 m hall with sparse rubble seen by an 80 m, 360 x 1 deg laser mounted off the base
+    # (no-returns as inf), odometry at twice the scan rate and a 5 m odometry jump halfway.
+    lp = (0.1, 0.0, 0.0)
+    run = ts.simulate(seed=5, density=0.1, size=40.0, duration=40.0, dt=0.1, beams=360,
+                      max_range=80.0, laser_pose=lp)
+    half = len(run.stamps) // 2
+    run.odom[half:, 0] += 5.0
+    bag = tmp_path / "hall.mcap"
+    n = slam_bag.write_bag(bag, run, scan_every=2, t0_ns=T0)
+    out = tmp_path / "out"
+    summary = offline.run(args_for(bag, out, laser_pose=list(lp)))
+    assert summary["ok"] and summary["warnings"].get("odometry_jump", 0) == 1, summary
+    s = summary["settings"]
+    assert 1.0 <= s["max_range_used"] <= 15.0 and s["laser_pose_from"] == "--laser-pose"
+    _, est = read_tum(out / "trajectory.txt")
+    gt = ts.relative_to_start(run.truth[::2])
+    assert len(est) == n
+    ate = ts.ate_rmse(est, gt)
+    assert ate <= 0.10, ate
+    # Scan-to-scan motion as accurate as the map allows (the back end): < 1 cm, < 0.3 deg.
+    from sar_slam.backend import relative
+    de, dt = relative(est[:-1], est[1:]), relative(gt[:-1], gt[1:])
+    assert np.hypot(*(de[:, :2] - dt[:, :2]).T).mean() < 0.01
+    assert np.degrees(np.abs(de[:, 2] - dt[:, 2])).mean() < 0.3
