@@ -16,7 +16,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from sar_bringup.mission.hosts import NetnsTeam, netns_available  # noqa: E402
+from sar_bringup.mission.hosts import netns_available  # noqa: E402
 
 WHY_NOT = netns_available()
 pytestmark = [pytest.mark.ros, pytest.mark.system,
@@ -25,42 +25,24 @@ pytestmark = [pytest.mark.ros, pytest.mark.system,
 DOWN_AT, UP_AT = 20.0, 45.0   # sim seconds
 
 
-def test_radio_loss_between_robot_hosts_and_station(tmp_path, ros_domain, monkeypatch):
-    from dataclasses import replace
+def test_radio_loss_between_robot_hosts_and_station(tmp_path, ros_domain):
+    import json
+    import subprocess
+    import sys
 
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message
 
-    from sar_bringup.mission.graph import MissionConfig
-    from sar_bringup.mission.run_mission import generate_world_files, run
     from sar_common.bag import BagReader
-    from sar_sim.scenario import load_scenario, save_scenario
 
-    # two robots, radio range beyond the field (the only radio loss is the link), no victim
-    scenario = generate_world_files(tmp_path / "world", density=0.25, seed=5, n_robots=2,
-                                    size=12.0, radio_range=30.0)
-    save_scenario(scenario, replace(load_scenario(scenario), victims=()))
-    cfg = MissionConfig(scenario=str(scenario), robot_ids=["r1", "r2"],
-                        out_dir=str(tmp_path / "run"), seed=5, time_limit=75.0)
-    events: dict[str, float] = {}
-    with NetnsTeam(cfg.robot_ids, tmp_path / "hosts") as team:
-        # this process (the `sar run` station side) talks over the body links too
-        monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE",
-                           str(team.profiles["station_body"]))
-        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT")
-
-        def faults(launcher, status):
-            if status is None:
-                return
-            if "down" not in events and status.elapsed >= DOWN_AT:
-                team.set_radio("r2", up=False)
-                events["down"] = status.elapsed
-            if "up" not in events and status.elapsed >= UP_AT:
-                team.set_radio("r2", up=True)
-                events["up"] = status.elapsed
-
-        report = run(cfg, quiet=True, wall_limit=400, faults=faults, placement=team.place)
+    # In a process of its own: Fast DDS keeps the first XML profile a process loads.
+    done = subprocess.run([sys.executable, "-m", "sar_bringup.mission.hosts", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    events = json.loads((tmp_path / "radio_events.json").read_text())
+    report = json.loads((tmp_path / "run" / "report.json").read_text())
     assert set(events) == {"down", "up"}, events
+    assert events["down"] >= DOWN_AT and events["up"] >= UP_AT
     assert report["state"] == "timeout", report
     bag = tmp_path / "run" / "run.mcap"
     t_down, t_up = events["down"] * 1e9, events["up"] * 1e9

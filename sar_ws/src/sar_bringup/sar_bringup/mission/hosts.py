@@ -85,6 +85,25 @@ def netns_available() -> str | None:
     return None
 
 
+def remove_stale_namespaces() -> list[str]:
+    """Remove namespaces (and their station-side links) a killed NetnsTeam left behind: those
+    named ``sar<pid>...`` whose pid is no longer alive. Returns their names."""
+    import re
+
+    listed = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    stale = []
+    for line in listed.splitlines():
+        m = re.match(r"(sar(\d+)r\w+)", line.strip())
+        if m is None or Path(f"/proc/{m.group(2)}").exists():
+            continue
+        stale.append(m.group(1))
+        subprocess.run(["ip", "netns", "del", m.group(1)], capture_output=True)
+        links = subprocess.run(["ip", "-o", "link"], capture_output=True, text=True).stdout
+        for name in re.findall(rf"\d+: (s[br]{m.group(2)}\d+)[@:]", links):
+            subprocess.run(["ip", "link", "del", name], capture_output=True)
+    return stale
+
+
 class NetnsTeam:
     """One network namespace per robot, joined to the station by a body and a radio link.
 
@@ -95,7 +114,7 @@ class NetnsTeam:
     def __init__(self, robot_ids: list[str], folder: str | os.PathLike) -> None:
         self.robot_ids = list(robot_ids)
         self.folder = Path(folder)
-        tag = os.getpid() % 100000
+        tag = os.getpid()   # names carry the owner's pid: stale ones can be found and removed
         self.netns = {rid: f"sar{tag}{rid}" for rid in self.robot_ids}
         self.links = {rid: (f"sb{tag}{k}", f"sr{tag}{k}")   # station ends: body, radio
                       for k, rid in enumerate(self.robot_ids, start=1)}
@@ -124,6 +143,7 @@ class NetnsTeam:
         self.close()
 
     def _create(self) -> None:
+        remove_stale_namespaces()
         for rid in self.robot_ids:
             ns = self.netns[rid]
             _ip("netns", "add", ns)
@@ -183,3 +203,58 @@ class NetnsTeam:
             for host_end in self.links[rid]:
                 subprocess.run(["ip", "link", "del", host_end], capture_output=True)
             subprocess.run(["ip", "netns", "del", self.netns[rid]], capture_output=True)
+
+
+def radio_loss_demo(out: str | os.PathLike, down_at: float = 20.0, up_at: float = 45.0,
+                    time_limit: float = 75.0, seed: int = 5) -> dict:
+    """Two robots on their own network hosts, r2's radio link down from `down_at` to `up_at`
+    sim seconds; no victim, so the mission runs to `time_limit`. Writes ``out/world``,
+    ``out/run`` (report, bag) and ``out/radio_events.json``; returns the report.
+
+    Run it in a process of its own (``python -m sar_bringup.mission.hosts OUT``): Fast DDS
+    keeps the first profile a process loads, so this process talks only over the links.
+    """
+    import json
+    from dataclasses import replace
+
+    from sar_bringup.mission.graph import MissionConfig
+    from sar_bringup.mission.run_mission import generate_world_files, run
+    from sar_sim.scenario import load_scenario, save_scenario
+
+    out = Path(out)
+    # radio range beyond the field: the only radio loss is the link going down
+    scenario = generate_world_files(out / "world", density=0.25, seed=seed, n_robots=2,
+                                    size=12.0, radio_range=30.0)
+    save_scenario(scenario, replace(load_scenario(scenario), victims=()))
+    cfg = MissionConfig(scenario=str(scenario), robot_ids=["r1", "r2"],
+                        out_dir=str(out / "run"), seed=seed, time_limit=time_limit)
+    events: dict[str, float] = {}
+    with NetnsTeam(cfg.robot_ids, out / "hosts") as team:
+        # this process (the `sar run` side of the station) talks over the body links
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(team.profiles["station_body"])
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+
+        def faults(launcher, status) -> None:
+            if status is None:
+                return
+            if "down" not in events and status.elapsed >= down_at:
+                team.set_radio("r2", up=False)
+                events["down"] = status.elapsed
+            if "up" not in events and status.elapsed >= up_at:
+                team.set_radio("r2", up=True)
+                events["up"] = status.elapsed
+
+        report = run(cfg, quiet=True, wall_limit=400, faults=faults, placement=team.place)
+    (out / "radio_events.json").write_text(json.dumps(events))
+    return report
+
+
+if __name__ == "__main__":
+    import sys
+
+    if len(sys.argv) != 2 or (why := netns_available()) is not None:
+        print("usage: python -m sar_bringup.mission.hosts OUT (root, iproute2)"
+              + ("" if len(sys.argv) != 2 else f": {why}"), file=sys.stderr)
+        sys.exit(2)
+    result = radio_loss_demo(sys.argv[1])
+    sys.exit(0 if result.get("state") in ("timeout", "success") else 1)
