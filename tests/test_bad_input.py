@@ -10,6 +10,7 @@ level, so a line a C library prints (OpenCV, rcl) counts too.
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 import numpy as np
@@ -169,7 +170,8 @@ CASES = [
 
 @pytest.mark.parametrize(("argv",), [pytest.param(a, id=i) for i, a in CASES])
 def test_bad_input_exits_2_with_one_line(argv, files, tmp_path, capfd, monkeypatch):
-    monkeypatch.setenv("SAR_DOMAIN_RANGE", "101-101")   # never reached: checks come first
+    # a domain may be claimed (a lock file) before the run folder is refused; no ROS starts
+    monkeypatch.setenv("SAR_DOMAIN_RANGE", os.environ.get("SAR_TEST_DOMAINS", "1-100"))
     names = {**{k: str(v) for k, v in files.items()}, "missing": str(tmp_path / "nope.yaml"),
              "tmp": str(tmp_path)}
     args = argv.format(**names).split()
