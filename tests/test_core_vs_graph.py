@@ -66,19 +66,23 @@ def _diagnose(core: CoreMission, cfg: MissionConfig) -> str:
     return "\n".join(lines)
 
 
-@pytest.mark.parametrize("robots, merge, time_limit", [(1, True, 40.0), (2, True, 30.0)])
-def test_core_runner_matches_the_ros_graph(tmp_path, ros_domain, robots, merge, time_limit):
+@pytest.mark.parametrize("robots, merge, time_limit, comm", [
+    (1, True, 40.0, "radio"), (2, True, 30.0, "radio"),
+    (2, True, 25.0, "unlimited")])   # ./sar run --comm unlimited (fig. 5.9's setting)
+def test_core_runner_matches_the_ros_graph(tmp_path, ros_domain, robots, merge, time_limit,
+                                           comm):
     seed = 1
     scenario = generate_world_files(tmp_path / "world", density=0.5, seed=seed,
                                     n_robots=robots, size=12.0, radio_range=10.0)
     sc = load_scenario(scenario)
     ids = [r.id for r in sc.robots]
-    core = CoreMission(scenario, strategy="percolator", comm="radio", merge=merge, seed=seed,
+    core = CoreMission(scenario, strategy="percolator", comm=comm, merge=merge, seed=seed,
                        time_limit=time_limit)
     core.trace = []
     c = core.run()
     cfg = MissionConfig(scenario=str(scenario), robot_ids=ids, out_dir=str(tmp_path / "run"),
-                        lockstep=True, strategy="percolator", merge=merge, record=True,
+                        lockstep=True, strategy="percolator", merge=merge, comm=comm,
+                        record=True,
                         time_limit=time_limit, seed=seed,
                         victims_xy=[x for v in sc.victims for x in (v.x, v.y)])
     g = run(cfg, quiet=True, wall_limit=150)
