@@ -76,3 +76,23 @@ def test_cpu_per_sim_second_per_role_from_proc():
     cpu = sampler.cpu_per_sim_second()
     assert set(cpu) == {"slam"}                      # robots' nodes are summed per role
     assert 0.15 <= cpu["slam"] <= 0.6                # ~0.5 CPU s over 2 sim s
+
+
+def test_core_bench_reports_components_and_refuses_bad_input(capsys):
+    import json
+
+    from sar_bringup.experiments import bench_core
+
+    parser = argparse.ArgumentParser(prog="sar bench core")
+    bench_core.add_arguments(parser)
+    assert bench_core.main(parser.parse_args(["--repeat", "0"])) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert bench_core.main(parser.parse_args(["--robots", "1", "--sim-seconds", "1",
+                                              "--repeat", "1", "--size", "10",
+                                              "--particles", "5"])) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    r = out["robots"]["1"]
+    assert r["sim_seconds"] == 1.0 and r["real_time_factor"] > 0
+    # the components' CPU is part of the process's CPU
+    assert set(r["components_cpu_s"]) >= {"simulator", "slam", "explorer"}
+    assert sum(r["components_cpu_s"].values()) <= r["cpu_seconds"] + 0.05

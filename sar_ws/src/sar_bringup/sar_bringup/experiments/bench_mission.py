@@ -261,9 +261,14 @@ def plot_growth(results: dict, path: str | Path) -> Path:
                                       for n in sizes))
     series = {"total": ([sum(results[n].get("cpu_per_sim_second", {}).values()) for n in sizes],
                         [math.nan] * len(sizes))}
-    for role in roles:
+    shown, rest = roles[:4], roles[4:]   # the chart has six colours
+    for role in shown:
         series[role] = ([results[n].get("cpu_per_sim_second", {}).get(role, math.nan)
                          for n in sizes], [math.nan] * len(sizes))
+    if rest:
+        series[" + ".join(rest)] = ([sum(results[n].get("cpu_per_sim_second", {}).get(r, 0.0)
+                                         for r in rest) for n in sizes],
+                                    [math.nan] * len(sizes))
     return line_chart(path, [int(n) for n in sizes], series,
                       "Mission graph: CPU seconds per sim second by node role",
                       "robots", "CPU s / sim s")
