@@ -174,6 +174,11 @@ class GroundStation:
             out[rid] = Alignment(rid, x, y, th, 1.0, 0, "known_start", True)
         return out
 
+    @property
+    def pending_maps(self) -> int:
+        """Lockstep: maps received and not yet input_lag old."""
+        return len(self._pending)
+
     # ---- maps --------------------------------------------------------------------------
     def add_robot(self, rid: str) -> None:
         self.known.add(rid)

@@ -156,6 +156,7 @@ class MergeNode(Node):
         self.merge_period = self.station.merge_period
         self.lockstep = bool(p["lockstep"])
         self._logged: set[str] = set()
+        self.dropped_maps = 0   # malformed or oversized maps refused
         self.merged_pub = self.create_publisher(OccupancyGrid, "/ground/merged_map", MAP_QOS)
         self.align_pub = self.create_publisher(MapAlignmentArray, "/ground/alignments",
                                                MAP_QOS)
@@ -203,6 +204,7 @@ class MergeNode(Node):
         try:
             self.station.add_map(rid, *map_input(msg, self.p))
         except GridValidationError as e:
+            self.dropped_maps += 1
             self._log_once(f"{rid}:{type(e).__name__}:{str(e)[:40]}",
                            f"dropping map of {rid}: {e}")
 
@@ -212,8 +214,9 @@ class MergeNode(Node):
         return self.station.maps
 
     @property
-    def _pending(self) -> list:
-        return self.station._pending
+    def pending_maps(self) -> int:
+        """Lockstep: maps received and not yet input_lag old."""
+        return self.station.pending_maps
 
     @property
     def last_merge(self) -> float | None:

@@ -90,7 +90,7 @@ def test_oversized_grid_is_refused_without_crash(rclpy_context):
         assert spin_until(ex, lambda: "r1" in node.maps, timeout=10.0)
         spin_until(ex, lambda: False, timeout=0.5)  # give r2's message time to be handled
         assert "r2" not in node.maps
-        assert any("exceeds" in k or "Grid" in k for k in node._logged)
+        assert node.dropped_maps == 1
     finally:
         ex.shutdown()
         io.destroy_node()
@@ -118,7 +118,7 @@ def test_lockstep_acks_every_clock_tick(rclpy_context):
         pr = demo_pair(42)
         maps.publish(grid_to_msg(pr.occ_a, GridMeta(0.1, 0.0, 0.0, 0.0, "r1/map")))
         # lockstep: the map (stamped 0) waits until it is input_lag (0.3 s) old
-        assert spin_until(ex, lambda: len(node._pending) == 1, timeout=10.0)
+        assert spin_until(ex, lambda: node.pending_maps == 1, timeout=10.0)
         assert "r1" not in node.maps
         assert spin_until(ex, lambda: clock.get_subscription_count() > 0, timeout=10.0)
         for k in (1, 2, 3, 4):

@@ -165,7 +165,7 @@ def test_pass_stop_resume(team):
     assert 2 not in probe.markers("/ground/r1/map")
     probe.pubs["/r1/map"].publish(map_msg(4))
     assert spin_until(ex, lambda: probe.markers("/ground/r1/map")[-1:] == [4], T), (
-        probe.markers("/ground/r1/map"), relay.counters[key], relay._warned)
+        probe.markers("/ground/r1/map"), relay.counters[key])
     # events are not repeated: goal 6 was published while cut off
     assert [g.goal.x for g in probe.got["/r2/team_goals"]] == [5.0]
     tot = relay.totals()
