@@ -205,7 +205,7 @@ def probe(bag: Path, scan_topic: str, odom_topic: str, decode) -> dict:
                 parent, child, pose = _pose2d(tf)
                 if topic == "/tf_static" or child not in edges:
                     edges[child] = (parent, pose)
-        if n >= PROBE_SCANS and base_frame:
+        if n >= PROBE_SCANS:   # (odometry and /tf_static come with the first scans)
             break
     out: dict = {"scans": n, "scan_frame": scan_frame, "base_frame": base_frame}
     finite = np.concatenate(returns) if returns else np.zeros(0)
