@@ -3,7 +3,6 @@ children, and the steady real-time factor from mission-status samples."""
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import subprocess
@@ -17,6 +16,7 @@ from sar_bringup.experiments.bench_mission import (
     main,
     vm_hwm_kb,
 )
+from sar_common.cli_errors import OneLineParser
 
 
 def test_vm_hwm_of_this_process_and_of_a_gone_one():
@@ -48,7 +48,7 @@ def test_sampler_sums_children_and_keeps_their_peaks():
 
 
 def test_bad_robot_list_is_one_line_exit_2(capsys):
-    parser = argparse.ArgumentParser(prog="sar bench mission")
+    parser = OneLineParser(prog="sar bench mission")
     add_arguments(parser)
     assert main(parser.parse_args(["--robots", "1,x"])) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -83,7 +83,7 @@ def test_core_bench_reports_components_and_refuses_bad_input(capsys):
 
     from sar_bringup.experiments import bench_core
 
-    parser = argparse.ArgumentParser(prog="sar bench core")
+    parser = OneLineParser(prog="sar bench core")
     bench_core.add_arguments(parser)
     assert bench_core.main(parser.parse_args(["--repeat", "0"])) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1

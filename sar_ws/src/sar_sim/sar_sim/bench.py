@@ -16,7 +16,6 @@ import os
 import sys
 import tempfile
 import time
-import types
 from pathlib import Path
 
 import numpy as np
@@ -26,13 +25,7 @@ from sar_sim.simulator import MultiRobotSimulator, StepResult
 from sar_sim.world import WorldParams, generate_world, save_world
 
 
-def _one_line_error(self: argparse.ArgumentParser, message: str) -> None:
-    print(f"{self.prog}: {message}", file=sys.stderr)
-    sys.exit(2)
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.error = types.MethodType(_one_line_error, parser)
     parser.add_argument("--robots", default="1,3,10", help="robot counts, comma separated")
     parser.add_argument("--sim-seconds", type=float, default=60.0,
                         help="simulated seconds per robot count (default 60)")

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import types
 from pathlib import Path
 
 import cv2
@@ -45,14 +44,8 @@ from sar_sim.world import (
 )
 
 
-def _one_line_error(self: argparse.ArgumentParser, message: str) -> None:
-    print(f"{self.prog}: {message}", file=sys.stderr)
-    sys.exit(2)
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of `sar world`."""
-    parser.error = types.MethodType(_one_line_error, parser)  # one line, exit 2
     parser.add_argument("-o", "--output", required=True,
                         help="output folder; files are named after its last component")
     parser.add_argument("--density", type=float, default=0.5,

@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import cv2
 import numpy as np
 import pytest
 
+from sar_common.cli_errors import OneLineParser
 from sar_sim import bench, world_cli
 from sar_sim.scenario import load_scenario
 
 
 def _run(module, argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="sar x")
+    parser = OneLineParser(prog="sar x")
     module.add_arguments(parser)
     try:
         args = parser.parse_args(argv)

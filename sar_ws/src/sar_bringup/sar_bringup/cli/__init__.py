@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from sar_common.cli_errors import OneLineParser
+
 # name -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("sar_bringup.mission.run_mission", "run a search-and-rescue mission end to end"),
@@ -24,13 +26,6 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bag": ("sar_bringup.bag.tools", "inspect or repair an MCAP bag (info, repair)"),
     "test": ("sar_bringup.cli.suite", "run the whole test suite"),
 }
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """Usage errors as one line on stderr and exit 2 (``--help`` still prints the usage)."""
-
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: {message} (try --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -35,7 +35,6 @@ import statistics
 import sys
 import tempfile
 import time
-import types
 from pathlib import Path
 
 # Component -> the function whose cumulative time is that component's cost per step.
@@ -48,13 +47,8 @@ COMPONENTS = {
 }
 
 
-def _one_line_error(self: argparse.ArgumentParser, message: str) -> None:
-    print(f"{self.prog}: {message}", file=sys.stderr)
-    sys.exit(2)
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.error = types.MethodType(_one_line_error, parser)
     parser.add_argument("--robots", default="1,3", help="team sizes, comma separated")
     parser.add_argument("--sim-seconds", type=float, default=60.0,
                         help="sim-time limit of each mission (default 60)")

@@ -37,17 +37,10 @@ import statistics
 import sys
 import tempfile
 import time
-import types
 from pathlib import Path
 
 
-def _one_line_error(self: argparse.ArgumentParser, message: str) -> None:
-    print(f"{self.prog}: {message}", file=sys.stderr)
-    sys.exit(2)
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.error = types.MethodType(_one_line_error, parser)
     parser.add_argument("--robots", default="1,3,5,8", help="team sizes, comma separated")
     parser.add_argument("--sim-seconds", type=float, default=30.0,
                         help="sim-time limit of each mission (default 30)")
