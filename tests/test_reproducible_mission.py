@@ -44,10 +44,15 @@ def _read(bag: Path, topics: list[str]) -> dict[str, list]:
 
 
 def _truth(msgs: list) -> dict[int, tuple[float, float, float, float]]:
-    """Ground truth by stamp (ns): x, y and the quaternion's z, w."""
-    return {o.header.stamp.sec * 1_000_000_000 + o.header.stamp.nanosec:
-            (o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.orientation.z,
-             o.pose.pose.orientation.w) for o in msgs}
+    """Ground truth by stamp (ns) up to the time limit (the simulator steps on until it is
+    stopped): x, y and the quaternion's z, w."""
+    out = {}
+    for o in msgs:
+        ns = o.header.stamp.sec * 1_000_000_000 + o.header.stamp.nanosec
+        if ns <= round(TIME_LIMIT * 1e9):
+            out[ns] = (o.pose.pose.position.x, o.pose.pose.position.y,
+                       o.pose.pose.orientation.z, o.pose.pose.orientation.w)
+    return out
 
 
 def test_default_mission_repeats_and_the_runner_gives_the_same(tmp_path, ros_domain):

@@ -146,6 +146,7 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
     specs.append(NodeSpec(
         "monitor", "sar_bringup.nodes.monitor_node",
         parameters={**sim_time, "robot_ids": cfg.robot_ids, "time_limit": float(cfg.time_limit),
+                    "lockstep": cfg.lockstep,
                     "report_dir": os.path.abspath(cfg.out_dir),
                     "victims_xy": [float(v) for v in cfg.victims_xy] or [0.0]},
         restart=cfg.restart, env=logs))

@@ -17,6 +17,8 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -41,6 +43,10 @@ from sar_interfaces.msg import (
     VictimDetection,
 )
 
+# lockstep: every tick, in order (a keep-last-1 clock skips ticks under load)
+TICK_QOS = RELIABLE_QOS.__class__(depth=100, reliability=RELIABLE_QOS.reliability,
+                                  durability=RELIABLE_QOS.durability,
+                                  history=RELIABLE_QOS.history)
 STREAM_QOS = SCAN_QOS.__class__(depth=50, reliability=SCAN_QOS.reliability,
                                 durability=SCAN_QOS.durability, history=SCAN_QOS.history)
 
@@ -52,10 +58,14 @@ DEFAULTS = {
     "victims_xy": [0.0],            # flat [x1, y1, x2, y2, ...] in world, for the report
     "coverage_period": 2.0,
     "trajectory_period": 0.5,
+    "lockstep": False,
 }
 DESCRIPTIONS = {
     "robot_ids": "robots of the team, e.g. [r1, r2, r3]",
     "reference_robot": "robot whose map frame is the merged 'global' frame",
+    "lockstep": "reliable /clock (no tick skipped) and ground truth, and the report waits "
+                "for every robot's ground truth of the end step, so a lockstep mission's "
+                "report does not depend on delivery timing",
     "time_limit": "mission time limit (s of sim time)",
     "report_dir": "folder for report.json and report.png (empty: no report files)",
     "victims_xy": "true victim positions in world, flattened x, y pairs (m); report only",
@@ -83,6 +93,7 @@ class RobotRecord:
         self.linked_time = 0.0
         self.found: set[str] = set()
         self.collisions = 0
+        self.after_end = False   # ground truth of the end step (or later) has arrived
 
 
 class MonitorNode(Node):
@@ -112,9 +123,16 @@ class MonitorNode(Node):
         self.next_coverage_t = 0.0
         self.cov = mm.Coverage(0.0, 0.0, np.zeros((0, 0), np.int16))
         self.report_written = False
+        self.lockstep = bool(p["lockstep"])
+        self._finish_timer = None
+        self.end_t: float | None = None        # stamp of the step the mission ended at
+        self.end_inclusive = False
+        self._finishing: tuple[str, float] | None = None   # (state, wall deadline)
 
         self.pub = self.create_publisher(MissionStatus, "/mission/status", RELIABLE_QOS)
-        self.create_subscription(Clock, "/clock", self.on_clock, CLOCK_QOS)
+        stream = RELIABLE_QOS if self.lockstep else STREAM_QOS
+        self.create_subscription(Clock, "/clock", self.on_clock,
+                                 TICK_QOS if self.lockstep else CLOCK_QOS)
         self.create_subscription(OccupancyGrid, "/sim/world_map", self.on_world, MAP_QOS)
         self.create_subscription(OccupancyGrid, "/ground/merged_map", self.on_merged, MAP_QOS)
         self.create_subscription(MapAlignmentArray, "/ground/alignments", self.on_alignments,
@@ -126,9 +144,9 @@ class MonitorNode(Node):
             ns = f"/{rid}"
             # Best effort matches both the lockstep (reliable) and free-running publishers.
             self.create_subscription(Odometry, f"{ns}/ground_truth",
-                                     lambda m, r=rid: self.on_ground_truth(r, m), STREAM_QOS)
+                                     lambda m, r=rid: self.on_ground_truth(r, m), stream)
             self.create_subscription(PoseWithCovarianceStamped, f"{ns}/pose",
-                                     lambda m, r=rid: self.on_pose(r, m), STREAM_QOS)
+                                     lambda m, r=rid: self.on_pose(r, m), stream)
             self.create_subscription(VictimDetection, f"{ns}/victim",
                                      lambda m, r=rid: self.on_victim(r, m), RELIABLE_QOS)
             self.create_subscription(OccupancyGrid, f"{ns}/map",
@@ -188,6 +206,11 @@ class MonitorNode(Node):
         rec = self.robots[rid]
         pose = _odom_pose(msg)
         t = time_to_sec(msg.header.stamp)
+        if self.end_t is not None and (t > self.end_t + 1e-9 or (
+                not self.end_inclusive and t >= self.end_t - 1e-9)):
+            rec.after_end = True   # the simulator steps on until it is stopped
+            self._try_finish()
+            return
         if rec.start is None:
             rec.start = pose.copy()
         if rec.last_gt is not None:
@@ -198,6 +221,9 @@ class MonitorNode(Node):
         if t - rec.last_sample_t >= self.trajectory_period:
             rec.trajectory.append(pose)
             rec.last_sample_t = t
+        if self.end_t is not None and t >= self.end_t - 1e-9:
+            rec.after_end = True
+            self._try_finish()
 
     def on_pose(self, rid: str, msg: PoseWithCovarianceStamped) -> None:
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -211,9 +237,11 @@ class MonitorNode(Node):
         if msg.reached and self.state == "running":
             self.reached_by = rid
             self.reached_time = time_to_sec(msg.header.stamp)
-            self.finish("success")
+            self.finish("success", self.reached_time)
 
     def on_map(self, rid: str, msg: OccupancyGrid) -> None:
+        if self.end_t is not None and time_to_sec(msg.header.stamp) > self.end_t + 1e-9:
+            return   # made after the mission's end
         try:
             self.robots[rid].map = msg_to_grid(msg)
         except GridValidationError as e:
@@ -288,7 +316,7 @@ class MonitorNode(Node):
             }
         return {
             "state": self.state,
-            "sim_time_s": self.now,
+            "sim_time_s": self.end_t if self.end_t is not None else self.now,
             "time_limit_s": self.time_limit,
             "time_to_victim_s": self.reached_time,
             "reached_by": self.reached_by,
@@ -302,8 +330,40 @@ class MonitorNode(Node):
             "robots": robots,
         }
 
-    def finish(self, state: str) -> None:
+    def finish(self, state: str, end_t: float | None = None) -> None:
+        """The mission ended at the step stamped `end_t` (default: now, the clock tick of a
+        timeout, which ends the mission before that step's data). Lockstep: the report waits
+        for every robot's ground truth of that step (5 wall s at most), and ground truth
+        stamped later is not counted, so the figures do not depend on delivery."""
         self.state = state
+        self.end_inclusive = end_t is not None   # a victim reached: its step counts
+        self.end_t = self.now if end_t is None else end_t
+        if not self.lockstep:
+            self._write_final()
+            return
+        import time
+
+        self._finishing = (state, time.monotonic() + 5.0)
+        if self._finish_timer is None:
+            self._finish_timer = self.create_timer(
+                0.05, self._try_finish, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self._try_finish()
+
+    def _try_finish(self) -> None:
+        import time
+
+        if self._finishing is None or self.report_written:
+            return
+        waiting = [r for r, rec in self.robots.items() if not rec.after_end]
+        if waiting and time.monotonic() < self._finishing[1]:
+            return
+        if waiting:
+            self.get_logger().warning(f"report written without the end step's ground truth "
+                                      f"of {waiting}")
+        self._finishing = None
+        self._write_final()
+
+    def _write_final(self) -> None:
         self.update_coverage()
         self.publish_status()
         self.write_report()
