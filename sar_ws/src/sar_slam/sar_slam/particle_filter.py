@@ -658,8 +658,10 @@ class ParticleFilterSlam:
         lut = self._lut
         windows, origins, findex, reps = self._windows(predicted, rays)
         if points.shape[0] == 0:
-            # Nothing to match or weigh against: trust odometry, keep weights.
+            # Nothing to match or weigh against: trust odometry, keep weights (and judge the
+            # update by N_eff alone, not by the last scan's match).
             new_poses, ll = predicted, np.zeros(n)
+            self.match_rate, self.last_gain = 1.0, math.nan
         else:
             fields, forig = self._fields(windows, origins, findex, reps, predicted, points)
             ll_p = score_poses(fields, findex, forig, predicted[:, None, :], points,
