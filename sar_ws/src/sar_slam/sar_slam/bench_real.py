@@ -73,8 +73,10 @@ def evaluate(out_dir: Path, relations: Path) -> dict:
 def main(args: argparse.Namespace) -> int:
     directory = Path(args.datasets) if args.datasets else default_datasets_dir()
     if directory is None or not directory.is_dir():
-        print("bench slam-real: skipped: no datasets directory (looked for "
-              "../shared/datasets/slam beside the project root; give --datasets DIR)")
+        where = (f"{directory} is not a directory" if args.datasets else
+                 "looked for ../shared/datasets/slam beside the project root; give "
+                 "--datasets DIR")
+        print(f"bench slam-real: skipped: no datasets directory ({where})")
         print(json.dumps({"benchmark": "slam-real", "skipped": "no datasets directory"}))
         return 0
     logs = find_logs(directory)
