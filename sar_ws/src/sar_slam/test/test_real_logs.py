@@ -59,3 +59,13 @@ def test_metric_of_a_perfect_and_a_bent_trajectory():
     assert e.rot_deg[1] == pytest.approx(2.0) and e.trans[1] < 1e-9
     with pytest.raises(ValueError):
         relation_errors(t + 100.0, truth, rel)
+
+
+def test_bench_skips_with_a_reason_without_logs(tmp_path, capsys):
+    import json
+
+    p = argparse.ArgumentParser()
+    bench_real.add_arguments(p)
+    assert bench_real.main(p.parse_args(["--datasets", str(tmp_path)])) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert "skipped" in lines[0] and json.loads(lines[-1])["skipped"]
