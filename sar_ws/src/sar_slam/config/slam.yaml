@@ -65,6 +65,8 @@
     min_match_score: 1.0
     # odometry moving more than this between scans is ignored (m)
     max_odom_jump: 1.0
+    # detect poor updates (warn_poor_update) and act on them (wide search, recovery_particles); ./sar slam turns it on
+    recovery: false
     # particles after a poor update (0 = 2 x particles)
     recovery_particles: 0
     # updates a recovery lasts after the last poor one (>= 0)

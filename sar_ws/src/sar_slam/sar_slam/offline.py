@@ -321,7 +321,7 @@ def run(args: argparse.Namespace) -> dict:
         noise = OdometryNoise(*args.alphas) if args.alphas else OdometryNoise()
         cfg = SlamConfig(particles=args.particles, proposal=args.proposal, noise=noise,
                          resolution=args.resolution, laser_pose=tuple(laser),
-                         max_range_used=max_range)
+                         max_range_used=max_range, recovery=True)
         settings.update({
             "max_range_used": round(max_range, 3),
             "max_range_from": "--max-range" if args.max_range else (

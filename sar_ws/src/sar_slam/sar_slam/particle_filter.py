@@ -93,6 +93,10 @@ class SlamConfig:
         window_margin: extra half-width (m) of the map window beyond max_range_used.
         max_odom_jump: odometry moving more than this (m) between two scans is a jump: it is
             ignored (odometry re-anchored) and counted as a warning.
+        recovery: detect poor updates (counted as `poor_update` warnings) and act on them
+            (wide search, recovery_particles). On in `./sar slam`; off in the node by
+            default (the filter then runs as before): a recovery's larger particle set makes
+            those updates slower.
         recovery_particles: particles while recovering from a poor update (0 = 2 x
             particles); see _recover.
         recovery_updates: updates a recovery lasts after the last poor one.
@@ -125,6 +129,7 @@ class SlamConfig:
     likelihood_gain: float = 0.1
     window_margin: float = 0.45
     max_odom_jump: float = 1.0
+    recovery: bool = False
     recovery_particles: int = 0
     recovery_updates: int = 10
     poor_match_fraction: float = 0.5
@@ -441,6 +446,8 @@ class ParticleFilterSlam:
             self.recovering = c.recovery_updates
         elif self.recovering:
             self.recovering -= 1
+        if not c.recovery:
+            return None
         want = (c.recovery_particles or 2 * c.particles) if self.recovering else c.particles
         return want if want != n else None
 
@@ -672,7 +679,8 @@ class ParticleFilterSlam:
                 far = float(lut[255])
                 gain_per_beam = (ll_m - far * points.shape[0]) / points.shape[0]
                 good = gain_per_beam >= c.matcher.min_score_per_beam
-                if c.wide_search > 0 and good.mean() < c.poor_match_fraction:
+                if (c.recovery and c.wide_search > 0
+                        and good.mean() < c.poor_match_fraction):
                     # Poor match: search wider from the motion samples of the failed ones.
                     bad = np.flatnonzero(~good)
                     wide = dataclasses.replace(
@@ -711,7 +719,8 @@ class ParticleFilterSlam:
         self._update_odom.append(odom.copy())
         self._last_update_stamp = float(stamp)
         self.n_updates += 1
-        target = self._recover(self.match_rate if c.proposal == "scan_match" else 1.0)
+        target = (self._recover(self.match_rate if c.proposal == "scan_match" else 1.0)
+                  if c.recovery else None)
         idx, self.n_eff = resample_if_needed(self.log_weights, c.resample_threshold, self.rng,
                                              count=target)
         if idx is None:

@@ -76,6 +76,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "proposal_sigma_theta": (0.002, "std of the proposal Gaussian around the match (rad)"),
     "min_match_score": (1.0, "mean per-beam log-likelihood gain needed to trust a match"),
     "max_odom_jump": (1.0, "odometry moving more than this between scans is ignored (m)"),
+    "recovery": (False, "detect poor updates (warn_poor_update) and act on them (wide "
+                        "search, recovery_particles); ./sar slam turns it on"),
     "recovery_particles": (0, "particles after a poor update (0 = 2 x particles)"),
     "recovery_updates": (10, "updates a recovery lasts after the last poor one (>= 0)"),
     "poor_match_fraction": (0.5, "an update is poor when fewer particles than this fraction "
@@ -111,7 +113,7 @@ def config_from_parameters(p: dict) -> SlamConfig:
         temporal_update=float(p["temporal_update"]),
         resample_threshold=float(p["resample_threshold"]),
         likelihood_gain=float(p["likelihood_gain"]), max_odom_jump=float(p["max_odom_jump"]),
-        recovery_particles=int(p["recovery_particles"]),
+        recovery=bool(p["recovery"]), recovery_particles=int(p["recovery_particles"]),
         recovery_updates=int(p["recovery_updates"]),
         poor_match_fraction=float(p["poor_match_fraction"]),
         collapse_fraction=float(p["collapse_fraction"]),

@@ -100,7 +100,7 @@ def test_a_poor_match_brings_more_particles_then_the_filter_returns_to_its_size(
     # The scans of the second half come from another world: no particle can match them.
     run = ts.simulate(seed=3, density=0.3, duration=30.0)
     other = ts.simulate(seed=8, density=0.5, duration=30.0)
-    cfg = SlamConfig(particles=8, recovery_updates=3)
+    cfg = SlamConfig(particles=8, recovery=True, recovery_updates=3)
     pf = ParticleFilterSlam(cfg, np.random.default_rng(0))
     sizes = []
     half = len(run.stamps) // 2
@@ -112,3 +112,10 @@ def test_a_poor_match_brings_more_particles_then_the_filter_returns_to_its_size(
     assert max(sizes) == 16          # 2 x particles while recovering
     assert sizes[-1] == 8            # back to its size once the matches are good again
     assert sizes[half - 1] == 8
+    # recovery off (the node's default): the filter runs as before
+    pf2 = ParticleFilterSlam(SlamConfig(particles=8), np.random.default_rng(0))
+    for k in range(len(run.stamps)):
+        pf2.process(float(run.stamps[k]), run.odom[k],
+                    (other if half <= k < half + 60 else run).clean(k))
+        assert pf2.poses.shape[0] == 8
+    assert pf2.poor_updates == 0
