@@ -119,11 +119,8 @@ class ExploreNode(Node):
     def _ack(self, step: ExploreStep) -> None:
         """Lockstep: the step stamped `stamp` is fully handled (cmd_vel already sent)."""
         if self.ack_pub is not None:
-            ack = StepAck()
-            ack.node = self.get_fully_qualified_name()
-            ack.step = 0
-            ack.stamp = ns_to_time(step.stamp_ns)
-            self.ack_pub.publish(ack)
+            self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
+                                          stamp=ns_to_time(step.stamp_ns)))
 
 
 def main(args=None) -> int:

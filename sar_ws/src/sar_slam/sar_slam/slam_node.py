@@ -190,11 +190,8 @@ class SlamNode(Node):
             for topic, msg in self.port.outputs(step, self.get_fully_qualified_name()):
                 self.pubs[topic].publish(msg)
             if self.ack_pub is not None:
-                ack = StepAck()
-                ack.node = self.get_fully_qualified_name()
-                ack.step = 0
-                ack.stamp = ns_to_time(step.stamp_ns)
-                self.ack_pub.publish(ack)
+                self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
+                                              stamp=ns_to_time(step.stamp_ns)))
 
 
 def inputs_from_parameters(p: dict, frame: str, warn=None, info=None) -> SlamInputs:
