@@ -166,7 +166,11 @@ class MergeNode(Node):
             self._add_robot(rid)
         if self.lockstep:
             self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", RELIABLE_QOS)
-            self.ready = LockstepReady(self, self.ack_pub, ["/clock"])
+            # Ready once the relay's map publishers are matched too: a map handed over at
+            # the first steps must not wait for discovery (a mission once merged 4.4 s
+            # later when two ran at once, and the whole mission parted from its repeat).
+            self.ready = LockstepReady(self, self.ack_pub,
+                                       ["/clock"] + [f"/ground/{r}/map" for r in ids])
             self.clock_sub = self.create_subscription(ClockMsg, "/clock", self.on_clock,
                                                       CLOCK_QOS)
         else:

@@ -176,8 +176,11 @@ class RadioRelayNode(Node):
         self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS) \
             if self.lockstep else None
         self.create_subscription(RadioGraph, "/sim/radio", self.on_radio_graph, RELIABLE_QOS)
-        self.ready = LockstepReady(self, self.ack_pub, ["/sim/radio"]) if self.lockstep \
-            else None
+        # Ready once the robots' SLAM maps are matched too, so the first map is relayed at
+        # the step it was published, not after discovery (which varies with load).
+        self.ready = LockstepReady(self, self.ack_pub,
+                                   ["/sim/radio"] + [f"/{r}/map" for r in robots]) \
+            if self.lockstep else None
         if status_period > 0:
             self.create_timer(status_period, self.publish_status)
         self.create_timer(discovery_period, self.check_sources,
