@@ -171,8 +171,10 @@ def _wait(condition, timeout: float, period: float = 0.1) -> bool:
 
 def _domain_env(ros_domain: int, tmp_path: Path) -> dict:
     env = dict(os.environ)
-    # the automatic choice stays inside the test's own domain range
-    env["SAR_DOMAIN_RANGE"] = os.environ.get("SAR_TEST_DOMAINS", f"{ros_domain}-{ros_domain}")
+    # The automatic choice stays inside the suite's range (SAR_TEST_DOMAINS), or else in a few
+    # domains from the test's own: a test may run two missions at once, each claims one.
+    lo = min(ros_domain, 101 - 3)
+    env["SAR_DOMAIN_RANGE"] = os.environ.get("SAR_TEST_DOMAINS", f"{lo}-{lo + 3}")
     return env
 
 
