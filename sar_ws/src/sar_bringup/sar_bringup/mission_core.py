@@ -399,8 +399,9 @@ class CoreMission:
         return self.result()
 
     # -- results --------------------------------------------------------------------------
-    def coverage(self) -> float:
-        """Share of the world's free area in the robots' last published maps."""
+    def coverage(self):
+        """Coverage of the world's free area by the robots' last published maps
+        (`metrics.Coverage`: share covered, redundant share)."""
         from sar_bringup.mission import metrics as mm
         from sar_common.messages import msg_to_grid
 
@@ -410,7 +411,7 @@ class CoreMission:
         for rid, m in self.last_maps.items():
             g, meta = msg_to_grid(m)
             masks.append(mm.map_known_in_world(g, meta, self.starts[rid], world.meta, occ.shape))
-        return mm.coverage(occ == 0, masks).coverage
+        return mm.coverage(occ == 0, masks)
 
     def merge_errors(self) -> tuple[float, float]:
         """Mean (translation m, rotation deg) error of the accepted non-reference alignments
@@ -430,6 +431,8 @@ class CoreMission:
     def result(self) -> dict:
         per = [self.path[r] for r in self.robot_ids]
         te, re_ = self.merge_errors()
+        cov = self.coverage()
+        leaves = [int(self.explore[r].inputs.explorer.stats["leaves"]) for r in self.robot_ids]
         return {
             "success": self.state == "success",
             "state": self.state,
@@ -440,7 +443,10 @@ class CoreMission:
             "path_length_per_robot": per,
             "path_length_mean": float(np.mean(per)),
             "collisions": int(sum(self.sim.collisions().values())),
-            "coverage": self.coverage(),
+            "coverage": cov.coverage,
+            "redundant_coverage": cov.redundant,
+            "leave_events": int(sum(leaves)),
+            "leave_events_per_robot": leaves,
             "merges_accepted": int(self.station.core.accepted_count),
             "merges_rejected": int(self.station.core.rejected_count),
             "joint_maps": self.station.outputs if self.comm == "unlimited" else 0,

@@ -39,7 +39,7 @@ def test_coverage_and_redundancy():
     b = np.zeros((10, 10), bool)
     b[:, 4:8] = True
     cov = mm.coverage(free, [a, b])
-    assert cov.coverage == pytest.approx(0.8) and cov.redundant == pytest.approx(0.2)
+    assert cov.coverage == pytest.approx(0.8) and cov.redundant == pytest.approx(0.25)
 
 
 def test_map_known_in_world_places_cells_with_start_pose():

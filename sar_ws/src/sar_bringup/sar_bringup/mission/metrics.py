@@ -73,16 +73,20 @@ def map_known_in_world(occ: np.ndarray, meta: GridMeta, start: np.ndarray,
 @dataclass
 class Coverage:
     coverage: float            # share of the world's free area seen by any robot
-    redundant: float           # share of the free area seen by more than one robot
+    redundant: float           # share of the covered free cells seen by more than one robot
     seen_count: np.ndarray     # per world cell, how many robots saw it
 
 
 def coverage(world_free: np.ndarray, seen_masks: list[np.ndarray]) -> Coverage:
-    """Coverage and redundant coverage of the free area (dissertation fig. 5.6 colours)."""
+    """Coverage of the free area and redundant coverage (dissertation fig. 5.6 colours).
+
+    Redundant coverage is the share of the team's covered free cells that more than one
+    robot has seen (0 for one robot, 1 when every robot saw everything seen): how much of the
+    team's work was done twice, independent of how much of the world was explored."""
     free = np.asarray(world_free, dtype=bool)
     count = np.zeros(free.shape, dtype=np.int16)
     for m in seen_masks:
         count += m.astype(np.int16)
     n_free = max(int(free.sum()), 1)
-    return Coverage(float(((count > 0) & free).sum() / n_free),
-                    float(((count > 1) & free).sum() / n_free), count)
+    n_seen = int(((count > 0) & free).sum())
+    return Coverage(n_seen / n_free, float(((count > 1) & free).sum() / max(n_seen, 1)), count)
