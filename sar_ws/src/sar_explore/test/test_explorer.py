@@ -310,26 +310,28 @@ def test_own_trail_keeps_a_gap_the_inflation_closes_traversable(trail):
 
 
 def test_trail_mask_drawn_incrementally_equals_one_full_drawing():
+    from sar_explore.goal_memory import Trail
+
     occ = np.zeros((60, 60), dtype=np.int8)
-    exp = Explorer(ExplorerConfig())
+    trail = Trail()
     rng = np.random.default_rng(3)
     xy = np.array([1.0, 1.0])
     for k in range(300):
         xy = xy + (rng.normal(0.0, 0.04, 2) if k != 150 else np.array([2.0, 2.0]))  # a jump
-        exp._record_trail(np.array([*np.clip(xy, 0.1, 5.8), 0.0]), 1.0)
+        trail.record(np.array([*np.clip(xy, 0.1, 5.8), 0.0]), 1.0)
         if k % 7 == 0:
-            exp.trail_mask(occ, META)
-    once = Explorer(ExplorerConfig())
-    once._trail = [list(line) for line in exp._trail]
-    assert len(exp._trail) == 2
-    np.testing.assert_array_equal(exp.trail_mask(occ, META), once.trail_mask(occ, META))
+            trail.mask(occ, META)
+    once = Trail()
+    once.lines = [list(line) for line in trail.lines]
+    assert len(trail.lines) == 2
+    np.testing.assert_array_equal(trail.mask(occ, META), once.mask(occ, META))
     shifted = GridMeta(0.1, origin_x=-1.0, frame_id="r1/map")   # other grid: redrawn
-    np.testing.assert_array_equal(exp.trail_mask(np.zeros((60, 70), np.int8), shifted),
-                                  once.trail_mask(np.zeros((60, 70), np.int8), shifted))
+    np.testing.assert_array_equal(trail.mask(np.zeros((60, 70), np.int8), shifted),
+                                  once.mask(np.zeros((60, 70), np.int8), shifted))
 
 
 def test_through_narrow_samples_the_pruned_segments():
-    from sar_explore.explorer import _through_narrow
+    from sar_explore.goal_selection import through_narrow as _through_narrow
     from sar_explore.path_cost import CostGrid
 
     narrow = np.zeros((10, 10), dtype=bool)

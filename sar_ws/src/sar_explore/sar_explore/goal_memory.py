@@ -1,0 +1,154 @@
+"""What the explorer remembers about goals (dissertation 4.1.2): the current goal with its
+progress watchdog, the blacklist of goals that proved unreachable or showed no progress, and
+the trail of positions the robot has driven through (traversable on later plans)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_explore.path_cost import CostGrid
+
+
+class BlacklistEntry(NamedTuple):
+    """A blacklisted goal (map frame, m) and the time (s) it is forgotten."""
+
+    x: float
+    y: float
+    expiry: float
+
+
+class GoalMemory:
+    """The current goal, its watchdog figures and the blacklist.
+
+    Attributes:
+        goal: the goal (x, y) in the map frame, or None.
+        anchor: where the current target was first chosen (re-evaluations that keep the goal
+            measure "near" from here).
+        utility: U of the goal when it was chosen (NaN for a victim or no goal).
+        set_t, best_cost, best_t: when the goal was set, the lowest path cost to it seen and
+            when: the progress watchdog.
+        recoveries, recoveries_base: follower recoveries on this goal, and the follower's
+            count when it was set.
+        narrow_mode: the goal was found on the narrow (fallback) grid.
+        blacklist: blacklisted goals, forgotten at their expiry.
+    """
+
+    def __init__(self, radius: float, timeout: float) -> None:
+        self.radius = float(radius)
+        self.timeout = float(timeout)
+        self.goal: tuple[float, float] | None = None
+        self.anchor: tuple[float, float] | None = None
+        self.utility = float("nan")
+        self.set_t = 0.0
+        self.best_cost = np.inf
+        self.best_t = 0.0
+        self.recoveries = 0
+        self.recoveries_base = 0
+        self.narrow_mode = False
+        self.blacklist: list[BlacklistEntry] = []
+
+    def blacklisted(self, xy: np.ndarray, t: float) -> np.ndarray:
+        """Per (N, 2) point: within `radius` of a blacklist entry still valid at t (expired
+        entries are dropped)."""
+        self.blacklist = [b for b in self.blacklist if b.expiry > t]
+        out = np.zeros(len(xy), dtype=bool)
+        for bx, by, _ in self.blacklist:
+            out |= np.hypot(xy[:, 0] - bx, xy[:, 1] - by) < self.radius
+        return out
+
+    def forbid(self, x: float, y: float, t: float) -> None:
+        """Blacklist (x, y) from time t for `timeout` seconds."""
+        self.blacklist.append(BlacklistEntry(float(x), float(y), t + self.timeout))
+
+    def clear(self) -> None:
+        """No goal (the blacklist stays)."""
+        self.goal = None
+        self.anchor = None
+        self.narrow_mode = False
+        self.utility = float("nan")
+        self.recoveries = 0
+
+    def set(self, xy: tuple[float, float], u: float, t: float,
+            follower_recoveries: int) -> None:
+        """Make (x, y) the goal with utility u; a new goal (not the current one) restarts the
+        watchdog."""
+        same = self.goal is not None and np.hypot(xy[0] - self.goal[0],
+                                                  xy[1] - self.goal[1]) < 1e-6
+        self.goal = (float(xy[0]), float(xy[1]))
+        self.utility = float(u)
+        if not same:
+            self.set_t = t
+            self.best_cost = np.inf
+            self.best_t = t
+            self.recoveries = 0
+            self.recoveries_base = follower_recoveries
+
+
+class Trail:
+    """Polylines of the positions the robot's centre passed through (a new line after a pose
+    jump), and their cells on a grid."""
+
+    def __init__(self) -> None:
+        self.lines: list[list[tuple[float, float]]] = []
+        self._cache: dict | None = None
+
+    def record(self, pose: np.ndarray, jump: float) -> None:
+        """Append the position to the trail (a new polyline after a pose jump); points closer
+        than 5 cm to the last one add nothing."""
+        xy = (float(pose[0]), float(pose[1]))
+        if not self.lines:
+            self.lines.append([xy])
+            return
+        last = self.lines[-1][-1]
+        d = float(np.hypot(xy[0] - last[0], xy[1] - last[1]))
+        if d > jump:
+            self.lines.append([xy])
+        elif d >= 0.05:
+            self.lines[-1].append(xy)
+
+    def mask(self, occ: np.ndarray, meta: GridMeta) -> np.ndarray:
+        """Cells of `occ`'s grid the robot's centre passed through, 4-connected (so the
+        planner's no-corner-cutting diagonal rule keeps the trail one connected corridor).
+
+        Drawn incrementally: while the grid keeps its shape and origin only the points added
+        since the last call are drawn (a full redraw of a long trail cost ~3 ms per plan)."""
+        key = (occ.shape, meta.resolution, meta.origin_x, meta.origin_y, meta.origin_yaw)
+        cache = self._cache
+        if cache is None or cache["key"] != key or cache["lines"] > len(self.lines):
+            cache = {"key": key, "mask": np.zeros(occ.shape, dtype=np.uint8), "lines": 0,
+                     "points": 0}
+        mask = cache["mask"]
+        for i in range(max(cache["lines"] - 1, 0), len(self.lines)):
+            line = self.lines[i]
+            # continue the last drawn line from its last drawn point; new lines from start
+            start = max(cache["points"] - 1, 0) if i == cache["lines"] - 1 else 0
+            pts = np.array(line[start:], dtype=float)
+            if len(pts) == 0:
+                continue
+            r, c = meta.world_to_cell(pts[:, 0], pts[:, 1])
+            poly = np.stack([np.asarray(c), np.asarray(r)], axis=1).astype(np.int32)
+            if len(poly) == 1:
+                poly = np.vstack([poly, poly])
+            cv2.polylines(mask, [poly.reshape(-1, 1, 2)], False, 1, 1, lineType=4)
+        cache["lines"] = len(self.lines)
+        cache["points"] = len(self.lines[-1]) if self.lines else 0
+        self._cache = cache
+        return mask.astype(bool)
+
+    def traversable_on(self, grid: CostGrid, occ: np.ndarray, meta: GridMeta,
+                       occupied_from: int, robot_radius: float) -> CostGrid:
+        """`grid` with the trail traversable where the map shows no obstacle within the
+        bare robot radius (a trail cell the map now puts in an obstacle -- pose error, a
+        late return -- stays blocked)."""
+        if not self.lines:
+            return grid
+        trail = self.mask(occ, meta)
+        ok = trail & (occ < occupied_from) & (grid.obstacle_distance >= robot_radius)
+        if not (ok & ~grid.traversable).any():
+            return grid
+        return replace(grid, traversable=grid.traversable | ok)

@@ -1,0 +1,240 @@
+"""Choosing the next frontier goal (dissertation 4.1.2, fig. 4.7 steps 1-3): frontier
+candidates with their path cost and information gain, the team's coverage of them, the score
+by strategy (U = U_I - U_C of eq. 4.8, U_I alone while leaving, or the nearest frontier), the
+progress watchdog on the current goal and the rule that keeps a goal that is not clearly
+worse. `GoalSelection` is a part of `explorer.Explorer` and works on its state."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_explore.frontiers import Frontier, frontier_cells, frontier_mask, group_frontiers
+from sar_explore.information_gain import information_gain_map
+from sar_explore.map_overlay import overlay_maps
+from sar_explore.path_cost import CostField, CostGrid, manhattan_cost, near_cost
+from sar_explore.percolation_cluster import (
+    cluster_probability,
+    cluster_weight_factor,
+    local_free_density,
+)
+from sar_explore.planner import cells_to_points, plan_on_field
+from sar_explore.search_coverage import search_view
+from sar_explore.utility import team_coverage, team_partition, utility
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Reachable, not blacklisted frontier cells: grid rows/cols, map-frame xy (N, 2), path
+    cost U_C, gain U_I and the team's coverage of each (None without live team goals)."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    cost: np.ndarray
+    gain: np.ndarray
+    xy: np.ndarray
+    coverage: np.ndarray | None
+
+
+def through_narrow(grid: CostGrid, cells: np.ndarray) -> bool:
+    """Whether the cell path (pruned waypoints, (K, 2) rows/cols) crosses a narrow cell of
+    `grid` (clearance between the bare radius and radius + margin), sampled every half cell
+    along its segments."""
+    if grid.narrow is None or len(cells) == 0:
+        return False
+    c = np.asarray(cells, dtype=float)
+    if len(c) == 1:
+        pts = c
+    else:
+        seg = np.diff(c, axis=0)
+        n = np.maximum(1, np.ceil(2 * np.abs(seg).max(axis=1)).astype(int))
+        pts = np.vstack([c[i] + seg[i] * np.linspace(0.0, 1.0, n[i] + 1)[:, None]
+                         for i in range(len(seg))])
+    r = np.clip(np.rint(pts[:, 0]).astype(int), 0, grid.narrow.shape[0] - 1)
+    k = np.clip(np.rint(pts[:, 1]).astype(int), 0, grid.narrow.shape[1] - 1)
+    return bool(grid.narrow[r, k].any())
+
+
+class GoalSelection:
+    """The goal-selection part of `explorer.Explorer` (its cfg, goal memory, leave policy,
+    team goals, search coverage and follower)."""
+
+    def _goal_grids(self, occ: np.ndarray, meta: GridMeta) -> tuple[np.ndarray, np.ndarray]:
+        """The grid frontiers are found on and the U_I map (bits per cell, eq. 4.9): without
+        search coverage `occ` and its entropy sums; with it, `occ` with the own map's free
+        cells the victim sensor has not covered marked unknown, and U_I plus search_weight
+        bits per such cell in R."""
+        k = int(round(self.cfg.region_radius / meta.resolution))
+        gain = information_gain_map(occ, k)
+        goal_occ = self._search_grid(occ, meta)
+        if goal_occ is not occ:
+            unsearched = ((goal_occ < 0) & (occ >= 0)).astype(np.float32)
+            side = 2 * k + 1
+            gain = gain + self.cfg.search_weight * cv2.boxFilter(
+                unsearched, cv2.CV_32F, (side, side), normalize=False,
+                borderType=cv2.BORDER_CONSTANT)
+        return goal_occ, gain
+
+    def _search_grid(self, occ: np.ndarray, meta: GridMeta) -> np.ndarray:
+        """`occ` with the own map's free cells that the victim sensor has not covered marked
+        unknown (`search_coverage.search_view`); `occ` itself when there is nothing to mark."""
+        if self._search is None or self._own is None:
+            return occ
+        covered = self._search.mask_for(meta, occ.shape)
+        if covered is None:
+            return occ
+        own_occ, own_meta = self._own
+        if self.cfg.search_team_map:
+            return search_view(occ, covered, occ >= 0, self.cfg.free_below)
+        if own_occ.shape == occ.shape and own_meta == meta:
+            own_known = own_occ >= 0
+        else:
+            placed = overlay_maps(np.full(occ.shape, -1, dtype=np.int8), meta, own_occ,
+                                  own_meta)
+            if placed is None:
+                return occ
+            own_known = placed >= 0
+        return search_view(occ, covered, own_known, self.cfg.free_below)
+
+    def _candidates(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
+                    reach_cost: np.ndarray, fld: CostField, goal_occ: np.ndarray,
+                    gain_map: np.ndarray) -> Candidates | None:
+        """Frontier candidates of `occ` and of `goal_occ` (the map as far as searched), with
+        cost from `reach_cost`/`fld` (planned on `occ`) and gain from `gain_map`."""
+        cfg = self.cfg
+        # Laser frontiers of the map, and with search coverage also the edges of what the
+        # victim sensor has covered (frontiers of goal_occ).
+        mask = frontier_mask(occ, cfg.free_below, cfg.occupied_from)
+        if goal_occ is not occ:
+            mask |= frontier_mask(goal_occ, cfg.free_below, cfg.occupied_from)
+        groups: list[Frontier] = group_frontiers(mask, meta.resolution, cfg.frontier_extent)
+        self._frontier_count = len(groups)
+        self._frontier_pts = tuple(cells_to_points(np.stack([g.rows, g.cols], axis=1), meta)
+                                   for g in groups)
+        rows, cols, _ = frontier_cells(groups)
+        if rows.size == 0:
+            return None
+        cost = reach_cost[rows, cols]
+        ok = np.isfinite(cost)
+        rows, cols, cost = rows[ok], cols[ok], cost[ok]
+        if rows.size == 0:
+            return None
+        x, y = meta.cell_to_world(rows, cols)
+        xy = np.stack([np.asarray(x, dtype=float), np.asarray(y, dtype=float)], axis=1)
+        keep = ~self.memory.blacklisted(xy, t)
+        if not keep.any():
+            return None
+        rows, cols, cost, xy = rows[keep], cols[keep], cost[keep], xy[keep]
+        gain = gain_map[rows, cols].astype(float)
+        if cfg.use_cluster_estimate:
+            kc = max(1, int(round(cfg.cluster_radius / meta.resolution)))
+            dens = local_free_density(occ, kc, cfg.free_below, cfg.occupied_from)[rows, cols]
+            pc = self.percolator.cfg.effective_threshold
+            gain = gain * cluster_weight_factor(cluster_probability(dens, pc),
+                                                cfg.cluster_weight)
+        if self.leave.crowded and cfg.strategy == "percolator":
+            gain = gain * self.leave.gain_factor(xy)
+        if cfg.cost_model == "manhattan":
+            cost = manhattan_cost(fld.start, rows, cols, meta.resolution)
+        coverage = None
+        if t - self._team_t <= cfg.team_goal_timeout and len(self._team_goals):
+            coverage = team_coverage(xy, self._team_goals)
+            if cfg.team_partition:
+                coverage = np.maximum(coverage, cfg.partition_share *
+                                      team_partition(xy, pose[:2], self._team_goals))
+        return Candidates(rows, cols, cost, gain, xy, coverage)
+
+    def _select_goal(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
+                     grid: CostGrid, fld: CostField) -> None:
+        cfg = self.cfg
+        mem = self.memory
+        narrow_mode = mem.narrow_mode and mem.goal is not None
+        if narrow_mode:
+            # The current goal was found on the narrow (fallback) grid: judge it there.
+            narrow = self._narrow_field(occ, meta, pose)
+            if narrow is not None:
+                grid, fld = narrow
+        reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
+        goal_occ, gain_map = self._goal_grids(occ, meta)
+        # Progress watchdog on the current goal.
+        if mem.goal is not None:
+            gr, gc = meta.world_to_cell(*mem.goal)
+            gr, gc = int(gr), int(gc)
+            inside = 0 <= gr < occ.shape[0] and 0 <= gc < occ.shape[1]
+            cost_now = reach_cost[gr, gc] if inside else np.inf
+            if cost_now < mem.best_cost - cfg.progress_min:
+                mem.best_cost, mem.best_t = cost_now, t
+            if (not np.isfinite(cost_now) or t - mem.best_t > cfg.progress_timeout or
+                    mem.recoveries >= cfg.max_recoveries):
+                self._blacklist_goal(t)
+        cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ, gain_map)
+        if cand is None and cfg.narrow_fallback and not narrow_mode:
+            # Nothing reachable with the safety margin: try passages just wider than the
+            # robot itself, through unknown cells at a cost, before declaring "explored".
+            narrow = self._narrow_field(occ, meta, pose)
+            if narrow is not None:
+                grid, fld = narrow
+                reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
+                cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ,
+                                        gain_map)
+                narrow_mode = cand is not None
+        if cand is None:
+            self._clear_goal(t)
+            return
+        gain_eff = cand.gain
+        if cand.coverage is not None:
+            gain_eff = gain_eff * (1.0 - cfg.weights.team_reduction * cand.coverage)
+        if cfg.strategy == "nearest_frontier":
+            score = -cand.cost
+        elif self.leave.leaving:
+            score = gain_eff.copy()
+            far = np.hypot(cand.xy[:, 0] - pose[0],
+                           cand.xy[:, 1] - pose[1]) >= cfg.leave_min_distance
+            if far.any():
+                score[~far] = -np.inf
+        else:
+            score = utility(cand.gain, cand.cost, cfg.weights, cand.coverage)
+        u_all = utility(cand.gain, cand.cost, cfg.weights, cand.coverage)
+        best = int(np.argmax(score))  # first maximum: deterministic tie-break by cell order
+        # Keep the current goal if it is still a live candidate and not clearly worse.
+        kept = False
+        if mem.goal is not None:
+            # The frontier recedes as the robot approaches: its cells near the goal still
+            # stand for the same target. "Near" is measured from where the target was first
+            # chosen (the anchor), not from the last kept cell: otherwise each re-evaluation
+            # may move the goal by up to goal_keep_radius and a chain of such steps walks it
+            # across the map (measured: a 10 m world, the goal crept 5 m away from the
+            # frontier beside the victim in 5 s).
+            ax, ay = mem.anchor if mem.anchor is not None else mem.goal
+            d = np.hypot(cand.xy[:, 0] - ax, cand.xy[:, 1] - ay)
+            near = d <= cfg.goal_keep_radius
+            gr, gc = meta.world_to_cell(*mem.goal)
+            goal_gain = float(gain_map[int(gr), int(gc)]) \
+                if (0 <= int(gr) < occ.shape[0] and 0 <= int(gc) < occ.shape[1]) else 0.0
+            if near.any() and goal_gain >= cfg.min_goal_gain:
+                cur = int(np.flatnonzero(near)[np.argmax(score[near])])
+                margin = cfg.switch_margin if cfg.strategy != "nearest_frontier" else 1e-9
+                if score[best] <= score[cur] + margin:
+                    best, kept = cur, True
+        goal_cell = (int(cand.rows[best]), int(cand.cols[best]))
+        cells = plan_on_field(grid, fld, goal_cell, cfg.frontier_reach + meta.resolution)
+        if cells is None:
+            self.stats["blacklisted"] += 1
+            mem.forbid(float(cand.xy[best, 0]), float(cand.xy[best, 1]), t)
+            self._clear_goal(t)
+            return
+        xy = cand.xy[best]
+        same = mem.goal is not None and np.hypot(xy[0] - mem.goal[0],
+                                                 xy[1] - mem.goal[1]) < 1e-6
+        self._set_goal((float(xy[0]), float(xy[1])), float(u_all[best]), t)
+        if not kept or mem.anchor is None:
+            mem.anchor = mem.goal
+            self.stats["goal_switches"] += 1
+        mem.narrow_mode = narrow_mode
+        pts = cells_to_points(cells, meta)
+        pts[0] = pose[:2]
+        self.follower.set_path(pts, t, keep_progress=same,
+                               squeeze=narrow_mode or through_narrow(grid, cells))

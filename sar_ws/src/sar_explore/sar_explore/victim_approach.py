@@ -1,0 +1,79 @@
+"""The victim overrides exploration (dissertation 4.1.2): a detected victim becomes the goal and
+the robot drives up to it (planned while the map offers a way, straight otherwise); a team mate
+heading for a victim it sees makes this robot stand down for a while. `VictimApproach` is a
+part of `explorer.Explorer` and works on its state."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sar_common.grid import GridMeta
+from sar_common.motion import wrap_angle
+from sar_common.validation import CleanScan
+from sar_explore.explorer_config import TO_VICTIM, Decision
+from sar_explore.path_cost import CostField, CostGrid
+from sar_explore.path_follower import Command
+from sar_explore.planner import cells_to_points, plan_on_field
+
+
+class VictimApproach:
+    """The victim part of `explorer.Explorer` (its cfg, goal memory, follower, victim and
+    team goals)."""
+
+    def _team_claims_victim(self, t: float) -> bool:
+        """A team mate is heading for a victim it sees, and this robot has stood down for
+        less than stand_down_timeout."""
+        claimed = (self.cfg.stand_down_timeout > 0 and bool(self._team_victims.any()) and
+                   t - self._team_t <= self.cfg.team_goal_timeout)
+        if not claimed:
+            self._claim_since = None
+            return False
+        if self._claim_since is None:
+            self._claim_since = t
+        return t - self._claim_since <= self.cfg.stand_down_timeout
+
+    def _victim_moved(self) -> bool:
+        goal = self.memory.goal
+        if goal is None or self._victim is None:
+            return True
+        return bool(np.hypot(self._victim[0] - goal[0], self._victim[1] - goal[1]) > 0.2)
+
+    def _go_to_victim(self, t: float, pose: np.ndarray, scan: CleanScan | None,
+                      meta: GridMeta, grid: CostGrid | None, fld: CostField | None,
+                      need_plan: bool, using_global: bool) -> Decision:
+        cfg = self.cfg
+        self._state = TO_VICTIM
+        vx, vy = self._victim
+        goal = self.memory.goal
+        new_goal = goal is None or np.hypot(vx - goal[0], vy - goal[1]) > 0.2
+        self._set_goal((vx, vy), float("nan"), t)
+        dist = float(np.hypot(vx - pose[0], vy - pose[1]))
+        warnings: tuple[str, ...] = ()
+        if dist <= cfg.victim_approach_distance:
+            pts = np.array([pose[:2], [vx, vy]])
+            self.follower.set_path(pts, t, keep_progress=True)
+        elif grid is not None and fld is not None and (need_plan or new_goal):
+            gr, gc = meta.world_to_cell(vx, vy)
+            cells = plan_on_field(grid, fld, (int(gr), int(gc)),
+                                  cfg.victim_approach_distance)
+            if cells is None:
+                # The victim is seen but the known map offers no way yet: head straight for
+                # it; the safety stop and recovery keep the robot off obstacles.
+                warnings = ("no planned path to the victim; heading straight for it",)
+                pts = np.array([pose[:2], [vx, vy]])
+            else:
+                pts = cells_to_points(cells, meta)
+                pts[0] = pose[:2]
+                pts = np.vstack([pts, [vx, vy]])
+            self.follower.set_path(pts, t, keep_progress=not new_goal)
+            self._planned_version = self._map_version
+            self._last_plan_t = t
+        # Never stop short: the simulator's reached flag ends the approach, not our estimate.
+        follower_cfg = self.follower.cfg
+        if dist <= follower_cfg.goal_tolerance:
+            heading = float(wrap_angle(np.arctan2(vy - pose[1], vx - pose[0]) - pose[2]))
+            cmd = self.follower._limit(Command(0.05 if abs(heading) < 0.5 else 0.0,
+                                               float(np.clip(2.0 * heading, -1.0, 1.0))), t)
+            return self._decision(cmd, "approaching", warnings, using_global)
+        cmd, fstate = self.follower.compute(t, pose, scan)
+        return self._decision(cmd, fstate, warnings, using_global)
