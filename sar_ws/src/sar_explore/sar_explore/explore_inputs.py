@@ -26,6 +26,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -117,6 +118,20 @@ class PoseInput:
     stamp_ns: int
     t: float
     frame: str
+    pose: np.ndarray
+
+
+class StampedScan(NamedTuple):
+    """A clean scan kept for the safety-scan choice (lockstep), by its stamp (s)."""
+
+    stamp: float
+    scan: CleanScan
+
+
+class StampedPose(NamedTuple):
+    """A pose kept to place victims detected at an earlier stamp (s)."""
+
+    t: float
     pose: np.ndarray
 
 
@@ -281,10 +296,10 @@ class ExploreInputs:
         self.scan_waits = 0    # poses that waited for their safety scan
         self._pose_waiting: PoseInput | None = None
         self._scan_period: float | None = None
-        self._scans: list[tuple[float, CleanScan]] = []
+        self._scans: list[StampedScan] = []
         self._scan: CleanScan | None = None     # free-running: the latest scan
-        self._poses: list[tuple[float, np.ndarray]] = []
-        self._body_victims: list[tuple[float, float, bool]] = []   # waiting for a pose
+        self._poses: list[StampedPose] = []
+        self._body_victims: list[VictimInput] = []   # waiting for a pose
         self.alignments: dict[str, tuple[float, float, float]] = {}
         self.team: dict[str, TeamEntry] = {}
         self._map_shape: tuple[int, int] | None = None
@@ -318,7 +333,7 @@ class ExploreInputs:
     @property
     def latest_scan_stamp(self) -> float | None:
         """Lockstep: stamp (s) of the newest scan received."""
-        return self._scans[-1][0] if self._scans else None
+        return self._scans[-1].stamp if self._scans else None
 
     @property
     def safety_scan(self) -> CleanScan | None:
@@ -373,7 +388,7 @@ class ExploreInputs:
             v: VictimInput = payload
             pose = self._pose_at(v.stamp)
             if pose is None:
-                self._body_victims.append((v.x, v.y, v.reached))
+                self._body_victims.append(v)
             else:
                 self.explorer.report_victim(body_to_map(pose, v.x, v.y), v.reached)
 
@@ -451,7 +466,7 @@ class ExploreInputs:
         if self.lockstep:
             self._receive(v.stamp, InputKind.VICTIM, v.victim_id, v)
         else:
-            self._body_victims.append((v.x, v.y, v.reached))
+            self._body_victims.append(v)
 
     def on_scan(self, stamp: float, scan: CleanScan | None) -> list[ExploreStep]:
         """A laser scan (None: it was malformed). Returns the step of a pose that waited for
@@ -460,11 +475,11 @@ class ExploreInputs:
             if scan is not None:
                 self._scan = scan
             return []
-        if self._scans and stamp > self._scans[-1][0] + 1e-9:
-            gap = stamp - self._scans[-1][0]
+        if self._scans and stamp > self._scans[-1].stamp + 1e-9:
+            gap = stamp - self._scans[-1].stamp
             self._scan_period = gap if self._scan_period is None else min(self._scan_period, gap)
         if scan is not None:
-            self._scans = self._scans[-20:] + [(stamp, scan)]
+            self._scans = self._scans[-20:] + [StampedScan(stamp, scan)]
         waiting = self._pose_waiting
         if waiting is not None and stamp >= waiting.t - self.scan_lag - 1e-9:
             self._pose_waiting = None
@@ -476,7 +491,7 @@ class ExploreInputs:
         rate but has not arrived yet (it travels on its own topic and may be overtaken)."""
         if not self._scans or self._scan_period is None:
             return False
-        return self._scans[-1][0] + self._scan_period <= t - self.scan_lag + 1e-6
+        return self._scans[-1].stamp + self._scan_period <= t - self.scan_lag + 1e-6
 
     def on_pose(self, p: PoseInput) -> list[ExploreStep]:
         """A SLAM pose: the decisions it brings (none while it waits for its safety scan,
@@ -500,13 +515,13 @@ class ExploreInputs:
                 self.scan_waits += 1
                 return out
             if finite:
-                self._poses = self._poses[-50:] + [(t, pose.copy())]
+                self._poses = self._poses[-50:] + [StampedPose(t, pose.copy())]
             self._release(t)
             usable = [sc for ts, sc in self._scans if ts <= t - self.scan_lag + 1e-9]
             self._scan = usable[-1] if usable else None
         if finite:
-            for bx, by, reached in self._body_victims:
-                self.explorer.report_victim(body_to_map(pose, bx, by), reached)
+            for v in self._body_victims:
+                self.explorer.report_victim(body_to_map(pose, v.x, v.y), v.reached)
             self._body_victims.clear()
         if self.team:
             self.team = {k: e for k, e in self.team.items()
