@@ -34,6 +34,7 @@ from sar_slam.inverse_sensor_model import (
 )
 from sar_slam.measurement_model import LikelihoodFieldModel, likelihood_fields, lookup_table
 from sar_slam.pose_graph import Edges, optimise
+from sar_slam.scan_matcher import climb
 
 
 @dataclass(frozen=True)
@@ -158,10 +159,6 @@ def score_scans(field: np.ndarray, origin: tuple[int, int], poses: np.ndarray,
     return out
 
 
-_MOVES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
-                  dtype=np.float64)
-
-
 def match_scans(field: np.ndarray, origin: tuple[int, int], poses: np.ndarray,
                 points: np.ndarray, valid: np.ndarray, resolution: float,
                 config: BackendConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -177,27 +174,12 @@ def match_scans(field: np.ndarray, origin: tuple[int, int], poses: np.ndarray,
     cand[..., 2] += offs[None, :]
     sc = score_scans(field, origin, cand, points, valid, resolution, far)
     k = np.argmax(sc, axis=1)
-    cur = cand[np.arange(n), k].copy()
-    best = sc[np.arange(n), k]
-    lin = np.full(n, config.linear_step)
-    ang = np.full(n, config.angular_step)
-    for _ in range(config.match_iterations):
-        active = np.flatnonzero((lin >= 5e-4) | (ang >= 2e-4))
-        if active.size == 0:
-            break
-        steps = np.stack([lin[active], lin[active], ang[active]], axis=1)
-        c = cur[active, None, :] + _MOVES[None] * steps[:, None, :]
-        s = score_scans(field, origin, c, points[active], valid[active], resolution, far)
-        kk = np.argmax(s, axis=1)
-        sb = s[np.arange(active.size), kk]
-        better = sb > best[active]
-        moved = active[better]
-        cur[moved] = c[np.arange(active.size), kk][better]
-        best[moved] = sb[better]
-        stuck = active[~better]
-        lin[stuck] *= 0.5
-        ang[stuck] *= 0.5
-    cur[:, 2] = wrap_angle(cur[:, 2])
+
+    def score(active: np.ndarray, c: np.ndarray) -> np.ndarray:
+        return score_scans(field, origin, c, points[active], valid[active], resolution, far)
+
+    cur, best = climb(score, cand[np.arange(n), k], sc[np.arange(n), k], config.linear_step,
+                      config.angular_step, config.match_iterations, 5e-4, 2e-4)
     nb = np.maximum(valid.sum(axis=1), 1)
     gain = (best - far * valid.shape[1]) / nb
     return cur, gain

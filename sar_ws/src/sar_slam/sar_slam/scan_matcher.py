@@ -17,6 +17,7 @@ the cost (and lockstep runs) predictable.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,8 +51,12 @@ class ScanMatcherConfig:
     min_score_per_beam: float = 1.0
 
 
-_MOVES = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0],
-                   [0, 0, 1], [0, 0, -1]], dtype=np.float64)
+# The six moves +-dx, +-dy, +-dtheta of one hill-climbing iteration, in this order.
+MOVES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+                 dtype=np.float64)
+
+# (indices of the active rows (A,), candidate poses (A, 6, 3)) -> scores (A, 6)
+CandidateScore = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def subsample_points(points: np.ndarray, max_points: int) -> np.ndarray:
@@ -60,6 +65,51 @@ def subsample_points(points: np.ndarray, max_points: int) -> np.ndarray:
         return points
     k = int(np.ceil(points.shape[0] / max_points))
     return points[::k]
+
+
+def climb(score: CandidateScore, poses: np.ndarray, scores: np.ndarray, linear_step: float,
+          angular_step: float, iterations: int, min_linear: float, min_angular: float
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """GMapping's hill climbing for many poses at once, whatever scores them.
+
+    Each iteration scores, for every pose whose steps have not both fallen below
+    (min_linear, min_angular), the six MOVES from it; a pose moves to its best candidate if
+    that beats its score, else its steps halve.
+
+    Args:
+        score: scores of the candidates of the active rows (CandidateScore).
+        poses: (N, 3) start poses.
+        scores: (N,) their scores.
+        linear_step, angular_step: initial steps (m, rad).
+        iterations: at most this many iterations.
+        min_linear, min_angular: a pose with both steps below these is done.
+
+    Returns:
+        (climbed poses (N, 3), theta wrapped; their scores (N,)).
+    """
+    n = poses.shape[0]
+    cur = np.array(poses, dtype=np.float64)
+    best = np.array(scores, dtype=np.float64)
+    lin = np.full(n, linear_step)
+    ang = np.full(n, angular_step)
+    for _ in range(iterations):
+        active = np.flatnonzero((lin >= min_linear) | (ang >= min_angular))
+        if active.size == 0:
+            break
+        steps = np.stack([lin[active], lin[active], ang[active]], axis=1)       # (A, 3)
+        cand = cur[active, None, :] + MOVES[None] * steps[:, None, :]
+        s = score(active, cand)
+        k = np.argmax(s, axis=1)
+        sbest = s[np.arange(active.size), k]
+        better = sbest > best[active]
+        moved = active[better]
+        cur[moved] = cand[np.arange(active.size), k][better]
+        best[moved] = sbest[better]
+        stuck = active[~better]
+        lin[stuck] *= 0.5
+        ang[stuck] *= 0.5
+    cur[:, 2] = wrap_angle(cur[:, 2])
+    return cur, best
 
 
 def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
@@ -80,29 +130,13 @@ def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
     Returns:
         (matched poses (N, 3), their summed log-likelihood (N,)).
     """
-    n = poses.shape[0]
-    cur = poses.astype(np.float64).copy()
-    lin = np.full(n, config.linear_step)
-    ang = np.full(n, config.angular_step)
-    best = score_poses(fields, field_index, origins, cur[:, None, :], points,
-                       resolution)[:, 0]
-    for _ in range(config.iterations):
-        # Particles whose steps fell to mm / sub-mrad are done; only the others are scored.
-        active = np.flatnonzero((lin >= 1e-3) | (ang >= 5e-4))
-        if active.size == 0:
-            break
-        steps = np.stack([lin[active], lin[active], ang[active]], axis=1)       # (A, 3)
-        cand = cur[active, None, :] + _MOVES[None, 1:, :] * steps[:, None, :]
-        scores = score_poses(fields, field_index[active], origins[active], cand, points,
-                             resolution)
-        k = np.argmax(scores, axis=1)
-        sbest = scores[np.arange(active.size), k]
-        better = sbest > best[active]
-        moved = active[better]
-        cur[moved] = cand[np.arange(active.size), k][better]
-        best[moved] = sbest[better]
-        stuck = active[~better]
-        lin[stuck] *= 0.5
-        ang[stuck] *= 0.5
-    cur[:, 2] = wrap_angle(cur[:, 2])
-    return cur, best
+    start = score_poses(fields, field_index, origins, poses[:, None, :], points,
+                        resolution)[:, 0]
+
+    def score(active: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        return score_poses(fields, field_index[active], origins[active], cand, points,
+                           resolution)
+
+    # Particles whose steps fell to mm / sub-mrad are done; only the others are scored.
+    return climb(score, poses, start, config.linear_step, config.angular_step,
+                 config.iterations, 1e-3, 5e-4)
