@@ -21,6 +21,7 @@ from sar_common.messages import (
     scan_to_clean,
     time_to_ns,
     time_to_sec,
+    xy_to_points,
 )
 from sar_common.validation import CleanScan, GridValidationError, ScanValidationError
 from sar_explore.explore_inputs import (
@@ -143,7 +144,7 @@ def markers_msg(dec: Decision, stamp_ns: int, map_frame: str) -> MarkerArray:
     pts.color.r, pts.color.g, pts.color.b, pts.color.a = 0.1, 0.4, 1.0, 1.0
     pts.pose.orientation.w = 1.0
     for group in dec.frontiers:
-        pts.points.extend(Point(x=float(x), y=float(y), z=0.0) for x, y in group)
+        pts.points.extend(xy_to_points(group))
     arr.markers.append(pts)
     if dec.status.goal is not None:
         g = Marker()
@@ -161,7 +162,7 @@ def markers_msg(dec: Decision, stamp_ns: int, map_frame: str) -> MarkerArray:
         path.scale.x = 0.04
         path.pose.orientation.w = 1.0
         path.color.g, path.color.a = 0.8, 1.0
-        path.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in dec.path]
+        path.points = xy_to_points(dec.path)
         arr.markers.append(path)
     return arr
 
