@@ -163,6 +163,17 @@ CASES = [
     ("bench-unknown", "bench nothing"),
     ("bench-mission-robots", "bench mission --robots 0,x"),
     ("bench-slam-text", "bench slam --particles x"),
+    ("bench-team-family", "bench team --families rubble_0.3,nowhere"),
+    ("bench-team-seeds", "bench team --seeds 0"),
+    ("bench-team-robots", "bench team --robots 1,x"),
+    ("bench-team-time-limit", "bench team --time-limit -5"),
+    ("bench-team-size", "bench team --size 1"),
+    ("bench-team-strategy", "bench team --strategies percolator,bogus"),
+    ("bench-team-coordination", "bench team --coordination bogus"),
+    ("bench-team-jobs", "bench team --jobs 0"),
+    ("bench-team-slam", "bench team --slam maybe"),
+    ("bench-team-maps", "bench team --families willow_garage --maps {tmp}"),
+    ("bench-team-out-unwritable", f"bench team --out {UNWRITABLE}"),
     # the dispatcher itself
     ("unknown-command", "frobnicate"),
 ]

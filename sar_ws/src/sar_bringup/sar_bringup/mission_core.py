@@ -465,38 +465,76 @@ def _noise_arg(noise) -> str:
     return str(noise)
 
 
+def _sensing(scenario_path: Path, sensing: dict) -> None:
+    """Give every robot of a scenario file the laser of ``sensing`` (LaserSpec fields, e.g.
+    {"beams": 16, "max_range": 40.0} for the dissertation's ring of 16 infrared sensors)."""
+    from dataclasses import replace
+
+    from sar_sim.scenario import LaserSpec, ScenarioError, load_scenario, save_scenario
+
+    known = set(LaserSpec.__dataclass_fields__)
+    if set(sensing) - known:
+        raise CoreMissionError(f"unknown sensing keys {sorted(set(sensing) - known)}; "
+                               f"LaserSpec has {sorted(known)}")
+    try:
+        sc = load_scenario(scenario_path)
+        robots = tuple(replace(r, laser=replace(r.laser, **sensing)) for r in sc.robots)
+        save_scenario(scenario_path, replace(sc, robots=robots))
+        load_scenario(scenario_path)    # the scenario rules (e.g. range_min < max_range)
+    except (ScenarioError, TypeError, ValueError) as e:
+        raise CoreMissionError(f"sensing {sensing}: {e}") from None
+
+
 def run_core_mission(config: dict, seed: int) -> dict:
     """The experiment runner's entry: generate the world as `./sar world` does, run the
     mission through the cores, return the result dict.
 
     Config keys (defaults in brackets): robots [2], strategy ["percolator"], density [0.5],
-    size [25.0 m], comm ["unlimited"], merge [True], radio_range [10.0 m], time_limit
-    [600.0 s], particles [None: slam.yaml], noise_pct [0: one value, a list or "10,15"],
-    overrides [{}] (node parameters), wall_limit [None s].
+    size [25.0 m], buildings [False] (building remnants), from_map [None: a map_server YAML
+    used as the world instead of a generated one], world_seed [None: the seed; fixed, every
+    run shares one world, start poses and victim and differs only by the noise seeds],
+    scenario_robots [None: robots; the world is made for this many robots and the mission
+    runs the first ``robots`` of them, so team sizes share starts and victim], comm
+    ["unlimited"], merge [True], radio_range [10.0 m], time_limit [600.0 s], particles [None:
+    slam.yaml], noise_pct [0: one value, a list or "10,15"], sensing [{}: LaserSpec fields
+    for every robot], overrides [{}] (node parameters), wall_limit [None s].
 
     Raises:
         CoreMissionError: bad configuration or a world that could not be generated.
     """
     from sar_bringup.mission.run_mission import MissionInputError, generate_world_files
 
-    known = {"robots", "strategy", "density", "size", "comm", "merge", "radio_range",
-             "time_limit", "particles", "noise_pct", "overrides", "wall_limit"}
+    known = {"robots", "strategy", "density", "size", "buildings", "from_map", "world_seed",
+             "scenario_robots", "comm", "merge", "radio_range", "time_limit", "particles",
+             "noise_pct", "sensing", "overrides", "wall_limit"}
     unknown = set(config) - known
     if unknown:
         raise CoreMissionError(f"unknown mission config keys {sorted(unknown)}")
     n = int(config.get("robots", 2))
+    n_world = int(config.get("scenario_robots") or n)
+    if not 1 <= n <= n_world:
+        raise CoreMissionError(f"robots must be in 1..scenario_robots ({n_world}), got {n}")
+    world_seed = config.get("world_seed")
+    world_seed = int(seed) if world_seed is None else int(world_seed)
+    extra = ["--noise-pct", _noise_arg(config.get("noise_pct", 0))]
+    if config.get("buildings"):
+        extra.append("--buildings")
+    if config.get("from_map"):
+        extra += ["--from-map", str(config["from_map"])]
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="sar_core_") as tmp:
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # `sar world` reports its files
                 path = generate_world_files(
                     Path(tmp) / "world", density=float(config.get("density", 0.5)),
-                    seed=int(seed), n_robots=n, size=float(config.get("size", 25.0)),
-                    radio_range=float(config.get("radio_range", 10.0)),
-                    extra=["--noise-pct", _noise_arg(config.get("noise_pct", 0))])
+                    seed=world_seed, n_robots=n_world, size=float(config.get("size", 25.0)),
+                    radio_range=float(config.get("radio_range", 10.0)), extra=extra)
         except MissionInputError as e:
             raise CoreMissionError(str(e)) from None
-        mission = CoreMission(path, strategy=str(config.get("strategy", "percolator")),
+        if config.get("sensing"):
+            _sensing(path, dict(config["sensing"]))
+        mission = CoreMission(path, robot_ids=[f"r{i + 1}" for i in range(n)],
+                              strategy=str(config.get("strategy", "percolator")),
                               comm=str(config.get("comm", "unlimited")),
                               merge=bool(config.get("merge", True)), seed=int(seed),
                               time_limit=float(config.get("time_limit", 600.0)),
@@ -505,6 +543,7 @@ def run_core_mission(config: dict, seed: int) -> dict:
         out = mission.run(wall_limit=config.get("wall_limit"))
         out["density_achieved"] = float(mission.scenario.world_info.get("density_achieved",
                                                                         math.nan))
+        out["world_seed"] = world_seed
     out["wall_seconds"] = time.monotonic() - t0
     # Scalars for the CSV: the figures count path length only until the victim is found.
     for rid, length in zip(mission.robot_ids, out["path_length_per_robot"], strict=True):

@@ -21,6 +21,9 @@ BENCHMARKS = {
                      "simulator and SLAM in lockstep (the mission's cores): victims reached, "
                      "collisions, path length, one robot against a team"),
     "mission": ("sar_bringup.experiments.bench_mission", "whole-graph real-time factor and memory"),
+    "team": ("sar_bringup.experiments.bench_team", "does the team search as a team: 1 robot "
+             "vs the team on the same worlds and victims, per strategy and coordination, "
+             "over generated and map world families (paired ratios, Wilcoxon)"),
     "core": ("sar_bringup.experiments.bench_core", "in-process mission runner (experiments) "
              "real-time factor, profile, fig. 5.9 full-scale estimate"),
 }

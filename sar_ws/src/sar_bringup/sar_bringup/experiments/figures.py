@@ -95,8 +95,11 @@ def _run_trial(job: tuple[str, dict, int]) -> tuple[dict, int, dict]:
 
 
 def run_trials(spec: ExperimentSpec, out: Path, quick: bool, jobs: int,
-               progress=sys.stderr) -> list[dict]:
-    """Run every trial not yet in runs.jsonl; return all rows (config + seed + results)."""
+               progress=sys.stderr, grid: list[tuple[dict, int]] | None = None) -> list[dict]:
+    """Run every trial not yet in runs.jsonl; return all rows (config + seed + results).
+
+    ``grid`` (default: the spec's `trial_grid`) gives the (config, seed) trials in the order
+    they are to run, e.g. seed by seed so that an interrupted run leaves complete pairs."""
     out.mkdir(parents=True, exist_ok=True)
     log = out / "runs.jsonl"
     done: dict[str, dict] = {}
@@ -107,7 +110,7 @@ def run_trials(spec: ExperimentSpec, out: Path, quick: bool, jobs: int,
                 done[_key(row["config"], row["seed"])] = row
             except (ValueError, KeyError):
                 continue  # a line cut by an interrupted run
-    grid = trial_grid(spec, quick)
+    grid = trial_grid(spec, quick) if grid is None else grid
     todo = [(spec.runner, c, s) for c, s in grid if _key(c, s) not in done]
     print(f"[{spec.name}] {len(grid)} trials, {len(grid) - len(todo)} already done, "
           f"{len(todo)} to run on {jobs} worker(s)", file=progress, flush=True)

@@ -1,0 +1,564 @@
+"""`./sar bench team`: does the team search as a team? Whole missions through the in-process
+runner (`sar_bringup.mission_core.run_core_mission`, the nodes' cores in lockstep) on a fixed
+set of world families, 1 robot against the team on the same world and the same victim.
+
+World families (``FAMILIES``; every world comes from the one generator, ``sar_sim.world``):
+
+* ``rubble_0.3`` / ``rubble_0.5`` / ``rubble_0.7``: generated rubble fields of that density;
+* ``remnants_0.3`` / ``remnants_0.5`` / ``remnants_0.7``: the same with building remnants
+  (rooms with breached walls, ``./sar world --buildings``);
+* ``nav2_depot``, ``nav2_tb3_sandbox``, ``nav2_warehouse``: the Nav2 map_server maps vendored
+  in tests/data/maps (``./sar world --from-map``);
+* ``willow_garage``, ``fetch_office``: windows of public maps of real buildings, vendored in
+  tests/data/maps with their sources and licenses (tests/data/maps/SOURCES.md).
+
+Seed s of a family fixes the world (generated families) or the start poses and the victim
+(map families) and every noise seed. The world is made for the largest team size; a team of n
+robots runs its first n, so 1 robot is the first robot of the 3-robot scenario. Each seed runs
+every strategy and, for teams, every value of the explorer's ``coordination`` parameter that
+the explorer declares (none before it has one); a lone robot has no team mates to coordinate
+with and runs once per strategy.
+
+Per cell: success share, median time to the victim (timeouts counted at the time limit: a
+censored time), mean time over successes, total path, redundant coverage. Paired over seeds:
+the team's speed-up (time of 1 robot / time of the team), the percolator's speed-up over
+nearest frontier (time NF / time percolator) and, with several coordination modes, each mode
+against the baseline; each with the Wilcoxon signed-rank test (``experiments.paired``).
+
+Writes into ``--out``: runs.jsonl (raw rows, resumable: an interrupted run goes on where it
+stopped), missions.csv (one row per mission), cells.csv, pairs.csv, summary.md (the command,
+the commit, the machine load, every table and the targets of issue 17) and run.json. The last
+line printed is JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+RUNNER = "sar_bringup.mission_core:run_core_mission"
+STRATEGIES = ("percolator", "nearest_frontier")
+BASELINE_COORDINATION = "utility_reduction"   # the dissertation's utility reduction (4.1.2)
+# issue 17's targets
+TEAM_SPEEDUP_TARGET = 2.5
+REDUNDANT_TARGET = 0.20
+PERCOLATOR_TARGET = 1.5
+PERCOLATOR_TARGET_DENSITIES = (0.5, 0.7)
+ALPHA = 0.05
+
+
+@dataclass(frozen=True)
+class Family:
+    """A kind of world. ``config`` holds the run_core_mission keys that make it."""
+
+    name: str
+    description: str
+    config: dict = field(default_factory=dict)
+    density: float | None = None       # generated families: the target density
+    map_yaml: str = ""                 # map families: path under tests/data/maps
+
+
+def _generated(density: float, buildings: bool) -> Family:
+    name = f"{'remnants' if buildings else 'rubble'}_{density:g}"
+    what = "rubble with building remnants" if buildings else "rubble"
+    return Family(name, f"generated {what}, density {density:g}",
+                  {"density": density, **({"buildings": True} if buildings else {})},
+                  density=density)
+
+
+FAMILIES: dict[str, Family] = {f.name: f for f in (
+    *(_generated(d, False) for d in (0.3, 0.5, 0.7)),
+    *(_generated(d, True) for d in (0.3, 0.5, 0.7)),
+    Family("nav2_depot", "Nav2 depot (simulated, 30 x 15 m)", map_yaml="nav2_depot/depot.yaml"),
+    Family("nav2_tb3_sandbox", "Nav2 TurtleBot3 sandbox (simulated, 19 x 19 m)",
+           map_yaml="nav2_tb3_sandbox/tb3_sandbox.yaml"),
+    Family("nav2_warehouse", "Nav2 warehouse (simulated, 30 x 50 m)",
+           map_yaml="nav2_warehouse/warehouse.yaml"),
+    Family("willow_garage", "Willow Garage office, real (25 x 25 m window, 0.1 m)",
+           map_yaml="willow_garage/willow_window.yaml"),
+    Family("fetch_office", "Fetch Robotics office, real (25 x 25 m window, 0.05 m)",
+           map_yaml="fetch_office/fetch_office_window.yaml"),
+)}
+
+
+class BenchInputError(ValueError):
+    """A bad option (one line)."""
+
+
+# ----- what the explorer offers --------------------------------------------------------------
+
+def coordination_modes() -> list[str]:
+    """The values of the explorer's ``coordination`` parameter, read from its settings
+    (empty when the explorer has no such parameter)."""
+    from sar_explore import explorer_config
+    from sar_explore.explore_settings import PARAMETERS
+
+    if "coordination" not in PARAMETERS:
+        return []
+    for name in ("COORDINATIONS", "COORDINATION_MODES"):
+        modes = getattr(explorer_config, name, None)
+        if modes:
+            return [str(m) for m in modes]
+    return [str(PARAMETERS["coordination"][0])]
+
+
+def ideal_localisation_available() -> bool:
+    """Whether the mission engine offers missions without SLAM (ideal localisation)."""
+    import inspect
+
+    from sar_bringup.mission_core import CoreMission
+
+    return "slam" in inspect.signature(CoreMission.__init__).parameters
+
+
+# ----- the trial grid ------------------------------------------------------------------------
+
+def _map_path(family: Family, maps_dir: Path) -> Path:
+    return maps_dir / family.map_yaml
+
+
+def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
+               strategies: list[str], coordinations: list[str], common: dict,
+               maps_dir: Path) -> list[tuple[dict, int]]:
+    """(config, seed) trials, seed by seed (an interrupted run leaves complete pairs)."""
+    team_world = max(robots)
+    grid = []
+    for seed in seeds:
+        for fam in families:
+            base = {**common, **fam.config, "family": fam.name, "scenario_robots": team_world}
+            if fam.map_yaml:
+                base["from_map"] = str(_map_path(fam, maps_dir))
+            for strategy in strategies:
+                for n in robots:
+                    modes = coordinations if (n > 1 and coordinations) else [None]
+                    for mode in modes:
+                        config = {**base, "robots": n, "strategy": strategy}
+                        if mode is not None:
+                            config["coordination"] = mode
+                        grid.append((config, seed))
+    return grid
+
+
+def run_team_trial(config: dict, seed: int) -> dict:
+    """One mission of the bench: ``run_core_mission`` with the bench's keys translated
+    (``family`` is a label; ``coordination`` becomes the explorer parameter)."""
+    from sar_bringup.mission_core import run_core_mission
+
+    mission = {k: v for k, v in config.items() if k not in ("family", "coordination")}
+    if "coordination" in config:
+        overrides = dict(mission.get("overrides") or {})
+        overrides["explore"] = {**overrides.get("explore", {}),
+                                "coordination": config["coordination"]}
+        mission["overrides"] = overrides
+    return run_core_mission(mission, seed)
+
+
+# ----- statistics ----------------------------------------------------------------------------
+
+def _row_time(row: dict, limit: float) -> tuple[float, bool]:
+    """(time to the victim censored at the limit, censored?) of one mission row."""
+    from sar_bringup.experiments.paired import censored_times
+
+    r = row["result"]
+    ok = bool(r.get("success")) and not r.get("error")
+    t = censored_times([float(r.get("time_to_victim", math.nan))], [ok], limit)[0]
+    return float(t), not ok
+
+
+def _cell_key(config: dict) -> tuple:
+    return (config["family"], int(config["robots"]), config["strategy"],
+            config.get("coordination") or "")
+
+
+def _finite(values) -> list[float]:
+    return [float(v) for v in values if isinstance(v, int | float) and math.isfinite(float(v))]
+
+
+def cell_table(rows: list[dict], limit: float) -> list[dict]:
+    """Per (family, robots, strategy, coordination): the cell's figures."""
+    cells: dict[tuple, list[dict]] = {}
+    for row in rows:
+        cells.setdefault(_cell_key(row["config"]), []).append(row)
+    out = []
+    for key in sorted(cells):
+        rs = cells[key]
+        done = [r for r in rs if not r["result"].get("error")]
+        times = [_row_time(r, limit) for r in done]
+        reached = [t for t, c in times if not c]
+        paths = _finite(r["result"].get("path_length_total") for r in done)
+        red = _finite(r["result"].get("redundant_coverage") for r in done)
+        out.append({
+            "family": key[0], "robots": key[1], "strategy": key[2], "coordination": key[3],
+            "n": len(rs), "errors": len(rs) - len(done),
+            "success_share": (len(reached) / len(done)) if done else math.nan,
+            "median_time_censored": float(np.median([t for t, _ in times])) if times
+            else math.nan,
+            "mean_time_reached": float(np.mean(reached)) if reached else math.nan,
+            "median_path_total": float(np.median(paths)) if paths else math.nan,
+            "mean_path_total": float(np.mean(paths)) if paths else math.nan,
+            "median_redundant_coverage": float(np.median(red)) if red else math.nan,
+            "mean_redundant_coverage": float(np.mean(red)) if red else math.nan,
+        })
+    return out
+
+
+def _by_seed(rows: list[dict], family: str, robots: int, strategy: str,
+             coordination: str) -> dict[int, dict]:
+    return {int(r["seed"]): r for r in rows
+            if _cell_key(r["config"]) == (family, robots, strategy, coordination)
+            and not r["result"].get("error")}
+
+
+def _compare(a_rows: dict[int, dict], b_rows: dict[int, dict], limit: float) -> dict:
+    from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
+
+    seeds = sorted(set(a_rows) & set(b_rows))
+    a = [_row_time(a_rows[s], limit) for s in seeds]
+    b = [_row_time(b_rows[s], limit) for s in seeds]
+    args = ([t for t, _ in a], [t for t, _ in b], [c for _, c in a], [c for _, c in b])
+    ratio = paired_ratio(*args)
+    test = paired_wilcoxon(*args)
+    ratio.pop("ratios")
+    return {**ratio, "wilcoxon_p": test["p"], "wilcoxon_n": test["n_used"], "seeds": seeds}
+
+
+def pair_table(rows: list[dict], limit: float, robots: list[int]) -> list[dict]:
+    """Paired comparisons per family: the team's speed-up (1 robot vs the largest team, per
+    strategy and coordination), the percolator vs nearest frontier (per team size and
+    coordination) and every coordination mode vs the baseline (per strategy)."""
+    cells = {_cell_key(r["config"]) for r in rows}
+    families = sorted({c[0] for c in cells})
+    lo, hi = min(robots), max(robots)
+    out = []
+    for fam in families:
+        modes = sorted({c[3] for c in cells if c[0] == fam and c[1] == hi})
+        for strategy in STRATEGIES:
+            for mode in modes:
+                solo = _by_seed(rows, fam, lo, strategy, "" if lo == 1 else mode)
+                team = _by_seed(rows, fam, hi, strategy, mode)
+                if solo and team:
+                    out.append({"family": fam, "comparison": f"{lo} vs {hi} robots",
+                                "strategy": strategy, "coordination": mode, "robots": hi,
+                                "ratio_meaning": f"time {lo} robot(s) / time {hi} robots",
+                                **_compare(solo, team, limit)})
+        for n in robots:
+            for mode in (modes if n > 1 else [""]):
+                nf = _by_seed(rows, fam, n, "nearest_frontier", mode)
+                perc = _by_seed(rows, fam, n, "percolator", mode)
+                if nf and perc:
+                    out.append({"family": fam, "comparison": "nearest_frontier vs percolator",
+                                "strategy": "", "coordination": mode, "robots": n,
+                                "ratio_meaning": "time nearest frontier / time percolator",
+                                **_compare(nf, perc, limit)})
+        base = BASELINE_COORDINATION if BASELINE_COORDINATION in modes else None
+        for strategy in STRATEGIES:
+            for mode in modes:
+                if base is None or mode == base:
+                    continue
+                b = _by_seed(rows, fam, hi, strategy, base)
+                m = _by_seed(rows, fam, hi, strategy, mode)
+                if b and m:
+                    out.append({"family": fam, "comparison": f"{base} vs {mode}",
+                                "strategy": strategy, "coordination": mode, "robots": hi,
+                                "ratio_meaning": f"time {base} / time {mode}",
+                                **_compare(b, m, limit)})
+    return out
+
+
+def target_verdicts(cells: list[dict], pairs: list[dict], robots: list[int]) -> list[str]:
+    """Issue 17's targets, one line each, as measured (not reached / reached / no data)."""
+    hi = max(robots)
+    lines = []
+    for p in pairs:
+        r, pv = p["median_ratio"], p["wilcoxon_p"]
+        who = p["strategy"] or f"{p['robots']} robot(s)"
+        tag = f"{p['family']}, {who}" + (f", {p['coordination']}" if p["coordination"] else "")
+        stats = f"median ratio {_f(r)} (n = {p['n_used']}, p = {_f(pv, 3)})"
+        if p["comparison"].endswith(f"vs {hi} robots") and min(robots) == 1:
+            ok = math.isfinite(r) and r >= TEAM_SPEEDUP_TARGET
+            lines.append(f"{_verdict(ok, r)}: {hi} robots >= "
+                         f"{TEAM_SPEEDUP_TARGET}x sooner than 1 — {tag}: {stats}")
+        elif p["comparison"] == "nearest_frontier vs percolator":
+            density = FAMILIES[p["family"]].density if p["family"] in FAMILIES else None
+            strict = density is not None and \
+                PERCOLATOR_TARGET_DENSITIES[0] <= density <= PERCOLATOR_TARGET_DENSITIES[1]
+            need = PERCOLATOR_TARGET if strict else 1.0
+            ok = math.isfinite(r) and r >= need and (not strict or (math.isfinite(pv)
+                                                                     and pv < ALPHA))
+            lines.append(f"{_verdict(ok, r)}: percolator >= {need}x nearest "
+                         f"frontier{f' with p < {ALPHA}' if strict else ''} — {tag}: {stats}")
+    for c in cells:
+        if c["robots"] == hi and hi > 1 and math.isfinite(c["median_redundant_coverage"]):
+            ok = c["median_redundant_coverage"] <= REDUNDANT_TARGET
+            lines.append(f"{'met' if ok else 'NOT met'}: redundant coverage <= "
+                         f"{REDUNDANT_TARGET:.0%} at {hi} robots — {c['family']}, "
+                         f"{c['strategy']}{', ' + c['coordination'] if c['coordination'] else ''}"
+                         f": median {c['median_redundant_coverage']:.0%} (n = {c['n']})")
+    return lines
+
+
+def _verdict(ok: bool, value: float) -> str:
+    return "no data" if not math.isfinite(value) else ("met" if ok else "NOT met")
+
+
+def json_safe(value):
+    """NaN and infinities as null (strict JSON), recursively."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.floating | np.integer):
+        return json_safe(value.item())
+    return value
+
+
+def _f(v: float, digits: int = 2) -> str:
+    return f"{v:.{digits}g}" if digits == 3 and math.isfinite(v) else \
+        (f"{v:.{digits}f}" if math.isfinite(v) else "n/a")
+
+
+# ----- outputs -------------------------------------------------------------------------------
+
+def repo_commit() -> str:
+    """The commit of the code that ran (``git describe``-style: short hash, "+dirty" when the
+    work tree has changes to tracked files)."""
+    root = Path(__file__).resolve().parent
+    try:
+        h = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                           capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return (h or "unknown") + ("+dirty" if dirty else "")
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (json.dumps(v) if isinstance(v, list | dict) else v)
+                        for k, v in r.items()})
+
+
+def mission_rows(rows: list[dict]) -> list[dict]:
+    """One flat row per mission for missions.csv."""
+    out = []
+    for r in rows:
+        res = r["result"]
+        out.append({**{k: r["config"].get(k, "") for k in (
+            "family", "robots", "strategy", "coordination", "scenario_robots", "size",
+            "time_limit", "particles")}, "seed": r["seed"],
+            **{k: res.get(k, "") for k in (
+                "state", "success", "time_to_victim", "reached_by", "sim_time",
+                "path_length_total", "path_length_mean", "redundant_coverage", "coverage",
+                "collisions", "density_achieved", "wall_seconds", "error")}})
+    return out
+
+
+def write_summary(out: Path, info: dict, cells: list[dict], pairs: list[dict],
+                  verdicts: list[str]) -> None:
+    lines = ["# `./sar bench team`: does the team search as a team?", "",
+             f"Command: `{info['command']}`", "",
+             f"Commit: `{info['commit']}`; {info['missions']} missions "
+             f"({info['errors']} failed to run) in {info['wall_seconds']:.0f} s wall; "
+             f"load average {info['load_start']} at the start, {info['load_end']} at the end "
+             f"({info['cpus']} CPUs). SLAM: {info['slam']}.", "",
+             "Times to the victim that timed out are censored at the time limit "
+             f"({info['time_limit']:g} s): medians count them at the limit; a pair in which "
+             "both timed out is left out of the ratios and the Wilcoxon test (two-sided, "
+             "paired by seed: the same world, start poses and victim).", "",
+             "## Cells", "",
+             "| family | robots | strategy | coordination | n | success | median t (s) | "
+             "mean t reached (s) | median path (m) | median redundant |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for c in cells:
+        lines.append(f"| {c['family']} | {c['robots']} | {c['strategy']} | "
+                     f"{c['coordination'] or '-'} | {c['n']} | {c['success_share']:.0%} | "
+                     f"{_f(c['median_time_censored'], 1)} | {_f(c['mean_time_reached'], 1)} | "
+                     f"{_f(c['median_path_total'], 1)} | "
+                     f"{_f(100 * c['median_redundant_coverage'], 0)} % |")
+    lines += ["", "## Paired ratios", "",
+              "| family | comparison | strategy | coordination | robots | pairs used | "
+              "both timed out | median ratio | ratio of medians | Wilcoxon p |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for p in pairs:
+        lines.append(f"| {p['family']} | {p['ratio_meaning']} | {p['strategy'] or '-'} | "
+                     f"{p['coordination'] or '-'} | {p['robots']} | {p['n_used']} | "
+                     f"{p['both_censored']} | {_f(p['median_ratio'])} | "
+                     f"{_f(p['ratio_of_medians'])} | {_f(p['wilcoxon_p'], 3)} |")
+    lines += ["", "## Issue 17's targets, as measured", ""] + [f"- {v}" for v in verdicts]
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+
+
+# ----- command line --------------------------------------------------------------------------
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--families", default="all",
+                        help="comma-separated families or 'all': " + ", ".join(FAMILIES))
+    parser.add_argument("--seeds", type=int, default=10,
+                        help="seeds per family (1..N; default 10, 20 for the figures)")
+    parser.add_argument("--first-seed", type=int, default=1, help="first seed (default 1)")
+    parser.add_argument("--robots", default="1,3", help="team sizes (default 1,3)")
+    parser.add_argument("--strategies", default=",".join(STRATEGIES),
+                        help="explorer strategies (default percolator,nearest_frontier)")
+    parser.add_argument("--coordination", default="all",
+                        help="coordination modes for teams: 'all' (every one the explorer "
+                             "declares) or a comma list")
+    parser.add_argument("--time-limit", type=float, default=600.0,
+                        help="sim seconds per mission (default 600)")
+    parser.add_argument("--size", type=float, default=25.0,
+                        help="side of the generated worlds (m, default 25)")
+    parser.add_argument("--slam", choices=("on", "off"), default="on",
+                        help="'off' = ideal localisation, where the engine offers it")
+    parser.add_argument("--particles", type=int, default=None,
+                        help="SLAM particles (default: slam.yaml's)")
+    parser.add_argument("--comm", choices=("unlimited", "radio"), default="unlimited",
+                        help="communication (default unlimited: known starts, joint map)")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    parser.add_argument("--out", default="docs/results/bench_team",
+                        help="output folder (default docs/results/bench_team)")
+    parser.add_argument("--maps", default=None,
+                        help="folder of the vendored maps (default: tests/data/maps)")
+
+
+def _parse(args: argparse.Namespace) -> dict:
+    """Checked options -> settings; raises BenchInputError with the one-line reason."""
+    from sar_bringup.experiments.bench import team_sizes
+
+    names = list(FAMILIES) if args.families == "all" else \
+        [f.strip() for f in str(args.families).split(",") if f.strip()]
+    bad = [f for f in names if f not in FAMILIES]
+    if bad or not names:
+        raise BenchInputError(f"--families: unknown {bad or names!r}; known: "
+                              f"{', '.join(FAMILIES)}")
+    if not 1 <= args.seeds <= 1000:
+        raise BenchInputError(f"--seeds must be in 1..1000, got {args.seeds}")
+    if args.first_seed < 0:
+        raise BenchInputError(f"--first-seed must be >= 0, got {args.first_seed}")
+    try:
+        robots = sorted(team_sizes(args.robots))
+    except ValueError as e:
+        raise BenchInputError(str(e)) from None
+    strategies = [s.strip() for s in str(args.strategies).split(",") if s.strip()]
+    from sar_explore.explorer_config import STRATEGIES as KNOWN
+
+    if not strategies or any(s not in KNOWN for s in strategies):
+        raise BenchInputError(f"--strategies must be among {', '.join(KNOWN)}, got "
+                              f"{args.strategies!r}")
+    declared = coordination_modes()
+    if args.coordination == "all":
+        coordinations = declared
+    else:
+        coordinations = [c.strip() for c in str(args.coordination).split(",") if c.strip()]
+        if not declared:
+            raise BenchInputError("--coordination: this explorer has no 'coordination' "
+                                  "parameter")
+        if not coordinations or any(c not in declared for c in coordinations):
+            raise BenchInputError(f"--coordination must be 'all' or among "
+                                  f"{', '.join(declared)}, got {args.coordination!r}")
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise BenchInputError(f"--time-limit must be > 0, got {args.time_limit}")
+    if not (math.isfinite(args.size) and 5.0 <= args.size <= 200.0):
+        raise BenchInputError(f"--size must be in 5..200 m, got {args.size}")
+    if args.particles is not None and not 1 <= args.particles <= 1000:
+        raise BenchInputError(f"--particles must be in 1..1000, got {args.particles}")
+    if args.jobs < 1:
+        raise BenchInputError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.slam == "off" and not ideal_localisation_available():
+        raise BenchInputError("--slam off: this mission engine has no ideal-localisation "
+                              "mode; run SLAM with fewer particles instead (--particles N)")
+    maps_dir = Path(args.maps) if args.maps else None
+    if maps_dir is None:
+        from sar_merge.bench import default_maps_dir
+
+        maps_dir = default_maps_dir()
+    families = [FAMILIES[n] for n in names]
+    missing = [str(maps_dir / f.map_yaml) for f in families
+               if f.map_yaml and not (maps_dir / f.map_yaml).is_file()]
+    if missing:
+        raise BenchInputError(f"--maps: map file(s) not found: {', '.join(missing)}")
+    common = {"size": float(args.size), "time_limit": float(args.time_limit),
+              "comm": args.comm}
+    if args.particles is not None:
+        common["particles"] = int(args.particles)
+    if args.slam == "off":
+        common["slam"] = False
+    return {"families": families, "seeds": list(range(args.first_seed,
+                                                      args.first_seed + args.seeds)),
+            "robots": robots, "strategies": strategies, "coordinations": coordinations,
+            "common": common, "maps_dir": maps_dir.resolve()}
+
+
+def main(args: argparse.Namespace) -> int:
+    from sar_bringup.experiments.figures import ExperimentSpec, run_trials
+    from sar_common.outputs import OutputPathError, check_output
+
+    try:
+        s = _parse(args)
+        out = Path(args.out)
+        try:
+            check_output(out, folder=True, option="--out")
+        except OutputPathError as e:
+            raise BenchInputError(str(e)) from None
+    except BenchInputError as e:
+        print(f"sar bench team: {e}", file=sys.stderr)
+        return 2
+    grid = trial_grid(s["families"], s["seeds"], s["robots"], s["strategies"],
+                      s["coordinations"], s["common"], s["maps_dir"])
+    spec = ExperimentSpec(name="bench_team", title="team bench", xlabel="", ylabel="",
+                          runner="sar_bringup.experiments.bench_team:run_team_trial",
+                          factors={}, x_factor="robots", series_factor=None,
+                          metric="time_to_victim", seeds=len(s["seeds"]), quick_seeds=1)
+    command = "./sar bench team " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
+        ["bench", "team"] else "./sar bench team " + " ".join(sys.argv[1:])
+    commit = repo_commit()      # the code as it starts (workers import it then)
+    load_start = round(os.getloadavg()[0], 2)
+    t0 = time.monotonic()
+    slam = ("ideal localisation" if s["common"].get("slam") is False else
+            f"on, {s['common'].get('particles', 'slam.yaml default')} particles")
+    print(f"bench team: {len(grid)} missions ({len(s['families'])} families x "
+          f"{len(s['seeds'])} seeds), robots {s['robots']}, strategies {s['strategies']}, "
+          f"coordination {s['coordinations'] or 'none declared'}; SLAM {slam}", flush=True)
+    rows = run_trials(spec, out, False, args.jobs, grid=grid)
+    limit = float(s["common"]["time_limit"])
+    cells = cell_table(rows, limit)
+    pairs = pair_table(rows, limit, s["robots"])
+    verdicts = target_verdicts(cells, pairs, s["robots"])
+    info = {"command": command, "commit": commit, "missions": len(rows),
+            "errors": sum(1 for r in rows if r["result"].get("error")),
+            "wall_seconds": time.monotonic() - t0, "load_start": load_start,
+            "load_end": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(), "slam": slam,
+            "time_limit": limit, "families": [f.name for f in s["families"]],
+            "seeds": s["seeds"], "robots": s["robots"], "strategies": s["strategies"],
+            "coordinations": s["coordinations"]}
+    _write_csv(out / "missions.csv", mission_rows(rows))
+    _write_csv(out / "cells.csv", cells)
+    _write_csv(out / "pairs.csv", pairs)
+    write_summary(out, info, cells, pairs, verdicts)
+    (out / "run.json").write_text(json.dumps(json_safe(info), indent=1) + "\n")
+    for v in verdicts:
+        print(v, flush=True)
+    print(f"summary: {out / 'summary.md'}", flush=True)
+    print(json.dumps(json_safe({
+        "benchmark": "team", **info, "wall_seconds": round(info["wall_seconds"], 1),
+        "cells": cells, "pairs": [{k: v for k, v in p.items() if k != "seeds"}
+                                  for p in pairs]})))
+    return 0 if rows and info["errors"] < len(rows) else 1

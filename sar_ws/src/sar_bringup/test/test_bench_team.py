@@ -1,0 +1,142 @@
+"""`./sar bench team` and its paired statistics (censored times, paired ratios, Wilcoxon)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sar_bringup.experiments import bench_team
+from sar_bringup.experiments.paired import censored_times, paired_ratio, paired_wilcoxon
+
+
+def test_censored_times_put_timeouts_at_the_limit():
+    t = censored_times([12.0, math.nan, 700.0, 30.0], [True, False, True, False], 600.0)
+    np.testing.assert_allclose(t, [12.0, 600.0, 600.0, 600.0])
+    with pytest.raises(ValueError):
+        censored_times([1.0], [True, False], 600.0)
+    with pytest.raises(ValueError):
+        censored_times([1.0], [True], 0.0)
+
+
+def test_paired_ratio_is_the_median_of_per_pair_ratios():
+    solo = [300.0, 200.0, 600.0, 600.0, 90.0]
+    team = [100.0, 100.0, 150.0, 600.0, 90.0]
+    r = paired_ratio(solo, team, [False, False, True, True, False],
+                     [False, False, False, True, False])
+    # the pair where both timed out is left out; the censored solo time gives a bound (4.0)
+    assert r["n"] == 5 and r["n_used"] == 4 and r["both_censored"] == 1
+    assert r["one_censored"] == 1
+    assert r["ratios"] == pytest.approx([3.0, 2.0, 4.0, 1.0])
+    assert r["median_ratio"] == pytest.approx(2.5)
+    assert r["ratio_of_medians"] == pytest.approx(np.median([300, 200, 600, 90])
+                                                  / np.median([100, 100, 150, 90]))
+
+
+def test_paired_ratio_without_usable_pairs_is_nan():
+    r = paired_ratio([600.0], [600.0], [True], [True])
+    assert r["n_used"] == 0 and math.isnan(r["median_ratio"]) and math.isnan(
+        r["ratio_of_medians"])
+    with pytest.raises(ValueError):
+        paired_ratio([1.0, 2.0], [1.0], [False, False], [False])
+
+
+def test_wilcoxon_finds_a_consistent_difference_and_none_in_noise():
+    rng = np.random.default_rng(3)
+    base = rng.uniform(50, 300, 20)
+    slower = base * 2.0 + rng.uniform(0, 5, 20)
+    no = [False] * 20
+    strong = paired_wilcoxon(slower, base, no, no)
+    assert strong["n_used"] == 20 and strong["p"] < 1e-4
+    # the exact two-sided p of 20 positive differences is 2 / 2**20
+    assert strong["p"] == pytest.approx(2.0 / 2 ** 20)
+    noise = paired_wilcoxon(base + rng.normal(0, 1, 20), base, no, no)
+    assert noise["p"] > 0.01
+    # both censored: left out; equal: zero differences dropped; none left: NaN
+    empty = paired_wilcoxon([600.0, 40.0], [600.0, 40.0], [True, False], [True, False])
+    assert empty["n_used"] == 0 and math.isnan(empty["p"])
+
+
+def test_wilcoxon_counts_one_sided_censoring_at_the_limit():
+    # 6 pairs, the team always faster; two lone robots timed out (times at the limit)
+    solo = [600.0, 400.0, 600.0, 350.0, 500.0, 450.0]
+    team = [100.0, 120.0, 90.0, 150.0, 110.0, 95.0]
+    res = paired_wilcoxon(solo, team, [True, False, True, False, False, False], [False] * 6)
+    assert res["n_used"] == 6 and res["p"] == pytest.approx(2.0 / 2 ** 6)
+
+
+def test_grid_pairs_team_sizes_on_one_scenario(tmp_path):
+    fams = [bench_team.FAMILIES["rubble_0.5"], bench_team.FAMILIES["willow_garage"]]
+    grid = bench_team.trial_grid(fams, [1, 2], [1, 3], ["percolator", "nearest_frontier"],
+                                 [], {"time_limit": 60.0}, tmp_path)
+    assert len(grid) == 2 * 2 * 2 * 2
+    assert all(c["scenario_robots"] == 3 for c, _ in grid)
+    assert [s for _, s in grid[:8]] == [1] * 8          # seed by seed
+    maps = [c for c, _ in grid if c["family"] == "willow_garage"]
+    assert all(c["from_map"] == str(tmp_path / "willow_garage/willow_window.yaml")
+               for c in maps)
+
+
+def test_grid_takes_the_coordination_modes_the_explorer_declares(monkeypatch, tmp_path):
+    from sar_explore import explore_settings, explorer_config
+
+    monkeypatch.setitem(explore_settings.PARAMETERS, "coordination",
+                        ("utility_reduction", "how team mates share frontiers"))
+    monkeypatch.setattr(explorer_config, "COORDINATIONS", ("utility_reduction", "auction"),
+                        raising=False)
+    modes = bench_team.coordination_modes()
+    assert modes == ["utility_reduction", "auction"]
+    grid = bench_team.trial_grid([bench_team.FAMILIES["rubble_0.3"]], [1], [1, 3],
+                                 ["percolator"], modes, {}, tmp_path)
+    # a lone robot runs once, the team once per mode
+    assert [(c["robots"], c.get("coordination")) for c, _ in grid] == [
+        (1, None), (3, "utility_reduction"), (3, "auction")]
+
+
+def test_vendored_maps_of_every_map_family_exist():
+    from sar_merge.bench import default_maps_dir
+
+    root = default_maps_dir()
+    for fam in bench_team.FAMILIES.values():
+        if fam.map_yaml:
+            assert (root / fam.map_yaml).is_file(), fam.name
+
+
+def test_bench_team_end_to_end_one_family_one_seed(tmp_path, capsys):
+    """The whole command on one small family, one seed, a short limit: 1 and 3 robots x 2
+    strategies on one world, every output file, last line JSON."""
+    from sar_bringup.cli import main as sar
+
+    out = tmp_path / "bench"
+    rc = sar(["bench", "team", "--families", "rubble_0.3", "--seeds", "1", "--size", "10",
+              "--time-limit", "8", "--particles", "3", "--out", str(out)])
+    printed = capsys.readouterr().out.strip().splitlines()
+    assert rc == 0
+    info = json.loads(printed[-1])
+    assert info["benchmark"] == "team" and info["missions"] == 4 and info["errors"] == 0
+    assert "3 particles" in info["slam"]
+    for name in ("runs.jsonl", "missions.csv", "cells.csv", "pairs.csv", "summary.md",
+                 "run.json"):
+        assert (out / name).is_file(), name
+    missions = list(csv.DictReader(open(out / "missions.csv")))
+    assert sorted((m["robots"], m["strategy"]) for m in missions) == [
+        ("1", "nearest_frontier"), ("1", "percolator"), ("3", "nearest_frontier"),
+        ("3", "percolator")]
+    # one world for all four: same achieved density; a lone robot has no redundancy
+    assert len({m["density_achieved"] for m in missions}) == 1
+    assert all(float(m["redundant_coverage"]) == 0.0 for m in missions if m["robots"] == "1")
+    assert {(c["robots"], c["strategy"]) for c in info["cells"]} == {
+        (1, "nearest_frontier"), (1, "percolator"), (3, "nearest_frontier"), (3, "percolator")}
+    assert {p["comparison"] for p in info["pairs"]} == {
+        "1 vs 3 robots", "nearest_frontier vs percolator"}
+    summary = (out / "summary.md").read_text()
+    assert "Commit:" in summary and "./sar bench team" in summary
+    # resumable: a second start runs nothing new
+    rc = sar(["bench", "team", "--families", "rubble_0.3", "--seeds", "1", "--size", "10",
+              "--time-limit", "8", "--particles", "3", "--out", str(out)])
+    assert rc == 0
+    assert len(Path(out / "runs.jsonl").read_text().splitlines()) == 4
