@@ -158,6 +158,7 @@ CASES = [
     # experiment
     ("experiment-unknown", "experiment fig9_99"),
     ("experiment-jobs", "experiment fig5_9 --quick --jobs 0"),
+    ("experiment-seeds", "experiment fig5_9_same_world --quick --seeds 0"),
     ("experiment-out-unwritable", f"experiment fig5_9 --quick --out {UNWRITABLE}"),
     # bench
     ("bench-unknown", "bench nothing"),

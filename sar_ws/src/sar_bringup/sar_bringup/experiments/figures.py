@@ -236,6 +236,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int, default=max(1, (mp.cpu_count() or 2)),
                         help="parallel worker processes")
     parser.add_argument("--out", default=None, help="output folder (default results/NAME)")
+    parser.add_argument("--seeds", type=int, default=None,
+                        help="seeds per configuration (default: the protocol's; fewer for a "
+                             "partial run, which a later run with more seeds resumes)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -247,6 +250,12 @@ def main(args: argparse.Namespace) -> int:
     from sar_common.outputs import OutputPathError, check_output
 
     spec = EXPERIMENTS[args.name]
+    seeds = getattr(args, "seeds", None)
+    if seeds is not None:
+        if not 1 <= seeds <= 1000:
+            print(f"sar experiment: --seeds must be in 1..1000, got {seeds}", file=sys.stderr)
+            return 2
+        spec = replace(spec, seeds=seeds, quick_seeds=min(seeds, spec.quick_seeds))
     out = Path(args.out or f"results/{spec.name}{'_quick' if args.quick else ''}")
     try:
         check_output(out, folder=True, option="--out")
@@ -254,7 +263,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"sar experiment: {e}", file=sys.stderr)
         return 2
     t0 = time.monotonic()
-    rows = run_trials(spec, out, args.quick, args.jobs)
+    # seed by seed: an interrupted run leaves every configuration with the same seeds done
+    grid = sorted(trial_grid(spec, args.quick), key=lambda trial: trial[1])
+    rows = run_trials(spec, out, args.quick, args.jobs, grid=grid)
     command = "./sar experiment " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 \
         else f"./sar experiment {args.name}"
     info = write_outputs(spec, rows, out, args.quick, command)

@@ -172,7 +172,56 @@ def check_fig5_23(xs: list, series: dict) -> tuple[bool, str]:
 _MISSION_FIXED = {"size": 15.0, "time_limit": 150.0, "particles": 5, "merge": True}
 _MISSION_EXTRA = ("path_to_victim_mean", "time_to_victim", "success", "coverage", "collisions")
 
+# Fig. 5.9 at the dissertation's own scale: 25 m x 25 m (250 x 250 cells of 0.1 m), SLAM on
+# (5 particles, as above), 20 seeds x 1/2/3 robots x 2 strategies, 900 s of sim time (a lone
+# robot in a 25 m field; the limit is meant to let >= 95 % of missions finish: the summaries'
+# success tables show whether it did). Every team size runs the first robots of one 3-robot
+# scenario, so 1, 2 and 3 robots share start poses and victim.
+_FULL_FIXED = {"size": 25.0, "time_limit": 900.0, "particles": 5, "merge": True,
+               "comm": "unlimited", "density": 0.5, "scenario_robots": 3}
+_FULL_QUICK = {"size": 10.0, "time_limit": 30.0, "particles": 5}
+# The dissertation's sensing (5.2): 16 infrared distance sensors around the body with
+# "unlimited sensing range" -- a 16-beam full-circle scan reaching past the field's diagonal
+# (40 m > 25 m x sqrt 2), the percolator's S_max and the SLAM's range set to match -- and the
+# Manhattan path cost of eq. 4.11.
+IR_RANGE = 40.0
+_DISSERTATION_SENSING = {
+    "sensing": {"beams": 16, "max_range": IR_RANGE},
+    "overrides": {"explore": {"cost_model": "manhattan", "sensing_range": IR_RANGE},
+                  "slam": {"max_range_used": IR_RANGE - 0.1}}}
+_FIG5_9_REPORTED = ("5.2 / fig. 5.9: one, two and three robots, 20 runs each; more robots "
+                    "give shorter paths to the victim, and with three robots the percolator's "
+                    "path is about half the nearest-frontier strategy's.")
+
+
+def _fig5_9_full(name: str, title: str, same_world: bool, dissertation_sensing: bool,
+                 ) -> ExperimentSpec:
+    fixed = {**_FULL_FIXED, **(_DISSERTATION_SENSING if dissertation_sensing else {})}
+    if same_world:
+        fixed["world_seed"] = 1   # one world, start poses and victim; seeds vary the noise
+    return ExperimentSpec(
+        name=name, title=title, xlabel="robots", ylabel="total path length (m)",
+        runner=MISSION, factors={"robots": [1, 2, 3],
+                                 "strategy": ["percolator", "nearest_frontier"]},
+        x_factor="robots", series_factor="strategy", metric="path_to_victim_total",
+        seeds=20, quick_seeds=1, quick_factors={"robots": [1, 2]}, fixed=fixed,
+        quick_fixed=_FULL_QUICK, reported=_FIG5_9_REPORTED, shape_check=check_fig5_9,
+        extra_metrics=_MISSION_EXTRA + ("redundant_coverage",))
+
+
 EXPERIMENTS: dict[str, ExperimentSpec] = {
+    "fig5_9_same_world": _fig5_9_full(
+        "fig5_9_same_world", "Fig. 5.9, section 5.2 protocol: one 25 m world, 20 noise seeds",
+        same_world=True, dissertation_sensing=False),
+    "fig5_9_worlds": _fig5_9_full(
+        "fig5_9_worlds", "Fig. 5.9 over 20 worlds of 25 m", same_world=False,
+        dissertation_sensing=False),
+    "fig5_9_same_world_ir": _fig5_9_full(
+        "fig5_9_same_world_ir", "Fig. 5.9, 5.2 protocol, 16 IR sensors (unlimited range), "
+        "Manhattan cost", same_world=True, dissertation_sensing=True),
+    "fig5_9_worlds_ir": _fig5_9_full(
+        "fig5_9_worlds_ir", "Fig. 5.9 over 20 worlds, 16 IR sensors (unlimited range), "
+        "Manhattan cost", same_world=False, dissertation_sensing=True),
     "fig5_9": ExperimentSpec(
         name="fig5_9", title="Path length until the victim is found (fig. 5.9)",
         xlabel="robots", ylabel="total path length (m)", runner=MISSION,
