@@ -369,7 +369,8 @@ def mission_rows(rows: list[dict]) -> list[dict]:
             **{k: res.get(k, "") for k in (
                 "state", "success", "time_to_victim", "reached_by", "sim_time",
                 "path_length_total", "path_length_mean", "redundant_coverage", "coverage",
-                "collisions", "density_achieved", "wall_seconds", "error")}})
+                "collisions", "leave_events", "density_achieved", "wall_seconds",
+                "error")}})
     return out
 
 
