@@ -160,7 +160,19 @@ def run_team_trial(config: dict, seed: int) -> dict:
         overrides["explore"] = {**overrides.get("explore", {}),
                                 "coordination": config["coordination"]}
         mission["overrides"] = overrides
-    return run_core_mission(mission, seed)
+    out = run_core_mission(mission, seed)
+    out["commit"] = _worker_commit()
+    return out
+
+
+_COMMIT: list[str] = []
+
+
+def _worker_commit() -> str:
+    """The commit this worker process imported its code from (read at its first trial)."""
+    if not _COMMIT:
+        _COMMIT.append(repo_commit())
+    return _COMMIT[0]
 
 
 # ----- statistics ----------------------------------------------------------------------------
@@ -370,7 +382,7 @@ def mission_rows(rows: list[dict]) -> list[dict]:
                 "state", "success", "time_to_victim", "reached_by", "sim_time",
                 "path_length_total", "path_length_mean", "redundant_coverage", "coverage",
                 "collisions", "leave_events", "density_achieved", "wall_seconds",
-                "error")}})
+                "commit", "error")}})
     return out
 
 
