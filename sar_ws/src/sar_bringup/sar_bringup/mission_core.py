@@ -433,6 +433,10 @@ class CoreMission:
         te, re_ = self.merge_errors()
         cov = self.coverage()
         leaves = [int(self.explore[r].inputs.explorer.stats["leaves"]) for r in self.robot_ids]
+        # time each explorer spent heading for a victim it saw (a timeout with time here:
+        # the victim was seen and not reached)
+        to_victim = [float(self.explore[r].inputs.explorer.stats["time_by_state"].get(
+            "to_victim", 0.0)) for r in self.robot_ids]
         return {
             "success": self.state == "success",
             "state": self.state,
@@ -447,6 +451,7 @@ class CoreMission:
             "redundant_coverage": cov.redundant,
             "leave_events": int(sum(leaves)),
             "leave_events_per_robot": leaves,
+            "to_victim_time": float(sum(to_victim)),
             "merges_accepted": int(self.station.core.accepted_count),
             "merges_rejected": int(self.station.core.rejected_count),
             "joint_maps": self.station.outputs if self.comm == "unlimited" else 0,

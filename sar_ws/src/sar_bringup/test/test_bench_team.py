@@ -129,6 +129,8 @@ def test_bench_team_end_to_end_one_family_one_seed(tmp_path, capsys):
     # one world for all four: same achieved density; a lone robot has no redundancy
     assert len({m["density_achieved"] for m in missions}) == 1
     assert all(float(m["redundant_coverage"]) == 0.0 for m in missions if m["robots"] == "1")
+    assert all(float(m["to_victim_time"]) >= 0.0 and m["commit"] for m in missions)
+    assert all(0 <= c["timeouts_victim_seen"] <= c["n"] for c in info["cells"])
     assert {(c["robots"], c["strategy"]) for c in info["cells"]} == {
         (1, "nearest_frontier"), (1, "percolator"), (3, "nearest_frontier"), (3, "percolator")}
     assert {p["comparison"] for p in info["pairs"]} == {

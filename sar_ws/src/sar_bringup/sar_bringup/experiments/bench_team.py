@@ -209,9 +209,12 @@ def cell_table(rows: list[dict], limit: float) -> list[dict]:
         reached = [t for t, c in times if not c]
         paths = _finite(r["result"].get("path_length_total") for r in done)
         red = _finite(r["result"].get("redundant_coverage") for r in done)
+        seen_not_reached = sum(1 for r in done if not r["result"].get("success")
+                               and float(r["result"].get("to_victim_time") or 0.0) > 0.0)
         out.append({
             "family": key[0], "robots": key[1], "strategy": key[2], "coordination": key[3],
             "n": len(rs), "errors": len(rs) - len(done),
+            "timeouts_victim_seen": seen_not_reached,
             "success_share": (len(reached) / len(done)) if done else math.nan,
             "median_time_censored": float(np.median([t for t, _ in times])) if times
             else math.nan,
@@ -381,7 +384,8 @@ def mission_rows(rows: list[dict]) -> list[dict]:
             **{k: res.get(k, "") for k in (
                 "state", "success", "time_to_victim", "reached_by", "sim_time",
                 "path_length_total", "path_length_mean", "redundant_coverage", "coverage",
-                "collisions", "leave_events", "density_achieved", "wall_seconds",
+                "collisions", "leave_events", "to_victim_time", "density_achieved",
+                "wall_seconds",
                 "commit", "error")}})
     return out
 
@@ -400,14 +404,16 @@ def write_summary(out: Path, info: dict, cells: list[dict], pairs: list[dict],
              "paired by seed: the same world, start poses and victim).", "",
              "## Cells", "",
              "| family | robots | strategy | coordination | n | success | median t (s) | "
-             "mean t reached (s) | median path (m) | median redundant |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "mean t reached (s) | median path (m) | median redundant | timeouts with the "
+             "victim in sight |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in cells:
         lines.append(f"| {c['family']} | {c['robots']} | {c['strategy']} | "
                      f"{c['coordination'] or '-'} | {c['n']} | {c['success_share']:.0%} | "
                      f"{_f(c['median_time_censored'], 1)} | {_f(c['mean_time_reached'], 1)} | "
                      f"{_f(c['median_path_total'], 1)} | "
-                     f"{_f(100 * c['median_redundant_coverage'], 0)} % |")
+                     f"{_f(100 * c['median_redundant_coverage'], 0)} % | "
+                     f"{c['timeouts_victim_seen']} |")
     lines += ["", "## Paired ratios", "",
               "| family | comparison | strategy | coordination | robots | pairs used | "
               "both timed out | median ratio | ratio of medians | Wilcoxon p |",
