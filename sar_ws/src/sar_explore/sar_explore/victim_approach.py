@@ -56,6 +56,20 @@ class VictimApproach:
             gr, gc = meta.world_to_cell(vx, vy)
             cells = plan_on_field(grid, fld, (int(gr), int(gc)),
                                   cfg.victim_approach_distance)
+            squeeze = False
+            if cells is None:
+                # No way on the known map with the safety margin (often: the victim is seen
+                # through a gap the robot does not fit): plan on the narrow grid (passages
+                # just wider than the robot, unknown cells at a cost), so the robot goes
+                # round and its map opens on the way, instead of heading straight into the
+                # obstacle between, stopping, backing off and trying again for good.
+                decision_map = self._decision_map(t)
+                narrow = self._narrow_field(decision_map[0], meta, pose) \
+                    if decision_map is not None and decision_map[1] == meta else None
+                if narrow is not None:
+                    cells = plan_on_field(narrow[0], narrow[1], (int(gr), int(gc)),
+                                          cfg.victim_approach_distance)
+                    squeeze = cells is not None
             if cells is None:
                 # The victim is seen but the known map offers no way yet: head straight for
                 # it; the safety stop and recovery keep the robot off obstacles.
@@ -65,7 +79,7 @@ class VictimApproach:
                 pts = cells_to_points(cells, meta)
                 pts[0] = pose[:2]
                 pts = np.vstack([pts, [vx, vy]])
-            self.follower.set_path(pts, t, keep_progress=not new_goal)
+            self.follower.set_path(pts, t, keep_progress=not new_goal, squeeze=squeeze)
             self._planned_version = self._map_version
             self._last_plan_t = t
         # Never stop short: the simulator's reached flag ends the approach, not our estimate.

@@ -201,6 +201,27 @@ def test_victim_overrides_exploration_and_reached_stops():
     assert dec.status.state == VICTIM_REACHED and dec.command.v == 0 and dec.command.w == 0
 
 
+def test_victim_seen_through_a_slit_is_approached_round_the_wall():
+    """A victim seen through a slit narrower than the robot, with the only way round through
+    cells not mapped yet: the robot plans round (narrow grid, unknown at a cost) instead of
+    heading straight at the slit, where the safety stop would hold it for good."""
+    occ = np.zeros((60, 60), dtype=np.int8)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = 100
+    occ[:, 30] = 100                     # a wall at x = 3 m ...
+    occ[29:31, 30] = 0                   # ... with a 0.2 m slit at y = 3 m
+    occ[48:59, 25:36] = -1               # its top end not mapped yet: the way round
+    exp = Explorer()
+    exp.set_map(occ, META)
+    pose = np.array([1.5, 3.0, 0.0])
+    exp.step(0.0, pose, no_scan())
+    exp.report_victim((4.5, 3.0), reached=False)
+    dec = exp.step(0.1, pose, no_scan())
+    assert dec.status.state == TO_VICTIM
+    assert not any("straight" in w for w in dec.status.warnings), dec.status.warnings
+    assert dec.path[:, 1].max() > 4.5, dec.path          # round the top of the wall
+    assert dec.path[-1] == pytest.approx((4.5, 3.0))
+
+
 def test_no_frontier_means_explored_until_new_frontiers_appear():
     exp = Explorer()
     occ = np.zeros((40, 40), dtype=np.int8)
