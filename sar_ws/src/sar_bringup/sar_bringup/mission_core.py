@@ -35,9 +35,10 @@ Two communication modes (``comm``):
   fused with the known relative start poses (eqs. 4.47-4.49, ``sar_merge.fusion``) and every
   robot gets the joint map in its own frame; team goals always arrive.
 
-The mission ends, as the monitor decides it, when a robot's detection says "reached" (success)
-or at the first tick at or after ``time_limit`` (timeout). Path lengths are measured on the
-simulator's ground truth (``mission_metrics.path_length``).
+The mission is judged, and its figures kept, by the monitor node's component
+(``sar_bringup.mission.monitor.MissionMonitor``) fed with the simulator's ground truth, the radio
+graphs, the robots' maps and victim detections: it ends when a robot's detection says "reached"
+(success) or at the first tick at or after ``time_limit`` (timeout).
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sar_common.motion import compose, inverse
+from sar_bringup.mission.monitor import ABORTED, RUNNING, SUCCESS, Alignment, MissionMonitor
 
 COMMS = ("radio", "unlimited")
 # what the runner takes from the explore component's outputs
@@ -249,22 +250,14 @@ class CoreMission:
         except ValueError as e:
             raise CoreMissionError(str(e)) from None
         self.merge_period = float(merge_p["merge_period"])
-        starts = {r.id: np.array([r.x, r.y, r.yaw], float) for r in robots}
-        self.starts = starts
-        ref = self.station.reference if self.station.reference in starts else self.robot_ids[0]
-        # True pose of each map frame in the reference's (unlimited mode: the known start poses).
-        self.true_rel = {r: compose(inverse(starts[ref]), starts[r]) for r in self.robot_ids}
+        ref = self.station.reference if self.station.reference in self.robot_ids \
+            else self.robot_ids[0]
         self.reference = ref
+        # The monitor node's judging and figures; coverage only at the end (no status topic).
+        self.monitor = MissionMonitor(self.robot_ids, ref, self.time_limit,
+                                      coverage_period=math.inf)
+        self.monitor.on_world(occ_world, self.scenario.world.meta)
         self.trace: list | None = None  # set to [] to record (ns, rid, true pose, est xy, cmd)
-        self._last_graph_t: float | None = None
-        self.last_maps: dict[str, object] = {}
-        self.prev_true = {r: starts[r].copy() for r in self.robot_ids}
-        self.path = {r: 0.0 for r in self.robot_ids}
-        self.linked_time = {r: 0.0 for r in self.robot_ids}
-        self.first_gt: dict[str, np.ndarray] = {}
-        self.state = "running"
-        self.time_to_victim = math.nan
-        self.reached_by = ""
         self.steps = 0
         self.t = 0.0
 
@@ -301,9 +294,9 @@ class CoreMission:
     def step(self) -> str:
         """One lockstep step; returns the mission state ("running", "success", "timeout")."""
 
-        from sar_common.messages import time_to_sec
+        from sar_common.messages import msg_to_grid, time_to_sec
 
-        if self.state != "running":
+        if self.state != RUNNING:
             return self.state
         step = self.stepper.step()
         result = step.result
@@ -313,13 +306,10 @@ class CoreMission:
             msgs.setdefault(topic, []).append(_wire(m))
         now = time_to_sec(msgs["/clock"][0].clock)  # as every node reads its clock and stamps
         self.t = now
-        if now >= self.time_limit:  # the monitor checks the clock before the step's data
-            self.state = "timeout"
+        if self.monitor.on_clock(now).ended:  # the clock comes before the step's data
             return self.state
         for o in result.robots:
-            self.path[o.robot_id] += float(np.hypot(*(o.true_pose[:2]
-                                                      - self.prev_true[o.robot_id][:2])))
-            self.prev_true[o.robot_id] = o.true_pose.copy()
+            self.monitor.on_ground_truth(o.robot_id, now, result.time_ns, o.true_pose)
 
         # Ground station tick at t_k (before the step's data reaches it); what it publishes
         # reaches the explorers after their step k.
@@ -330,10 +320,7 @@ class CoreMission:
             from sar_sim.radio_relay_node import msg_to_link_graph
 
             graph = msg_to_link_graph(msgs["/sim/radio"][0])
-            for rid in graph.reachable_ground:
-                if rid in self.linked_time and self._last_graph_t is not None:
-                    self.linked_time[rid] += now - self._last_graph_t
-            self._last_graph_t = now
+            self.monitor.on_radio(now, list(graph.reachable_ground))
             released, _ = self.relay.on_graph(result.time_ns, graph, result.time_ns)
             early = [(d.topic, d.payload) for d in released]
         early += [(d.topic, d.payload) for d in self.relay.release_due(result.time_ns)]
@@ -371,7 +358,8 @@ class CoreMission:
             if map_msg is not None:
                 map_msg = _wire(map_msg)
                 ex.on_map(map_msg)
-                self.last_maps[rid] = map_msg
+                self.monitor.on_map(rid, time_to_sec(map_msg.header.stamp),
+                                    *msg_to_grid(map_msg))
                 for topic, m in self._relay(f"/{rid}/map", map_msg, result.time_ns):
                     self.station.on_map(topic.split("/")[2], m)
             if team is not None:
@@ -379,11 +367,9 @@ class CoreMission:
 
         # The monitor ends the mission on the first "reached" detection of this step.
         for o in result.robots:
-            if any(v.reached for v in o.victims):
-                self.state = "success"
-                self.time_to_victim = now
-                self.reached_by = o.robot_id
-                return self.state
+            for v in o.victims:
+                if self.monitor.on_victim(o.robot_id, v.victim_id, v.reached, now):
+                    return self.state
         for topic, msg in late + team_out:
             self._deliver_to_robot(topic, msg, now)
         return self.state
@@ -393,71 +379,55 @@ class CoreMission:
         t0 = time.monotonic()
         while self.step() == "running":
             if wall_limit is not None and time.monotonic() - t0 > wall_limit:
-                self.state = "aborted"
+                self.monitor.state = ABORTED
                 break
         self.wall_seconds = time.monotonic() - t0
         return self.result()
 
     # -- results --------------------------------------------------------------------------
-    def coverage(self):
-        """Coverage of the world's free area by the robots' last published maps
-        (`metrics.Coverage`: share covered, redundant share)."""
-        from sar_bringup.mission import metrics as mm
-        from sar_common.messages import msg_to_grid
-
-        world = self.scenario.world
-        occ = world.occupancy()
-        masks = []
-        for rid, m in self.last_maps.items():
-            g, meta = msg_to_grid(m)
-            masks.append(mm.map_known_in_world(g, meta, self.starts[rid], world.meta, occ.shape))
-        return mm.coverage(occ == 0, masks)
-
-    def merge_errors(self) -> tuple[float, float]:
-        """Mean (translation m, rotation deg) error of the accepted non-reference alignments
-        against the true relative start poses; NaN when none (or unlimited comm)."""
-        errs = []
-        for rid, a in self.station.alignments.items():
-            if rid == self.reference or not a.accepted or rid not in self.true_rel:
-                continue
-            truth = self.true_rel[rid]
-            errs.append((math.hypot(a.x - truth[0], a.y - truth[1]),
-                         abs(math.degrees(math.remainder(a.theta - truth[2], 2 * math.pi)))))
-        if not errs:
-            return math.nan, math.nan
-        e = np.array(errs)
-        return float(e[:, 0].mean()), float(e[:, 1].mean())
+    @property
+    def state(self) -> str:
+        """The mission state as the monitor judged it ("running", "success", "timeout",
+        "aborted")."""
+        return self.monitor.state
 
     def result(self) -> dict:
-        per = [self.path[r] for r in self.robot_ids]
-        te, re_ = self.merge_errors()
-        cov = self.coverage()
+        mon = self.monitor
+        for rid, n in self.sim.collisions().items():
+            mon.on_collisions(rid, n)
+        mon.on_alignments(self.station.core.accepted_count, self.station.core.rejected_count,
+                          [Alignment(r, a.x, a.y, a.theta, a.method, a.confidence)
+                           for r, a in self.station.alignments.items() if a.accepted])
+        mon.update_coverage()
+        per = mon.path_lengths()
+        te, re_ = mon.mean_merge_errors()
         leaves = [int(self.explore[r].inputs.explorer.stats["leaves"]) for r in self.robot_ids]
         # time each explorer spent heading for a victim it saw (a timeout with time here:
         # the victim was seen and not reached)
         to_victim = [float(self.explore[r].inputs.explorer.stats["time_by_state"].get(
             "to_victim", 0.0)) for r in self.robot_ids]
+        status = mon.status()
         return {
-            "success": self.state == "success",
+            "success": self.state == SUCCESS,
             "state": self.state,
-            "time_to_victim": self.time_to_victim,
-            "reached_by": self.reached_by,
+            "time_to_victim": mon.reached_time,
+            "reached_by": mon.reached_by,
             "sim_time": self.t,
             "path_length_total": float(sum(per)),
             "path_length_per_robot": per,
             "path_length_mean": float(np.mean(per)),
-            "collisions": int(sum(self.sim.collisions().values())),
-            "coverage": cov.coverage,
-            "redundant_coverage": cov.redundant,
+            "collisions": status.collisions,
+            "coverage": mon.cov.coverage,
+            "redundant_coverage": mon.cov.redundant,
             "leave_events": int(sum(leaves)),
             "leave_events_per_robot": leaves,
             "to_victim_time": float(sum(to_victim)),
-            "merges_accepted": int(self.station.core.accepted_count),
-            "merges_rejected": int(self.station.core.rejected_count),
+            "merges_accepted": status.merges_accepted,
+            "merges_rejected": status.merges_rejected,
             "joint_maps": self.station.outputs if self.comm == "unlimited" else 0,
             "merge_translation_error": te,
             "merge_rotation_error_deg": re_,
-            "linked_time": [self.linked_time[r] for r in self.robot_ids],
+            "linked_time": [mon.robots[r].linked_time for r in self.robot_ids],
             "steps": self.steps,
             "wall_seconds": float(getattr(self, "wall_seconds", math.nan)),
             "merge_seconds": self.station.merge_seconds,

@@ -63,7 +63,7 @@ def test_unlimited_comm_gives_every_robot_the_joint_map(tmp_path):
         from sar_common.messages import msg_to_grid
 
         joint = msg_to_grid(m.station.published[f"/ground/{rid}/global_map"])[0]
-        own = msg_to_grid(m.last_maps[rid])[0]
+        own = m.monitor.robots[rid].map[0]   # the robot's last map, as the monitor has it
         assert (joint >= 0).sum() >= (own >= 0).sum()
         # Team mates' frames are known: alignments hold the true relative start poses.
         assert set(m.explore[rid].inputs.alignments) >= {"r1", "r2"}
