@@ -4,14 +4,13 @@ pacing, looping, latched maps, truncated and bad bags."""
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_tool_helpers import T, scan, source_env
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -29,27 +28,6 @@ from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg, sec_to_time
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import spin_until
-
-
-def source_env() -> dict:
-    """The environment for a child process, importing our packages from the source tree (the
-    colcon build copy may lag behind the working tree)."""
-    src = Path(__file__).resolve().parents[2]
-    paths = [str(src / p) for p in ("sar_sim", "sar_bringup", "sar_interfaces")]
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return env
-
-
-T = 10.0
-
-
-def scan(i: int) -> LaserScan:
-    m = LaserScan(range_min=0.05, range_max=6.0, angle_min=-3.0, angle_increment=0.25)
-    m.header.stamp = sec_to_time(0.1 * i)
-    m.header.frame_id = "r1/laser"
-    m.ranges = [1.0 + 0.01 * i] * 24
-    return m
 
 
 def odom(i: int) -> Odometry:

@@ -15,7 +15,6 @@ stop it cleanly: the bag is finalised (summary, footer, rosbag2 metadata).
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 import time
@@ -29,8 +28,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
+from sar_bringup.bag.tool_session import bad_input, ros_tool_session, tool_args
 from sar_common.bag import (
     DEFAULT_CHUNK_SIZE,
     BagError,
@@ -39,7 +38,7 @@ from sar_common.bag import (
     import_message_type,
     normalize_type,
 )
-from sar_common.ros_utils import make_executor, parse_tool_args
+from sar_common.ros_utils import make_executor
 
 
 def request_qos(offers: list[QosOffer], depth: int) -> QoSProfile:
@@ -226,15 +225,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _bad(text: str) -> int:
-    print(f"sar record: {text}", file=sys.stderr)
-    return 2
+    return bad_input("record", text)
 
 
 def main(args: argparse.Namespace | None = None) -> int:
     """Record until Ctrl-C / SIGTERM or --duration. 0 ok, 2 bad input (one line on stderr)."""
-    ros_args: list[str] = []
-    if args is None:   # console script / python -m: our options, then optional --ros-args
-        args, ros_args = parse_tool_args(add_arguments, "recorder", sys.argv[1:])
+    args, ros_args = tool_args(args, add_arguments, "recorder")
     if not args.topics and not args.all:
         return _bad("give --topics TOPIC ... or --all")
     bad = [t for t in args.topics + args.exclude if not t.startswith("/")]
@@ -252,11 +248,12 @@ def main(args: argparse.Namespace | None = None) -> int:
     if not out.parent.is_dir():
         return _bad(f"directory {out.parent} does not exist")
 
-    stop = threading.Event()
-    rclpy.init(args=["--ros-args", *ros_args[1:]] if ros_args else None,
-               signal_handler_options=SignalHandlerOptions.NO)
-    previous = {s: signal.signal(s, lambda *_: stop.set())
-                for s in (signal.SIGINT, signal.SIGTERM)}
+    with ros_tool_session(ros_args) as stop:
+        return _record(args, out, stop)
+
+
+def _record(args: argparse.Namespace, out: Path, stop: threading.Event) -> int:
+    """Record into `out` until `stop` is set, --duration passes or rclpy shuts down."""
     node = None
     executor = make_executor()
     try:
@@ -290,9 +287,6 @@ def main(args: argparse.Namespace | None = None) -> int:
             executor.remove_node(node)
             node.destroy_node()
         executor.shutdown()
-        rclpy.try_shutdown()
-        for s, h in previous.items():
-            signal.signal(s, h)
     return 1 if node is not None and node.failed else 0
 
 

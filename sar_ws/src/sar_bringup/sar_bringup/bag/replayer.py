@@ -15,20 +15,18 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
+from sar_bringup.bag.tool_session import bad_input, ros_tool_session, tool_args
 from sar_common.bag import (
     BagError,
     BagReader,
@@ -39,7 +37,6 @@ from sar_common.bag import (
     type_hash,
 )
 from sar_common.qos import CLOCK_QOS
-from sar_common.ros_utils import parse_tool_args
 
 CLOCK_TOPIC = "/clock"
 VOLATILE_DEPTH = 100   # deep enough that a fast replay does not overrun reliable readers
@@ -203,15 +200,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _bad(text: str) -> int:
-    print(f"sar replay: {text}", file=sys.stderr)
-    return 2
+    return bad_input("replay", text)
 
 
 def main(args: argparse.Namespace | None = None) -> int:
     """Replay; 0 if anything was replayed, 2 (one line on stderr) for bad input / nothing."""
-    ros_args: list[str] = []
-    if args is None:
-        args, ros_args = parse_tool_args(add_arguments, "replayer", sys.argv[1:])
+    args, ros_args = tool_args(args, add_arguments, "replayer")
     if not (math.isfinite(args.rate) and args.rate > 0):
         return _bad(f"--rate must be a finite number > 0, got {args.rate}")
     if not (math.isfinite(args.delay) and args.delay >= 0):
@@ -227,27 +221,20 @@ def main(args: argparse.Namespace | None = None) -> int:
     if not topics:
         return _bad(f"{args.bag} holds no readable topics")
 
-    stop = threading.Event()
-    rclpy.init(args=["--ros-args", *ros_args[1:]] if ros_args else None,
-               signal_handler_options=SignalHandlerOptions.NO)
-    previous = {s: signal.signal(s, lambda *_: stop.set())
-                for s in (signal.SIGINT, signal.SIGTERM)}
     node = None
     result = None
-    try:
-        node = ReplayerNode()
-        result = replay(node, args.bag, args.topics, args.rate, 0 if args.loop else 1,
-                        not args.no_clock, args.delay, stop)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except BagError as e:
-        return _bad(str(e))
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for s, h in previous.items():
-            signal.signal(s, h)
+    with ros_tool_session(ros_args) as stop:
+        try:
+            node = ReplayerNode()
+            result = replay(node, args.bag, args.topics, args.rate, 0 if args.loop else 1,
+                            not args.no_clock, args.delay, stop)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except BagError as e:
+            return _bad(str(e))
+        finally:
+            if node is not None:
+                node.destroy_node()
     if result is None or result.published == 0:
         where = f" ({result.status.describe()})" if result and result.status else ""
         return _bad(f"nothing replayed from {args.bag}{where}")

@@ -14,6 +14,8 @@ import json
 import sys
 from pathlib import Path
 
+from sar_bringup.bag.tool_session import bad_input
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
@@ -27,8 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _bad(text: str) -> int:
-    print(f"sar bag: {text}", file=sys.stderr)
-    return 2
+    return bad_input("bag", text)
 
 
 def main(args: argparse.Namespace) -> int:
