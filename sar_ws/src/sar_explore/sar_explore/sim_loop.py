@@ -15,6 +15,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.validation import sanitize_scan
+from sar_explore.explore_inputs import body_to_map
 from sar_explore.explorer import TO_VICTIM, VICTIM_REACHED, Explorer, ExplorerConfig
 
 
@@ -109,10 +110,8 @@ class SimLoop:
             exp = self.explorers[rid]
             if res.step % self.map_period == 1 or self.map_period == 1:
                 exp.set_map(self.maps[rid], self.meta)
-            c, s = np.cos(pose[2]), np.sin(pose[2])
             for v in obs.victims:
-                exp.report_victim((pose[0] + c * v.x - s * v.y, pose[1] + s * v.x + c * v.y),
-                                  v.reached)
+                exp.report_victim(body_to_map(pose, v.x, v.y), v.reached)
                 if v.reached and not self.reached_by:
                     self.reached_by = rid
             if scan is not None:
