@@ -12,7 +12,9 @@ vectorised numpy, so a 250 x 250 grid takes tens of milliseconds.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -173,48 +175,103 @@ def build_cost_grid(occ: np.ndarray, resolution: float, cfg: CostConfig) -> Cost
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 
 
-def _graph_with_source(grid: CostGrid, seeds: np.ndarray, seed_dist: np.ndarray
-                       ) -> csr_matrix:
-    """The 8-connected graph over traversable cells (edge weight = length x mean factor of
-    its two cells, no corner cutting: both side cells of a diagonal move must be
-    traversable), plus a virtual source node n = h * w linked to every seed at its distance.
+class _CellGraph(NamedTuple):
+    """The 8-connected graph over a cost grid's traversable cells, in CSR parts (the
+    source row is added per wavefront)."""
 
-    Built straight in CSR form from the traversable cells alone (each row's edges in
-    increasing column order): no COO sort, no sparse addition, and no work on the blocked
-    and unknown cells that make up most of an inflated map.
-    """
+    cells: np.ndarray      # flat grid index of each node
+    node: np.ndarray       # padded grid index -> node (-1: not traversable)
+    indptr: np.ndarray     # (m + 1,)
+    indices: np.ndarray
+    data: np.ndarray
+
+
+# Recent cell graphs by grid content: the explorer plans on the same map several times
+# (own and narrow fields, successive steps before the next map; 28 of 37 wavefronts on
+# large grids in a 3-robot mission repeated a grid), and the graph costs about as much as
+# the Dijkstra itself. Keyed by the exact bytes, so a hit is the same graph.
+_GRAPHS: OrderedDict[tuple, _CellGraph] = OrderedDict()
+_GRAPHS_KEPT = 6
+
+
+def _cell_graph(grid: CostGrid) -> _CellGraph:
+    """The grid's cell graph (built by _build_cell_graph, or the cached one)."""
+    key = (grid.shape, grid.resolution, grid.factor.dtype.str,
+           np.ascontiguousarray(grid.traversable).tobytes(),
+           np.ascontiguousarray(grid.factor).tobytes())
+    graph = _GRAPHS.get(key)
+    if graph is None:
+        graph = _build_cell_graph(grid)
+        _GRAPHS[key] = graph
+        while len(_GRAPHS) > _GRAPHS_KEPT:
+            _GRAPHS.popitem(last=False)
+    else:
+        _GRAPHS.move_to_end(key)
+    return graph
+
+
+def _build_cell_graph(grid: CostGrid) -> _CellGraph:
     h, w = grid.shape
-    n, wp = h * w, w + 2
+    wp = w + 2
+    cells = np.flatnonzero(grid.traversable)                     # row-major, ascending
+    m = cells.size
     # int32 indices when they fit: csgraph works on int32 and would convert int64 arrays.
-    itype = np.int32 if n + 1 < 2 ** 31 else np.int64
+    itype = np.int32 if m + 1 < 2 ** 31 else np.int64
     trav = np.zeros((h + 2, wp), dtype=bool)
     trav[1:-1, 1:-1] = grid.traversable
     fac = np.zeros((h + 2, wp), dtype=grid.factor.dtype)
     fac[1:-1, 1:-1] = grid.factor
     trav, fac = trav.ravel(), fac.ravel()
-    cells = np.flatnonzero(grid.traversable).astype(itype)      # row-major, ascending
     here = (cells // w + 1) * wp + cells % w + 1                  # the same cells, padded
+    node = np.full(trav.size, -1, dtype=itype)
+    node[here] = np.arange(m, dtype=itype)
     fac_here = fac[here]
-    ok = np.empty((cells.size, 8), dtype=bool)
-    wt = np.empty((cells.size, 8), dtype=np.result_type(fac.dtype, np.float32))
+    ok = np.empty((m, 8), dtype=bool)
+    nbr = np.empty((m, 8), dtype=itype)
+    wt = np.empty((m, 8), dtype=np.result_type(fac.dtype, np.float32))
     for k, (dr, dc) in enumerate(_NEIGHBOURS):
         there = here + (dr * wp + dc)
-        m = trav[there]
+        mk = trav[there]
         if dr and dc:
-            m &= trav[here + dr * wp] & trav[here + dc]
-        ok[:, k] = m
+            mk &= trav[here + dr * wp] & trav[here + dc]
+        ok[:, k] = mk
+        nbr[:, k] = node[there]
         wt[:, k] = np.hypot(dr, dc) * grid.resolution * 0.5 * (fac_here + fac[there])
-    offsets = np.array([dr * w + dc for dr, dc in _NEIGHBOURS], dtype=itype)
-    order = np.argsort(seeds, kind="stable")
-    indices = np.concatenate([(cells[:, None] + offsets[None, :])[ok],
-                              seeds[order].astype(itype)])
-    # csgraph drops explicit zeros, hence the tiny floor on the source's edges.
-    data = np.concatenate([wt[ok].astype(np.float64), np.maximum(seed_dist[order], 1e-9)])
-    indptr = np.zeros(n + 2, dtype=itype)
-    indptr[cells + 1] = ok.sum(axis=1, dtype=itype)
-    indptr[n + 1] = seeds.size
+    indptr = np.zeros(m + 1, dtype=itype)
+    indptr[1:] = ok.sum(axis=1, dtype=itype)
     np.cumsum(indptr, out=indptr)
-    return csr_matrix((data, indices, indptr), shape=(n + 1, n + 1))
+    return _CellGraph(cells, node, indptr, nbr[ok], wt[ok].astype(np.float64))
+
+
+def _graph_with_source(grid: CostGrid, seeds: np.ndarray, seed_dist: np.ndarray
+                       ) -> tuple[csr_matrix, np.ndarray]:
+    """The 8-connected graph over the traversable cells (edge weight = length x mean factor
+    of its two cells, no corner cutting: both side cells of a diagonal move must be
+    traversable), plus a virtual source node linked to every seed (a traversable cell) at
+    its distance.
+
+    Nodes are the traversable cells alone, numbered in row-major order (node k is cell
+    `cells[k]`), and the source is node `cells.size`: an inflated map is mostly blocked and
+    unknown cells, which need not be nodes (a numbering in the same order gives the same
+    search, so the same costs and predecessors). Built straight in CSR form (each row's
+    edges in increasing column order): no COO sort, no sparse addition.
+
+    Returns:
+        (graph, cells: flat grid index of each node but the source).
+    """
+    g = _cell_graph(grid)
+    h, w = grid.shape
+    m = g.cells.size
+    order = np.argsort(seeds, kind="stable")
+    seed_rows, seed_cols = np.divmod(seeds[order], w)
+    seed_nodes = g.node[(seed_rows + 1) * (w + 2) + seed_cols + 1]
+    if np.any(seed_nodes < 0):
+        raise PathCostError("every wavefront seed must be a traversable cell")
+    indices = np.concatenate([g.indices, seed_nodes])
+    # csgraph drops explicit zeros, hence the tiny floor on the source's edges.
+    data = np.concatenate([g.data, np.maximum(seed_dist[order], 1e-9)])
+    indptr = np.append(g.indptr, g.indptr[-1] + seeds.size).astype(g.indptr.dtype)
+    return csr_matrix((data, indices, indptr), shape=(m + 1, m + 1)), g.cells
 
 
 def nearest_traversable(grid: CostGrid, cell: tuple[int, int], max_dist_m: float,
@@ -296,13 +353,19 @@ def wavefront(grid: CostGrid, start: tuple[int, int], escape_radius_m: float = 0
     if seeds.size == 0:
         raise PathCostError(f"start cell {start} is blocked and no traversable cell lies "
                             f"within {escape_radius_m} m")
-    n = h * w
-    full = _graph_with_source(grid, seeds, dist0)
-    dist, pred = dijkstra(full, directed=True, indices=n, return_predecessors=True,
-                          limit=limit_m)
-    pred = pred[:n].copy()
-    pred[pred == n] = -1  # seeds start their paths
-    return CostField(dist[:n].reshape(h, w), pred.reshape(h, w), (r, c))
+    graph, cells = _graph_with_source(grid, seeds, dist0)
+    m = cells.size
+    dist_c, pred_c = dijkstra(graph, directed=True, indices=m, return_predecessors=True,
+                              limit=limit_m)
+    dist = np.full(h * w, np.inf)
+    dist[cells] = dist_c[:m]
+    pred_c = pred_c[:m]
+    # Back to flat grid indices: seeds start their paths (-1), no predecessor stays -9999.
+    pred = np.full(h * w, -9999, dtype=pred_c.dtype)
+    pred[cells] = np.where(pred_c == m, -1,
+                           np.where(pred_c >= 0, cells[np.clip(pred_c, 0, max(m - 1, 0))],
+                                    pred_c))
+    return CostField(dist.reshape(h, w), pred.reshape(h, w), (r, c))
 
 
 def near_cost(field: CostField, radius_m: float, resolution: float) -> np.ndarray:

@@ -254,15 +254,37 @@ def _reference_graph(grid):
 
 def test_csr_graph_equals_the_coo_assembly():
     rng = np.random.default_rng(2)
-    occ = np.where(rng.random((30, 40)) < 0.15, 100, 0).astype(np.int8)
+    occ = np.where(rng.random((30, 40)) < 0.01, 100, 0).astype(np.int8)
     occ[rng.random(occ.shape) < 0.1] = -1
     grid = build_cost_grid(occ, 0.05, CostConfig(unknown_mode="cost"))
-    seeds = np.array([7 * 40 + 9, 3 * 40 + 2])
-    got = _graph_with_source(grid, seeds, np.array([0.0, 0.3]))
-    want = _reference_graph(grid)
+    assert 100 < grid.traversable.sum() < grid.traversable.size   # blocked and free cells
+    free = np.flatnonzero(grid.traversable)
+    seeds = np.array([free[len(free) // 2], free[3]])
+    got, cells = _graph_with_source(grid, seeds, np.array([0.0, 0.3]))
+    assert cells.tolist() == np.flatnonzero(grid.traversable).tolist()
+    # The graph's nodes are the traversable cells (and the source, last).
+    want = _reference_graph(grid)[cells][:, cells]
     assert got.has_sorted_indices
-    diff = got[:-1] - want[:-1]
-    assert abs(diff).max() < 1e-6
-    assert (got[:-1] != 0).nnz == want[:-1].nnz
-    assert got[-1].indices.tolist() == sorted(seeds.tolist())
+    diff = got[:-1, :-1] - want
+    assert diff.nnz == 0 or abs(diff).max() < 1e-6
+    assert (got[:-1] != 0).nnz == want.nnz
+    assert cells[got[-1].indices].tolist() == sorted(seeds.tolist())
     assert np.allclose(got[-1].data, [0.3, 1e-9])
+    with pytest.raises(PathCostError, match="traversable"):
+        _graph_with_source(grid, np.flatnonzero(~grid.traversable)[:1], np.array([0.0]))
+
+
+def test_wavefront_on_a_repeated_grid_reuses_the_same_graph():
+    occ = np.zeros((40, 50), dtype=np.int8)
+    occ[15:22, 8:14] = 100
+    grid = build_cost_grid(occ, 0.05, CostConfig())
+    start = (20, 3)
+    first = wavefront(grid, start)
+    again = wavefront(build_cost_grid(occ.copy(), 0.05, CostConfig()), start)
+    assert np.array_equal(first.cost, again.cost)
+    assert np.array_equal(first.predecessors, again.predecessors)
+    # A changed map is a different graph: a wall across the grid cuts the far side off.
+    walled = occ.copy()
+    walled[:, 25] = 100
+    cut = wavefront(build_cost_grid(walled, 0.05, CostConfig()), start)
+    assert np.isinf(cut.cost[:, 30:]).all() and np.isfinite(first.cost[:, 30:]).any()
