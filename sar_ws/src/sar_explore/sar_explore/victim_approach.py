@@ -13,7 +13,7 @@ from sar_common.validation import CleanScan
 from sar_explore.explorer_config import TO_VICTIM, Decision
 from sar_explore.path_cost import CostField, CostGrid
 from sar_explore.path_follower import Command
-from sar_explore.planner import cells_to_points, plan_on_field
+from sar_explore.planner import cells_to_points, lines_of_sight, plan_on_field
 
 
 class VictimApproach:
@@ -38,6 +38,32 @@ class VictimApproach:
             return True
         return bool(np.hypot(self._victim[0] - goal[0], self._victim[1] - goal[1]) > 0.2)
 
+    def _round_to_victim(self, t: float, pose: np.ndarray, meta: GridMeta,
+                         victim_cell: tuple[int, int]) -> np.ndarray | None:
+        """With no way to the victim on the known map (with the safety margin): a cell path
+        round what blocks the straight line, or None to head straight.
+
+        Straight is right while the robot's footprint fits along the line on the narrow grid
+        (bare radius, unknown cells passable): the gap ahead is just not mapped yet. When it
+        does not fit (the victim is seen through a gap narrower than the robot), heading
+        straight ends in the safety stop, a back-off and the same try again, for good; the
+        path is then planned on the narrow grid, round the obstacle, and the map opens on
+        the way."""
+        decision_map = self._decision_map(t)
+        if decision_map is None or decision_map[1] != meta:
+            return None
+        narrow = self._narrow_field(decision_map[0], meta, pose)
+        if narrow is None:
+            return None
+        grid, fld = narrow
+        h, w = grid.shape
+        vr, vc = victim_cell
+        if not (0 <= vr < h and 0 <= vc < w):
+            return None
+        if lines_of_sight(grid.traversable, fld.start, np.array([victim_cell]))[0]:
+            return None
+        return plan_on_field(grid, fld, victim_cell, self.cfg.victim_approach_distance)
+
     def _go_to_victim(self, t: float, pose: np.ndarray, scan: CleanScan | None,
                       meta: GridMeta, grid: CostGrid | None, fld: CostField | None,
                       need_plan: bool, using_global: bool) -> Decision:
@@ -58,18 +84,8 @@ class VictimApproach:
                                   cfg.victim_approach_distance)
             squeeze = False
             if cells is None:
-                # No way on the known map with the safety margin (often: the victim is seen
-                # through a gap the robot does not fit): plan on the narrow grid (passages
-                # just wider than the robot, unknown cells at a cost), so the robot goes
-                # round and its map opens on the way, instead of heading straight into the
-                # obstacle between, stopping, backing off and trying again for good.
-                decision_map = self._decision_map(t)
-                narrow = self._narrow_field(decision_map[0], meta, pose) \
-                    if decision_map is not None and decision_map[1] == meta else None
-                if narrow is not None:
-                    cells = plan_on_field(narrow[0], narrow[1], (int(gr), int(gc)),
-                                          cfg.victim_approach_distance)
-                    squeeze = cells is not None
+                cells = self._round_to_victim(t, pose, meta, (int(gr), int(gc)))
+                squeeze = cells is not None
             if cells is None:
                 # The victim is seen but the known map offers no way yet: head straight for
                 # it; the safety stop and recovery keep the robot off obstacles.

@@ -160,8 +160,9 @@ def run_team_trial(config: dict, seed: int) -> dict:
         overrides["explore"] = {**overrides.get("explore", {}),
                                 "coordination": config["coordination"]}
         mission["overrides"] = overrides
+    commit = _worker_commit()     # before the mission: the code this worker imports
     out = run_core_mission(mission, seed)
-    out["commit"] = _worker_commit()
+    out["commit"] = commit
     return out
 
 
