@@ -136,9 +136,17 @@ def test_bench_team_end_to_end_one_family_one_seed(tmp_path, capsys):
     assert {p["comparison"] for p in info["pairs"]} == {
         "1 vs 3 robots", "nearest_frontier vs percolator"}
     summary = (out / "summary.md").read_text()
-    assert "Commit:" in summary and "./sar bench team" in summary
+    assert "Missions by the commit" in summary and "./sar bench team" in summary
+    assert sum(info["mission_commits"].values()) == 4
     # resumable: a second start runs nothing new
     rc = sar(["bench", "team", "--families", "rubble_0.3", "--seeds", "1", "--size", "10",
               "--time-limit", "8", "--particles", "3", "--out", str(out)])
     assert rc == 0
+    assert len(Path(out / "runs.jsonl").read_text().splitlines()) == 4
+    # --report-only on a wider grid runs nothing and tables what is there
+    rc = sar(["bench", "team", "--families", "rubble_0.3,rubble_0.5", "--seeds", "2",
+              "--size", "10", "--time-limit", "8", "--particles", "3", "--out", str(out),
+              "--report-only"])
+    info = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rc == 0 and info["missions"] == 4 and info["report_only"]
     assert len(Path(out / "runs.jsonl").read_text().splitlines()) == 4

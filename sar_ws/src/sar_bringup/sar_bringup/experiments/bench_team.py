@@ -395,7 +395,11 @@ def write_summary(out: Path, info: dict, cells: list[dict], pairs: list[dict],
                   verdicts: list[str]) -> None:
     lines = ["# `./sar bench team`: does the team search as a team?", "",
              f"Command: `{info['command']}`", "",
-             f"Commit: `{info['commit']}`; {info['missions']} missions "
+             "Missions by the commit that ran them: " + ", ".join(
+                 f"`{c}` ({n})" for c, n in sorted(info["mission_commits"].items()))
+             + (" (tables made afterwards with --report-only)" if info["report_only"] else "")
+             + ".", "",
+             f"Commit of this command: `{info['commit']}`; {info['missions']} missions "
              f"({info['errors']} failed to run) in {info['wall_seconds']:.0f} s wall; "
              f"load average {info['load_start']} at the start, {info['load_end']} at the end "
              f"({info['cpus']} CPUs). SLAM: {info['slam']}.", "",
@@ -455,6 +459,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     parser.add_argument("--out", default="docs/results/bench_team",
                         help="output folder (default docs/results/bench_team)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="run nothing: tables and targets from the missions already in "
+                             "--out's runs.jsonl (e.g. while a run goes on, or after one was "
+                             "cut short)")
     parser.add_argument("--maps", default=None,
                         help="folder of the vendored maps (default: tests/data/maps)")
 
@@ -527,6 +535,26 @@ def _parse(args: argparse.Namespace) -> dict:
             "common": common, "maps_dir": maps_dir.resolve()}
 
 
+def _trial_key(config: dict, seed: int) -> str:
+    from sar_bringup.experiments.figures import _key
+
+    return _key(config, seed)
+
+
+def _done_keys(out: Path) -> set[str]:
+    """Keys of the trials recorded in out/runs.jsonl."""
+    log = out / "runs.jsonl"
+    keys = set()
+    if log.is_file():
+        for line in log.read_text().splitlines():
+            try:
+                row = json.loads(line)
+                keys.add(_trial_key(row["config"], row["seed"]))
+            except (ValueError, KeyError):
+                continue
+    return keys
+
+
 def main(args: argparse.Namespace) -> int:
     from sar_bringup.experiments.figures import ExperimentSpec, run_trials
     from sar_common.outputs import OutputPathError, check_output
@@ -557,12 +585,19 @@ def main(args: argparse.Namespace) -> int:
     print(f"bench team: {len(grid)} missions ({len(s['families'])} families x "
           f"{len(s['seeds'])} seeds), robots {s['robots']}, strategies {s['strategies']}, "
           f"coordination {s['coordinations'] or 'none declared'}; SLAM {slam}", flush=True)
+    if args.report_only:
+        grid = [trial for trial in grid if _trial_key(*trial) in _done_keys(out)]
     rows = run_trials(spec, out, False, args.jobs, grid=grid)
     limit = float(s["common"]["time_limit"])
     cells = cell_table(rows, limit)
     pairs = pair_table(rows, limit, s["robots"])
     verdicts = target_verdicts(cells, pairs, s["robots"])
-    info = {"command": command, "commit": commit, "missions": len(rows),
+    row_commits: dict[str, int] = {}
+    for r in rows:
+        c = str(r["result"].get("commit") or "not recorded")
+        row_commits[c] = row_commits.get(c, 0) + 1
+    info = {"command": command, "commit": commit, "mission_commits": row_commits,
+            "report_only": bool(args.report_only), "missions": len(rows),
             "errors": sum(1 for r in rows if r["result"].get("error")),
             "wall_seconds": time.monotonic() - t0, "load_start": load_start,
             "load_end": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(), "slam": slam,
