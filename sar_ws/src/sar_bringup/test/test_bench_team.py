@@ -77,8 +77,11 @@ def test_grid_pairs_team_sizes_on_one_scenario(tmp_path):
     assert all(c["scenario_robots"] == 3 for c, _ in grid)
     assert [s for _, s in grid[:8]] == [1] * 8          # seed by seed
     maps = [c for c, _ in grid if c["family"] == "willow_garage"]
-    assert all(c["from_map"] == str(tmp_path / "willow_garage/willow_window.yaml")
-               for c in maps)
+    assert all(c["map_yaml"] == "willow_garage/willow_window.yaml"
+               and c["maps_dir"] == str(tmp_path) for c in maps)
+    # the vendored maps: no folder recorded (rows carry no machine's paths)
+    grid = bench_team.trial_grid(fams, [1], [1, 3], ["percolator"], [], {})
+    assert all("maps_dir" not in c and "from_map" not in c for c, _ in grid)
 
 
 def test_grid_takes_the_coordination_modes_the_explorer_declares(monkeypatch, tmp_path):

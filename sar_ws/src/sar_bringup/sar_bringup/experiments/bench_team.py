@@ -123,21 +123,23 @@ def ideal_localisation_available() -> bool:
 
 # ----- the trial grid ------------------------------------------------------------------------
 
-def _map_path(family: Family, maps_dir: Path) -> Path:
-    return maps_dir / family.map_yaml
-
-
 def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
                strategies: list[str], coordinations: list[str], common: dict,
-               maps_dir: Path) -> list[tuple[dict, int]]:
-    """(config, seed) trials, seed by seed (an interrupted run leaves complete pairs)."""
+               maps_dir: Path | None = None) -> list[tuple[dict, int]]:
+    """(config, seed) trials, seed by seed (an interrupted run leaves complete pairs).
+
+    A map family's config names its map relative to the maps folder (``map_yaml``), and
+    the folder itself (``maps_dir``) only when it is not the vendored default, so recorded
+    rows carry no machine's paths."""
     team_world = max(robots)
     grid = []
     for seed in seeds:
         for fam in families:
             base = {**common, **fam.config, "family": fam.name, "scenario_robots": team_world}
             if fam.map_yaml:
-                base["from_map"] = str(_map_path(fam, maps_dir))
+                base["map_yaml"] = fam.map_yaml
+                if maps_dir is not None:
+                    base["maps_dir"] = str(maps_dir)
             for strategy in strategies:
                 for n in robots:
                     modes = coordinations if (n > 1 and coordinations) else [None]
@@ -154,7 +156,13 @@ def run_team_trial(config: dict, seed: int) -> dict:
     (``family`` is a label; ``coordination`` becomes the explorer parameter)."""
     from sar_bringup.mission_core import run_core_mission
 
-    mission = {k: v for k, v in config.items() if k not in ("family", "coordination")}
+    mission = {k: v for k, v in config.items()
+               if k not in ("family", "coordination", "map_yaml", "maps_dir")}
+    if config.get("map_yaml"):
+        from sar_merge.bench import default_maps_dir
+
+        maps_dir = Path(config["maps_dir"]) if config.get("maps_dir") else default_maps_dir()
+        mission["from_map"] = str(maps_dir / config["map_yaml"])
     if "coordination" in config:
         overrides = dict(mission.get("overrides") or {})
         overrides["explore"] = {**overrides.get("explore", {}),
@@ -513,14 +521,13 @@ def _parse(args: argparse.Namespace) -> dict:
     if args.slam == "off" and not ideal_localisation_available():
         raise BenchInputError("--slam off: this mission engine has no ideal-localisation "
                               "mode; run SLAM with fewer particles instead (--particles N)")
-    maps_dir = Path(args.maps) if args.maps else None
-    if maps_dir is None:
-        from sar_merge.bench import default_maps_dir
+    from sar_merge.bench import default_maps_dir
 
-        maps_dir = default_maps_dir()
+    maps_dir = Path(args.maps).resolve() if args.maps else None
     families = [FAMILIES[n] for n in names]
-    missing = [str(maps_dir / f.map_yaml) for f in families
-               if f.map_yaml and not (maps_dir / f.map_yaml).is_file()]
+    look_in = maps_dir or default_maps_dir()
+    missing = [str(look_in / f.map_yaml) for f in families
+               if f.map_yaml and not (look_in / f.map_yaml).is_file()]
     if missing:
         raise BenchInputError(f"--maps: map file(s) not found: {', '.join(missing)}")
     common = {"size": float(args.size), "time_limit": float(args.time_limit),
@@ -532,7 +539,7 @@ def _parse(args: argparse.Namespace) -> dict:
     return {"families": families, "seeds": list(range(args.first_seed,
                                                       args.first_seed + args.seeds)),
             "robots": robots, "strategies": strategies, "coordinations": coordinations,
-            "common": common, "maps_dir": maps_dir.resolve()}
+            "common": common, "maps_dir": maps_dir}
 
 
 def _trial_key(config: dict, seed: int) -> str:
