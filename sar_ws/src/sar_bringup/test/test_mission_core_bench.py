@@ -96,3 +96,28 @@ def test_core_bench_reports_components_and_refuses_bad_input(capsys):
     # the components' CPU is part of the process's CPU
     assert set(r["components_cpu_s"]) >= {"simulator", "slam", "explorer"}
     assert sum(r["components_cpu_s"].values()) <= r["cpu_seconds"] + 0.05
+
+
+def test_core_bench_breakdown_times_the_parts_and_unwraps_them(capsys):
+    import json
+
+    from sar_bringup.experiments import bench_core
+    from sar_explore import explorer
+    from sar_slam import particle_filter
+
+    before = (particle_filter.ParticleFilterSlam.__dict__["_update"], explorer.wavefront)
+    parser = OneLineParser(prog="sar bench core")
+    bench_core.add_arguments(parser)
+    assert bench_core.main(parser.parse_args(["--robots", "1", "--sim-seconds", "2",
+                                              "--repeat", "1", "--size", "10",
+                                              "--particles", "5", "--breakdown"])) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["robots"]["1"]
+    parts = r["breakdown_cpu_s"]
+    assert list(parts) == [label for label, _, _ in bench_core.BREAKDOWN]
+    # a part is inside its component: SLAM's estimates within SLAM, casting within the
+    # simulator (2 sim s are too short for a filter update after the first scan's)
+    assert 0 < parts["slam: pose estimate of every scan"] <= r["components_cpu_s"]["slam"] + 0.01
+    assert 0 < parts["simulator: ray casting"] <= r["components_cpu_s"]["simulator"] + 0.01
+    assert parts["explorer: Explorer.step"] > 0
+    # the wrappers are gone afterwards
+    assert (particle_filter.ParticleFilterSlam.__dict__["_update"], explorer.wavefront) == before

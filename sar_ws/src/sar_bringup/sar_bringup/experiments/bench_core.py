@@ -9,9 +9,11 @@ and a calibration workload beside each run (``bench_mission.calibration_seconds`
 Every run also reports ``components_cpu_s``: the thread CPU seconds spent in each component
 (simulator step, SLAM, explorer, ground station, message round trips), timed by light
 wrappers around the runner's calls, so the split is not skewed by a profiler's per-call cost.
-``--profile`` runs the missions under cProfile and prints, per component, the share of the
-time and the functions with the largest own time, so the bottleneck of the runner is visible
-in one run.
+``--breakdown`` adds the thread CPU of the parts inside them (SLAM's map integration, scan
+matching and likelihood fields, the explorer's wavefront, percolator, path follower, ...;
+``BREAKDOWN``), timed the same way. ``--profile`` runs the missions under cProfile and
+prints, per component, the share of the time and the functions with the largest own time, so
+the bottleneck of the runner is visible in one run.
 
 ``--fig5-9 K`` estimates the wall time of fig. 5.9 at full scale (1/2/3 robots x percolator /
 nearest frontier x 20 seeds, 25 m, 600 s, SLAM on, unlimited communication, as
@@ -40,11 +42,37 @@ from pathlib import Path
 # Component -> the function whose cumulative time is that component's cost per step.
 COMPONENTS = {
     "simulator": ("sar_sim/simulator.py", "step"),
-    "slam": ("sar_bringup/mission_core.py", "on_scan"),
-    "explorer": ("sar_bringup/mission_core.py", "on_pose"),
+    "slam": ("sar_slam/slam_messages.py", "on_scan"),
+    "explorer": ("sar_explore/explore_messages.py", "on_pose"),
     "ground_station": ("sar_bringup/mission_core.py", "tick"),
     "message_round_trips": ("sar_bringup/mission_core.py", "_wire"),
 }
+
+# --breakdown: inner functions timed by thread-CPU wrappers (no profiler), as (label, module,
+# attribute): each figure is the inclusive time of that function's calls (indented labels
+# are parts of the one above). A function a module imported by name is wrapped there.
+BREAKDOWN = (
+    ("slam: filter updates", "sar_slam.particle_filter", "ParticleFilterSlam._update"),
+    ("slam:   map integration (eqs. 3.14/3.15)", "sar_slam.particle_filter",
+     "ParticleFilterSlam._integrate_windows"),
+    ("slam:     ray masks (cv2.polylines)", "sar_slam.particle_filter", "batch_cell_masks"),
+    ("slam:     log-odds update", "sar_slam.particle_filter", "update_logodds"),
+    ("slam:   scan matching (hill climb)", "sar_slam.particle_filter", "hill_climb"),
+    ("slam:   likelihood fields", "sar_slam.particle_filter", "ParticleFilterSlam._fields"),
+    ("slam:     distance transform", "sar_slam.measurement_model", "distance_fields"),
+    ("slam: pose estimate of every scan", "sar_slam.particle_filter",
+     "ParticleFilterSlam.estimate"),
+    ("explorer: Explorer.step", "sar_explore.explorer", "Explorer.step"),
+    ("explorer:   wavefront (Dijkstra)", "sar_explore.explorer", "wavefront"),
+    ("explorer:   percolator", "sar_explore.percolator", "Percolator.evaluate"),
+    ("explorer:   path follower", "sar_explore.path_follower", "PathFollower.compute"),
+    ("explorer:   victim-sensor coverage", "sar_explore.search_coverage",
+     "SearchCoverage.add_view"),
+    ("explorer:   goal paths", "sar_explore.goal_selection", "plan_on_field"),
+    ("explorer:   information gain (eq. 4.9)", "sar_explore.goal_selection",
+     "information_gain_map"),
+    ("simulator: ray casting", "sar_sim.raycast", "GridRaycaster.cast"),
+)
 
 
 
@@ -62,6 +90,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs per team size (median)")
     parser.add_argument("--profile", action="store_true", help="cProfile the missions")
     parser.add_argument("--top", type=int, default=12, help="functions shown with --profile")
+    parser.add_argument("--breakdown", action="store_true",
+                        help="thread CPU of the SLAM, explorer and simulator parts (BREAKDOWN)")
     parser.add_argument("--fig5-9", dest="fig5_9", type=int, default=0, metavar="K",
                         help="estimate fig. 5.9 at full scale from K missions per configuration")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes for --fig5-9")
@@ -87,6 +117,35 @@ class _Timed:
             return self.fn(*args, **kwargs)
         finally:
             self.totals[self.name] = self.totals.get(self.name, 0.0) + time.thread_time() - t0
+
+
+@contextlib.contextmanager
+def _breakdown(totals: dict):
+    """Wrap every BREAKDOWN function for the duration of the block (thread CPU per label)."""
+    import importlib
+
+    undo = []
+    try:
+        for label, module, attr in BREAKDOWN:
+            owner = importlib.import_module(module)
+            *path, name = attr.split(".")
+            for part in path:
+                owner = getattr(owner, part)
+            fn = owner.__dict__[name] if isinstance(owner, type) else getattr(owner, name)
+
+            def timed(*args, _fn=fn, _label=label, **kwargs):
+                t0 = time.thread_time()
+                try:
+                    return _fn(*args, **kwargs)
+                finally:
+                    totals[_label] = totals.get(_label, 0.0) + time.thread_time() - t0
+
+            setattr(owner, name, timed)
+            undo.append((owner, name, fn))
+        yield
+    finally:
+        for owner, name, fn in reversed(undo):
+            setattr(owner, name, fn)
 
 
 def _time_components(mission, totals: dict) -> None:
@@ -127,13 +186,15 @@ def bench_one(n: int, args: argparse.Namespace, folder: Path) -> dict:
     wire = mission_core._wire
     mission_core._wire = _Timed(wire, totals, "message_round_trips")
     profiler = cProfile.Profile() if args.profile else None
+    parts: dict[str, float] = {}
     t0, c0 = time.perf_counter(), time.process_time()
     try:
-        if profiler is not None:
-            profiler.enable()
-        result = mission.run()
-        if profiler is not None:
-            profiler.disable()
+        with _breakdown(parts) if getattr(args, "breakdown", False) else contextlib.nullcontext():
+            if profiler is not None:
+                profiler.enable()
+            result = mission.run()
+            if profiler is not None:
+                profiler.disable()
     finally:
         mission_core._wire = wire
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -146,6 +207,9 @@ def bench_one(n: int, args: argparse.Namespace, folder: Path) -> dict:
                                 sorted(totals.items(), key=lambda kv: -kv[1])},
            "load_average_start": round(load0, 2),
            "load_average_end": round(os.getloadavg()[0], 2), "calibration_s": calibration}
+    if parts:
+        out["breakdown_cpu_s"] = {label: round(parts.get(label, 0.0), 3)
+                                  for label, _, _ in BREAKDOWN}
     if profiler is not None:
         stats = pstats.Stats(profiler)
         rows = sorted(((_short(p, line, fn), own, cum)
@@ -244,6 +308,9 @@ def main(args: argparse.Namespace) -> int:
                 f"{k} {v / max(r['sim_seconds'], 1e-9):.4f}" for k, v in comp.items())
                 + f" (process {r['cpu_seconds'] / max(r['sim_seconds'], 1e-9):.4f})",
                 flush=True)
+            for label, v in r.get("breakdown_cpu_s", {}).items():
+                print(f"    {label:44s} {1e3 * v / max(r['sim_seconds'], 1e-9):7.2f} ms CPU "
+                      "per sim s", flush=True)
             prof = r.get("profile")
             if prof:
                 total = max(prof["total_s"], 1e-9)
