@@ -89,7 +89,7 @@ def test_grid_takes_the_coordination_modes_the_explorer_declares(monkeypatch, tm
 
     monkeypatch.setitem(explore_settings.PARAMETERS, "coordination",
                         ("utility_reduction", "how team mates share frontiers"))
-    monkeypatch.setattr(explorer_config, "COORDINATIONS", ("utility_reduction", "auction"),
+    monkeypatch.setattr(explorer_config, "COORDINATION_MODES", ("utility_reduction", "auction"),
                         raising=False)
     modes = bench_team.coordination_modes()
     assert modes == ["utility_reduction", "auction"]

@@ -105,10 +105,18 @@ def coordination_modes() -> list[str]:
 
     if "coordination" not in PARAMETERS:
         return []
-    for name in ("COORDINATIONS", "COORDINATION_MODES"):
-        modes = getattr(explorer_config, name, None)
-        if modes:
-            return [str(m) for m in modes]
+    import importlib
+
+    modules = [explorer_config]
+    try:
+        modules.append(importlib.import_module("sar_explore.coordination"))
+    except ImportError:
+        pass
+    for module in modules:
+        for name in ("COORDINATION_MODES", "COORDINATIONS"):
+            modes = getattr(module, name, None)
+            if modes:
+                return [str(m) for m in modes]
     return [str(PARAMETERS["coordination"][0])]
 
 
