@@ -187,11 +187,12 @@ class _CellGraph(NamedTuple):
 
 
 # Recent cell graphs by grid content: the explorer plans on the same map several times
-# (own and narrow fields, successive steps before the next map; 28 of 37 wavefronts on
-# large grids in a 3-robot mission repeated a grid), and the graph costs about as much as
-# the Dijkstra itself. Keyed by the exact bytes, so a hit is the same graph.
+# (successive steps before the next map: 38 of a robot's 184 wavefronts in a 3-robot 60 s
+# mission, half the traversable cells, each time on the grid of its previous wavefront), and
+# the graph costs about as much as the Dijkstra itself. Keyed by the exact bytes, so a hit
+# is the same graph. Two are kept (a large one is a few MB).
 _GRAPHS: OrderedDict[tuple, _CellGraph] = OrderedDict()
-_GRAPHS_KEPT = 6
+_GRAPHS_KEPT = 2
 
 
 def _cell_graph(grid: CostGrid) -> _CellGraph:
