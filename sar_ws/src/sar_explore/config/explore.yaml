@@ -164,3 +164,13 @@ explore:
     occupied_from: 65
     # publish explore/frontiers at most this often (s)
     marker_period: 1.0
+    # how the team divides the work: 'assignment' (greedy assignment of frontiers over path costs from team mates' announced positions, Burgard et al. 2005) or 'utility_reduction' (the dissertation's reduction near team mates' goals, the earlier behaviour)
+    coordination: "utility_reduction"
+    # assignment: team mates heard within this are agents of the assignment; older ones count by their last claim (s)
+    contact_age: 10.0
+    # assignment: claims older than contact_age fade linearly to 0 at this age (s)
+    claim_memory: 120.0
+    # assignment: announce the goal (or the position) at least this often (s)
+    team_announce_period: 2.0
+    # frontiers in regions team mates' percolators found crowded get crowded_gain_factor too
+    share_crowded: true

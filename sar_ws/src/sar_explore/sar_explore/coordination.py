@@ -12,12 +12,16 @@ Two modes (explorer parameter ``coordination``):
   and takes its own part: repeatedly the (robot, frontier) pair of highest utility
   U = w_I U_I (1 - r P) - w_C U_C (eq. 4.8) is fixed, and the gain of the cells around the
   fixed frontier is reduced for everyone after it (P, linear to 0 at the announced radius). A
-  team mate's U_C is its path cost from its last announced position -- one wavefront per team
-  mate on the decision map, `team_path_costs` -- and its current goal keeps the same
-  switch margin the explorer gives its own goal, so the assignment predicts what the mate
-  will do rather than reassigning it. The candidates the team mates fixed before this robot's
-  turn come out as a coverage share per candidate, which the explorer's selection applies as
-  in eq. 4.8.
+  team mate's U_C is its path cost from its announced goal (where it explores on from), or
+  from its announced position while it has none -- one wavefront per team mate on the
+  decision map, `team_path_costs` -- and its current goal keeps the same switch margin the
+  explorer gives its own goal, so the assignment predicts what the mate will do rather than
+  reassigning it. The candidates the team mates fixed before this robot's turn come out as a
+  coverage share per candidate, which the explorer's selection applies as in eq. 4.8, together
+  with the announced goals themselves (taken, whatever the assignment predicts) and the
+  path-distance partition: a frontier a team mate is nearer to by path than this robot counts
+  as covered to ``partition_share`` (the Voronoi split of ``team_partition``, by travel cost
+  instead of straight line).
 
   Team mates out of contact (last heard longer ago than ``contact_age``) are not agents of the
   assignment; their last known claims still cover the candidates around them, weighted by
@@ -39,6 +43,10 @@ import numpy as np
 from sar_explore.path_cost import CostGrid, PathCostError, near_cost, wavefront
 
 COORDINATION_MODES = ("assignment", "utility_reduction")
+# nearest_frontier under "assignment": a candidate a team mate takes counts as this much
+# farther (m), so every unclaimed frontier comes before any claimed one (the nearest-frontier
+# rule of Yamauchi's multi-robot frontier exploration with claims), whatever the world's size.
+NEAREST_CLAIM_COST = 1.0e4
 
 
 class CoordinationError(ValueError):

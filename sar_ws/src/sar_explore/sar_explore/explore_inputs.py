@@ -32,6 +32,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.validation import CleanScan
+from sar_explore.coordination import Teammate
 from sar_explore.explorer import Decision, Explorer, ExplorerConfig, ExplorerError
 
 
@@ -96,11 +97,18 @@ class TeamGoalInput:
     y: float
     radius: float
     victim: bool
+    px: float = math.nan            # the sender's position (m, `frame`); NaN = not sent
+    py: float = math.nan
+    crowded_x: float = 0.0          # its last crowded region (m, `frame`); radius 0 = none
+    crowded_y: float = 0.0
+    crowded_radius: float = 0.0
 
 
 @dataclass(frozen=True)
 class TeamEntry:
-    """A team mate's goal as remembered: announced at `time` (s) in `frame`."""
+    """A team mate's goal as remembered: announced at `time` (s) in `frame`; its position
+    (px, py; NaN when not sent) and the crowded regions it reported, (x, y, radius, time)
+    rows in `frame`."""
 
     x: float
     y: float
@@ -108,6 +116,9 @@ class TeamEntry:
     time: float
     frame: str
     victim: bool
+    px: float = math.nan
+    py: float = math.nan
+    crowded: tuple[tuple[float, float, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -157,6 +168,11 @@ class TeamGoalOutput:
     y: float
     radius: float
     victim: bool
+    px: float = math.nan            # this robot's position (m)
+    py: float = math.nan
+    crowded_x: float = 0.0          # its last crowded region (m); radius 0 = none
+    crowded_y: float = 0.0
+    crowded_radius: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -252,6 +268,33 @@ def team_goals_in_frame(team: dict[str, TeamEntry], alignments: dict, map_frame:
             skipped)
 
 
+def teammates_in_frame(team: dict[str, TeamEntry], alignments: dict, map_frame: str,
+                       robot_id: str, t: float
+                       ) -> tuple[list[Teammate], np.ndarray, list[str]]:
+    """Team mates as `coordination.Teammate` (position, goal, age at time t) and the crowded
+    regions they reported, (R, 4) rows (x, y, radius, time), in this robot's map frame; the
+    ids that could not be converted yet (see `team_goals_in_frame`)."""
+    mates, regions, skipped = [], [], []
+    for rid, e in team.items():
+        if e.frame == map_frame:
+            def conv(x: float, y: float) -> tuple[float, float]:
+                return x, y
+        else:
+            src = alignments.get(e.frame) or alignments.get(rid)
+            dst = alignments.get(map_frame) or alignments.get(robot_id)
+            if src is None or dst is None:
+                skipped.append(rid)
+                continue
+
+            def conv(x: float, y: float, src=src, dst=dst) -> tuple[float, float]:
+                return goal_into_frame(x, y, src, dst)
+        pos = conv(e.px, e.py) if math.isfinite(e.px) and math.isfinite(e.py) else None
+        goal = (*conv(e.x, e.y), e.radius) if e.radius > 0 else None
+        mates.append(Teammate(rid, pos, goal, max(0.0, t - e.time), e.victim))
+        regions += [(*conv(cx, cy), cr, ct) for cx, cy, cr, ct in e.crowded]
+    return mates, np.array(regions, dtype=float).reshape(-1, 4), skipped
+
+
 def body_to_map(pose: np.ndarray, bx: float, by: float) -> tuple[float, float]:
     """A point in the body frame of the robot at `pose` (x, y, yaw) into the map frame."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -306,6 +349,7 @@ class ExploreInputs:
         self._map_stamps: dict[InputKind, float] = {}   # last own / merged map applied
         self.stale_maps = 0    # maps ignored as re-delivered or overtaken (`_stale`)
         self._last_marker_t = -math.inf
+        self._last_announce_t = -math.inf
         self.decision: Decision | None = None
 
     # ----- bookkeeping ----------------------------------------------------------------------
@@ -340,10 +384,14 @@ class ExploreInputs:
         """The scan the last decision's safety check used."""
         return self._scan
 
-    def team_goals_here(self) -> tuple[np.ndarray, np.ndarray]:
+    def team_goals_here(self, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Team mates' remembered goals in this robot's frame: (M, 3) rows (x, y, radius) and
-        (M,) victim flags; goals with no alignment to convert them yet are left out."""
-        rows, victims, skipped = team_goals_in_frame(self.team, self.alignments,
+        (M,) victim flags; goals with no alignment to convert them yet are left out, and at
+        time `t` (if given) those announced longer than team_goal_timeout ago."""
+        team = self.team if t is None else {
+            k: e for k, e in self.team.items()
+            if t - e.time <= self.explorer.cfg.team_goal_timeout}
+        rows, victims, skipped = team_goals_in_frame(team, self.alignments,
                                                      self.map_frame, self.robot_id)
         for rid in skipped:
             self.warn(f"team:{rid}", f"goal of {rid} in '{self.team[rid].frame}' ignored: "
@@ -383,7 +431,17 @@ class ExploreInputs:
                     self.alignments[a.source_frame] = vals
         elif kind == InputKind.TEAM_GOAL:
             g: TeamGoalInput = payload
-            self.team[g.robot_id] = TeamEntry(g.x, g.y, g.radius, g.time, g.frame, g.victim)
+            memory = self.explorer.cfg.crowded_memory
+            crowded = tuple(z for z in (self.team[g.robot_id].crowded
+                                        if g.robot_id in self.team else ())
+                            if g.time - z[3] <= memory)
+            if g.crowded_radius > 0 and all(
+                    math.isfinite(v) for v in (g.crowded_x, g.crowded_y, g.crowded_radius)):
+                if not crowded or math.hypot(crowded[-1][0] - g.crowded_x,
+                                             crowded[-1][1] - g.crowded_y) > 1e-6:
+                    crowded = crowded + ((g.crowded_x, g.crowded_y, g.crowded_radius, g.time),)
+            self.team[g.robot_id] = TeamEntry(g.x, g.y, g.radius, g.time, g.frame, g.victim,
+                                              g.px, g.py, crowded)
         elif kind == InputKind.VICTIM:
             v: VictimInput = payload
             pose = self._pose_at(v.stamp)
@@ -437,6 +495,49 @@ class ExploreInputs:
             if tp <= t + 1e-9:
                 best = pose
         return best
+
+    def _update_team(self, t: float) -> None:
+        """Hand the team mates' goals to the explorer: those announced within
+        team_goal_timeout as goal rows and victim flags (the dissertation's utility
+        reduction and the stand-down rule), and with coordination "assignment" every
+        team mate remembered (up to claim_memory, weighted by age) with its position and the
+        crowded regions it reported."""
+        cfg = self.explorer.cfg
+        keep = cfg.team_goal_timeout if cfg.coordination == "utility_reduction" else \
+            max(cfg.team_goal_timeout, cfg.claim_memory)
+        self.team = {k: e for k, e in self.team.items() if t - e.time <= keep}
+        rows, victims = self.team_goals_here(t)
+        self.explorer.set_team_goals(rows, t, victims)
+        mates, regions, _ = teammates_in_frame(self.team, self.alignments, self.map_frame,
+                                               self.robot_id, t)
+        live = regions[t - regions[:, 3] <= cfg.crowded_memory, :3] if len(regions) else \
+            np.zeros((0, 3))
+        self.explorer.set_team(mates, live, self.robot_id)
+
+    def _announcement(self, t: float, pose: np.ndarray, dec: Decision
+                      ) -> TeamGoalOutput | None:
+        """The team goal to send after this step: when the explorer announces its goal (it
+        changed, or a victim claim is due again) and, with coordination "assignment", at
+        least every team_announce_period s (with radius 0 while there is no goal), so team
+        mates keep this robot's position and crowded regions current."""
+        cfg = self.explorer.cfg
+        due = dec.announce and dec.status.goal is not None
+        if cfg.coordination == "assignment" and (
+                t - self._last_announce_t >= cfg.team_announce_period or
+                t < self._last_announce_t):
+            due = True
+        if not due or not np.all(np.isfinite(pose)):
+            return None
+        self._last_announce_t = t
+        if dec.status.goal is not None:
+            gx, gy = dec.status.goal
+            radius = float(cfg.team_goal_radius)
+        else:
+            (gx, gy), radius = pose[:2], 0.0
+        zone = self.explorer.crowded_region()
+        cx, cy, cr = zone if zone is not None else (0.0, 0.0, 0.0)
+        return TeamGoalOutput(float(gx), float(gy), radius, bool(dec.victim_goal),
+                              float(pose[0]), float(pose[1]), float(cx), float(cy), float(cr))
 
     # ----- inputs ---------------------------------------------------------------------------
     def on_map(self, g: GridInput) -> None:
@@ -524,10 +625,7 @@ class ExploreInputs:
                 self.explorer.report_victim(body_to_map(pose, v.x, v.y), v.reached)
             self._body_victims.clear()
         if self.team:
-            self.team = {k: e for k, e in self.team.items()
-                         if t - e.time <= self.explorer.cfg.team_goal_timeout}
-            rows, victims = self.team_goals_here()
-            self.explorer.set_team_goals(rows, t, victims)
+            self._update_team(t)
         try:
             dec = self.explorer.step(t, pose, self._scan)
         except (ValueError, IndexError) as exc:  # a defect, not bad input: stop, stay alive
@@ -537,11 +635,7 @@ class ExploreInputs:
         self.decision = dec
         for w in dec.status.warnings:
             self.warn(f"status:{w.split('(')[0]}", w)
-        team = None
-        if dec.announce and dec.status.goal is not None:
-            gx, gy = dec.status.goal
-            team = TeamGoalOutput(float(gx), float(gy), float(self.explorer.cfg.team_goal_radius),
-                                  bool(dec.victim_goal))
+        team = self._announcement(t, pose, dec)
         markers = t - self._last_marker_t >= self.marker_period or t < self._last_marker_t
         if markers:
             self._last_marker_t = t

@@ -79,7 +79,9 @@ def team_goal_input(msg: TeamGoal, now: float = 0.0) -> TeamGoalInput:
     return TeamGoalInput(time_to_sec(msg.header.stamp), _stamp_or(msg.header.stamp, now),
                          msg.robot_id, msg.header.frame_id,
                          float(msg.goal.x), float(msg.goal.y), float(msg.radius),
-                         bool(msg.victim))
+                         bool(msg.victim), float(msg.position.x), float(msg.position.y),
+                         float(msg.crowded.x), float(msg.crowded.y),
+                         float(msg.crowded_radius))
 
 
 # ----- outputs -------------------------------------------------------------------------------
@@ -100,6 +102,9 @@ def team_goal_msg(step: ExploreStep, robot_id: str, map_frame: str) -> TeamGoal:
     team.goal = Point(x=g.x, y=g.y, z=0.0)
     team.radius = g.radius
     team.victim = g.victim
+    team.position = Point(x=g.px, y=g.py, z=0.0)
+    team.crowded = Point(x=g.crowded_x, y=g.crowded_y, z=0.0)
+    team.crowded_radius = g.crowded_radius
     return team
 
 
@@ -127,6 +132,7 @@ def status_msg(dec: Decision, stamp_ns: int, robot_id: str, map_frame: str) -> E
     out.frontier_count = int(s.frontier_count)
     out.distance_travelled = float(s.distance_travelled)
     out.using_global_map = bool(s.using_global_map)
+    out.leave_events = int(s.leave_events)
     return out
 
 
@@ -222,7 +228,7 @@ class ExplorePort:
         if "explore/status" in topics:
             out.append(("explore/status", status_msg(dec, step.stamp_ns, rid, frame)))
         if step.team_goal is not None:
-            if "explore/goal" in topics:
+            if "explore/goal" in topics and step.team_goal.radius > 0:
                 out.append(("explore/goal", goal_msg(step, frame)))
             if "team_goal" in topics:
                 out.append(("team_goal", team_goal_msg(step, rid, frame)))

@@ -124,6 +124,18 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "free_below": (25, "occupancy below which a cell is free (0..100)"),
     "occupied_from": (65, "occupancy from which a cell is occupied (0..100)"),
     "marker_period": (1.0, "publish explore/frontiers at most this often (s)"),
+    "coordination": ("utility_reduction", "how the team divides the work: 'assignment' (greedy "
+                     "assignment of frontiers over path costs from team mates' announced "
+                     "positions, Burgard et al. 2005) or 'utility_reduction' (the "
+                     "dissertation's reduction near team mates' goals, the earlier behaviour)"),
+    "contact_age": (10.0, "assignment: team mates heard within this are agents of the "
+                          "assignment; older ones count by their last claim (s)"),
+    "claim_memory": (120.0, "assignment: claims older than contact_age fade linearly to 0 at "
+                            "this age (s)"),
+    "team_announce_period": (2.0, "assignment: announce the goal (or the position) at least "
+                                  "this often (s)"),
+    "share_crowded": (True, "frontiers in regions team mates' percolators found crowded get "
+                            "crowded_gain_factor too"),
 }
 
 
@@ -199,7 +211,11 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         team_goal_timeout=float(p["team_goal_timeout"]),
         stand_down_timeout=float(p["stand_down_timeout"]),
         team_partition=bool(p["team_partition"]), partition_share=float(p["partition_share"]),
-        free_below=int(p["free_below"]), occupied_from=int(p["occupied_from"]))
+        free_below=int(p["free_below"]), occupied_from=int(p["occupied_from"]),
+        coordination=str(p["coordination"]), contact_age=float(p["contact_age"]),
+        claim_memory=float(p["claim_memory"]),
+        team_announce_period=float(p["team_announce_period"]),
+        share_crowded=bool(p["share_crowded"]))
 
 
 def inputs_from_parameters(p: dict, namespace: str = "",

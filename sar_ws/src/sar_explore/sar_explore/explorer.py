@@ -36,6 +36,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.validation import CleanScan
+from sar_explore.coordination import Teammate
 from sar_explore.explorer_config import (  # re-exported: the explorer's public types
     COST_MODELS,
     EXPLORED,
@@ -78,6 +79,18 @@ __all__ = ["COST_MODELS", "EXPLORED", "EXPLORING", "IDLE", "LEAVING", "RECOVERIN
            "ExplorerConfig", "ExplorerError", "ExplorerStatusData", "overlay_maps"]
 
 
+def _claims_moved(old: list[Teammate], new: list[Teammate], distance: float) -> bool:
+    """A team mate's claim appeared, disappeared or moved by more than `distance` (m)."""
+    before = {m.robot_id: m.goal for m in old}
+    for m in new:
+        g0 = before.pop(m.robot_id, None)
+        if (g0 is None) != (m.goal is None):
+            return True
+        if g0 is not None and np.hypot(g0[0] - m.goal[0], g0[1] - m.goal[1]) > distance:
+            return True
+    return any(g is not None for g in before.values())
+
+
 class Explorer(GoalSelection, VictimApproach):
     """One robot's explorer. Feed maps, team goals and victims as they come; call `step` once
     per control cycle with the current time, pose estimate and latest scan.
@@ -101,12 +114,17 @@ class Explorer(GoalSelection, VictimApproach):
         self._team_goals = np.zeros((0, 3))
         self._team_victims = np.zeros(0, dtype=bool)
         self._team_t = -np.inf
+        self._mates: list[Teammate] = []
+        self._own_id = ""
+        self._mate_crowded = np.zeros((0, 3))
         self._claim_since: float | None = None
         self._last_announce_t = -np.inf
         self._victim: tuple[float, float] | None = None
         self._victim_reached = False
         self._last_plan_t = -np.inf
         self._planned_version = -1
+        self._team_version = 0      # bumped when a team mate's claim changes (assignment)
+        self._planned_team = 0
         self._last_pose: np.ndarray | None = None
         self._distance = 0.0
         self._state = IDLE
@@ -154,6 +172,38 @@ class Explorer(GoalSelection, VictimApproach):
         self._team_goals = goals.copy()
         self._team_victims = flags.copy()
         self._team_t = float(t)
+
+    def set_team(self, mates: list[Teammate], crowded: np.ndarray | None = None,
+                 own_id: str = "") -> None:
+        """What this robot knows of its team mates (`coordination.Teammate`, in this robot's
+        map frame, with their positions and the age of their last announcement) for the
+        coordination "assignment", and the regions they found crowded, (R, 3) rows
+        (x, y, radius); `own_id` orders this robot among them in the assignment."""
+        regions = np.zeros((0, 3)) if crowded is None else \
+            np.asarray(crowded, dtype=float).reshape(-1, 3)
+        if not np.all(np.isfinite(regions)):
+            raise ExplorerError("crowded regions must be finite")
+        for m in mates:
+            vals = [m.age, *(m.position or ()), *(m.goal or ())]
+            if not all(np.isfinite(v) for v in vals) or m.age < 0:
+                raise ExplorerError(f"team mate {m.robot_id}: position, goal and age must be "
+                                    f"finite (age >= 0)")
+        if self.cfg.coordination == "assignment" and \
+                _claims_moved(self._mates, mates, self.cfg.goal_keep_radius):
+            self._team_version += 1     # a new claim: recompute the assignment now
+        self._mates = list(mates)
+        self._mate_crowded = regions.copy()
+        self._own_id = str(own_id)
+
+    def crowded_region(self) -> tuple[float, float, float] | None:
+        """The latest region this robot's percolator found crowded and still remembers,
+        (x, y, radius) in its map frame (sent to team mates), or None."""
+        if not self.leave.crowded:
+            return None
+        z = self.leave.crowded[-1]
+        if self._last_t is not None and z.expiry <= self._last_t:
+            return None
+        return float(z.x), float(z.y), float(self.cfg.crowded_extent)
 
     def report_victim(self, xy: tuple[float, float], reached: bool) -> None:
         """A victim detection converted to this robot's map frame (m)."""
@@ -229,12 +279,23 @@ class Explorer(GoalSelection, VictimApproach):
         return self.trail.traversable_on(grid, occ, meta, self.cfg.occupied_from,
                                          self.cfg.cost.robot_radius)
 
-    def _narrow_field(self, occ: np.ndarray, meta: GridMeta, pose: np.ndarray
-                      ) -> tuple[CostGrid, CostField] | None:
+    def _narrow_field(self, occ: np.ndarray, meta: GridMeta, pose: np.ndarray,
+                      tight: bool = False) -> tuple[CostGrid, CostField] | None:
+        """The fallback grid without the inflation margin (and, `tight`, with the footprint
+        half a cell smaller) and the wavefront on it from `pose`."""
         r, c = meta.world_to_cell(pose[0], pose[1])
         # Unknown cells become passable at a cost: a gap not fully seen yet (beam spacing,
         # noise) must not wall the robot in for good; the scan safety check guards the rest.
-        cost = replace(self.cfg.cost, inflation_margin=0.0,
+        # Tight: the map marks the whole cell a return falls in, so a mapped obstacle may
+        # reach up to a cell beyond the true one and a gap the robot fits through may show
+        # up to a cell narrower; letting the footprint reach the obstacle cells' centres
+        # instead of their edges finds it (measured: a lone robot on a density-0.7 world,
+        # seed 2, sat "explored" in a pocket after 0.7 m; the follower's scan check and
+        # squeeze keep the true clearance).
+        radius = self.cfg.cost.robot_radius
+        if tight:
+            radius = max(0.0, radius - 0.5 * meta.resolution)
+        cost = replace(self.cfg.cost, inflation_margin=0.0, robot_radius=radius,
                        unknown_mode="cost" if self.cfg.cost.unknown_mode == "lethal"
                        else self.cfg.cost.unknown_mode)
         try:
@@ -266,7 +327,7 @@ class Explorer(GoalSelection, VictimApproach):
             state=self._state, strategy=self.cfg.strategy, p_find=self.leave.p_find,
             utility=self.memory.utility, goal=goal, frontier_count=self._frontier_count,
             distance_travelled=self._distance, using_global_map=using_global,
-            follower_state=fstate, warnings=warnings)
+            follower_state=fstate, warnings=warnings, leave_events=int(self.stats["leaves"]))
         return Decision(cmd, status, changed, announce, victim_goal, self.follower.path.copy(),
                         self._frontier_pts)
 
@@ -320,6 +381,7 @@ class Explorer(GoalSelection, VictimApproach):
         if not victim:
             self._update_leave_policy(t, occ, meta)
         need_plan = (self._planned_version != self._map_version or
+                     self._planned_team != self._team_version or
                      t - self._last_plan_t >= cfg.replan_period or
                      (self.memory.goal is None and t - self._last_plan_t >= cfg.idle_replan_period)
                      or (victim and self._victim_moved()))
@@ -338,6 +400,7 @@ class Explorer(GoalSelection, VictimApproach):
         if need_plan:
             self._select_goal(t, pose, occ, meta, grid, fld)
             self._planned_version = self._map_version
+            self._planned_team = self._team_version
             self._last_plan_t = t
         if self.memory.goal is None:
             self._state = EXPLORED

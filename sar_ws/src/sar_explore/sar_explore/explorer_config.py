@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sar_explore.coordination import COORDINATION_MODES
 from sar_explore.path_cost import CostConfig
 from sar_explore.path_follower import Command, FollowerConfig
 from sar_explore.percolator import PercolatorConfig
@@ -79,10 +80,12 @@ class ExplorerConfig:
             straight at it; the simulator's "reached" flag ends the mission.
         global_map_timeout [s]: a merged map older than this is ignored.
         team_goal_timeout [s]: team mates' goals older than this are forgotten.
-        team_partition, partition_share: frontiers nearer (straight line) to a team mate's
-            announced goal than to this robot count as covered by that team mate to this
-            share (0..1; their gain is cut by team_reduction x share): the team splits the
-            frontiers like a Voronoi partition instead of only around the goals' radius.
+        team_partition, partition_share: with coordination "utility_reduction", frontiers
+            nearer (straight line) to a team mate's announced goal than to this robot count
+            as covered by that team mate to this share (0..1; their gain is cut by
+            team_reduction x share): the team splits the frontiers like a Voronoi partition
+            instead of only around the goals' radius. With "assignment" the same share
+            applies to frontiers a team mate is nearer to by path (`coordination`).
         stand_down_timeout [s]: while a team mate announces a victim it has in sight and is
             heading for, this robot stops ("standby") for up to this long -- the mission
             ends when the victim is reached, so driving on only adds path -- then resumes
@@ -99,6 +102,19 @@ class ExplorerConfig:
         search_team_map: free cells known only from team mates' maps (the merged map) count
             as not covered too (default: they are the team mates' to search).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
+        coordination: how the team divides the work (`coordination`): "assignment" (greedy
+            assignment of frontiers over path costs, Burgard et al. 2005) or
+            "utility_reduction" (the dissertation's reduction around team mates' goals,
+            with team_partition; the behaviour before coordination existed).
+        contact_age [s]: with "assignment", team mates heard from within this are agents of
+            the assignment (their path costs from their announced positions); older ones
+            count by their last claim only.
+        claim_memory [s]: with "assignment", a claim older than contact_age is weighted
+            linearly down to 0 at this age (team mates are remembered this long).
+        team_announce_period [s]: with "assignment", the goal (or, with none, the position)
+            is announced at least this often, so team mates know where this robot is.
+        share_crowded: regions team mates' percolators found crowded (sent with their team
+            goals) scale the gain like this robot's own crowded regions (percolator only).
     """
 
     strategy: str = "percolator"
@@ -145,10 +161,18 @@ class ExplorerConfig:
     search_team_map: bool = False
     free_below: int = 25
     occupied_from: int = 65
+    coordination: str = "utility_reduction"
+    contact_age: float = 10.0
+    claim_memory: float = 120.0
+    team_announce_period: float = 2.0
+    share_crowded: bool = True
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
             raise ExplorerError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.coordination not in COORDINATION_MODES:
+            raise ExplorerError(f"coordination must be one of {COORDINATION_MODES}, got "
+                                f"{self.coordination!r}")
         if self.cost_model not in COST_MODELS:
             raise ExplorerError(f"cost_model must be one of {COST_MODELS}, got "
                                 f"{self.cost_model!r}")
@@ -159,7 +183,8 @@ class ExplorerConfig:
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
                      "jump_distance", "min_goal_gain", "switch_margin", "goal_keep_radius",
                      "progress_min", "leave_hysteresis", "crowded_memory", "search_range",
-                     "stand_down_timeout", "search_weight"):
+                     "stand_down_timeout", "search_weight", "contact_age", "claim_memory",
+                     "team_announce_period"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
@@ -202,6 +227,7 @@ class ExplorerStatusData:
     using_global_map: bool = False
     follower_state: str = ""
     warnings: tuple[str, ...] = ()
+    leave_events: int = 0
 
 
 @dataclass(frozen=True)

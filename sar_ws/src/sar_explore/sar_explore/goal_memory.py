@@ -34,7 +34,8 @@ class GoalMemory:
             when: the progress watchdog.
         recoveries, recoveries_base: follower recoveries on this goal, and the follower's
             count when it was set.
-        narrow_mode: the goal was found on the narrow (fallback) grid.
+        narrow_mode: 0 (False) the goal was found on the normal grid, else the fallback
+            level it was found on (`goal_selection.NARROW`, `TIGHT`).
         blacklist: blacklisted goals, forgotten at their expiry.
     """
 
@@ -49,7 +50,7 @@ class GoalMemory:
         self.best_t = 0.0
         self.recoveries = 0
         self.recoveries_base = 0
-        self.narrow_mode = False
+        self.narrow_mode = 0
         self.blacklist: list[BlacklistEntry] = []
 
     def blacklisted(self, xy: np.ndarray, t: float) -> np.ndarray:
@@ -69,7 +70,7 @@ class GoalMemory:
         """No goal (the blacklist stays)."""
         self.goal = None
         self.anchor = None
-        self.narrow_mode = False
+        self.narrow_mode = 0
         self.utility = float("nan")
         self.recoveries = 0
 

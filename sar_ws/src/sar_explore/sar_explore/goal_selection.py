@@ -6,12 +6,20 @@ worse. `GoalSelection` is a part of `explorer.Explorer` and works on its state."
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from sar_common.grid import GridMeta
+from sar_explore.coordination import (
+    NEAREST_CLAIM_COST,
+    crowded_factor,
+    disc_coverage,
+    greedy_assignment,
+    stale_claim_coverage,
+    team_path_costs,
+)
 from sar_explore.frontiers import Frontier, frontier_cells, frontier_mask, group_frontiers
 from sar_explore.information_gain import information_gain_map
 from sar_explore.map_overlay import overlay_maps
@@ -24,6 +32,10 @@ from sar_explore.percolation_cluster import (
 from sar_explore.planner import cells_to_points, plan_on_field
 from sar_explore.search_coverage import search_view
 from sar_explore.utility import team_coverage, team_partition, utility
+
+# Fallback levels of a goal (`GoalMemory.narrow_mode`): found on the normal grid, on the
+# narrow grid (no inflation margin) or on the tight grid (footprint half a cell smaller).
+NARROW, TIGHT = 1, 2
 
 
 @dataclass(frozen=True)
@@ -135,26 +147,109 @@ class GoalSelection:
             pc = self.percolator.cfg.effective_threshold
             gain = gain * cluster_weight_factor(cluster_probability(dens, pc),
                                                 cfg.cluster_weight)
-        if self.leave.crowded and cfg.strategy == "percolator":
-            gain = gain * self.leave.gain_factor(xy)
+        if cfg.strategy == "percolator":
+            factor = self.leave.gain_factor(xy) if self.leave.crowded else None
+            if cfg.share_crowded and len(self._mate_crowded):
+                mates = crowded_factor(xy, self._mate_crowded, cfg.crowded_gain_factor)
+                factor = mates if factor is None else np.minimum(factor, mates)
+            if factor is not None:
+                gain = gain * factor
         if cfg.cost_model == "manhattan":
             cost = manhattan_cost(fld.start, rows, cols, meta.resolution)
         coverage = None
-        if t - self._team_t <= cfg.team_goal_timeout and len(self._team_goals):
+        if cfg.coordination == "utility_reduction" and \
+                t - self._team_t <= cfg.team_goal_timeout and len(self._team_goals):
             coverage = team_coverage(xy, self._team_goals)
             if cfg.team_partition:
                 coverage = np.maximum(coverage, cfg.partition_share *
                                       team_partition(xy, pose[:2], self._team_goals))
         return Candidates(rows, cols, cost, gain, xy, coverage)
 
+    def _path_costs_from(self, origins: list, occ: np.ndarray, meta: GridMeta,
+                         grid: CostGrid, cand: Candidates) -> np.ndarray:
+        """U_C from each origin (x, y) to each candidate, (len(origins), N): one wavefront per
+        origin (eq. 4.11's Manhattan distance with cost_model "manhattan")."""
+        cfg = self.cfg
+        if cfg.cost_model != "manhattan":
+            return team_path_costs(grid, occ >= cfg.occupied_from, meta.world_to_cell,
+                                   origins, cand.rows, cand.cols, cfg.frontier_reach,
+                                   cfg.cost.lethal_radius + 0.3)
+        costs = np.full((len(origins), len(cand.rows)), np.inf)
+        for i, (x, y) in enumerate(origins):
+            r, c = meta.world_to_cell(x, y)
+            if 0 <= int(r) < occ.shape[0] and 0 <= int(c) < occ.shape[1]:
+                costs[i] = manhattan_cost((int(r), int(c)), cand.rows, cand.cols,
+                                          meta.resolution)
+        return costs
+
+    def _assigned_coverage(self, occ: np.ndarray, meta: GridMeta, grid: CostGrid,
+                           cand: Candidates
+                           ) -> np.ndarray | None:
+        """Coordination "assignment": the share of each candidate the team mates take
+        (`coordination.greedy_assignment` over path costs, the team ordered by robot id),
+        with the age-weighted claims of team mates out of contact; None with no team mate."""
+        cfg = self.cfg
+        mates = self._mates
+        if not mates:
+            return None
+        pre = stale_claim_coverage(cand.xy, mates, cfg.contact_age, cfg.claim_memory)
+        agents = [m for m in mates if m.age <= cfg.contact_age and m.position is not None]
+        if not agents:
+            return pre
+        # A team mate heading for a goal explores on from there: its path costs are measured
+        # from its goal (from its position when it has none, or its goal cannot be placed).
+        origins = [m.goal[:2] if m.goal is not None and m.goal[2] > 0 else m.position
+                   for m in agents]
+        costs = self._path_costs_from(origins, occ, meta, grid, cand)
+        lost = [i for i, m in enumerate(agents)
+                if not np.isfinite(costs[i]).any() and origins[i] is not m.position]
+        if lost:
+            costs[lost] = self._path_costs_from([agents[i].position for i in lost], occ, meta,
+                                                grid, cand)
+        # What team mates in contact announced they are heading for is taken, whatever the
+        # assignment predicts for them.
+        for m in agents:
+            if m.goal is not None and m.goal[2] > 0:
+                pre = np.maximum(pre, disc_coverage(cand.xy, m.goal[:2], m.goal[2]))
+        # The path-distance partition: a frontier a team mate is nearer to by path than this
+        # robot is on its side (Voronoi split of the frontiers by travel cost, not by
+        # straight line), covered to partition_share.
+        if cfg.partition_share > 0:
+            theirs = (costs < cand.cost[None, :]).any(axis=0)
+            pre = np.maximum(pre, cfg.partition_share * theirs)
+        nearest = cfg.strategy == "nearest_frontier"
+        margin = 0.0 if nearest else cfg.switch_margin
+        own_anchor = self.memory.anchor or self.memory.goal
+        goals = [own_anchor] + [m.goal[:2] if m.goal is not None and m.goal[2] > 0 else None
+                                for m in agents]
+        bonus = np.zeros((len(goals), len(cand.rows)))
+        for i, g in enumerate(goals):
+            if g is not None and margin > 0:
+                near = np.hypot(cand.xy[:, 0] - g[0], cand.xy[:, 1] - g[1]) \
+                    <= cfg.goal_keep_radius
+                bonus[i, near] = margin
+        all_costs = np.vstack([cand.cost[None, :], costs])
+        radii = np.array([cfg.team_goal_radius] + [
+            m.goal[2] if m.goal is not None and m.goal[2] > 0 else cfg.team_goal_radius
+            for m in agents])
+        order = np.argsort([self._own_id] + [m.robot_id for m in agents], kind="stable")
+        if nearest:   # unclaimed frontiers first, then the nearest
+            gain, wi, wc = np.full(len(cand.rows), NEAREST_CLAIM_COST), 1.0, 1.0
+        else:
+            gain, wi, wc = cand.gain, cfg.weights.info_weight, cfg.weights.cost_weight
+        cov, _ = greedy_assignment(cand.xy, gain, all_costs[order], bonus[order], radii[order],
+                                   wi, wc, cfg.weights.team_reduction, pre,
+                                   own=int(np.flatnonzero(order == 0)[0]))
+        return cov
+
     def _select_goal(self, t: float, pose: np.ndarray, occ: np.ndarray, meta: GridMeta,
                      grid: CostGrid, fld: CostField) -> None:
         cfg = self.cfg
         mem = self.memory
-        narrow_mode = mem.narrow_mode and mem.goal is not None
+        narrow_mode = int(mem.narrow_mode) if mem.goal is not None else 0
         if narrow_mode:
-            # The current goal was found on the narrow (fallback) grid: judge it there.
-            narrow = self._narrow_field(occ, meta, pose)
+            # The current goal was found on a fallback grid: judge it there.
+            narrow = self._narrow_field(occ, meta, pose, tight=narrow_mode == TIGHT)
             if narrow is not None:
                 grid, fld = narrow
         reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
@@ -173,22 +268,31 @@ class GoalSelection:
         cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ, gain_map)
         if cand is None and cfg.narrow_fallback and not narrow_mode:
             # Nothing reachable with the safety margin: try passages just wider than the
-            # robot itself, through unknown cells at a cost, before declaring "explored".
-            narrow = self._narrow_field(occ, meta, pose)
-            if narrow is not None:
-                grid, fld = narrow
-                reach_cost = near_cost(fld, cfg.frontier_reach, meta.resolution)
-                cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ,
+            # robot itself, through unknown cells at a cost, then (TIGHT) passages the map
+            # shows up to a cell narrower than that, before declaring "explored".
+            for level in (NARROW, TIGHT):
+                narrow = self._narrow_field(occ, meta, pose, tight=level == TIGHT)
+                if narrow is None:
+                    continue
+                grid_n, fld_n = narrow
+                reach_n = near_cost(fld_n, cfg.frontier_reach, meta.resolution)
+                cand = self._candidates(t, pose, occ, meta, reach_n, fld_n, goal_occ,
                                         gain_map)
-                narrow_mode = cand is not None
+                if cand is not None:
+                    grid, fld, narrow_mode = grid_n, fld_n, level
+                    break
         if cand is None:
             self._clear_goal(t)
             return
+        if cfg.coordination == "assignment":
+            cand = replace(cand, coverage=self._assigned_coverage(occ, meta, grid, cand))
         gain_eff = cand.gain
         if cand.coverage is not None:
             gain_eff = gain_eff * (1.0 - cfg.weights.team_reduction * cand.coverage)
         if cfg.strategy == "nearest_frontier":
             score = -cand.cost
+            if cfg.coordination == "assignment" and cand.coverage is not None:
+                score = score - NEAREST_CLAIM_COST * cfg.weights.team_reduction * cand.coverage
         elif self.leave.leaving:
             score = gain_eff.copy()
             far = np.hypot(cand.xy[:, 0] - pose[0],

@@ -15,6 +15,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.validation import sanitize_scan
+from sar_explore.coordination import Teammate
 from sar_explore.explore_inputs import body_to_map
 from sar_explore.explorer import TO_VICTIM, VICTIM_REACHED, Explorer, ExplorerConfig
 
@@ -64,7 +65,8 @@ class SimLoop:
     Args:
         sim: a `sar_sim.simulator.MultiRobotSimulator` (its scenario gives robots/victims).
         cfg: explorer configuration shared by every robot.
-        share_goals: announce goals to team mates (the utility reduction of 4.1.2).
+        share_goals: announce goals (and, for coordination "assignment", positions and
+            crowded regions) to team mates, over a perfect radio.
         map_period: steps between map updates handed to the explorers.
     """
 
@@ -125,6 +127,14 @@ class SimLoop:
                 others = np.array([g for k, g in goals.items() if k != rid],
                                   dtype=float).reshape(-1, 4)
                 exp.set_team_goals(others[:, :3], t, others[:, 3] > 0)
+                # coordination "assignment": positions and claims as heard this step
+                mates = [Teammate(k, (float(self.poses[k][0]), float(self.poses[k][1])),
+                                  goals[k][:3] if k in goals else None, 0.0,
+                                  bool(k in goals and goals[k][3] > 0))
+                         for k in self.ids if k != rid]
+                zones = [z for k in self.ids if k != rid
+                         for z in [self.explorers[k].crowded_region()] if z is not None]
+                exp.set_team(mates, np.array(zones, dtype=float).reshape(-1, 3), rid)
             dec = exp.step(t, self.poses[rid], self.last.get(rid + ":scan"))
             self.last[rid] = dec
             self.commands[rid] = (dec.command.v, dec.command.w)

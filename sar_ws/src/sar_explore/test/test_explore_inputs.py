@@ -140,7 +140,8 @@ def test_non_finite_inputs_and_wrong_frame_are_dropped():
 
 
 def test_team_goal_converted_with_alignments_and_expired():
-    ex = inputs(input_lag=0.0, scan_lag=0.0)
+    ex = ExploreInputs(ExplorerConfig(coordination="assignment"), "r1", "r1/map", lockstep=True,
+                       input_lag=0.0, local_input_lag=0.3, scan_lag=0.0)
     ex.on_alignments(0.0, [FrameAlignment("r1", "r1/map", 0.0, 0.0, 0.0, True),
                            FrameAlignment("r2", "r2/map", 10.0, 0.0, math.pi / 2, True)])
     ex.on_team_goal(TeamGoalInput(0.0, 0.0, "r2", "r2/map", 1.0, 2.0, 3.0, True))
@@ -151,8 +152,46 @@ def test_team_goal_converted_with_alignments_and_expired():
     # r2's (1, 2) rotated by 90 deg -> (-2, 1), shifted by (10, 0) -> (8, 1) in r1/map.
     np.testing.assert_allclose(goals, [[8.0, 1.0, 3.0]], atol=1e-9)
     assert victims.tolist() == [True]
+    t_old = 0.1 + ex.explorer.cfg.team_goal_timeout + 0.1
+    ex.on_pose(pose(t_old))
+    # past team_goal_timeout the goal no longer counts as a goal (nor its victim flag) ...
+    assert ex.team_goals_here(t_old)[0].shape == (0, 3)
+    assert not ex.explorer._team_victims.any()
+    # ... but with coordination "assignment" the team mate is remembered, its claim weighted
+    # by age, until claim_memory
+    [mate] = ex.explorer._mates
+    assert mate.robot_id == "r2" and mate.age == pytest.approx(t_old)
+    assert mate.goal == pytest.approx((8.0, 1.0, 3.0))
+    ex.on_pose(pose(ex.explorer.cfg.claim_memory + 0.1))
+    assert ex.team_goals_here()[0].shape == (0, 3) and ex.explorer._mates == []
+
+
+def test_utility_reduction_forgets_team_goals_after_their_timeout():
+    ex = ExploreInputs(ExplorerConfig(coordination="utility_reduction"), "r1", "r1/map",
+                       lockstep=True, input_lag=0.0, local_input_lag=0.0, scan_lag=0.0)
+    ex.on_team_goal(TeamGoalInput(0.0, 0.0, "r2", "r1/map", 1.0, 2.0, 3.0, False))
+    ex.on_pose(pose(0.1))
+    assert ex.team_goals_here()[0].shape == (1, 3)
     ex.on_pose(pose(0.1 + ex.explorer.cfg.team_goal_timeout + 0.1))
-    assert ex.team_goals_here()[0].shape == (0, 3)
+    assert ex.team_goals_here()[0].shape == (0, 3) and ex.team == {}
+
+
+def test_assignment_announces_position_and_crowded_region_periodically():
+    cfg = ExplorerConfig(coordination="assignment")
+    ex = ExploreInputs(cfg, "r1", "r1/map", lockstep=True, input_lag=0.0,
+                       local_input_lag=0.0, scan_lag=0.0)
+    ex.on_map(GridInput(0.0, 0.0, corridor(), META))
+    ex.on_team_goal(TeamGoalInput(0.0, 0.0, "r2", "r1/map", 1.0, 2.0, 3.0, False, 0.5, 0.5,
+                                  4.0, 4.0, 6.0))
+    sent = [s.team_goal for k in range(60) for s in ex.on_pose(pose(0.1 * (k + 1)))
+            if s.team_goal is not None]
+    # the first goal at once, then at least every team_announce_period (2 s) over 6 s
+    assert len(sent) >= 3
+    assert all(math.isfinite(g.px) and math.isfinite(g.py) for g in sent)
+    # the team mate's crowded region reached the explorer in this frame
+    np.testing.assert_allclose(ex.explorer._mate_crowded, [[4.0, 4.0, 6.0]])
+    [mate] = ex.explorer._mates
+    assert mate.position == pytest.approx((0.5, 0.5))
 
 
 def test_free_running_applies_inputs_on_arrival():

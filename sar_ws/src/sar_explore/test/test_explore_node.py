@@ -115,9 +115,14 @@ def test_map_and_pose_give_cmd_vel_status_and_ack(harness):
     assert math.isnan(st.p_find)         # window not full yet
     ack = got["ack"][-1]
     assert ack.node == "/r1/explore" and ack.stamp.nanosec == 300_000_000
-    assert spin_until(ex, lambda: len(got["markers"]) > 0 and len(got["team"]) > 0, 10.0)
-    assert len(got["markers"][-1].markers[1].points) > 0
-    assert got["team"][-1].robot_id == "r1" and got["team"][-1].header.frame_id == "r1/map"
+    # (with coordination "assignment" the position is announced from the first pose on,
+    # before there is a goal: wait for the announcement of the goal)
+    assert spin_until(ex, lambda: len(got["markers"]) > 0 and any(
+        g.radius > 0 for g in got["team"]), 10.0)
+    assert any(len(m.markers[1].points) > 0 for m in got["markers"])
+    team = [g for g in got["team"] if g.radius > 0][-1]
+    assert team.robot_id == "r1" and team.header.frame_id == "r1/map"
+    assert (team.position.x, team.position.y) == pytest.approx((5.05, 2.05))
     # Commands stay within the configured limits.
     assert all(abs(c.linear.x) <= 0.5 + 1e-9 and abs(c.angular.z) <= 1.5 + 1e-9
                for c in got["cmd"])

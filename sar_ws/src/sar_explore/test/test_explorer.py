@@ -6,6 +6,7 @@ import pytest
 
 from sar_common.grid import GridMeta
 from sar_common.validation import sanitize_scan
+from sar_explore.coordination import Teammate
 from sar_explore.explorer import (
     EXPLORED,
     EXPLORING,
@@ -19,6 +20,7 @@ from sar_explore.explorer import (
     ExplorerError,
     overlay_maps,
 )
+from sar_explore.goal_selection import TIGHT
 from sar_explore.ideal_loop import IdealLoop
 from sar_explore.percolator import PercolatorConfig
 from sar_explore.utility import UtilityWeights
@@ -95,21 +97,114 @@ def corridor_map():
 
 
 def test_team_goal_sends_robot_the_other_way():
-    exp = Explorer(ExplorerConfig(strategy="utility"))
+    cfg = ExplorerConfig(strategy="utility", coordination="utility_reduction")
+    exp = Explorer(cfg)
     exp.set_map(corridor_map(), META)
     first = exp.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan())
     assert first.status.state == EXPLORING
     gx = first.status.goal[0]
-    exp2 = Explorer(ExplorerConfig(strategy="utility"))
+    exp2 = Explorer(cfg)
     exp2.set_map(corridor_map(), META)
     exp2.set_team_goals(np.array([[gx, 2.0, 3.0]]), 0.0)
     second = exp2.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan())
     assert (second.status.goal[0] - 5.05) * (gx - 5.05) < 0      # opposite side
     # Team goals expire.
-    exp3 = Explorer(ExplorerConfig(strategy="utility", team_goal_timeout=5.0))
+    exp3 = Explorer(ExplorerConfig(strategy="utility", team_goal_timeout=5.0,
+                                   coordination="utility_reduction"))
     exp3.set_map(corridor_map(), META)
     exp3.set_team_goals(np.array([[gx, 2.0, 3.0]]), -10.0)
     assert exp3.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan()).status.goal[0] == gx
+
+
+@pytest.mark.parametrize("strategy", ["utility", "percolator", "nearest_frontier"])
+def test_assignment_leaves_the_team_mates_side_to_it(strategy):
+    pose = np.array([5.05, 2.05, 0.0])
+    alone = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy))
+    alone.set_map(corridor_map(), META)
+    gx = alone.step(0.0, pose, no_scan()).status.goal[0]
+    # A team mate in contact stands 1 m nearer that end of the corridor, without a goal yet:
+    # the assignment gives it that end, so this robot takes the other one.
+    side = np.sign(gx - 5.05)
+    mate = Teammate("r2", (5.05 + side, 2.05), None, age=1.0)
+    exp = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy))
+    exp.set_map(corridor_map(), META)
+    exp.set_team([mate], own_id="r1")
+    assert (exp.step(0.0, pose, no_scan()).status.goal[0] - 5.05) * side < 0
+    # Standing where this robot stands, the team mate (r2) comes after r1 in the team's
+    # order: r1 keeps its choice and leaves the other end to r2.
+    exp = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy))
+    exp.set_map(corridor_map(), META)
+    exp.set_team([Teammate("r2", (5.05, 2.05), None, age=1.0)], own_id="r1")
+    assert exp.step(0.0, pose, no_scan()).status.goal[0] == gx
+
+
+def test_assignment_honours_claims_of_team_mates_out_of_contact_by_their_age():
+    pose = np.array([5.05, 2.05, 0.0])
+    alone = Explorer(ExplorerConfig(coordination="assignment", strategy="utility"))
+    alone.set_map(corridor_map(), META)
+    gx = alone.step(0.0, pose, no_scan()).status.goal[0]
+    cfg = ExplorerConfig(coordination="assignment", strategy="utility", contact_age=10.0, claim_memory=120.0)
+    # Out of contact for 20 s, far away, its last claim is that end: still honoured.
+    lost = Teammate("r2", (50.0, 50.0), (gx, 2.0, 3.0), age=20.0)
+    exp = Explorer(cfg)
+    exp.set_map(corridor_map(), META)
+    exp.set_team([lost], own_id="r1")
+    assert (exp.step(0.0, pose, no_scan()).status.goal[0] - 5.05) * (gx - 5.05) < 0
+    # Past claim_memory it no longer counts.
+    exp = Explorer(cfg)
+    exp.set_map(corridor_map(), META)
+    exp.set_team([Teammate("r2", (50.0, 50.0), (gx, 2.0, 3.0), age=130.0)], own_id="r1")
+    assert exp.step(0.0, pose, no_scan()).status.goal[0] == gx
+    with pytest.raises(ExplorerError):
+        exp.set_team([Teammate("r2", (np.nan, 0.0), None, age=1.0)])
+
+
+def test_claims_of_team_mates_in_contact_are_honoured_leaving_or_not():
+    pose = np.array([5.05, 2.05, 0.0])
+    cfg = ExplorerConfig(coordination="assignment", strategy="percolator", switch_margin=0.0, leave_min_distance=0.0)
+    alone = Explorer(cfg)
+    alone.set_map(corridor_map(), META)
+    gx = alone.step(0.0, pose, no_scan()).status.goal[0]
+    # r2 stands where r1 stands and claims that end; r1 comes first in the team's order, so
+    # the assignment alone would leave that end to r1 -- but an announced goal is taken,
+    # also while r1 leaves a crowded region (U_I alone).
+    for leaving in (False, True):
+        exp = Explorer(cfg)
+        exp.set_map(corridor_map(), META)
+        exp.leave.leaving = leaving
+        exp.set_team([Teammate("r2", (5.05, 2.05), (gx, 2.0, 3.0), age=1.0)], own_id="r1")
+        goal = exp.step(0.0, pose, no_scan()).status.goal[0]
+        assert (goal - 5.05) * (gx - 5.05) < 0
+
+
+def test_path_partition_covers_frontiers_nearer_by_path_to_a_team_mate():
+    from sar_explore.goal_selection import Candidates
+    from sar_explore.path_cost import CostConfig, build_cost_grid
+
+    occ = corridor_map()
+    grid = build_cost_grid(occ, 0.1, CostConfig())
+    # candidates at both ends; this robot's cost 2 m to each; its gain far higher on the
+    # left, so the greedy assignment fixes this robot first, on the left
+    rows, cols = np.array([20, 20]), np.array([31, 69])
+    xy = np.stack(META.cell_to_world(rows, cols), axis=1)
+    cand = Candidates(rows, cols, np.array([2.0, 2.0]), np.array([400.0, 100.0]), xy, None)
+    mate = Teammate("r2", (6.55, 2.05), None, age=1.0)   # 0.4 m from the right end
+    for share in (0.5, 0.0):
+        exp = Explorer(ExplorerConfig(coordination="assignment", strategy="utility", partition_share=share))
+        exp.set_team([mate], own_id="r1")
+        cov = exp._assigned_coverage(occ, META, grid, cand)
+        np.testing.assert_allclose(cov, [0.0, share])
+
+
+def test_crowded_regions_of_team_mates_reduce_the_gain_there():
+    pose = np.array([5.05, 2.05, 0.0])
+    alone = Explorer(ExplorerConfig(strategy="percolator"))
+    alone.set_map(corridor_map(), META)
+    gx = alone.step(0.0, pose, no_scan()).status.goal[0]
+    exp = Explorer(ExplorerConfig(strategy="percolator", crowded_gain_factor=0.0))
+    exp.set_map(corridor_map(), META)
+    exp.set_team([], np.array([[gx, 2.0, 1.5]]), own_id="r1")
+    assert (exp.step(0.0, pose, no_scan()).status.goal[0] - 5.05) * (gx - 5.05) < 0
 
 
 def test_stands_down_while_a_team_mate_heads_for_a_victim():
@@ -321,7 +416,10 @@ def test_own_trail_keeps_a_gap_the_inflation_closes_traversable(trail):
         assert dec.status.goal[0] > 7.5
         assert dec.path[:, 0].max() > 5.5   # the path leads back out through the gap
     else:
-        assert dec.status.state == EXPLORED and dec.status.goal is None
+        # Without the trail only the tight fallback (footprint half a cell smaller: the
+        # mapped wall may be up to a cell thicker than the true one) finds the gap.
+        assert dec.status.state == EXPLORING and dec.status.goal[0] > 7.5
+        assert exp.memory.narrow_mode == TIGHT
     mask = exp.trail_mask(_pocket_map(), META)
     assert mask[21, 30:71].all() and mask.sum() == 41
     # diagnostics: 4 m driven and 4 s spent, split by state

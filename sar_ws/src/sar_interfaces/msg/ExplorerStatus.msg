@@ -11,3 +11,4 @@ geometry_msgs/Point goal        # current goal in header.frame_id (m)
 uint32 frontier_count           # frontier groups after the width filter
 float32 distance_travelled      # path length driven so far, from the pose estimate (m)
 bool using_global_map           # true when deciding on the merged map from the ground station
+uint32 leave_events             # times the percolator's P_find fell below its threshold so far

@@ -78,6 +78,7 @@ class RobotRecord:
     map: tuple[np.ndarray, GridMeta] | None = None
     explorer_state: str | None = None
     p_find: float = math.nan
+    leave_events: int = 0     # the explorer's P_find firings so far (ExplorerStatus)
     linked_time: float = 0.0
     found: set[str] = field(default_factory=set)
     collisions: int = 0
@@ -203,9 +204,11 @@ class MissionMonitor:
             return
         self.robots[rid].map = (occ, meta)
 
-    def on_explorer_status(self, rid: str, state: str, p_find: float) -> None:
+    def on_explorer_status(self, rid: str, state: str, p_find: float,
+                           leave_events: int = 0) -> None:
         rec = self.robots[rid]
         rec.explorer_state, rec.p_find = state, float(p_find)
+        rec.leave_events = int(leave_events)
 
     # ----- the end --------------------------------------------------------------------------
     def finish(self, state: str, end_t: float | None = None) -> None:
@@ -294,6 +297,7 @@ class MissionMonitor:
                 "victims_found": sorted(rec.found),
                 "explorer_state": rec.explorer_state or "",
                 "p_find": rec.p_find if rec.explorer_state is not None else math.nan,
+                "leave_events": rec.leave_events,
             }
         return {
             "state": self.state,
@@ -308,6 +312,7 @@ class MissionMonitor:
             "merges_accepted": self.merges[0],
             "merges_rejected": self.merges[1],
             "merge_errors": self.merge_errors(),
+            "leave_events": sum(r.leave_events for r in self.robots.values()),
             "robots": robots,
         }
 

@@ -195,7 +195,7 @@ class MonitorNode(Node):
         self.monitor.on_map(rid, time_to_sec(msg.header.stamp), occ, meta)
 
     def on_status(self, rid: str, msg: ExplorerStatus) -> None:
-        self.monitor.on_explorer_status(rid, msg.state, msg.p_find)
+        self.monitor.on_explorer_status(rid, msg.state, msg.p_find, msg.leave_events)
 
     # -- outputs --------------------------------------------------------------------------
     def publish_status(self) -> None:
