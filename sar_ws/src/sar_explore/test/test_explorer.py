@@ -143,7 +143,8 @@ def test_assignment_honours_claims_of_team_mates_out_of_contact_by_their_age():
     alone = Explorer(ExplorerConfig(coordination="assignment", strategy="utility"))
     alone.set_map(corridor_map(), META)
     gx = alone.step(0.0, pose, no_scan()).status.goal[0]
-    cfg = ExplorerConfig(coordination="assignment", strategy="utility", contact_age=10.0, claim_memory=120.0)
+    cfg = ExplorerConfig(coordination="assignment", strategy="utility", contact_age=10.0,
+                         claim_memory=120.0)
     # Out of contact for 20 s, far away, its last claim is that end: still honoured.
     lost = Teammate("r2", (50.0, 50.0), (gx, 2.0, 3.0), age=20.0)
     exp = Explorer(cfg)
@@ -161,7 +162,8 @@ def test_assignment_honours_claims_of_team_mates_out_of_contact_by_their_age():
 
 def test_claims_of_team_mates_in_contact_are_honoured_leaving_or_not():
     pose = np.array([5.05, 2.05, 0.0])
-    cfg = ExplorerConfig(coordination="assignment", strategy="percolator", switch_margin=0.0, leave_min_distance=0.0)
+    cfg = ExplorerConfig(coordination="assignment", strategy="percolator", switch_margin=0.0,
+                         leave_min_distance=0.0)
     alone = Explorer(cfg)
     alone.set_map(corridor_map(), META)
     gx = alone.step(0.0, pose, no_scan()).status.goal[0]
@@ -190,7 +192,8 @@ def test_path_partition_covers_frontiers_nearer_by_path_to_a_team_mate():
     cand = Candidates(rows, cols, np.array([2.0, 2.0]), np.array([400.0, 100.0]), xy, None)
     mate = Teammate("r2", (6.55, 2.05), None, age=1.0)   # 0.4 m from the right end
     for share in (0.5, 0.0):
-        exp = Explorer(ExplorerConfig(coordination="assignment", strategy="utility", partition_share=share))
+        exp = Explorer(ExplorerConfig(coordination="assignment", strategy="utility",
+                                      partition_share=share))
         exp.set_team([mate], own_id="r1")
         cov = exp._assigned_coverage(occ, META, grid, cand)
         np.testing.assert_allclose(cov, [0.0, share])
