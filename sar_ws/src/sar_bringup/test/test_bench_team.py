@@ -115,8 +115,10 @@ def test_bench_team_end_to_end_one_family_one_seed(tmp_path, capsys):
     from sar_bringup.cli import main as sar
 
     out = tmp_path / "bench"
+    # one coordination mode (the baseline), so the team runs once per strategy
     rc = sar(["bench", "team", "--families", "rubble_0.3", "--seeds", "1", "--size", "10",
-              "--time-limit", "8", "--particles", "3", "--out", str(out)])
+              "--time-limit", "8", "--particles", "3", "--coordination", "utility_reduction",
+              "--out", str(out)])
     printed = capsys.readouterr().out.strip().splitlines()
     assert rc == 0
     info = json.loads(printed[-1])
@@ -142,8 +144,10 @@ def test_bench_team_end_to_end_one_family_one_seed(tmp_path, capsys):
     assert "Missions by the commit" in summary and "./sar bench team" in summary
     assert sum(info["mission_commits"].values()) == 4
     # resumable: a second start runs nothing new
+    # one coordination mode (the baseline), so the team runs once per strategy
     rc = sar(["bench", "team", "--families", "rubble_0.3", "--seeds", "1", "--size", "10",
-              "--time-limit", "8", "--particles", "3", "--out", str(out)])
+              "--time-limit", "8", "--particles", "3", "--coordination", "utility_reduction",
+              "--out", str(out)])
     assert rc == 0
     assert len(Path(out / "runs.jsonl").read_text().splitlines()) == 4
     # --report-only on a wider grid runs nothing and tables what is there
