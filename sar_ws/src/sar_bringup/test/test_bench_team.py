@@ -157,3 +157,35 @@ def test_bench_team_end_to_end_one_family_one_seed(tmp_path, capsys):
     info = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert rc == 0 and info["missions"] == 4 and info["report_only"]
     assert len(Path(out / "runs.jsonl").read_text().splitlines()) == 4
+
+
+def _row(family, robots, strategy, seed, t, ok=True, red=0.0):
+    return {"config": {"family": family, "robots": robots, "strategy": strategy},
+            "seed": seed, "result": {"success": ok, "time_to_victim": t if ok else math.nan,
+                                     "path_length_total": 1.0, "redundant_coverage": red}}
+
+
+def test_pairs_per_family_and_pooled_over_families():
+    rows = []
+    for fam, k in (("rubble_0.5", 2.0), ("willow_garage", 4.0)):
+        for seed in (1, 2, 3):
+            for strategy, slow in (("percolator", 1.0), ("nearest_frontier", 1.5)):
+                rows.append(_row(fam, 1, strategy, seed, 100.0 * seed * slow))
+                rows.append(_row(fam, 3, strategy, seed, 100.0 * seed * slow / k, red=0.3))
+    rows.append(_row("willow_garage", 1, "percolator", 4, math.nan, ok=False))   # unpaired
+    pairs = bench_team.pair_table(rows, 600.0, [1, 3])
+    team = {(p["family"], p["strategy"]): p for p in pairs if p["comparison"] == "1 vs 3 robots"}
+    assert team[("rubble_0.5", "percolator")]["median_ratio"] == pytest.approx(2.0)
+    assert team[("willow_garage", "percolator")]["median_ratio"] == pytest.approx(4.0)
+    pooled = team[(bench_team.POOLED, "percolator")]
+    assert pooled["n_used"] == 6 and pooled["median_ratio"] == pytest.approx(3.0)
+    assert pooled["wilcoxon_p"] < 0.05        # six pairs, all one way (a tie: normal approx.)
+    strat = [p for p in pairs if p["comparison"] == "nearest_frontier vs percolator"
+             and p["family"] == bench_team.POOLED]
+    assert {p["robots"] for p in strat} == {1, 3}
+    assert all(p["median_ratio"] == pytest.approx(1.5) for p in strat)
+    cells = bench_team.cell_table(rows, 600.0)
+    verdicts = bench_team.target_verdicts(cells, pairs, [1, 3])
+    assert any(v.startswith("met: 3 robots") and "willow_garage, percolator" in v
+               for v in verdicts)
+    assert any(v.startswith("NOT met: redundant coverage") for v in verdicts)

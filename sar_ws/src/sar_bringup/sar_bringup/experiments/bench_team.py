@@ -244,17 +244,22 @@ def cell_table(rows: list[dict], limit: float) -> list[dict]:
     return out
 
 
-def _by_seed(rows: list[dict], family: str, robots: int, strategy: str,
-             coordination: str) -> dict[int, dict]:
-    return {int(r["seed"]): r for r in rows
-            if _cell_key(r["config"]) == (family, robots, strategy, coordination)
+POOLED = "all families"
+
+
+def _by_seed(rows: list[dict], families: list[str], robots: int, strategy: str,
+             coordination: str) -> dict[tuple[str, int], dict]:
+    """The cell's missions of these families by (family, seed): the pairing key."""
+    return {(r["config"]["family"], int(r["seed"])): r for r in rows
+            if r["config"]["family"] in families
+            and _cell_key(r["config"])[1:] == (robots, strategy, coordination)
             and not r["result"].get("error")}
 
 
 def _compare(a_rows: dict[int, dict], b_rows: dict[int, dict], limit: float) -> dict:
     from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
 
-    seeds = sorted(set(a_rows) & set(b_rows))
+    seeds = sorted(set(a_rows) & set(b_rows))   # (family, seed) keys
     a = [_row_time(a_rows[s], limit) for s in seeds]
     b = [_row_time(b_rows[s], limit) for s in seeds]
     args = ([t for t, _ in a], [t for t, _ in b], [c for _, c in a], [c for _, c in b])
@@ -267,17 +272,21 @@ def _compare(a_rows: dict[int, dict], b_rows: dict[int, dict], limit: float) -> 
 def pair_table(rows: list[dict], limit: float, robots: list[int]) -> list[dict]:
     """Paired comparisons per family: the team's speed-up (1 robot vs the largest team, per
     strategy and coordination), the percolator vs nearest frontier (per team size and
-    coordination) and every coordination mode vs the baseline (per strategy)."""
+    coordination) and every coordination mode vs the baseline (per strategy); with several
+    families, each also pooled over all of them (``POOLED``, pairs by family and seed)."""
     cells = {_cell_key(r["config"]) for r in rows}
     families = sorted({c[0] for c in cells})
     lo, hi = min(robots), max(robots)
     out = []
-    for fam in families:
-        modes = sorted({c[3] for c in cells if c[0] == fam and c[1] == hi})
+    groups = [(fam, [fam]) for fam in families]
+    if len(families) > 1:
+        groups.append((POOLED, families))
+    for fam, members in groups:
+        modes = sorted({c[3] for c in cells if c[0] in members and c[1] == hi})
         for strategy in STRATEGIES:
             for mode in modes:
-                solo = _by_seed(rows, fam, lo, strategy, "" if lo == 1 else mode)
-                team = _by_seed(rows, fam, hi, strategy, mode)
+                solo = _by_seed(rows, members, lo, strategy, "" if lo == 1 else mode)
+                team = _by_seed(rows, members, hi, strategy, mode)
                 if solo and team:
                     out.append({"family": fam, "comparison": f"{lo} vs {hi} robots",
                                 "strategy": strategy, "coordination": mode, "robots": hi,
@@ -285,8 +294,8 @@ def pair_table(rows: list[dict], limit: float, robots: list[int]) -> list[dict]:
                                 **_compare(solo, team, limit)})
         for n in robots:
             for mode in (modes if n > 1 else [""]):
-                nf = _by_seed(rows, fam, n, "nearest_frontier", mode)
-                perc = _by_seed(rows, fam, n, "percolator", mode)
+                nf = _by_seed(rows, members, n, "nearest_frontier", mode)
+                perc = _by_seed(rows, members, n, "percolator", mode)
                 if nf and perc:
                     out.append({"family": fam, "comparison": "nearest_frontier vs percolator",
                                 "strategy": "", "coordination": mode, "robots": n,
@@ -297,8 +306,8 @@ def pair_table(rows: list[dict], limit: float, robots: list[int]) -> list[dict]:
             for mode in modes:
                 if base is None or mode == base:
                     continue
-                b = _by_seed(rows, fam, hi, strategy, base)
-                m = _by_seed(rows, fam, hi, strategy, mode)
+                b = _by_seed(rows, members, hi, strategy, base)
+                m = _by_seed(rows, members, hi, strategy, mode)
                 if b and m:
                     out.append({"family": fam, "comparison": f"{base} vs {mode}",
                                 "strategy": strategy, "coordination": mode, "robots": hi,
