@@ -559,24 +559,19 @@ def _parse(args: argparse.Namespace) -> dict:
             "common": common, "maps_dir": maps_dir}
 
 
-def _trial_key(config: dict, seed: int) -> str:
-    from sar_bringup.experiments.figures import _key
-
-    return _key(config, seed)
-
-
-def _done_keys(out: Path) -> set[str]:
-    """Keys of the trials recorded in out/runs.jsonl."""
+def _recorded_rows(out: Path) -> list[dict]:
+    """The missions recorded in out/runs.jsonl (a line cut by an interrupted run skipped)."""
     log = out / "runs.jsonl"
-    keys = set()
+    rows = []
     if log.is_file():
         for line in log.read_text().splitlines():
             try:
                 row = json.loads(line)
-                keys.add(_trial_key(row["config"], row["seed"]))
-            except (ValueError, KeyError):
+                if isinstance(row.get("config"), dict) and "result" in row and "seed" in row:
+                    rows.append(row)
+            except ValueError:
                 continue
-    return keys
+    return rows
 
 
 def main(args: argparse.Namespace) -> int:
@@ -610,8 +605,16 @@ def main(args: argparse.Namespace) -> int:
           f"{len(s['seeds'])} seeds), robots {s['robots']}, strategies {s['strategies']}, "
           f"coordination {s['coordinations'] or 'none declared'}; SLAM {slam}", flush=True)
     if args.report_only:
-        grid = [trial for trial in grid if _trial_key(*trial) in _done_keys(out)]
-    rows = run_trials(spec, out, False, args.jobs, grid=grid)
+        # every recorded mission of these families, seeds, team sizes and strategies, also
+        # those run by code with other settings (e.g. before the explorer had a coordination
+        # parameter: their coordination reads "-")
+        rows = [row for row in _recorded_rows(out)
+                if row["config"].get("family") in {f.name for f in s["families"]}
+                and int(row["seed"]) in s["seeds"]
+                and int(row["config"].get("robots", 0)) in s["robots"]
+                and row["config"].get("strategy") in s["strategies"]]
+    else:
+        rows = run_trials(spec, out, False, args.jobs, grid=grid)
     limit = float(s["common"]["time_limit"])
     cells = cell_table(rows, limit)
     pairs = pair_table(rows, limit, s["robots"])
