@@ -85,11 +85,10 @@ ORCHESTRATOR = textwrap.dedent('''
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *a: stop.set())
     signal.signal(signal.SIGTERM, lambda *a: stop.set())
-    launcher = Launcher()
     def dump(_event=None):
         with open(pid_file, "w") as f:
             json.dump(launcher.pids(), f)
-    launcher._on_event = dump
+    launcher = Launcher(on_event=dump)
     for ns in ("/a", "/b", "/c"):
         launcher.add(NodeSpec("ticker", "ticker_node", namespace=ns,
                               env={"PYTHONPATH": env_path}))

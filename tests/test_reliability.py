@@ -131,7 +131,8 @@ def test_param_registry_is_what_the_nodes_declare(tmp_path, rclpy_context):
         overrides = [Parameter(k, value=v) for k, v in params.items()]
         node = node_class(module)(context=rclpy_context, parameter_overrides=overrides)
         try:
-            declared = set(node._parameters) - {"start_type_description_service"}
+            declared = set(node.list_parameters([], 0).names) - {
+                "start_type_description_service"}
         finally:
             node.destroy_node()
         assert declared == set(declared_parameters(name)) | set(IMPLICIT), name
