@@ -5,8 +5,10 @@ with perfect knowledge so that the explorer's decisions and control can be judge
 Each step of `dt` seconds: cast the laser against the true grid (the simulator's exact ray
 caster, `sar_sim.raycast`), write the rays into the map (`sim_loop.integrate_scan`: free along
 the ray, occupied at the hit), detect the victim (within range, line of sight),
-ask the explorer for a command, integrate unicycle kinematics, and count a collision (the move
-is undone) when the disc footprint would overlap an obstacle. Map frame = world frame and the
+ask the explorer for a command, integrate unicycle kinematics (one Euler step, not the
+simulator's exact arcs and contact search: what only this loop does), and count a collision
+(the move is undone) when the disc footprint would overlap an obstacle (the simulator's exact
+test, `sar_sim.footprint.discs_collide`). Map frame = world frame and the
 pose is the true pose (the "true pose" variant of the issue's acceptance test).
 """
 
@@ -21,6 +23,7 @@ from sar_common.motion import wrap_angle
 from sar_common.validation import sanitize_scan
 from sar_explore.explorer import VICTIM_REACHED, Explorer, ExplorerConfig
 from sar_explore.sim_loop import integrate_scan
+from sar_sim.footprint import discs_collide
 from sar_sim.raycast import GridRaycaster
 
 
@@ -66,26 +69,6 @@ class IdealLoop:
         self.detected = False
         self.last_decision = None
 
-    def _clear_at(self, x: float, y: float) -> float:
-        """Exact distance (m) from (x, y) to the nearest obstacle cell square (outside the
-        grid counts as obstacle), looked at within 2 robot radii."""
-        res = self.meta.resolution
-        gx, gy = (x - self.meta.origin_x) / res, (y - self.meta.origin_y) / res
-        k = int(np.ceil(2 * self.radius / res)) + 1
-        c0, r0 = int(np.floor(gx)), int(np.floor(gy))
-        rows = np.arange(r0 - k, r0 + k + 1)[:, None]
-        cols = np.arange(c0 - k, c0 + k + 1)[None, :]
-        h, w = self.occupied.shape
-        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-        occ = np.where(inside, self.occupied[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)],
-                       True)
-        if not occ.any():
-            return float(2 * self.radius)
-        dx = np.maximum(np.maximum(cols - gx, gx - (cols + 1)), 0.0)
-        dy = np.maximum(np.maximum(rows - gy, gy - (rows + 1)), 0.0)
-        d = np.hypot(np.broadcast_to(dx, occ.shape), np.broadcast_to(dy, occ.shape))
-        return float(d[occ].min() * res)
-
     def _cast(self, angles: np.ndarray, max_range: float) -> np.ndarray:
         """Ranges from the robot along world angles (+inf: no return within max_range)."""
         r = self.caster.cast(np.tile(self.pose[:2], (angles.size, 1)), angles, max_range)
@@ -117,7 +100,7 @@ class IdealLoop:
         nxt = self.pose + np.array([v * np.cos(th) * self.dt, v * np.sin(th) * self.dt,
                                     w * self.dt])
         nxt[2] = float(wrap_angle(nxt[2]))
-        if self._clear_at(nxt[0], nxt[1]) < self.radius:
+        if discs_collide(self.occupied, self.meta, nxt[None, :2], self.radius)[0]:
             self.collisions += 1
             nxt[:2] = self.pose[:2]
         self.path_length += float(np.hypot(*(nxt[:2] - self.pose[:2])))
