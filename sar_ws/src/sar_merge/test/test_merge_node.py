@@ -108,6 +108,8 @@ def test_lockstep_acks_every_clock_tick(rclpy_context):
     merges_at_ack = []
 
     def on_ack(msg):
+        if msg.stamp.sec == 0 and msg.stamp.nanosec == 0:
+            return   # the "ready" ack (stamped 0) it sends until the first tick
         acks.append(msg)
         merges_at_ack.append(node.last_merge)
 
