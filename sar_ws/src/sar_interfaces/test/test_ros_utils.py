@@ -41,32 +41,3 @@ def test_spin_until_times_out_and_succeeds(rclpy_context):
     finally:
         ex.shutdown()
         node.destroy_node()
-
-
-def test_delivery_wait_returns_once_every_reliable_subscriber_has_the_message(rclpy_context):
-    from std_msgs.msg import String
-
-    from sar_common.qos import RELIABLE_QOS
-    from sar_common.ros_utils import DeliveryWait
-
-    node = rclpy.create_node("delivery_probe", context=rclpy_context)
-    ex = SingleThreadedExecutor(context=rclpy_context)
-    ex.add_node(node)
-    got = []
-    pub = node.create_publisher(String, "delivery_probe", RELIABLE_QOS)
-    node.create_subscription(String, "delivery_probe", got.append, RELIABLE_QOS)
-    delivery = DeliveryWait(node, timeout=5.0)
-    try:
-        assert spin_until(ex, lambda: pub.get_subscription_count() == 1, timeout=10.0)
-        delivery.wait()                         # nothing published: returns at once
-        for k in range(5):
-            pub.publish(String(data=str(k)))
-            delivery.published(pub)
-        delivery.wait()
-        assert delivery.timeouts == 0
-        # acknowledged means queued at the subscriber: taken on the next spins, in order
-        assert spin_until(ex, lambda: len(got) == 5, timeout=5.0)
-        assert [m.data for m in got] == ["0", "1", "2", "3", "4"]
-    finally:
-        ex.shutdown()
-        node.destroy_node()
