@@ -28,7 +28,7 @@ from visualization_msgs.msg import MarkerArray
 
 from sar_common.messages import ns_to_time
 from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS, sensor_qos
-from sar_common.ros_utils import DeliveryWait, LockstepReady, declare_parameters_from, run_node
+from sar_common.ros_utils import LockstepReady, declare_parameters_from, run_node
 from sar_explore.explore_inputs import ExploreStep
 from sar_explore.explore_messages import ExplorePort
 from sar_explore.explore_settings import PARAMETERS, config_from_parameters, inputs_from_parameters
@@ -68,7 +68,6 @@ class ExploreNode(Node):
                         if self.lockstep else None)
         self.ready = (LockstepReady(self, self.ack_pub, ["pose", "map"])
                       if self.lockstep else None)
-        self.delivery = DeliveryWait(self) if self.lockstep else None
         self.create_subscription(OccupancyGrid, "map", self.on_map, MAP_QOS)
         self.create_subscription(OccupancyGrid, "global_map", self.on_global_map, MAP_QOS)
         self.create_subscription(LaserScan, "scan", self.on_scan, sensor_qos(self.lockstep))
@@ -112,20 +111,14 @@ class ExploreNode(Node):
         if steps and self.ready is not None:
             self.ready.stop()
         for step in steps:
-            commanded = False
             for topic, msg in self.port.outputs(step):
                 self.pubs[topic].publish(msg)
-                commanded |= topic == "cmd_vel"
-                if topic == "team_goal" and self.delivery is not None:
-                    self.delivery.published(self.pubs[topic])
-            if commanded:
-                self._ack(step)
+                if topic == "cmd_vel":
+                    self._ack(step)
 
     def _ack(self, step: ExploreStep) -> None:
-        """Lockstep: the step stamped `stamp` is fully handled (cmd_vel sent, the team goal
-        delivered to the relay)."""
+        """Lockstep: the step stamped `stamp` is fully handled (cmd_vel already sent)."""
         if self.ack_pub is not None:
-            self.delivery.wait()
             self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
                                           stamp=ns_to_time(step.stamp_ns)))
 

@@ -132,47 +132,6 @@ class LockstepReady:
             self._timer = None
 
 
-class DeliveryWait:
-    """Lockstep acknowledged delivery: before a node acknowledges a step, what it published
-    for that step has reached every reliable subscriber (DDS acknowledgement,
-    ``Publisher.wait_for_all_acked``). The simulator then cannot step on while a map, team
-    goal or merged map of that step is still in transit, so "used from the first step a lag
-    after its stamp" no longer rests on delivery being faster than the lag. Each executor
-    dispatches in arrival order, so an input queued before the next step's data is handled
-    before it.
-
-    Args:
-        node: the node (for its logger).
-        timeout: wall seconds to wait per publisher; a subscriber that does not acknowledge in
-            time (it died) is warned about once and not waited for beyond that.
-    """
-
-    def __init__(self, node, timeout: float = 2.0) -> None:
-        from rclpy.duration import Duration
-
-        self._node = node
-        self._timeout = Duration(nanoseconds=int(timeout * 1e9))
-        self._pending: dict[int, object] = {}
-        self._warned: set[str] = set()
-        self.timeouts = 0   # waits that ended without every acknowledgement
-
-    def published(self, pub) -> None:
-        """`pub` published a message the step's acknowledgement must wait for."""
-        self._pending[id(pub)] = pub
-
-    def wait(self) -> None:
-        """Block until everything published since the last call is acknowledged."""
-        pending, self._pending = list(self._pending.values()), {}
-        for pub in pending:
-            if not pub.wait_for_all_acked(self._timeout):
-                self.timeouts += 1
-                if pub.topic_name not in self._warned:
-                    self._warned.add(pub.topic_name)
-                    self._node.get_logger().warning(
-                        f"lockstep: {pub.topic_name} not acknowledged by every subscriber "
-                        f"within {self._timeout.nanoseconds * 1e-9:.1f} s; stepping on")
-
-
 def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (ValueError,)) -> int:
     """The `main()` of every SAR node: init, build, spin until Ctrl-C or shutdown, clean up.
 

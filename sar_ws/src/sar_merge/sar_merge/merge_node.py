@@ -33,7 +33,6 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sar_common.messages import grid_to_msg, msg_to_grid, ns_to_time, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import (
-    DeliveryWait,
     LockstepReady,
     declare_parameters_from,
     report_unknown_parameters,
@@ -163,12 +162,10 @@ class MergeNode(Node):
                                                MAP_QOS)
         self.global_pubs: dict[str, object] = {}
         self.map_subs: dict[str, object] = {}
-        self.delivery: DeliveryWait | None = None   # lockstep: acknowledged outputs
         for rid in ids + [self.reference]:
             self._add_robot(rid)
         if self.lockstep:
             self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", RELIABLE_QOS)
-            self.delivery = DeliveryWait(self)
             # Ready once the relay's map publishers are matched too: a map handed over at
             # the first steps must not wait for discovery (a mission once merged 4.4 s
             # later when two ran at once, and the whole mission parted from its repeat).
@@ -240,7 +237,6 @@ class MergeNode(Node):
     def on_clock(self, msg: ClockMsg) -> None:
         self.ready.stop()
         self.handle_tick(time_to_sec(msg.clock))
-        self.delivery.wait()   # the tick's alignments and maps reached the relay
         self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
                                      stamp=msg.clock))
 
@@ -259,17 +255,14 @@ class MergeNode(Node):
             self._log_once(f"fusion:{e[:40]}", f"cannot fuse: {e}")
         for topic, msg in output_messages(out, self.global_frame):
             if topic == "/ground/alignments":
-                pub = self.align_pub
+                self.align_pub.publish(msg)
             elif topic == "/ground/merged_map":
-                pub = self.merged_pub
+                self.merged_pub.publish(msg)
             else:
                 if topic not in self.global_pubs:
                     self.global_pubs[topic] = self.create_publisher(OccupancyGrid, topic,
                                                                     MAP_QOS)
-                pub = self.global_pubs[topic]
-            pub.publish(msg)
-            if self.delivery is not None:
-                self.delivery.published(pub)
+                self.global_pubs[topic].publish(msg)
         placed = sorted(out.per_robot) or sorted(
             k for k, a in out.alignments.items() if a.accepted)
         self.get_logger().info(

@@ -38,7 +38,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from sar_common.messages import time_to_ns, time_to_sec
 from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
-from sar_common.ros_utils import DeliveryWait, LockstepReady, run_node
+from sar_common.ros_utils import LockstepReady, run_node
 from sar_interfaces.msg import MapAlignmentArray, RadioGraph, StepAck, TeamGoal
 from sar_sim.radio import GROUND, Link, LinkGraph
 from sar_sim.relay import Delivery, relay_from_parameters
@@ -175,7 +175,6 @@ class RadioRelayNode(Node):
         self.status_pub = self.create_publisher(DiagnosticStatus, "/radio/status", STATUS_QOS)
         self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS) \
             if self.lockstep else None
-        self.delivery = DeliveryWait(self) if self.lockstep else None
         self.create_subscription(RadioGraph, "/sim/radio", self.on_radio_graph, RELIABLE_QOS)
         # Ready once the robots' SLAM maps are matched too, so the first map is relayed at
         # the step it was published, not after discovery (which varies with load).
@@ -248,8 +247,6 @@ class RadioRelayNode(Node):
     def _publish(self, deliveries: list[Delivery]) -> None:
         for d in deliveries:
             self._pubs[d.topic].publish(d.payload)
-            if self.delivery is not None:
-                self.delivery.published(self._pubs[d.topic])
 
     def on_radio_graph(self, msg: RadioGraph) -> None:
         """New link graph: route what it releases, top up latched destinations."""
@@ -272,8 +269,6 @@ class RadioRelayNode(Node):
 
     def _ack(self, msg: RadioGraph) -> None:
         if self.ack_pub is not None:
-            # what was forwarded since the last radio step has reached its destinations
-            self.delivery.wait()
             self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
                                          stamp=msg.header.stamp))
 

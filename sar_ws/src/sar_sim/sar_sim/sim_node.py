@@ -36,7 +36,7 @@ from sensor_msgs.msg import LaserScan
 
 from sar_common.messages import grid_to_msg, ns_to_time
 from sar_common.qos import ACK_QOS, CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS, sensor_qos
-from sar_common.ros_utils import DeliveryWait, declare_parameters_from, run_node
+from sar_common.ros_utils import declare_parameters_from, run_node
 from sar_interfaces.msg import RadioGraph, StepAck, VictimDetection
 from sar_sim.scenario import ScenarioError, load_scenario
 from sar_sim.sim_messages import StepMessages
@@ -101,7 +101,6 @@ class SimNode(Node):
         consumers = self._node_names("lockstep_consumers")
         radio_consumers = self._node_names("lockstep_radio_consumers")
         self.lockstep = bool(p["lockstep"])
-        self.delivery = DeliveryWait(self) if self.lockstep else None
         self.step_dt = float(p["step_dt"])
         self.rtf = float(p["real_time_factor"])
         self.timeout = float(p["lockstep_timeout"])
@@ -357,10 +356,6 @@ class SimNode(Node):
     def _publish(self, step: SimStep) -> None:
         for topic, msg in self.step_messages.messages(step):
             self.pubs[topic].publish(msg)
-            if self.delivery is not None and topic.endswith("/victim"):
-                self.delivery.published(self.pubs[topic])
-        if self.delivery is not None:
-            self.delivery.wait()   # victim detections reached the explorers and the monitor
         self._graph_step = step.graph is not None
         if step.result.step % self._status_every == 0:
             self._publish_status(step.result)

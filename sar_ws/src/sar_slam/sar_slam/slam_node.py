@@ -30,7 +30,7 @@ from sensor_msgs.msg import LaserScan
 from sar_common.messages import ns_to_time
 from sar_common.motion import OdometryNoise
 from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS, sensor_qos
-from sar_common.ros_utils import DeliveryWait, LockstepReady, run_node
+from sar_common.ros_utils import LockstepReady, run_node
 from sar_interfaces.msg import StepAck
 from sar_slam.inverse_sensor_model import InverseSensorModel
 from sar_slam.measurement_model import LikelihoodFieldModel
@@ -162,7 +162,6 @@ class SlamNode(Node):
                         if self.lockstep else None)
         self.ready = (LockstepReady(self, self.ack_pub, ["scan", "odom"])
                       if self.lockstep else None)
-        self.delivery = DeliveryWait(self) if self.lockstep else None
         self.create_subscription(Odometry, "odom", self.on_odom, qos)
         self.create_subscription(LaserScan, "scan", self.on_scan, qos)
         log.info(
@@ -190,10 +189,7 @@ class SlamNode(Node):
                 self.ready.stop()
             for topic, msg in self.port.outputs(step, self.get_fully_qualified_name()):
                 self.pubs[topic].publish(msg)
-                if topic == "map" and self.delivery is not None:
-                    self.delivery.published(self.pubs[topic])
             if self.ack_pub is not None:
-                self.delivery.wait()   # the map reached the explorer and the relay
                 self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
                                               stamp=ns_to_time(step.stamp_ns)))
 
