@@ -63,6 +63,16 @@ def rclpy_context(ros_domain):
 
 
 @pytest.fixture
+def source_tree_env() -> dict:
+    """The environment for a child process, importing our packages from the source tree (the
+    colcon build copy may lag behind the working tree)."""
+    paths = [str(ROOT / "sar_ws" / "src" / p) for p in ("sar_sim", "sar_bringup", "sar_interfaces")]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+@pytest.fixture
 def shared_maps() -> Path:
     """The real map_server maps (Nav2's depot, warehouse, tb3 sandbox), vendored in tests/data."""
     if not VENDORED_MAPS.is_dir():

@@ -2,24 +2,11 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 from sensor_msgs.msg import LaserScan
 
 from sar_common.messages import sec_to_time
 
 T = 10.0   # s, the bound of every wait on a condition
-
-
-def source_env() -> dict:
-    """The environment for a child process, importing our packages from the source tree (the
-    colcon build copy may lag behind the working tree)."""
-    src = Path(__file__).resolve().parents[2]
-    paths = [str(src / p) for p in ("sar_sim", "sar_bringup", "sar_interfaces")]
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return env
 
 
 def scan(i: int) -> LaserScan:

@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 import pytest
-from bag_tool_helpers import T, scan, source_env
+from bag_tool_helpers import T, scan
 from nav_msgs.msg import OccupancyGrid
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -140,9 +140,9 @@ def test_bad_parameters_and_arguments(rclpy_context, tmp_path, capsys):
         assert len(err) == 1 and text in err[0]
 
 
-def _start(args, tmp_path):
+def _start(args, tmp_path, env):
     return subprocess.Popen([sys.executable, "-m", "sar_bringup.bag.recorder", *args],
-                            env=source_env(), cwd=tmp_path, stdout=subprocess.PIPE,
+                            env=env, cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
 
 
@@ -170,9 +170,10 @@ def _stop(proc, sig) -> str:
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_process_stops_cleanly_on_signal(rclpy_context, tmp_path, sig):
+def test_process_stops_cleanly_on_signal(rclpy_context, tmp_path, sig, source_tree_env):
     out = tmp_path / "run.mcap"
-    proc = _start(["-o", str(out), "--topics", "/r1/scan", "--flush-period", "0.1"], tmp_path)
+    proc = _start(["-o", str(out), "--topics", "/r1/scan", "--flush-period", "0.1"], tmp_path,
+                   source_tree_env)
     src = Node("source", context=rclpy_context)
     pub = src.create_publisher(LaserScan, "/r1/scan", RELIABLE_QOS)
     ex = SingleThreadedExecutor(context=rclpy_context)
@@ -196,9 +197,10 @@ def test_process_stops_cleanly_on_signal(rclpy_context, tmp_path, sig):
     assert len(msgs) == 10 and "wrote 10 messages" in text, text
 
 
-def test_killed_recorder_leaves_a_readable_prefix(rclpy_context, tmp_path):
+def test_killed_recorder_leaves_a_readable_prefix(rclpy_context, tmp_path, source_tree_env):
     out = tmp_path / "killed.mcap"
-    proc = _start(["-o", str(out), "--topics", "/r1/scan", "--flush-period", "0.2"], tmp_path)
+    proc = _start(["-o", str(out), "--topics", "/r1/scan", "--flush-period", "0.2"], tmp_path,
+                   source_tree_env)
     src = Node("source", context=rclpy_context)
     pub = src.create_publisher(LaserScan, "/r1/scan", RELIABLE_QOS)
     ex = SingleThreadedExecutor(context=rclpy_context)

@@ -10,7 +10,7 @@ import threading
 
 import numpy as np
 import pytest
-from bag_tool_helpers import T, scan, source_env
+from bag_tool_helpers import T, scan
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -176,7 +176,8 @@ def test_rate_loops_and_topic_filter(rclpy_context, tmp_path):
         n.destroy_node()
 
 
-def test_truncated_bag_replays_its_prefix_and_says_where(rclpy_context, tmp_path):
+def test_truncated_bag_replays_its_prefix_and_says_where(rclpy_context, tmp_path,
+                                                           source_tree_env):
     path = tmp_path / "syn.mcap"
     synthetic_bag(path, n=40)
     data = path.read_bytes()
@@ -188,7 +189,7 @@ def test_truncated_bag_replays_its_prefix_and_says_where(rclpy_context, tmp_path
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(listener)
     proc = subprocess.Popen([sys.executable, "-m", "sar_bringup.bag.replayer", str(short),
-                             "--rate", "20", "--delay", "5"], env=source_env(),
+                             "--rate", "20", "--delay", "5"], env=source_tree_env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         n_scans = sum(m.topic == "/r1/scan" for m in prefix)

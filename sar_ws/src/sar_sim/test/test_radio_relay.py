@@ -3,11 +3,9 @@ drops, resume after; multi-hop; seeded loss; bad input."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,16 +25,6 @@ from sar_sim.radio import GROUND, Link, LinkGraph, LossModel
 from sar_sim.radio_relay_node import RadioRelayNode, link_graph_to_msg, msg_to_link_graph
 
 ROBOTS = ("r1", "r2", "r3")
-
-
-def source_env() -> dict:
-    """The environment for a child process, importing our packages from the source tree (the
-    colcon build copy may lag behind the working tree)."""
-    src = Path(__file__).resolve().parents[2]
-    paths = [str(src / p) for p in ("sar_sim", "sar_bringup", "sar_interfaces")]
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return env
 
 
 T = 5.0  # bounded wait for something that must happen (s)
@@ -245,11 +233,11 @@ def test_bad_input_is_dropped(team, rclpy_context):
                        parameter_overrides=[Parameter("loss_probability", value=1.5)])
 
 
-def test_relay_as_its_own_process(rclpy_context, ros_domain):
+def test_relay_as_its_own_process(rclpy_context, ros_domain, source_tree_env):
     proc = subprocess.Popen(
         [sys.executable, "-m", "sar_sim.radio_relay_node", "--ros-args",
          "-p", "robot_ids:=[r1]", "-p", "status_period:=0.2"],
-        env=source_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=source_tree_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     probe = Probe(rclpy_context)
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(probe)
