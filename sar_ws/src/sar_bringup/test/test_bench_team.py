@@ -85,12 +85,9 @@ def test_grid_pairs_team_sizes_on_one_scenario(tmp_path):
 
 
 def test_grid_takes_the_coordination_modes_the_explorer_declares(monkeypatch, tmp_path):
-    from sar_explore import explore_settings, explorer_config
+    from sar_explore import explorer_config
 
-    monkeypatch.setitem(explore_settings.PARAMETERS, "coordination",
-                        ("utility_reduction", "how team mates share frontiers"))
-    monkeypatch.setattr(explorer_config, "COORDINATION_MODES", ("utility_reduction", "auction"),
-                        raising=False)
+    monkeypatch.setattr(explorer_config, "COORDINATION_MODES", ("utility_reduction", "auction"))
     modes = bench_team.coordination_modes()
     assert modes == ["utility_reduction", "auction"]
     grid = bench_team.trial_grid([bench_team.FAMILIES["rubble_0.3"]], [1], [1, 3],

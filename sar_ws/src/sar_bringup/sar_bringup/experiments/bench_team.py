@@ -98,26 +98,11 @@ class BenchInputError(ValueError):
 # ----- what the explorer offers --------------------------------------------------------------
 
 def coordination_modes() -> list[str]:
-    """The values of the explorer's ``coordination`` parameter, read from its settings
-    (empty when the explorer has no such parameter)."""
+    """The values of the explorer's ``coordination`` parameter: the tuple its settings are
+    validated against, so a new mode appears here by itself."""
     from sar_explore import explorer_config
-    from sar_explore.explore_settings import PARAMETERS
 
-    if "coordination" not in PARAMETERS:
-        return []
-    import importlib
-
-    modules = [explorer_config]
-    try:
-        modules.append(importlib.import_module("sar_explore.coordination"))
-    except ImportError:
-        pass
-    for module in modules:
-        for name in ("COORDINATION_MODES", "COORDINATIONS"):
-            modes = getattr(module, name, None)
-            if modes:
-                return [str(m) for m in modes]
-    return [str(PARAMETERS["coordination"][0])]
+    return [str(m) for m in explorer_config.COORDINATION_MODES]
 
 
 def ideal_localisation_available() -> bool:
