@@ -42,9 +42,11 @@ def next_domain_id() -> int:
 @pytest.fixture
 def ros_domain(monkeypatch) -> int:
     """Isolate this test's ROS traffic (and that of child processes) on its own domain."""
+    from sar_bringup.mission.domain import isolation_env
+
     domain = next_domain_id()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    for key, value in isolation_env(domain).items():
+        monkeypatch.setenv(key, value)
     return domain
 
 

@@ -45,8 +45,40 @@ def test_domains_are_claimed_once_and_freed_when_the_holder_dies(tmp_path, monke
     finally:
         holder.kill()
         holder.wait(timeout=10)
-    assert domain_mod.claim_domain(31).env() == {"ROS_DOMAIN_ID": "31",
-                                                 "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = domain_mod.claim_domain(31).env()
+    assert env["ROS_DOMAIN_ID"] == "31"
+    if os.environ.get("RMW_IMPLEMENTATION", "") in domain_mod.FASTDDS_RMWS:
+        # machine-only discovery without shared memory (see the domain module's docstring)
+        profile = Path(env["FASTRTPS_DEFAULT_PROFILES_FILE"]).read_text()
+        assert "<useBuiltinTransports>false</useBuiltinTransports>" in profile
+        assert "<address>127.0.0.1</address>" in profile and "SHM" not in profile
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    else:
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+
+
+@pytest.mark.ros
+def test_run_nodes_use_no_shared_memory_segment(ros_domain):
+    """A node on a run's isolation environment talks over loopback UDP only: it opens no
+    /dev/shm/fastrtps_* segment, so an empty segment left by a node killed mid-start cannot
+    hang it (it did: every participant opening that port waited forever in rcl_node_init)."""
+    if os.environ.get("RMW_IMPLEMENTATION", "") not in domain_mod.FASTDDS_RMWS:
+        pytest.skip("the shared-memory hang and its profile are Fast DDS's")
+    code = ("import os, sys, rclpy; rclpy.init(); n = rclpy.create_node('shm_probe'); "
+            "print('up', flush=True); sys.stdin.readline()")
+    node = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True,
+                            env={**os.environ, **domain_mod.isolation_env(ros_domain)})
+    try:
+        assert node.stdout.readline().strip() == "up"
+        fd_dir = Path(f"/proc/{node.pid}/fd")
+        opened = [os.readlink(f) for f in fd_dir.iterdir() if f.is_symlink()]
+        maps = Path(f"/proc/{node.pid}/maps").read_text()
+        shm = [f for f in opened if "/dev/shm/fastrtps" in f]
+        assert shm == [] and "/dev/shm/fastrtps" not in maps, shm
+    finally:
+        node.kill()
+        node.wait(timeout=10)
 
 
 def _scan_bag(path: Path, n: int) -> list:

@@ -7,6 +7,14 @@ never left claimed by a dead run. The automatic choice takes the first free doma
 talks by default, and Linux DDS port numbers stay valid up to 101). Discovery is confined to
 this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless the user's environment sets
 another range (see the README on running nodes on several machines).
+
+On Fast DDS, "this machine only" is a profile (``loopback_profile``: UDPv4 on 127.0.0.1, no
+shared memory) instead of rmw's LOCALHOST mode, which always adds the shared-memory
+transport: a process killed while it creates a shared-memory port leaves an empty
+``/dev/shm/fastrtps_port*`` segment, and every later participant that opens that port waits
+for it forever inside ``rcl_node_init``, where no signal but SIGKILL reaches it. Nodes die
+by SIGKILL here on purpose (restart tests, launcher escalation), so one such segment used to
+hang every following mission on the machine.
 """
 
 from __future__ import annotations
@@ -19,6 +27,8 @@ from pathlib import Path
 
 DEFAULT_RANGE = (1, 101)
 MAX_DOMAIN = 101
+LOOPBACK = "127.0.0.1"
+FASTDDS_RMWS = ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 
 
 class DomainError(ValueError):
@@ -48,6 +58,67 @@ def domain_range(text: str | None = None) -> tuple[int, int]:
     return lo, hi
 
 
+def fastdds_profile(interfaces: list[str], peers: list[str], peers_range: int = 16) -> str:
+    """A Fast DDS XML profile: UDPv4 only (no shared memory), on these interface addresses,
+    discovering these peer addresses by unicast (each address covers `peers_range`
+    participant ids; participants with higher ids are still found when they announce)."""
+    allowed = "".join(f"<address>{a}</address>" for a in interfaces)
+    initial = "".join(f"<locator><udpv4><address>{a}</address></udpv4></locator>"
+                      for a in peers)
+    return f"""<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com">
+ <profiles>
+  <transport_descriptors>
+   <transport_descriptor>
+    <transport_id>sar_udp</transport_id>
+    <type>UDPv4</type>
+    <maxInitialPeersRange>{peers_range}</maxInitialPeersRange>
+    <interfaceWhiteList>{allowed}</interfaceWhiteList>
+   </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="sar_host" is_default_profile="true">
+   <rtps>
+    <userTransports><transport_id>sar_udp</transport_id></userTransports>
+    <useBuiltinTransports>false</useBuiltinTransports>
+    <builtin><initialPeersList>{initial}</initialPeersList></builtin>
+   </rtps>
+  </participant>
+ </profiles>
+</dds>
+"""
+
+
+def loopback_profile() -> Path:
+    """The machine-only Fast DDS profile (loopback UDPv4, 32 participant ids), written once
+    into the lock folder and rewritten only if its text changed."""
+    path = lock_dir() / "fastdds_loopback.xml"
+    text = fastdds_profile([LOOPBACK], [LOOPBACK], peers_range=32)
+    try:
+        if path.read_text() == text:
+            return path
+    except OSError:
+        pass
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}")
+    tmp.write_text(text)
+    tmp.replace(path)   # atomic: a concurrent reader sees the old or the new file, whole
+    return path
+
+
+def isolation_env(domain_id: int, discovery_range: str = "LOCALHOST") -> dict[str, str]:
+    """The environment that puts a process's ROS traffic on `domain_id`, discovered over
+    `discovery_range`. LOCALHOST on Fast DDS (unless the user set a profile file of their
+    own) is the loopback profile, with the range left to it."""
+    env = {"ROS_DOMAIN_ID": str(domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": discovery_range}
+    own_profile = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")
+    if (discovery_range == "LOCALHOST"
+            and os.environ.get("RMW_IMPLEMENTATION", "") in FASTDDS_RMWS
+            and (not own_profile or Path(own_profile).name == "fastdds_loopback.xml")):
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"   # the profile decides
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(loopback_profile())
+    return env
+
+
 @dataclass
 class DomainClaim:
     """A claimed domain; the claim lasts until ``release()`` or the end of the process."""
@@ -58,8 +129,7 @@ class DomainClaim:
 
     def env(self) -> dict[str, str]:
         """The environment every node of the run gets."""
-        return {"ROS_DOMAIN_ID": str(self.domain_id),
-                "ROS_AUTOMATIC_DISCOVERY_RANGE": self.discovery_range}
+        return isolation_env(self.domain_id, self.discovery_range)
 
     def release(self) -> None:
         if self._fd is not None:

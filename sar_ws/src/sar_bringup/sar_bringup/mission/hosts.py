@@ -26,37 +26,10 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from sar_bringup.mission.domain import fastdds_profile
+
 BODY_NET = "10.231"
 RADIO_NET = "10.232"
-
-
-def fastdds_profile(interfaces: list[str], peers: list[str]) -> str:
-    """A Fast DDS XML profile: UDPv4 only, on these interface addresses, discovering these
-    peer addresses (unicast; each address covers up to 16 participants)."""
-    allowed = "".join(f"<address>{a}</address>" for a in interfaces)
-    initial = "".join(f"<locator><udpv4><address>{a}</address></udpv4></locator>"
-                      for a in peers)
-    return f"""<?xml version="1.0" encoding="UTF-8" ?>
-<dds xmlns="http://www.eprosima.com">
- <profiles>
-  <transport_descriptors>
-   <transport_descriptor>
-    <transport_id>sar_udp</transport_id>
-    <type>UDPv4</type>
-    <maxInitialPeersRange>16</maxInitialPeersRange>
-    <interfaceWhiteList>{allowed}</interfaceWhiteList>
-   </transport_descriptor>
-  </transport_descriptors>
-  <participant profile_name="sar_host" is_default_profile="true">
-   <rtps>
-    <userTransports><transport_id>sar_udp</transport_id></userTransports>
-    <useBuiltinTransports>false</useBuiltinTransports>
-    <builtin><initialPeersList>{initial}</initialPeersList></builtin>
-   </rtps>
-  </participant>
- </profiles>
-</dds>
-"""
 
 
 class NetnsError(RuntimeError):
