@@ -32,19 +32,28 @@ class GridRaycaster:
        cells from the nearest occupied cell centre, so the ray jumps by D - 1.5 cells;
     2. a traversal window: every boundary crossing in it is evaluated at once (one gather),
        rays that hit something stop, the rest skip again.
-    Windows follow `windows` (cells; 0 = the rest of the range): a short first window settles
-    most rays of a cluttered world cheaply, then the few left go to the end in one pass, so a
-    cast costs a handful of numpy passes whatever the geometry.
+    The first window is `first_window` cells long; later ones grow as rays finish (about
+    `window_budget` crossings per axis, at most the range), so the few long rays of a cast go
+    to the end in one or two passes instead of many short ones. The per-ray state lives in
+    two stacked arrays compacted once per window, so a window costs ~40 numpy calls.
+
+    The result does not depend on the windows: crossing times t = t0 + i * dt and entered
+    cells are computed per crossing index i by the same formulas whatever window holds them,
+    and windows plus skips cover the ray without gaps. Grid coordinates are taken in a frame
+    padded by range + 15 cells (the padding of the fixed 12-cell windows used before, so
+    distances stay bit-identical to theirs). Crossings past a window's end cannot count, so
+    their cell indices are clipped instead of computed inside the padding.
 
     Args:
         occupied: (H, W) bool obstacles (grid convention, row along +y).
         meta: resolution (m/cell) and origin (m); origin_yaw must be 0.
         max_range: the longest ray that will be cast (m).
-        windows: travel per window (cells), the last one repeating; 0 = to the range end.
+        first_window: travel of the first window (cells, >= 1).
+        window_budget: crossings per axis aimed at in later windows (rays x window length).
     """
 
     def __init__(self, occupied: np.ndarray, meta: GridMeta, max_range: float,
-                 windows: tuple[int, ...] = (12,)) -> None:
+                 first_window: int = 12, window_budget: int = 4096) -> None:
         if meta.origin_yaw != 0.0:
             raise ValueError("ray casting needs an axis-aligned grid (origin_yaw 0)")
         if not (math.isfinite(max_range) and max_range > 0):
@@ -52,15 +61,19 @@ class GridRaycaster:
         occupied = np.asarray(occupied, dtype=bool)
         if occupied.ndim != 2:
             raise ValueError(f"occupied must be 2-D, got shape {occupied.shape}")
+        if int(first_window) < 1 or int(window_budget) < 1:
+            raise ValueError(f"first_window and window_budget must be >= 1, got "
+                             f"{first_window}, {window_budget}")
         self.meta = meta
         self.res = float(meta.resolution)
         self.max_range = float(max_range)
-        range_cells = int(math.ceil(self.max_range / self.res)) + 1
-        if not windows or any(int(w) < 0 for w in windows):
-            raise ValueError(f"windows must be cell counts >= 0, got {windows}")
-        self.windows = tuple(int(w) if int(w) > 0 else range_cells for w in windows)
-        # Crossing indices run up to one window past the ray's range: pad for both.
-        self.pad = range_cells + max(self.windows) + 3
+        self.range_cells = int(math.ceil(self.max_range / self.res)) + 1
+        self.first_window = min(int(first_window), self.range_cells)
+        self.window_budget = int(window_budget)
+        # Valid crossings lie within the range plus one cell of the origin. The frame is the
+        # one of the fixed 12-cell windows used before (range + 12 + 3), which keeps every
+        # distance bit-identical to theirs (another offset rounds grid coordinates otherwise).
+        self.pad = self.range_cells + 15
         h, w = occupied.shape
         padded = np.ones((h + 2 * self.pad, w + 2 * self.pad), dtype=bool)
         padded[self.pad:self.pad + h, self.pad:self.pad + w] = occupied
@@ -71,29 +84,11 @@ class GridRaycaster:
         # Safe skip (cells) from any point of a cell: D - 1.5 (see the class docstring).
         self.skip = np.maximum(edt - 1.5, 0.0).astype(np.float64).ravel()
         # Crossings of one axis inside a window of w cells: at most w + 1.
-        self._steps = np.arange(max(self.windows) + 1, dtype=np.float64)[:, None]
+        self._steps = np.arange(self.range_cells + 1, dtype=np.float64)[:, None, None]
 
-    def _window_hits(self, n_steps: int, t_start: np.ndarray, t_end: np.ndarray,
-                     t0: np.ndarray, dt: np.ndarray, f: np.ndarray, st: np.ndarray,
-                     g_across: np.ndarray, d_across: np.ndarray,
-                     w_across: np.ndarray) -> np.ndarray:
-        """First hit (cells of travel) among one axis' boundary crossings with
-        t_start <= t < t_end, inf if none. One column per (ray, axis): crossing i happens at
-        t0 + i * dt and enters the cell with flat index f + i * st + floor(g_across + t *
-        d_across) * w_across (so rays crossing x boundaries step columns, the others rows).
-        Arrays are laid out (crossing, ray) so numpy's inner loops run over the many rays."""
-        i0 = np.maximum(np.ceil((t_start - t0) / dt), 0.0)             # (R,)
-        i = self._steps[:n_steps] + i0                                   # (M, R)
-        t = i * dt + t0
-        valid = t < t_end
-        np.minimum(t, t_end, out=t)                                      # keep indices in pad
-        flat = np.floor(t * d_across + g_across)
-        flat *= w_across
-        flat += f
-        flat += i * st
-        hit = self.flat[flat.astype(np.intp)]
-        hit &= valid
-        return np.where(hit, t, np.inf).min(axis=0)
+    def _cells(self, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+        """Flat indices of the cells holding frame points (gx, gy) (cells)."""
+        return np.floor(gy).astype(np.intp) * self.width + np.floor(gx).astype(np.intp)
 
     def cast(self, origins: np.ndarray, angles: np.ndarray,
              max_range: np.ndarray | float | None = None) -> np.ndarray:
@@ -127,55 +122,75 @@ class GridRaycaster:
         out = np.full(n, np.inf)
         inside = (gx >= 0) & (gx < self.width) & (gy >= 0) & (gy < self.height)
         start_occ = np.ones(n, dtype=bool)
-        start_occ[inside] = self.flat[np.floor(gy[inside]).astype(np.intp) * self.width
-                                      + np.floor(gx[inside]).astype(np.intp)]
+        start_occ[inside] = self.flat[self._cells(gx[inside], gy[inside])]
         out[start_occ] = 0.0
-        # Rows 0..n-1: crossings of x boundaries (new columns); rows n..2n-1: y boundaries.
-        g_along = np.concatenate([gx, gy])
-        d_along = np.concatenate([c, s])
+        # Axis 0 of the per-axis fields: x boundaries (new columns), then y boundaries (rows).
+        g_along = np.stack([gx, gy])
+        d_along = np.stack([c, s])
         pos = d_along > 0
         safe = np.where(np.abs(d_along) < 1e-12, np.where(pos, 1e-12, -1e-12), d_along)
         cell0 = np.floor(g_along)
         b0 = np.where(pos, cell0 + 1.0, cell0)           # first boundary ahead
         sign = np.where(pos, 1.0, -1.0)
-        w_along = np.concatenate([np.ones(n), np.full(n, float(self.width))])
-        w_across = np.concatenate([np.full(n, float(self.width)), np.ones(n)])
-        fam = [((b0 - g_along) / safe).astype(np.float64),
-               (1.0 / np.abs(safe)).astype(np.float64),
-               ((cell0 + sign) * w_along).astype(np.float64),
-               (sign * w_along).astype(np.float64),
-               np.concatenate([gy, gx]).astype(np.float64),
-               np.concatenate([s, c]).astype(np.float64),
-               w_across.astype(np.float64)]
-        active = np.nonzero(~start_occ)[0]
-        t_lo = np.zeros(n)
-        it = 0
-        while active.size:
-            window = self.windows[min(it, len(self.windows) - 1)]
-            it += 1
-            r = r_all[active]
-            tl = t_lo[active]
+        w_along = np.array([[1.0], [float(self.width)]])
+        w_across = np.array([[float(self.width)], [1.0]])
+        # Per axis and ray: t0, dt, flat index of the first cell entered (without the across
+        # part), flat step per crossing, across coordinate and direction, across stride.
+        axis = np.stack([(b0 - g_along) / safe, 1.0 / np.abs(safe), (cell0 + sign) * w_along,
+                         sign * w_along, np.stack([gy, gx]), np.stack([s, c]),
+                         np.broadcast_to(w_across, (2, n))])
+        # A window of w rows per axis spans w / max(|c|, |s|) cells of travel: the major
+        # axis crosses at most one boundary per cell of its own, the minor axis fewer.
+        stretch = 1.0 / np.maximum(np.abs(c), np.abs(s))
+        ray = np.stack([gx, gy, c, s, r_all, np.arange(n, dtype=np.float64), stretch,
+                        np.zeros(n)])
+        axis, ray = _compact(~start_occ, axis, ray)
+        window = self.first_window
+        while ray.shape[1]:
+            px, py, cx, sy, r, idx, stretch, tl = ray
             # 1. skip free space by the distance transform at the current point.
-            px = gx[active] + tl * c[active]
-            py = gy[active] + tl * s[active]
-            tl = tl + self.skip[np.floor(py).astype(np.intp) * self.width
-                                + np.floor(px).astype(np.intp)]
+            tl += self.skip.take(self._cells(px + tl * cx, py + tl * sy))
             keep = tl < r
-            active, tl, r = active[keep], tl[keep], r[keep]
-            if not active.size:
-                break
-            # 2. exact traversal of the next window, both axes' crossings in one batch.
-            t_hi = np.minimum(tl + window, r)
-            m = active.size
-            rows = np.concatenate([active, active + n])
-            h2 = self._window_hits(window + 1, np.concatenate([tl, tl]),
-                                   np.concatenate([t_hi, t_hi]), *(a[rows] for a in fam))
-            h = np.minimum(h2[:m], h2[m:])
-            done = np.isfinite(h)
-            out[active[done]] = h[done] * self.res
-            t_lo[active] = t_hi
-            active = active[~done & (t_hi < r)]
+            if not keep.all():
+                axis, ray = _compact(keep, axis, ray)
+                px, py, cx, sy, r, idx, stretch, tl = ray
+                if not ray.shape[1]:
+                    break
+            # 2. exact traversal of the next window, both axes' crossings in one batch:
+            # crossing i of an axis is at t0 + i * dt and enters the cell with flat index
+            # f + i * st + floor(g_across + t * d_across) * w_across.
+            t_hi = np.minimum(tl + window * stretch, r)
+            t0, dt, f, st, g_across, d_across, w_across_ = axis
+            i = np.maximum(np.ceil((tl - t0) / dt), 0.0) + self._steps[:window + 1]
+            t = i * dt
+            t += t0
+            flat = t * d_across
+            flat += g_across
+            np.floor(flat, out=flat)
+            flat *= w_across_
+            flat += f
+            i *= st
+            flat += i
+            # Only crossings before t_hi count, and those lie inside the padding; the others'
+            # indices are clipped (the cell they read does not matter). Misses get t + 1e300,
+            # hits keep t exactly, so the minimum is the first hit when it is below t_hi.
+            miss = ~self.flat.take(flat.astype(np.intp), mode="clip")
+            t += miss * 1e300
+            h = t.reshape(-1, t.shape[-1]).min(axis=0)
+            done = h < t_hi
+            out[idx[done].astype(np.intp)] = h[done] * self.res
+            ray[7] = t_hi
+            axis, ray = _compact(~done & (t_hi < r), axis, ray)
+            window = min(self.range_cells,
+                         max(self.first_window, self.window_budget // max(ray.shape[1], 1)))
         return out
+
+
+def _compact(keep: np.ndarray, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The arrays' columns (last axis) where `keep`, C-contiguous (a boolean index on the last
+    axis returns a strided layout that makes every later operation ~3x slower)."""
+    idx = np.flatnonzero(keep)
+    return tuple(a.take(idx, axis=-1) for a in arrays)
 
 
 def cast_discs(origins: np.ndarray, angles: np.ndarray, centres: np.ndarray,

@@ -153,3 +153,24 @@ def test_origin_in_obstacle_and_per_ray_range() -> None:
         rc.cast(np.array([[1.0, 1.0]]), np.zeros(1), 4.0)
     with pytest.raises(ValueError, match="finite"):
         rc.cast(np.array([[np.nan, 1.0]]), np.zeros(1))
+
+
+def test_distances_do_not_depend_on_the_windows(shared_maps) -> None:
+    """Windows only group crossings: a cast with other window lengths gives bit-identical
+    distances (every crossing's time and cell come from its index by the same formulas)."""
+    world = load_world(shared_maps / "nav2_depot" / "depot.yaml")
+    rng = np.random.default_rng(11)
+    free_r, free_c = np.nonzero(~world.occupied)
+    pick = rng.choice(free_r.size, 60, replace=False)
+    xs, ys = world.meta.cell_to_world(free_r[pick], free_c[pick])
+    origins = np.repeat(np.stack([xs, ys], 1), 40, axis=0)
+    origins += rng.uniform(-0.05, 0.05, origins.shape)
+    ang = rng.uniform(-math.pi, math.pi, origins.shape[0])
+    ang[::7] = np.round(ang[::7] / (math.pi / 2)) * (math.pi / 2)    # axis-parallel rays too
+    limits = rng.uniform(0.2, 6.0, origins.shape[0])
+    ref = GridRaycaster(world.occupied, world.meta, 6.0).cast(origins, ang, limits)
+    assert np.isfinite(ref).sum() > origins.shape[0] // 4
+    for first, budget in ((1, 1), (3, 64), (30, 1 << 20)):
+        other = GridRaycaster(world.occupied, world.meta, 6.0, first_window=first,
+                              window_budget=budget).cast(origins, ang, limits)
+        assert np.array_equal(other, ref)
