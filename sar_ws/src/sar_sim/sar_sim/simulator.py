@@ -286,11 +286,10 @@ class MultiRobotSimulator:
         if not due:
             return {}
         robots = [self._robots[i] for i in due]
-        origins = np.concatenate([np.repeat(r.pose[None, :2], r.angles.size, axis=0)
-                                  for r in robots])
+        sizes = [r.angles.size for r in robots]
+        origins = np.repeat(np.array([r.pose[:2] for r in robots]), sizes, axis=0)
         angles = np.concatenate([r.pose[2] + r.angles for r in robots])
-        limits = np.concatenate([np.full(r.angles.size, r.spec.laser.max_range)
-                                 for r in robots])
+        limits = np.repeat([r.spec.laser.max_range for r in robots], sizes)
         ranges = self.caster.cast(origins, angles, limits)
         if self.robots_block_lasers and len(self._robots) > 1:
             centres = np.array([r.pose[:2] for r in self._robots])
@@ -304,23 +303,23 @@ class MultiRobotSimulator:
                     ranges[sl] = np.minimum(ranges[sl], cast_discs(
                         origins[sl], angles[sl], centres[near], self._radii[near]))
                 k += n
-        out: dict[int, np.ndarray] = {}
-        k = 0
-        for i, r in zip(due, robots, strict=True):
+        # Noise: each robot draws from its own stream (all three draws always, so the stream
+        # does not depend on the values); the arithmetic runs once over all due robots.
+        u, g, drop = [], [], []
+        for r, n in zip(robots, sizes, strict=True):
             las = r.spec.laser
-            n = r.angles.size
-            true = ranges[k:k + n]
-            k += n
-            # Always draw all three so the random stream does not depend on the values.
-            u = r.rng_scan.uniform(-las.noise_uniform_pct, las.noise_uniform_pct, n) / 100.0
-            g = r.rng_scan.normal(0.0, 1.0, n) * las.noise_gaussian_sd
-            drop = r.rng_scan.random(n) < las.dropout_prob
-            noisy = true * (1.0 + u) + g
-            with np.errstate(invalid="ignore"):
-                noisy = np.where(np.isfinite(true), np.maximum(noisy, las.range_min), np.inf)
-                noisy[(noisy > las.max_range) | drop] = np.inf
-            out[i] = noisy.astype(np.float32)
-        return out
+            u.append(r.rng_scan.uniform(-las.noise_uniform_pct, las.noise_uniform_pct, n))
+            g.append(r.rng_scan.normal(0.0, 1.0, n))
+            drop.append(r.rng_scan.random(n) < las.dropout_prob)
+        lasers = [r.spec.laser for r in robots]
+        noisy = ranges * (1.0 + np.concatenate(u) / 100.0) + np.concatenate(g) * np.repeat(
+            [las.noise_gaussian_sd for las in lasers], sizes)
+        with np.errstate(invalid="ignore"):
+            noisy = np.where(np.isfinite(ranges), np.maximum(
+                noisy, np.repeat([las.range_min for las in lasers], sizes)), np.inf)
+            noisy[(noisy > limits) | np.concatenate(drop)] = np.inf
+        scans = np.split(noisy.astype(np.float32), np.cumsum(sizes)[:-1])
+        return dict(zip(due, scans, strict=True))
 
     def _victims(self) -> list[tuple[VictimObservation, ...]]:
         n_r, n_v = len(self._robots), len(self.victims)
