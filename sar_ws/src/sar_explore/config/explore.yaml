@@ -2,8 +2,9 @@
 # namespace, e.g. /r2/explore). Every value here equals the node's declared default;
 # descriptions (with units) are the ParameterDescriptor texts (`ros2 param describe`).
 # Equations refer to the dissertation, section 4.1. The P_find threshold default (-1)
-# means p_c of the lattice: 0.407254 for 8-neighbour moves (the planner's), the
-# share of free sites above which a spanning free cluster exists (Newman & Ziff 2000).
+# means p_c of the lattice: 0.592746 for site percolation on the 2-D square lattice
+# (eq. 4.4's 0.59), the share of free sites above which a spanning free cluster
+# exists (Newman & Ziff 2000).
 explore:
   ros__parameters:
     # robot id (e.g. 'r1'); empty = the node's namespace
@@ -66,13 +67,14 @@ explore:
     sensing_range: 6.0
     # P_find threshold; negative = p_c of percolation_lattice
     percolator_threshold: -1.0
-    # 'site8' (p_c = 0.407254, 8-neighbour moves as planned) or 'site4' (p_c = 0.592746)
-    percolation_lattice: "site8"
-    # unknown cells in the swept band of eq. 4.12: 'exclude' (free share of the observed band cells), 'obstacle' or 'free'.
-    # Measured against the band's true free share (results/pfind_estimators.json): at densities 0.3-0.5 'exclude' errs by
-    # 0.07-0.17 and is under p_c as often as the truth (0-14 %), 'obstacle' is 0.19-0.29 low and under p_c in 12-100 % of
-    # the evaluations (the robot 'left' regions that were not crowded). At 0.7 'exclude' is high by ~0.3 (fires too rarely).
-    band_unknown: "exclude"
+    # 'site4' (p_c = 0.592746, eq. 4.4's 2-D site value) or 'site8' (p_c = 0.407254, free cells connected through corners)
+    percolation_lattice: "site4"
+    # A_obstacle of eq. 4.12: 'prior' (summed occupancy probability of the whole band, unknown cells at the prior 0.5),
+    # 'exclude' (free share of the observed band cells), 'obstacle' or 'free'.
+    # Measured along closed-loop 15 m missions (docs/results/bench_team/pfind_fix): the band's true free share is
+    # 0.33-0.60 at densities 0.5-0.7, 'exclude' reads 0.81-0.86 there (never under p_c), 'prior' 0.60-0.66 (under
+    # 0.593 in 12-47 % of the evaluations at 0.5-0.7, 0-1 % at 0.3).
+    band_unknown: "prior"
     # P_find is undefined below this travel in the window (m)
     percolator_min_travel: 0.3
     # re-evaluate P_find at most this often (s)

@@ -11,29 +11,29 @@ the robot "leaves" the crowded region (4.1.2): it picks its next frontier by inf
 alone, ignoring cost.
 
 Threshold. The dissertation ties the threshold to the critical value of site percolation
-(eq. 4.4, p_c ~ 0.59): a region whose free share p is below p_c almost surely holds no large
-connected free cluster (the subcritical phase, eq. 4.1, fig. 4.3), so pushing on into it is
-unlikely to lead far. Which p_c applies depends on how free cells connect for the robot: with
-4-neighbour moves it is square-lattice site percolation, p_c = 0.592746 (Newman & Ziff 2000);
-with 8-neighbour moves (what the planner here uses) a free cluster spans once the free share
-exceeds 1 - 0.592746 = 0.407254 (the matching lattice). The default threshold is therefore
-`percolation_threshold("site8")`; the 4-neighbour value is selectable.
+on the 2-D square lattice (eq. 4.4, p_c ~ 0.59; 0.592746, Newman & Ziff 2000): a region whose
+free share p is below p_c almost surely holds no large connected free cluster (the
+subcritical phase, eq. 4.1, fig. 4.3), so pushing on into it is unlikely to lead far. The
+default is that value (`percolation_threshold("site4")`). "site8", 1 - 0.592746 = 0.407254
+(the matching lattice: free cells that connect through corners), stays selectable; it was the
+earlier default, and with the band below it was unreachable (P_find fired once in 96
+bench missions): the free share of a swept band of laser-mapped rubble never fell that low.
 
-What counts as obstacle area (`band_unknown`). A laser sees an obstacle's surface, never its
-inside, and a band cell still unknown after the robot passed lies in some obstacle's shadow --
-inside it, or free space behind it. Three readings of A_obstacle:
-"obstacle" counts every unknown band cell as obstacle (the shadow's full area), "free" counts
-only the mapped occupied cells (the visible surface), "exclude" (the default) leaves unknown
-cells out of the band and takes the free share of the band cells the sensor did observe.
-Measured against the true free share of the band (the simulator's world occupancy, along
-closed-loop runs at densities 0.3 / 0.5 / 0.7, seeds 0-1; results/pfind_estimators.json):
-"obstacle" is biased low by 0.19-0.29 at densities 0.3-0.5 -- at 0.3 it put P_find under p_c
-in 12-36 % of the evaluations although the true free share never was, and at 0.5 in all of
-them (true: 0-14 %), so the robot "left" regions that were not crowded; "exclude" errs by
-0.07-0.17 there and fires exactly as rarely as the truth does. "free" is the worst
-(0.13-0.65). At density 0.7 "exclude" is biased high (0.28-0.37): the true free share is
-under p_c in ~90 % of the evaluations and "exclude" never is -- a known limit of the default
-(the sensor sees too little of a dense band to estimate it); "obstacle" fires there.
+What counts as obstacle area (`band_unknown`). Eq. 4.12's A_obstacle is the obstacle area
+inside the swept band and its denominator the whole band, 2 v (r_robot + S_max) dt
+(fig. 4.12). The map gives each cell an occupancy probability p (eq. 4.7; 4.1.2: "we have
+focused on occupancy probability"), and a cell never observed keeps the prior p = 0.5
+(fig. 4.8). Default "prior": A_obstacle = sum of p over the band (occupied ~1, free ~0,
+unknown 0.5: the expected obstacle area given the map), divided by the whole band.
+A laser maps an obstacle's surface, never its inside: in laser-mapped rubble the band's known
+cells are mostly free rays and a thin rim of hits, and most of the obstacle area stays
+unknown (60-70 % of the band at densities 0.5-0.7, 15 m worlds). Three older readings stay
+selectable: "exclude" (the earlier default) leaves unknown cells out of both
+numerator and denominator -- the free share of the *observed* band cells, which is 0.81-0.86
+at densities 0.5-0.7 where the true free share of the band is 0.33-0.60 (closed-loop
+missions, docs/results/bench_team/pfind_fix/README.md), so it can never fall under p_c in
+rubble; "obstacle" counts every unknown band cell as obstacle (0.24-0.38 there: fires
+almost everywhere); "free" counts only mapped occupied cells.
 
 Area. The band is rasterised as the union of rectangles of half-width r_robot + S_max along
 the segments of the path in the window (no end caps, as in fig. 4.12), and its own cell area
@@ -53,7 +53,8 @@ from sar_common.grid import GridMeta, trinary
 # Site percolation thresholds of the square lattice (Newman & Ziff 2000, eq. 4.4).
 P_C_SITE_4 = 0.592746
 P_C_SITE_8 = 1.0 - P_C_SITE_4  # 0.407254, the matching (8-neighbour) lattice
-BAND_UNKNOWN = ("exclude", "obstacle", "free")
+BAND_UNKNOWN = ("prior", "exclude", "obstacle", "free")
+UNKNOWN_PRIOR = 0.5  # occupancy prior of a cell never observed (fig. 4.8)
 
 
 class PercolatorError(ValueError):
@@ -76,9 +77,10 @@ class PercolatorConfig:
         robot_radius: r_robot (m).
         sensing_range: S_max (m), > 0.
         threshold: P_find below which the robot leaves; NaN = p_c of `lattice`.
-        lattice: "site8" or "site4", see module docstring.
-        band_unknown: unknown band cells are "exclude"d from the band (default), counted as
-            "obstacle" area, or as "free" (module docstring).
+        lattice: "site4" (eq. 4.4, default) or "site8", see module docstring.
+        band_unknown: A_obstacle of eq. 4.12: "prior" (default: the band's summed occupancy
+            probability, unknown cells at the prior 0.5, over the whole band), "exclude"
+            (unknown cells left out of the band), "obstacle" or "free" (module docstring).
         min_travel_m: below this path length in the window P_find is undefined (NaN) -- the
             robot stood still or only turned, so nothing was swept.
         segment_m: the path is cut into chords at least this long (m) before the band is
@@ -90,8 +92,8 @@ class PercolatorConfig:
     robot_radius: float = 0.2
     sensing_range: float = 6.0
     threshold: float = float("nan")
-    lattice: str = "site8"
-    band_unknown: str = "exclude"
+    lattice: str = "site4"
+    band_unknown: str = "prior"
     min_travel_m: float = 0.3
     segment_m: float = 0.5
     free_below: int = 25
@@ -189,6 +191,13 @@ def p_find(occ: np.ndarray, meta: GridMeta, path_xy: np.ndarray, cfg: Percolator
     n_band = int(band.sum())
     if n_band == 0:
         return float("nan")
+    if cfg.band_unknown == "prior":
+        # Eq. 4.12 with A_obstacle the expected obstacle area: each band cell counts its
+        # occupancy probability (eq. 4.7), a never-observed cell the prior 0.5; the
+        # denominator is the whole band, 2 v (r_robot + S_max) dt.
+        cells = occ[band].astype(float)
+        p_occ = np.where(cells < 0, UNKNOWN_PRIOR, np.clip(cells, 0.0, 100.0) / 100.0)
+        return float(np.clip(1.0 - p_occ.sum() / n_band, 0.0, 1.0))
     tri = trinary(occ, cfg.free_below, cfg.occupied_from)[band]
     if cfg.band_unknown == "exclude":
         n_band = int((tri >= 0).sum())  # the observed part of the band

@@ -40,18 +40,22 @@ def test_p_find_known_obstacle_share():
     assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - 200 / 800)
 
 
-def test_unknown_band_cells_excluded_counted_or_free():
+def test_unknown_band_cells_at_the_prior_excluded_counted_or_free():
     occ = np.zeros((100, 100), dtype=np.int8)
     occ[50:60, 20:60] = -1       # 400 hidden cells in the 800-cell band
     occ[40:45, 20:60] = 100      # 200 occupied cells in the band
     path = np.array([[2.0, 5.0], [6.0, 5.0]])
-    # default: the free share of the 400 observed band cells
-    assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - 200 / 400)
+    # default "prior": A_obstacle = summed occupancy probability over the whole band,
+    # unknown cells at 0.5 (eq. 4.12 over 2 v (r + S) dt, fig. 4.8's prior)
+    assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - (200 + 0.5 * 400) / 800)
+    assert p_find(occ, META, path, cfg(band_unknown="exclude")) == \
+        pytest.approx(1.0 - 200 / 400)
     assert p_find(occ, META, path, cfg(band_unknown="obstacle")) == \
         pytest.approx(1.0 - 600 / 800)
     assert p_find(occ, META, path, cfg(band_unknown="free")) == pytest.approx(1.0 - 200 / 800)
-    occ[:] = -1                  # nothing observed: undefined when excluded
-    assert np.isnan(p_find(occ, META, path, cfg()))
+    occ[:] = -1                  # nothing observed: undefined when excluded, the prior else
+    assert np.isnan(p_find(occ, META, path, cfg(band_unknown="exclude")))
+    assert p_find(occ, META, path, cfg()) == pytest.approx(0.5)
     with pytest.raises(PercolatorError):
         cfg(band_unknown="maybe")
 
@@ -66,8 +70,8 @@ def test_thresholds_from_percolation_theory():
     assert percolation_threshold("site4") == pytest.approx(0.592746)
     assert percolation_threshold("site8") == pytest.approx(0.407254)
     assert P_C_SITE_4 + P_C_SITE_8 == pytest.approx(1.0)
-    assert PercolatorConfig().effective_threshold == pytest.approx(0.407254)
-    assert PercolatorConfig(lattice="site4").effective_threshold == pytest.approx(0.592746)
+    assert PercolatorConfig().effective_threshold == pytest.approx(0.592746)   # eq. 4.4
+    assert PercolatorConfig(lattice="site8").effective_threshold == pytest.approx(0.407254)
     assert PercolatorConfig(threshold=0.3).effective_threshold == 0.3
     with pytest.raises(PercolatorError):
         percolation_threshold("bond")
@@ -94,3 +98,72 @@ def test_window_keeps_only_the_last_dt():
     assert perc.evaluate(occ, META) == pytest.approx(1.0)
     perc.add_pose(1.0, 0.0, 0.0)     # clock went backwards: window restarts
     assert not perc.window_full
+
+
+def test_prior_counts_each_cells_occupancy_probability():
+    occ = np.zeros((100, 100), dtype=np.int8)
+    occ[40:50, 20:60] = 30       # 400 band cells at p = 0.3, 400 free
+    path = np.array([[2.0, 5.0], [6.0, 5.0]])
+    assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - 0.3 * 400 / 800)
+
+
+def _laser_mapped_rubble(density: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A 16 m field of random obstacles with a free lane along y = 8 m, mapped by a 360-beam
+    6 m laser (exact ray casting, free along each beam, occupied at the hit) from every
+    0.25 m of a 2.5 m drive along the lane: the map a robot has after one window of eq.
+    4.12 at 0.5 m/s. Returns (map, path)."""
+    from sar_explore.sim_loop import integrate_scan
+    from sar_sim.raycast import GridRaycaster
+    from sar_sim.world import scatter_obstacles
+
+    rr, cc = np.mgrid[0:160, 0:160]
+    lane = (np.abs(rr - 80) <= 5) & (cc >= 20) & (cc <= 100)
+    world = scatter_obstacles((160, 160), np.random.default_rng(seed), density, (3, 20),
+                              keep_free=lane, border_cells=1)
+    caster = GridRaycaster(world, META, 6.0)
+    grid = np.full(world.shape, -1, dtype=np.int8)
+    angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+    path = np.array([[4.0 + 0.25 * k, 8.05] for k in range(11)])
+    for x, y in path:
+        ranges = caster.cast(np.tile([x, y], (angles.size, 1)), angles, 6.0)
+        ranges[ranges > 6.0] = np.inf
+        integrate_scan(grid, META, np.array([x, y, 0.0]), ranges, angles, 6.0)
+    return grid, path
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_p_find_is_under_p_c_in_laser_mapped_clutter_and_over_it_in_open_space(seed):
+    """The defaults (S_max = 6 m, eq. 4.4's p_c, A_obstacle at the prior) tell dense rubble
+    from open space on the map a laser makes of it. The earlier default (the free share of the
+    observed band cells) reads 0.81-0.84 even at density 0.7, where the laser maps only the
+    obstacles' rims and ~95 % of the band stays unknown: it could never fall under p_c."""
+    default = PercolatorConfig()
+    thr = default.effective_threshold
+    dense, path = _laser_mapped_rubble(0.7, seed)
+    assert p_find(dense, META, path, default) < thr
+    old = PercolatorConfig(band_unknown="exclude", lattice="site8")
+    assert p_find(dense, META, path, old) > old.effective_threshold + 0.3
+    open_, path = _laser_mapped_rubble(0.05, seed)
+    assert p_find(open_, META, path, default) > thr + 0.1
+
+
+def test_default_explorer_leaves_laser_mapped_clutter_not_open_space():
+    from dataclasses import replace
+
+    from sar_explore.explorer_config import ExplorerConfig
+    from sar_explore.leave_policy import LEAVE, LeavePolicy
+
+    cfg = ExplorerConfig()
+    events = {}
+    for density in (0.7, 0.05):
+        occ, path = _laser_mapped_rubble(density, 0)
+        policy = LeavePolicy(cfg, Percolator(replace(cfg.percolator,
+                                                     robot_radius=cfg.cost.robot_radius)))
+        times = np.linspace(0.0, 5.0, len(path))
+        got = []
+        for t, (x, y) in zip(times, path, strict=True):
+            policy.percolator.add_pose(t, x, y)
+            got.append(policy.update(t, occ, META, np.array([x, y, 0.0])))
+        events[density] = got
+        assert policy.leaving == (density == 0.7)
+    assert events[0.7].count(LEAVE) == 1 and LEAVE not in events[0.05]
