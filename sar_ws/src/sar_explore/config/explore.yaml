@@ -176,3 +176,5 @@ explore:
     team_announce_period: 2.0
     # frontiers in regions team mates' percolators found crowded get crowded_gain_factor too
     share_crowded: true
+    # while leaving a crowded region (U_I alone), skip frontiers a team mate covers (near its goal, on its side, assigned to it) when any other remains
+    leave_own_side: false

@@ -137,6 +137,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                                   "this often (s)"),
     "share_crowded": (True, "frontiers in regions team mates' percolators found crowded get "
                             "crowded_gain_factor too"),
+    "leave_own_side": (False, "while leaving a crowded region (U_I alone), skip frontiers a "
+                              "team mate covers (near its goal, on its side, assigned to it) "
+                              "when any other remains"),
 }
 
 
@@ -216,7 +219,8 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         coordination=str(p["coordination"]), contact_age=float(p["contact_age"]),
         claim_memory=float(p["claim_memory"]),
         team_announce_period=float(p["team_announce_period"]),
-        share_crowded=bool(p["share_crowded"]))
+        share_crowded=bool(p["share_crowded"]),
+        leave_own_side=bool(p["leave_own_side"]))
 
 
 def inputs_from_parameters(p: dict, namespace: str = "",

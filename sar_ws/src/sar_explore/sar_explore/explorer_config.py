@@ -115,6 +115,10 @@ class ExplorerConfig:
             is announced at least this often, so team mates know where this robot is.
         share_crowded: regions team mates' percolators found crowded (sent with their team
             goals) scale the gain like this robot's own crowded regions (percolator only).
+        leave_own_side: while leaving (U_I alone), frontiers the team covers (near a team
+            mate's goal, on its side of the partition, or assigned to it) are skipped when
+            any other remains: choosing by gain alone, a leaving robot otherwise crosses into
+            its team mates' regions, which a share of 0.5-0.9 less gain does not prevent.
     """
 
     strategy: str = "percolator"
@@ -166,6 +170,7 @@ class ExplorerConfig:
     claim_memory: float = 120.0
     team_announce_period: float = 2.0
     share_crowded: bool = True
+    leave_own_side: bool = False
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:

@@ -299,6 +299,10 @@ class GoalSelection:
                            cand.xy[:, 1] - pose[1]) >= cfg.leave_min_distance
             if far.any():
                 score[~far] = -np.inf
+            if cfg.leave_own_side and cand.coverage is not None:
+                ours = (cand.coverage <= 0.0) & np.isfinite(score)
+                if ours.any():
+                    score[~ours] = -np.inf
         else:
             score = utility(cand.gain, cand.cost, cfg.weights, cand.coverage)
         u_all = utility(cand.gain, cand.cost, cfg.weights, cand.coverage)

@@ -179,6 +179,27 @@ def test_claims_of_team_mates_in_contact_are_honoured_leaving_or_not():
         assert (goal - 5.05) * (gx - 5.05) < 0
 
 
+def test_leaving_robot_keeps_off_its_team_mates_side_with_leave_own_side():
+    # The right frontier opens onto 3 m of unknown, the left one onto 0.2 m before a wall:
+    # by U_I alone the right wins even with the team mate's goal 0.95 m beyond it reducing
+    # its gain; with leave_own_side the leaving robot keeps to frontiers nobody covers.
+    occ = np.full((40, 100), -1, dtype=np.int8)
+    occ[:, 30:71] = 0
+    occ[:, :28] = 100
+    pose = np.array([5.05, 2.05, 0.0])
+    goals = {}
+    for own_side in (False, True):
+        cfg = ExplorerConfig(strategy="percolator", coordination="utility_reduction",
+                             leave_min_distance=0.0, search_range=0.0,
+                             leave_own_side=own_side)
+        exp = Explorer(cfg)
+        exp.set_map(occ, META)
+        exp.leave.leaving = True
+        exp.set_team_goals(np.array([[8.0, 2.0, 3.0]]), 0.0)
+        goals[own_side] = exp.step(0.0, pose, no_scan()).status.goal[0]
+    assert goals[False] > 6.5 and goals[True] < 3.5
+
+
 def test_path_partition_covers_frontiers_nearer_by_path_to_a_team_mate():
     from sar_explore.goal_selection import Candidates
     from sar_explore.path_cost import CostConfig, build_cost_grid
