@@ -2,9 +2,10 @@
 # namespace, e.g. /r2/explore). Every value here equals the node's declared default;
 # descriptions (with units) are the ParameterDescriptor texts (`ros2 param describe`).
 # Equations refer to the dissertation, section 4.1. The P_find threshold default (-1)
-# means p_c of the lattice: 0.592746 for site percolation on the 2-D square lattice
-# (eq. 4.4's 0.59), the share of free sites above which a spanning free cluster
-# exists (Newman & Ziff 2000).
+# means p_c of the lattice: 0.407254 for free cells connected through corners (the
+# planner's 8-neighbour moves), 0.592746 for 4-neighbour site percolation (eq. 4.4's
+# 0.59): the share of free sites above which a spanning free cluster exists
+# (Newman & Ziff 2000).
 explore:
   ros__parameters:
     # robot id (e.g. 'r1'); empty = the node's namespace
@@ -67,14 +68,15 @@ explore:
     sensing_range: 6.0
     # P_find threshold; negative = p_c of percolation_lattice
     percolator_threshold: -1.0
-    # 'site4' (p_c = 0.592746, eq. 4.4's 2-D site value) or 'site8' (p_c = 0.407254, free cells connected through corners)
-    percolation_lattice: "site4"
-    # A_obstacle of eq. 4.12: 'prior' (summed occupancy probability of the whole band, unknown cells at the prior 0.5),
-    # 'exclude' (free share of the observed band cells), 'obstacle' or 'free'.
+    # 'site8' (p_c = 0.407254, free cells connected through corners) or 'site4' (p_c = 0.592746, eq. 4.4's 2-D site value)
+    percolation_lattice: "site8"
+    # A_obstacle of eq. 4.12: 'exclude' (free share of the observed band cells), 'prior' (the dissertation's: summed
+    # occupancy probability of the whole band, unknown cells at the prior 0.5), 'obstacle' or 'free'.
     # Measured along closed-loop 15 m missions (docs/results/bench_team/pfind_fix): the band's true free share is
-    # 0.33-0.60 at densities 0.5-0.7, 'exclude' reads 0.81-0.86 there (never under p_c), 'prior' 0.60-0.66 (under
-    # 0.593 in 12-47 % of the evaluations at 0.5-0.7, 0-1 % at 0.3).
-    band_unknown: "prior"
+    # 0.33-0.60 at densities 0.5-0.7; 'exclude' reads 0.81-0.86 there (never under p_c: the percolator explores as
+    # 'utility'), 'prior' 0.60-0.66 (under 0.593 in 21-47 % of the evaluations at 0.7, 0-13 % at 0.5, 0-1 % at 0.3).
+    # 'prior' with percolation_lattice 'site4' is eqs. 4.12 and 4.4 as written; its leaving measured slower there.
+    band_unknown: "exclude"
     # P_find is undefined below this travel in the window (m)
     percolator_min_travel: 0.3
     # re-evaluate P_find at most this often (s)

@@ -60,11 +60,12 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "percolator_window": (5.0, "dt of eq. 4.12 (s)"),
     "sensing_range": (6.0, "S_max of eq. 4.12 (m), the laser's maximum range"),
     "percolator_threshold": (-1.0, "P_find threshold; negative = p_c of percolation_lattice"),
-    "percolation_lattice": ("site4", "'site4' (p_c = 0.592746, eq. 4.4's 2-D site value) or "
-                            "'site8' (p_c = 0.407254, free cells connected through corners)"),
-    "band_unknown": ("prior", "A_obstacle of eq. 4.12: 'prior' (summed occupancy probability "
-                     "of the whole band, unknown cells at the prior 0.5), 'exclude' (free "
-                     "share of the observed band cells), 'obstacle' or 'free'"),
+    "percolation_lattice": ("site8", "'site8' (p_c = 0.407254, free cells connected through "
+                            "corners) or 'site4' (p_c = 0.592746, eq. 4.4's 2-D site value)"),
+    "band_unknown": ("exclude", "A_obstacle of eq. 4.12: 'exclude' (free share of the observed "
+                     "band cells), 'prior' (the dissertation's: summed occupancy probability "
+                     "of the whole band, unknown cells at the prior 0.5), 'obstacle' or "
+                     "'free'"),
     "percolator_min_travel": (0.3, "P_find is undefined below this travel in the window (m)"),
     "percolator_period": (0.5, "re-evaluate P_find at most this often (s)"),
     "leave_hysteresis": (0.05, "P_find must exceed threshold + this to stop leaving"),

@@ -13,27 +13,28 @@ alone, ignoring cost.
 Threshold. The dissertation ties the threshold to the critical value of site percolation
 on the 2-D square lattice (eq. 4.4, p_c ~ 0.59; 0.592746, Newman & Ziff 2000): a region whose
 free share p is below p_c almost surely holds no large connected free cluster (the
-subcritical phase, eq. 4.1, fig. 4.3), so pushing on into it is unlikely to lead far. The
-default is that value (`percolation_threshold("site4")`). "site8", 1 - 0.592746 = 0.407254
-(the matching lattice: free cells that connect through corners), stays selectable; it was the
-earlier default, and with the band below it was unreachable (P_find fired once in 96
-bench missions): the free share of a swept band of laser-mapped rubble never fell that low.
+subcritical phase, eq. 4.1, fig. 4.3), so pushing on into it is unlikely to lead far
+(`percolation_threshold("site4")`). The default is "site8", 1 - 0.592746 = 0.407254 (the
+matching lattice: free cells that connect through corners, as the planner moves).
 
 What counts as obstacle area (`band_unknown`). Eq. 4.12's A_obstacle is the obstacle area
 inside the swept band and its denominator the whole band, 2 v (r_robot + S_max) dt
 (fig. 4.12). The map gives each cell an occupancy probability p (eq. 4.7; 4.1.2: "we have
 focused on occupancy probability"), and a cell never observed keeps the prior p = 0.5
-(fig. 4.8). Default "prior": A_obstacle = sum of p over the band (occupied ~1, free ~0,
-unknown 0.5: the expected obstacle area given the map), divided by the whole band.
+(fig. 4.8). "prior" is that reading: A_obstacle = sum of p over the band (occupied ~1, free
+~0, unknown 0.5: the expected obstacle area given the map), divided by the whole band.
 A laser maps an obstacle's surface, never its inside: in laser-mapped rubble the band's known
 cells are mostly free rays and a thin rim of hits, and most of the obstacle area stays
-unknown (60-70 % of the band at densities 0.5-0.7, 15 m worlds). Three older readings stay
-selectable: "exclude" (the earlier default) leaves unknown cells out of both
-numerator and denominator -- the free share of the *observed* band cells, which is 0.81-0.86
-at densities 0.5-0.7 where the true free share of the band is 0.33-0.60 (closed-loop
-missions, docs/results/bench_team/pfind_fix/README.md), so it can never fall under p_c in
-rubble; "obstacle" counts every unknown band cell as obstacle (0.24-0.38 there: fires
-almost everywhere); "free" counts only mapped occupied cells.
+unknown (56-71 % of the band at densities 0.5-0.7, 15 m worlds). The default "exclude"
+leaves unknown cells out of numerator and denominator -- the free share of the *observed*
+band cells, which is 0.81-0.86 at densities 0.5-0.7 where the true free share of the band is
+0.33-0.60 (closed-loop missions, docs/results/bench_team/pfind_fix/README.md), so it never
+falls under either p_c in rubble and the percolator explores as the "utility" strategy
+(P_find fired once in 96 bench missions). "prior" with "site4" (the dissertation's eqs. 4.12
+and 4.4) reads 0.60-0.66 there and fires, but the leaving it triggers (U_I alone) measured
+slower on those worlds (same README), which is why it is not the default. "obstacle" counts
+every unknown band cell as obstacle (0.24-0.38 there: fires almost everywhere); "free"
+counts only mapped occupied cells.
 
 Area. The band is rasterised as the union of rectangles of half-width r_robot + S_max along
 the segments of the path in the window (no end caps, as in fig. 4.12), and its own cell area
@@ -77,10 +78,11 @@ class PercolatorConfig:
         robot_radius: r_robot (m).
         sensing_range: S_max (m), > 0.
         threshold: P_find below which the robot leaves; NaN = p_c of `lattice`.
-        lattice: "site4" (eq. 4.4, default) or "site8", see module docstring.
-        band_unknown: A_obstacle of eq. 4.12: "prior" (default: the band's summed occupancy
-            probability, unknown cells at the prior 0.5, over the whole band), "exclude"
-            (unknown cells left out of the band), "obstacle" or "free" (module docstring).
+        lattice: "site8" (default) or "site4" (eq. 4.4), see module docstring.
+        band_unknown: A_obstacle of eq. 4.12: "exclude" (default: unknown cells left out of
+            the band), "prior" (the dissertation's reading: the band's summed occupancy
+            probability, unknown cells at the prior 0.5, over the whole band), "obstacle" or
+            "free" (module docstring).
         min_travel_m: below this path length in the window P_find is undefined (NaN) -- the
             robot stood still or only turned, so nothing was swept.
         segment_m: the path is cut into chords at least this long (m) before the band is
@@ -92,8 +94,8 @@ class PercolatorConfig:
     robot_radius: float = 0.2
     sensing_range: float = 6.0
     threshold: float = float("nan")
-    lattice: str = "site4"
-    band_unknown: str = "prior"
+    lattice: str = "site8"
+    band_unknown: str = "exclude"
     min_travel_m: float = 0.3
     segment_m: float = 0.5
     free_below: int = 25

@@ -184,8 +184,7 @@ def test_goal_into_frame_roundtrip_and_parameters():
     defaults = {k: v[0] for k, v in PARAMETERS.items()}
     cfg = config_from_parameters(defaults)
     assert cfg.strategy == "percolator" and math.isnan(cfg.percolator.threshold)
-    assert cfg.percolator.effective_threshold == pytest.approx(0.592746)   # eq. 4.4
-    assert cfg.percolator.band_unknown == "prior"
+    assert cfg.percolator.effective_threshold == pytest.approx(0.407254)
     bad = dict(defaults, strategy="spiral")
     with pytest.raises(ValueError):
         config_from_parameters(bad)

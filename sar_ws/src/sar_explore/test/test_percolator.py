@@ -45,17 +45,18 @@ def test_unknown_band_cells_at_the_prior_excluded_counted_or_free():
     occ[50:60, 20:60] = -1       # 400 hidden cells in the 800-cell band
     occ[40:45, 20:60] = 100      # 200 occupied cells in the band
     path = np.array([[2.0, 5.0], [6.0, 5.0]])
-    # default "prior": A_obstacle = summed occupancy probability over the whole band,
-    # unknown cells at 0.5 (eq. 4.12 over 2 v (r + S) dt, fig. 4.8's prior)
-    assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - (200 + 0.5 * 400) / 800)
-    assert p_find(occ, META, path, cfg(band_unknown="exclude")) == \
-        pytest.approx(1.0 - 200 / 400)
+    # "prior": A_obstacle = summed occupancy probability over the whole band, unknown
+    # cells at 0.5 (eq. 4.12 over 2 v (r + S) dt, fig. 4.8's prior)
+    assert p_find(occ, META, path, cfg(band_unknown="prior")) == \
+        pytest.approx(1.0 - (200 + 0.5 * 400) / 800)
+    # default "exclude": the free share of the 400 observed band cells
+    assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - 200 / 400)
     assert p_find(occ, META, path, cfg(band_unknown="obstacle")) == \
         pytest.approx(1.0 - 600 / 800)
     assert p_find(occ, META, path, cfg(band_unknown="free")) == pytest.approx(1.0 - 200 / 800)
     occ[:] = -1                  # nothing observed: undefined when excluded, the prior else
-    assert np.isnan(p_find(occ, META, path, cfg(band_unknown="exclude")))
-    assert p_find(occ, META, path, cfg()) == pytest.approx(0.5)
+    assert np.isnan(p_find(occ, META, path, cfg()))
+    assert p_find(occ, META, path, cfg(band_unknown="prior")) == pytest.approx(0.5)
     with pytest.raises(PercolatorError):
         cfg(band_unknown="maybe")
 
@@ -70,8 +71,8 @@ def test_thresholds_from_percolation_theory():
     assert percolation_threshold("site4") == pytest.approx(0.592746)
     assert percolation_threshold("site8") == pytest.approx(0.407254)
     assert P_C_SITE_4 + P_C_SITE_8 == pytest.approx(1.0)
-    assert PercolatorConfig().effective_threshold == pytest.approx(0.592746)   # eq. 4.4
-    assert PercolatorConfig(lattice="site8").effective_threshold == pytest.approx(0.407254)
+    assert PercolatorConfig().effective_threshold == pytest.approx(0.407254)
+    assert PercolatorConfig(lattice="site4").effective_threshold == pytest.approx(0.592746)
     assert PercolatorConfig(threshold=0.3).effective_threshold == 0.3
     with pytest.raises(PercolatorError):
         percolation_threshold("bond")
@@ -104,7 +105,8 @@ def test_prior_counts_each_cells_occupancy_probability():
     occ = np.zeros((100, 100), dtype=np.int8)
     occ[40:50, 20:60] = 30       # 400 band cells at p = 0.3, 400 free
     path = np.array([[2.0, 5.0], [6.0, 5.0]])
-    assert p_find(occ, META, path, cfg()) == pytest.approx(1.0 - 0.3 * 400 / 800)
+    assert p_find(occ, META, path, cfg(band_unknown="prior")) == \
+        pytest.approx(1.0 - 0.3 * 400 / 800)
 
 
 def _laser_mapped_rubble(density: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -133,27 +135,27 @@ def _laser_mapped_rubble(density: float, seed: int) -> tuple[np.ndarray, np.ndar
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_p_find_is_under_p_c_in_laser_mapped_clutter_and_over_it_in_open_space(seed):
-    """The defaults (S_max = 6 m, eq. 4.4's p_c, A_obstacle at the prior) tell dense rubble
-    from open space on the map a laser makes of it. The earlier default (the free share of the
-    observed band cells) reads 0.81-0.84 even at density 0.7, where the laser maps only the
-    obstacles' rims and ~95 % of the band stays unknown: it could never fall under p_c."""
-    default = PercolatorConfig()
-    thr = default.effective_threshold
+    """The dissertation's reading (S_max = 6 m, eq. 4.4's p_c, A_obstacle at the prior) tells
+    dense rubble from open space on the map a laser makes of it. The default (the free share
+    of the observed band cells) reads 0.81-0.84 even at density 0.7, where the laser maps
+    only the obstacles' rims and ~95 % of the band stays unknown: it never falls under p_c."""
+    paper = PercolatorConfig(band_unknown="prior", lattice="site4")
+    thr = paper.effective_threshold
     dense, path = _laser_mapped_rubble(0.7, seed)
-    assert p_find(dense, META, path, default) < thr
-    old = PercolatorConfig(band_unknown="exclude", lattice="site8")
-    assert p_find(dense, META, path, old) > old.effective_threshold + 0.3
+    assert p_find(dense, META, path, paper) < thr
+    default = PercolatorConfig()
+    assert p_find(dense, META, path, default) > default.effective_threshold + 0.3
     open_, path = _laser_mapped_rubble(0.05, seed)
-    assert p_find(open_, META, path, default) > thr + 0.1
+    assert p_find(open_, META, path, paper) > thr + 0.1
 
 
-def test_default_explorer_leaves_laser_mapped_clutter_not_open_space():
+def test_explorer_with_eqs_4_12_and_4_4_leaves_laser_mapped_clutter_not_open_space():
     from dataclasses import replace
 
     from sar_explore.explorer_config import ExplorerConfig
     from sar_explore.leave_policy import LEAVE, LeavePolicy
 
-    cfg = ExplorerConfig()
+    cfg = ExplorerConfig(percolator=PercolatorConfig(band_unknown="prior", lattice="site4"))
     events = {}
     for density in (0.7, 0.05):
         occ, path = _laser_mapped_rubble(density, 0)
