@@ -47,7 +47,14 @@ class FollowerConfig:
             the planner routes through passages between the bare radius and radius +
             margin (`path_cost.CostConfig.narrow_cost`), which the full gap would never let
             it pass (measured: a robot held 300 s at a 0.47 m gap).
-            squeeze_distance >= safety_distance disables it.
+            squeeze_distance >= safety_distance disables it. Squeezing trusts the scan to show
+            the passage's walls, so it is allowed only when the beams in the front half are
+            close enough to resolve an obstacle `resolve_size` wide out to `lookahead`
+            (`scan_resolves`): 16 beams 22.5 degrees apart resolve a 0.1 m cell only within
+            0.25 m, and creeping on their sparse returns drove the robot into rubble between
+            the beams (`fig5_9_same_world_ir` at 15 m, seeds 3-12: 61 collisions, 0 with
+            squeezing off); the default 360-beam laser resolves it out to 5.7 m.
+        resolve_size [m]: the smallest obstacle the scan must resolve (one map cell).
     """
 
     v_max: float = 0.5
@@ -69,6 +76,7 @@ class FollowerConfig:
     recovery_turn_time: float = 1.5
     squeeze_distance: float = 0.02
     squeeze_speed: float = 0.08
+    resolve_size: float = 0.1
 
     def __post_init__(self) -> None:
         for name, v in self.__dict__.items():
@@ -98,6 +106,20 @@ def scan_points(scan: CleanScan) -> np.ndarray:
     r = scan.ranges[ok].astype(float)
     a = scan.angles[ok].astype(float)
     return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+
+def scan_resolves(scan: CleanScan, size: float, distance: float) -> bool:
+    """Whether the scan's beams in the front half (|bearing| < 90 deg) are close enough that
+    an obstacle `size` (m) wide cannot hide between two of them within `distance` (m): the
+    widest gap g there satisfies distance * g <= size. Beams that said nothing (NaN) do not
+    count; a gap is in the front half when any part of it is."""
+    a = np.sort(np.asarray(wrap_angle(scan.angles[scan.valid | scan.max_range].astype(float))))
+    if a.size == 0:
+        return False
+    gaps = np.diff(np.append(a, a[0] + 2.0 * np.pi))
+    mids = np.asarray(wrap_angle(a + 0.5 * gaps))
+    front = np.abs(mids) - 0.5 * gaps < 0.5 * np.pi
+    return bool(distance * float(gaps[front].max(initial=0.0)) <= size)
 
 
 def arc_positions(v: float, w: float, horizon: float, n: int = 8) -> np.ndarray:
@@ -306,7 +328,8 @@ class PathFollower:
         if state != BLOCKED and scan is not None:
             arc = self._clear_arc(points, v, w, cfg.safety_distance, (1.0, 0.5, 0.25))
             if arc is None and v > 0.0 and self._squeeze and \
-                    cfg.squeeze_distance < cfg.safety_distance:
+                    cfg.squeeze_distance < cfg.safety_distance and \
+                    scan_resolves(scan, cfg.resolve_size, cfg.lookahead):
                 v_sq = min(v, cfg.squeeze_speed)
                 arc = self._clear_arc(points, v_sq, w * (v_sq / v), cfg.squeeze_distance,
                                       (1.0, 0.5))

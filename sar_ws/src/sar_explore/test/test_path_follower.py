@@ -180,3 +180,58 @@ def test_squeezes_through_a_gap_narrower_than_the_safety_margin(squeeze, narrow_
     assert closest >= 0.0   # no contact either way
     if passes:
         assert closest >= squeeze - 0.005
+
+
+def posts_scan(pose, posts, beams, max_range=6.0):
+    """Ideal full-circle scan with `beams` beams of discs `posts` ((x, y, radius) in the
+    world)."""
+    angles = np.linspace(-np.pi, np.pi, beams, endpoint=False)
+    ranges = np.full(beams, np.inf)
+    d = np.stack([np.cos(angles + pose[2]), np.sin(angles + pose[2])], axis=1)
+    for cx, cy, r in posts:
+        o = pose[:2] - np.array([cx, cy])
+        b = d @ o
+        disc = b * b - (o @ o - r * r)
+        t = -b - np.sqrt(np.where(disc >= 0, disc, 0.0))
+        hit = (disc >= 0) & (t > 0) & (t < ranges)
+        ranges[hit] = t[hit]
+    return sanitize_scan(ranges.astype(np.float32), -np.pi, 2 * np.pi / beams, 0.05,
+                         max_range)
+
+
+def test_scan_resolves_by_beam_spacing_in_the_front_half():
+    from sar_explore.path_follower import scan_resolves
+
+    pose = np.zeros(3)
+    dense, sparse = posts_scan(pose, [], 360), posts_scan(pose, [], 16)
+    assert scan_resolves(dense, 0.1, 0.6)        # 1 deg apart: 0.1 m out to 5.7 m
+    assert not scan_resolves(sparse, 0.1, 0.6)   # 22.5 deg apart: only within 0.25 m
+    assert scan_resolves(sparse, 0.1, 0.25)
+    # A 270-degree laser's blind back does not count against it.
+    ranges = np.full(1081, np.inf, dtype=np.float32)
+    rear_blind = sanitize_scan(ranges, -0.75 * np.pi, 1.5 * np.pi / 1080, 0.05, 6.0)
+    assert scan_resolves(rear_blind, 0.1, 0.6)
+
+
+@pytest.mark.parametrize("beams", [16, 360])
+def test_does_not_squeeze_on_beams_too_sparse_to_show_the_passage(beams):
+    """A row of rubble cells (posts of 0.05 m, 0.1 m apart, surfaces at y = 0.17) beside a
+    path the planner marked narrow that closes in on them. 16 beams 22.5 degrees apart hit
+    the row only here and there, at returns that look clear enough to creep on while the
+    row's nearest surface is closer: the follower before the beam-spacing check touched it
+    (closest gap -0.002 m). Now it does not squeeze on such a scan; with 360 beams it sees
+    the row and squeezes along it as before. Neither touches it."""
+    posts = [(x, 0.22, 0.05) for x in np.arange(0.3, 1.6, 0.1)]
+    f = PathFollower(FollowerConfig())
+    f.set_path(np.array([[0.0, 0.0], [1.5, 0.3]]), 0.0, squeeze=True)
+    pose, t, closest = np.array([0.0, 0.0, 0.0]), 0.0, np.inf
+    for _ in range(100):   # 10 s
+        cmd, _state = f.compute(t, pose, posts_scan(pose, posts, beams))
+        new = pose + np.array([cmd.v * np.cos(pose[2]) * DT, cmd.v * np.sin(pose[2]) * DT,
+                               cmd.w * DT])
+        gap = min(float(np.hypot(new[0] - x, new[1] - y)) - r - 0.2 for x, y, r in posts)
+        closest = min(closest, gap)
+        if gap < 0.0:
+            break          # contact: the simulator would stop the robot here
+        pose, t = new, t + DT
+    assert closest >= 0.0, closest
