@@ -195,8 +195,9 @@ _FIG5_9_REPORTED = ("5.2 / fig. 5.9: one, two and three robots, 20 runs each; mo
 
 
 def _fig5_9_full(name: str, title: str, same_world: bool, dissertation_sensing: bool,
-                 ) -> ExperimentSpec:
-    fixed = {**_FULL_FIXED, **(_DISSERTATION_SENSING if dissertation_sensing else {})}
+                 scale: dict | None = None) -> ExperimentSpec:
+    fixed = {**_FULL_FIXED, **(_DISSERTATION_SENSING if dissertation_sensing else {}),
+             **(scale or {})}
     if same_world:
         fixed["world_seed"] = 1   # one world, start poses and victim; seeds vary the noise
     return ExperimentSpec(
@@ -219,6 +220,12 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
     "fig5_9_same_world_ir": _fig5_9_full(
         "fig5_9_same_world_ir", "Fig. 5.9, 5.2 protocol, 16 IR sensors (unlimited range), "
         "Manhattan cost", same_world=True, dissertation_sensing=True),
+    # The same at 15 m (150 x 150 cells), 600 s: a 25 m mission with 16 beams takes ~6 min of
+    # wall time and a lone robot timed out at 900 s; 15 m missions take 10-60 s.
+    "fig5_9_same_world_ir_15m": _fig5_9_full(
+        "fig5_9_same_world_ir_15m", "Fig. 5.9, 5.2 protocol at 15 m, 16 IR sensors, Manhattan "
+        "cost", same_world=True, dissertation_sensing=True,
+        scale={"size": 15.0, "time_limit": 600.0}),
     "fig5_9_worlds_ir": _fig5_9_full(
         "fig5_9_worlds_ir", "Fig. 5.9 over 20 worlds, 16 IR sensors (unlimited range), "
         "Manhattan cost", same_world=False, dissertation_sensing=True),
