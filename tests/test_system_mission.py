@@ -125,12 +125,18 @@ def assert_replay_reproduces_map(bag: Path, rid: str, seed: int, work: Path) -> 
     types = {f"/{rid}/scan": "sensor_msgs/msg/LaserScan", f"/{rid}/odom": "nav_msgs/msg/Odometry"}
     for topic, type_name in types.items():
         writer.add_topic(topic, type_name)
+    stamps: dict[str, list[float]] = {topic: [] for topic in types}
     for m in BagReader(bag).messages(list(types)):
         kind = LaserScan if m.topic.endswith("scan") else Odometry
-        stamp = deserialize_message(m.data, kind).header.stamp
-        if time_to_sec(stamp) <= t_map + 1e-9:
+        stamp = time_to_sec(deserialize_message(m.data, kind).header.stamp)
+        stamps[m.topic].append(stamp)
+        if stamp <= t_map + 1e-9:
             writer.write(m.topic, m.data, m.log_time, m.log_time)
     writer.close()
+    for topic, ts in stamps.items():   # a scan the recorder missed is a bag defect, not SLAM's
+        steps = np.diff(ts)
+        missing = int((steps > 1.5 * np.median(steps)).sum())
+        assert missing == 0, f"{topic}: the bag misses messages after {missing} stamps"
     parser = argparse.ArgumentParser()
     offline.add_arguments(parser)
     args = parser.parse_args([str(trimmed), "--out", str(work / "out"), "--scan-topic",
