@@ -174,7 +174,9 @@ FIXED_ROLES = ("sim", "radio_relay", "merge", "monitor", "recorder")
 
 def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
               wall_limit: float, record: bool = False, profile: bool = False,
-              top: int = 8) -> dict:
+              top: int = 8, domain=None) -> dict:
+    """One mission of `n` robots on the ROS domain `domain` (a DomainClaim; None: the
+    caller's environment)."""
     from sar_bringup.mission.graph import MissionConfig
     from sar_bringup.mission.run_mission import generate_world_files, run
     from sar_sim.scenario import load_scenario
@@ -198,7 +200,7 @@ def bench_one(n: int, sim_seconds: float, seed: int, size: float, folder: Path,
         os.environ[PROFILE_ENV] = str(prof_dir)   # the launcher wraps every node
     t0 = time.monotonic()
     try:
-        report = run(cfg, quiet=True, wall_limit=wall_limit, faults=sampler)
+        report = run(cfg, quiet=True, wall_limit=wall_limit, faults=sampler, domain=domain)
     finally:
         if profile:
             if saved is None:
@@ -302,6 +304,13 @@ def main(args: argparse.Namespace) -> int:
     if not 1 <= args.repeat <= 20:
         print(f"sar bench mission: --repeat must be 1..20, got {args.repeat}", file=sys.stderr)
         return 2
+    from sar_bringup.mission.domain import DomainError, claim_domain
+
+    try:   # a domain of its own, as `./sar run` has: benches never mix with other runs
+        claim = claim_domain()
+    except DomainError as e:
+        print(f"sar bench mission: {e}", file=sys.stderr)
+        return 2
     results = {}
     with tempfile.TemporaryDirectory(prefix="sar_bench_mission_") as tmp:
         root = Path(args.out) if args.out else Path(tmp)
@@ -309,7 +318,7 @@ def main(args: argparse.Namespace) -> int:
             runs = [bench_one(n, sim_seconds, args.seed, args.size,
                               root / (f"robots_{n}" + (f"_run{k}" if args.repeat > 1 else "")),
                               args.wall_limit, record=args.record, profile=args.profile,
-                              top=args.top)
+                              top=args.top, domain=claim)
                     for k in range(args.repeat)]
             r = _median_run(runs)
             results[str(n)] = r
