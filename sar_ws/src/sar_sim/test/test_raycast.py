@@ -100,16 +100,22 @@ def test_discs_of_other_robots_exact_and_own_disc_ignored() -> None:
     assert t[2] == pytest.approx(b - math.sqrt(0.04 - perp ** 2))
 
 
+def random_rays(world, rng, cells: int, per_cell: int, jitter: float):
+    """Rays from `per_cell` jittered origins in each of `cells` random free cells, at random
+    angles: (origins (N, 2), angles (N,))."""
+    free_r, free_c = np.nonzero(~world.occupied)
+    pick = rng.choice(free_r.size, cells, replace=False)
+    xs, ys = world.meta.cell_to_world(free_r[pick], free_c[pick])
+    origins = np.repeat(np.stack([xs, ys], 1), per_cell, axis=0)
+    origins += rng.uniform(-jitter, jitter, origins.shape)
+    return origins, rng.uniform(-math.pi, math.pi, origins.shape[0])
+
+
 def test_matches_brute_force_march_on_real_map(shared_maps) -> None:
     world = load_world(shared_maps / "nav2_depot" / "depot.yaml")
     rc = GridRaycaster(world.occupied, world.meta, 6.0)
     rng = np.random.default_rng(5)
-    free_r, free_c = np.nonzero(~world.occupied)
-    pick = rng.choice(free_r.size, 40, replace=False)
-    xs, ys = world.meta.cell_to_world(free_r[pick], free_c[pick])
-    origins = np.repeat(np.stack([xs, ys], 1), 30, axis=0)
-    origins += rng.uniform(-0.02, 0.02, origins.shape)
-    ang = rng.uniform(-math.pi, math.pi, origins.shape[0])
+    origins, ang = random_rays(world, rng, 40, 30, 0.02)
     r = rc.cast(origins, ang)
     # Brute force: march in 1/50 of a cell and report the first sample in an obstacle.
     step = world.meta.resolution / 50
@@ -160,12 +166,7 @@ def test_distances_do_not_depend_on_the_windows(shared_maps) -> None:
     distances (every crossing's time and cell come from its index by the same formulas)."""
     world = load_world(shared_maps / "nav2_depot" / "depot.yaml")
     rng = np.random.default_rng(11)
-    free_r, free_c = np.nonzero(~world.occupied)
-    pick = rng.choice(free_r.size, 60, replace=False)
-    xs, ys = world.meta.cell_to_world(free_r[pick], free_c[pick])
-    origins = np.repeat(np.stack([xs, ys], 1), 40, axis=0)
-    origins += rng.uniform(-0.05, 0.05, origins.shape)
-    ang = rng.uniform(-math.pi, math.pi, origins.shape[0])
+    origins, ang = random_rays(world, rng, 60, 40, 0.05)
     ang[::7] = np.round(ang[::7] / (math.pi / 2)) * (math.pi / 2)    # axis-parallel rays too
     limits = rng.uniform(0.2, 6.0, origins.shape[0])
     ref = GridRaycaster(world.occupied, world.meta, 6.0).cast(origins, ang, limits)
