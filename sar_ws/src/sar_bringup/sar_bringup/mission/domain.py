@@ -58,6 +58,12 @@ def domain_range(text: str | None = None) -> tuple[int, int]:
     return lo, hi
 
 
+# Socket buffers of the UDP transport: the kernel default (208 KiB) overflowed on bursts of
+# maps and scans (84 datagrams dropped in a 40 s default mission at idle, each a reliable
+# sample repaired only by a later NACK); the kernel caps the request at net.core.rmem_max.
+UDP_BUFFER_BYTES = 4 << 20
+
+
 def fastdds_profile(interfaces: list[str], peers: list[str], peers_range: int = 16) -> str:
     """A Fast DDS XML profile: UDPv4 only (no shared memory), on these interface addresses,
     discovering these peer addresses by unicast (each address covers `peers_range`
@@ -73,6 +79,8 @@ def fastdds_profile(interfaces: list[str], peers: list[str], peers_range: int = 
     <transport_id>sar_udp</transport_id>
     <type>UDPv4</type>
     <maxInitialPeersRange>{peers_range}</maxInitialPeersRange>
+    <sendBufferSize>{UDP_BUFFER_BYTES}</sendBufferSize>
+    <receiveBufferSize>{UDP_BUFFER_BYTES}</receiveBufferSize>
     <interfaceWhiteList>{allowed}</interfaceWhiteList>
    </transport_descriptor>
   </transport_descriptors>
