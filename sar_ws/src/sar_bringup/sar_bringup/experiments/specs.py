@@ -210,6 +210,41 @@ def _fig5_9_full(name: str, title: str, same_world: bool, dissertation_sensing: 
         extra_metrics=_MISSION_EXTRA + ("redundant_coverage",))
 
 
+def _fig5_26(name: str, title: str, seeds: int, fixed: dict) -> ExperimentSpec:
+    return ExperimentSpec(
+        name=name, title=title,
+        xlabel="environment complexity (obstacle density)", ylabel="total path length (m)",
+        runner=MISSION,
+        factors={"density": [0.0, 0.25, 0.5, 0.75, 1.0],
+                 "strategy": ["percolator", "nearest_frontier"]},
+        x_factor="density", series_factor="strategy", metric="path_to_victim_total",
+        seeds=seeds, quick_seeds=1, quick_factors={"density": [0.25, 0.75]},
+        fixed={**fixed, "comm": "unlimited", "robots": 2},
+        quick_fixed={"size": 10.0, "time_limit": 30.0, "particles": 5},
+        reported="5.5 / figs. 5.24-5.26: two robots; percolator and closest frontier are "
+                 "similar at complexity 0 and 0.25, the percolator is clearly better at 0.5 and "
+                 "0.75, and the gap shrinks at 1.",
+        shape_check=check_fig5_26, extra_metrics=_MISSION_EXTRA)
+
+
+# The radio range is a radio's, not a share of the field: 8 m on the 15 m field and on the
+# dissertation's 25 m one (where it leaves the robots out of contact for longer).
+def _fig5_21(name: str, title: str, seeds: int, fixed: dict) -> ExperimentSpec:
+    return ExperimentSpec(
+        name=name, title=title, xlabel="robots", ylabel="total path length (m)",
+        runner=MISSION, factors={"robots": [2, 3], "merge": [True, False]},
+        x_factor="robots", series_factor="merge", metric="path_to_victim_total",
+        seeds=seeds, quick_seeds=1, quick_factors={"robots": [2]},
+        fixed={**fixed, "comm": "radio", "radio_range": 8.0, "density": 0.5,
+               "strategy": "percolator"},
+        quick_fixed={"size": 10.0, "radio_range": 6.0, "time_limit": 40.0, "particles": 5},
+        reported="5.4 / fig. 5.21: with a limited radio range, two and three robots; merging "
+                 "the maps at the ground station shortens the paths (assuming >= 35 % overlap "
+                 "and <= 40 % noise-bound difference).",
+        shape_check=check_fig5_21,
+        extra_metrics=_MISSION_EXTRA + ("merges_accepted", "merge_translation_error"))
+
+
 EXPERIMENTS: dict[str, ExperimentSpec] = {
     "fig5_9_same_world": _fig5_9_full(
         "fig5_9_same_world", "Fig. 5.9, section 5.2 protocol: one 25 m world, 20 noise seeds",
@@ -241,34 +276,17 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
                  "shorter paths to the victim, and with three robots the percolator's path is "
                  "about half the nearest-frontier strategy's.",
         shape_check=check_fig5_9, extra_metrics=_MISSION_EXTRA),
-    "fig5_26": ExperimentSpec(
-        name="fig5_26", title="Environment complexity vs. total distance (figs. 5.24-5.26)",
-        xlabel="environment complexity (obstacle density)", ylabel="total path length (m)",
-        runner=MISSION,
-        factors={"density": [0.0, 0.25, 0.5, 0.75, 1.0],
-                 "strategy": ["percolator", "nearest_frontier"]},
-        x_factor="density", series_factor="strategy", metric="path_to_victim_total",
-        seeds=10, quick_seeds=1, quick_factors={"density": [0.25, 0.75]},
-        fixed={"comm": "unlimited", "robots": 2, **_MISSION_FIXED},
-        quick_fixed={"size": 10.0, "time_limit": 30.0, "particles": 5},
-        reported="5.5 / figs. 5.24-5.26: two robots; percolator and closest frontier are "
-                 "similar at complexity 0 and 0.25, the percolator is clearly better at 0.5 and "
-                 "0.75, and the gap shrinks at 1.",
-        shape_check=check_fig5_26, extra_metrics=_MISSION_EXTRA),
-    "fig5_21": ExperimentSpec(
-        name="fig5_21", title="Limited radio range: with vs. without map merging (fig. 5.21)",
-        xlabel="robots", ylabel="total path length (m)", runner=MISSION,
-        factors={"robots": [2, 3], "merge": [True, False]},
-        x_factor="robots", series_factor="merge", metric="path_to_victim_total",
-        seeds=10, quick_seeds=1, quick_factors={"robots": [2]},
-        fixed={"comm": "radio", "radio_range": 8.0, "density": 0.5, "strategy": "percolator",
-               **_MISSION_FIXED},
-        quick_fixed={"size": 10.0, "radio_range": 6.0, "time_limit": 40.0, "particles": 5},
-        reported="5.4 / fig. 5.21: with a limited radio range, two and three robots; merging "
-                 "the maps at the ground station shortens the paths (assuming >= 35 % overlap "
-                 "and <= 40 % noise-bound difference).",
-        shape_check=check_fig5_21,
-        extra_metrics=_MISSION_EXTRA + ("merges_accepted", "merge_translation_error")),
+    "fig5_26": _fig5_26("fig5_26", "Environment complexity vs. total distance (figs. 5.24-5.26)",
+                        seeds=10, fixed=_MISSION_FIXED),
+    "fig5_26_full": _fig5_26(
+        "fig5_26_full", "Figs. 5.24-5.26 at the dissertation's scale (25 m, SLAM on)",
+        seeds=20, fixed={k: v for k, v in _FULL_FIXED.items()
+                                if k not in ("density", "scenario_robots")}),
+    "fig5_21": _fig5_21("fig5_21", "Limited radio range: with vs. without map merging "
+                        "(fig. 5.21)", seeds=10, fixed=_MISSION_FIXED),
+    "fig5_21_full": _fig5_21(
+        "fig5_21_full", "Fig. 5.21 at the dissertation's scale (25 m, SLAM on)", seeds=20,
+        fixed=_FULL_FIXED),
     "fig5_19": ExperimentSpec(
         name="fig5_19", title="Map-merge success vs. obstacle density (figs. 5.19-5.20)",
         xlabel="obstacle density", ylabel="merge success rate", runner=MERGE,
