@@ -42,7 +42,7 @@ def next_domain_id() -> int:
 @pytest.fixture
 def ros_domain(monkeypatch) -> int:
     """Isolate this test's ROS traffic (and that of child processes) on its own domain."""
-    from sar_bringup.mission.domain import isolation_env
+    from sar_common.domain import isolation_env
 
     domain = next_domain_id()
     for key, value in isolation_env(domain).items():

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sar_common.domain import DomainError, claim_domain
 from sar_sim.scenario import LaserSpec, RobotSpec, Scenario, VictimSpec, save_scenario
 from sar_sim.simulator import MultiRobotSimulator, StepResult
 from sar_sim.world import WorldParams, generate_world, save_world
@@ -92,8 +93,14 @@ def _ros(world, starts, victims, n: int, wall_seconds: float, seed: int) -> dict
                       tuple(VictimSpec(f"v{j + 1}", *v) for j, v in enumerate(victims)),
                       {"range_m": 8.0}, seed, "bench", {}, world)
         path = save_scenario(Path(tmp) / "scenario.yaml", sc)
+        # A free domain of its own and the run's isolation environment (loopback UDP, no
+        # shared memory), as `./sar run` has, set before rclpy creates the participant.
+        claim = claim_domain()
+        env = claim.env()
+        saved = {k: os.environ.get(k) for k in env}
+        os.environ.update(env)
         ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=90 + (seed % 9))
+        rclpy.init(context=ctx, domain_id=claim.domain_id)
         try:
             node = SimNode(context=ctx, parameter_overrides=[
                 Parameter("scenario", value=str(path)), Parameter("lockstep", value=False),
@@ -110,6 +117,12 @@ def _ros(world, starts, victims, n: int, wall_seconds: float, seed: int) -> dict
             node.destroy_node()
         finally:
             ctx.try_shutdown()
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+            claim.release()
     return {"robots": n, "steps": steps, "wall_seconds": round(el, 3),
             "real_time_factor": round(steps * 0.1 / el, 2),
             "note": "SimNode free-running at real_time_factor 0, publishing clock, scans, "
@@ -157,5 +170,8 @@ def main(args: argparse.Namespace) -> int:
             print(f"ROS node {r['robots']} robots: real-time factor {r['real_time_factor']:.1f}")
         except ImportError as e:
             out["ros_node"] = {"error": f"rclpy or the workspace is not available ({e})"}
+        except DomainError as e:
+            print(f"sar bench sim: {e}", file=sys.stderr)
+            return 2
     print(json.dumps(out))
     return 0

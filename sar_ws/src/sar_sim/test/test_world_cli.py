@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import cv2
 import numpy as np
@@ -73,3 +74,53 @@ def test_bench_prints_json_last_line(capsys) -> None:
     doc = json.loads(last)
     assert set(doc["real_time_factor"]) == {"1", "3"}
     assert all(v > 0 for v in doc["real_time_factor"].values())
+
+
+
+@pytest.mark.ros
+def test_bench_ros_mode_claims_a_free_domain_with_the_run_isolation(
+        tmp_path, monkeypatch, capsys, ros_domain) -> None:
+    """The ROS part claims a domain of SAR_DOMAIN_RANGE as `./sar run` does, runs on the
+    run's isolation environment (set before rclpy starts) and restores the caller's after."""
+    import rclpy
+
+    from sar_common import domain
+
+    monkeypatch.setenv("SAR_DOMAIN_LOCK_DIR", str(tmp_path))
+    monkeypatch.setenv("SAR_DOMAIN_RANGE", f"{ros_domain}-{ros_domain}")
+    expected = domain.isolation_env(
+        ros_domain, os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "LOCALHOST")
+    before = {k: os.environ.get(k) for k in expected}
+    seen = {}
+    real_init = rclpy.init
+
+    def spy_init(*args, **kwargs):
+        seen["domain"] = kwargs.get("domain_id")
+        seen["env"] = {k: os.environ.get(k) for k in expected}
+        return real_init(*args, **kwargs)
+
+    monkeypatch.setattr(rclpy, "init", spy_init)
+    assert _run(bench, ["--sim-seconds", "0.2", "--robots", "1", "--density", "0.2",
+                        "--ros-wall-seconds", "0.5"]) == 0
+    doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert doc["ros_node"]["steps"] > 0
+    assert seen["domain"] == ros_domain
+    assert seen["env"] == expected
+    assert {k: os.environ.get(k) for k in expected} == before   # the caller's again
+    assert domain.claim_domain(ros_domain).domain_id == ros_domain   # released
+
+
+def test_bench_ros_mode_with_every_domain_held_exits_2_with_one_line(
+        tmp_path, monkeypatch, capsys) -> None:
+    from sar_common import domain
+
+    monkeypatch.setenv("SAR_DOMAIN_LOCK_DIR", str(tmp_path))
+    monkeypatch.setenv("SAR_DOMAIN_RANGE", "57-57")
+    held = domain.claim_domain()
+    try:
+        assert _run(bench, ["--sim-seconds", "0.2", "--robots", "1", "--density", "0.2",
+                            "--ros-wall-seconds", "0.2"]) == 2
+    finally:
+        held.release()
+    err = capsys.readouterr().err.strip()
+    assert "every ROS domain in 57-57" in err and "\n" not in err

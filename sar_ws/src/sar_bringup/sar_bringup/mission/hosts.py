@@ -26,7 +26,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from sar_bringup.mission.domain import fastdds_profile
+from sar_common.domain import fastdds_profile
 
 BODY_NET = "10.231"
 RADIO_NET = "10.232"
