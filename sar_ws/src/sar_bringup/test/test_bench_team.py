@@ -97,6 +97,29 @@ def test_grid_takes_the_coordination_modes_the_explorer_declares(monkeypatch, tm
         (1, None), (3, "utility_reduction"), (3, "auction")]
 
 
+def test_explore_overrides_are_typed_checked_and_reach_the_mission(monkeypatch):
+    assert bench_team.explore_overrides(["team_search=true", "cost_weight=20",
+                                         "max_recoveries=3"]) == {
+        "team_search": True, "cost_weight": 20.0, "max_recoveries": 3}
+    for bad in ("team_search", "no_such=1", "team_search=maybe", "cost_weight=x",
+                "coordination=assignment"):
+        with pytest.raises(bench_team.BenchInputError):
+            bench_team.explore_overrides([bad])
+    seen = {}
+
+    def fake(mission, seed):
+        seen.update(mission)
+        return {}
+
+    import sar_bringup.mission_core as core
+
+    monkeypatch.setattr(core, "run_core_mission", fake)
+    bench_team.run_team_trial({"family": "rubble_0.5", "robots": 3, "coordination":
+                               "assignment", "explore": {"team_search": True}}, 1)
+    assert seen["overrides"]["explore"] == {"team_search": True, "coordination": "assignment"}
+    assert "explore" not in seen and "family" not in seen
+
+
 def test_vendored_maps_of_every_map_family_exist():
     from sar_merge.bench import default_maps_dir
 

@@ -153,6 +153,8 @@ explore:
     victim_approach_distance: 0.6
     # victim sensor range: the edges of what it has covered from this close are goal candidates too, uncovered free cells add search_weight bits to U_I; 0 = plain occupancy frontiers (m)
     search_range: 3.0
+    # cells team mates' victim sensors covered (estimated from their announced positions, in line of sight on the map) count as searched; goals are then announced every team_announce_period
+    team_search: false
     # U_I of a free cell the victim sensor has not covered, with search_range > 0 (bits; an unknown cell counts 1)
     search_weight: 0.3
     # free cells known only from team mates' maps count as not covered by the victim sensor too
@@ -174,7 +176,7 @@ explore:
     contact_age: 10.0
     # assignment: claims older than contact_age fade linearly to 0 at this age (s)
     claim_memory: 120.0
-    # assignment: announce the goal (or the position) at least this often (s)
+    # assignment or team_search: announce the goal (or the position) at least this often (s)
     team_announce_period: 2.0
     # frontiers in regions team mates' percolators found crowded get crowded_gain_factor too
     share_crowded: true

@@ -519,10 +519,11 @@ class ExploreInputs:
         """The team goal to send after this step: when the explorer announces its goal (it
         changed, or a victim claim is due again) and, with coordination "assignment", at
         least every team_announce_period s (with radius 0 while there is no goal), so team
-        mates keep this robot's position and crowded regions current."""
+        mates keep this robot's position and crowded regions current; with team_search too
+        (team mates count what this robot's victim sensor saw from its positions)."""
         cfg = self.explorer.cfg
         due = dec.announce and dec.status.goal is not None
-        if cfg.coordination == "assignment" and (
+        if (cfg.coordination == "assignment" or cfg.team_search) and (
                 t - self._last_announce_t >= cfg.team_announce_period or
                 t < self._last_announce_t):
             due = True

@@ -118,6 +118,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                           "search_weight bits to U_I; 0 = plain occupancy frontiers (m)"),
     "search_team_map": (False, "free cells known only from team mates' maps count as not "
                                "covered by the victim sensor too"),
+    "team_search": (False, "cells team mates' victim sensors covered (estimated from their "
+                           "announced positions, in line of sight on the map) count as "
+                           "searched; goals are then announced every team_announce_period"),
     "search_weight": (0.3, "U_I of a free cell the victim sensor has not covered, with "
                            "search_range > 0 (bits; an unknown cell counts 1)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
@@ -134,8 +137,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                           "assignment; older ones count by their last claim (s)"),
     "claim_memory": (120.0, "assignment: claims older than contact_age fade linearly to 0 at "
                             "this age (s)"),
-    "team_announce_period": (2.0, "assignment: announce the goal (or the position) at least "
-                                  "this often (s)"),
+    "team_announce_period": (2.0, "assignment or team_search: announce the goal (or the "
+                                  "position) at least this often (s)"),
     "share_crowded": (True, "frontiers in regions team mates' percolators found crowded get "
                             "crowded_gain_factor too"),
     "leave_own_side": (False, "while leaving a crowded region (U_I alone), skip frontiers a "
@@ -209,7 +212,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         cluster_radius=float(p["cluster_radius"]), cluster_weight=float(p["cluster_weight"]),
         victim_approach_distance=float(p["victim_approach_distance"]),
         search_range=float(p["search_range"]), search_weight=float(p["search_weight"]),
-        search_team_map=bool(p["search_team_map"]),
+        search_team_map=bool(p["search_team_map"]), team_search=bool(p["team_search"]),
         trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),

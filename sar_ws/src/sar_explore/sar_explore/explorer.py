@@ -135,6 +135,10 @@ class Explorer(GoalSelection, VictimApproach):
         self._search = SearchCoverage(self.cfg.search_range) if self.cfg.search_range > 0 \
             else None
         self._search_scan: CleanScan | None = None
+        # team_search: each team mate's last announced position taken into the search
+        # coverage, and the positions still to add (views need the decision map of a step)
+        self._mate_at: dict[str, tuple[float, float]] = {}
+        self._mate_views: list[tuple[float, float]] = []
         self._last_t: float | None = None
         # Diagnostics (evaluation only, no effect on decisions): sim time (s) and distance
         # (m) spent in each state, goals newly chosen, goals blacklisted, percolator leaves.
@@ -194,6 +198,28 @@ class Explorer(GoalSelection, VictimApproach):
         self._mates = list(mates)
         self._mate_crowded = regions.copy()
         self._own_id = str(own_id)
+        if self.cfg.team_search and self._search is not None:
+            for m in mates:
+                if m.position is not None:
+                    self._queue_mate_views(m.robot_id, m.position)
+
+    def _queue_mate_views(self, robot_id: str, xy: tuple[float, float]) -> None:
+        """Queue the victim-sensor views a team mate had on its way from its previous
+        announced position to `xy`: every half metre along the segment when it is at most
+        search_range long (announcements come every team_announce_period), else `xy` only
+        (a gap: where it drove in between is not known)."""
+        x, y = float(xy[0]), float(xy[1])
+        prev = self._mate_at.get(robot_id)
+        if prev is not None:
+            d = float(np.hypot(x - prev[0], y - prev[1]))
+            if d < 0.05:
+                return
+            if d <= self.cfg.search_range:
+                n = int(np.ceil(d / 0.5))
+                self._mate_views += [(prev[0] + (x - prev[0]) * k / n,
+                                      prev[1] + (y - prev[1]) * k / n) for k in range(1, n)]
+        self._mate_views.append((x, y))
+        self._mate_at[robot_id] = (x, y)
 
     def crowded_region(self) -> tuple[float, float, float] | None:
         """The latest region this robot's percolator found crowded and still remembers,
@@ -369,6 +395,10 @@ class Explorer(GoalSelection, VictimApproach):
         if chosen is None:
             return self._stop(t, IDLE, ("no map yet",))
         occ, meta, using_global = chosen
+        if self._mate_views:
+            for xy in self._mate_views:
+                self._search.add_visible(xy, occ, meta, cfg.free_below)
+            self._mate_views = []
         if not (occ >= 0).any():
             return self._stop(t, IDLE, ("map has no known cells",), using_global)
         r, c = meta.world_to_cell(pose[0], pose[1])

@@ -101,6 +101,13 @@ class ExplorerConfig:
             `search_coverage`).
         search_team_map: free cells known only from team mates' maps (the merged map) count
             as not covered too (default: they are the team mates' to search).
+        team_search: cells team mates' victim sensors have covered count as covered here
+            too, estimated from their announced positions (the free cells within search_range
+            in line of sight on the decision map, `search_coverage.visible_polygon`, sampled
+            along the segment between two announcements); every robot then announces its goal
+            (or position) at least every team_announce_period. Without it a robot's own laser
+            maps 6 m into a team mate's ground, and the part its own 3 m victim sensor has not
+            covered counts as unsearched: it goes to search what the team mate searched.
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
         coordination: how the team divides the work (`coordination`): "assignment" (greedy
             assignment of frontiers over path costs, Burgard et al. 2005) or
@@ -111,8 +118,9 @@ class ExplorerConfig:
             count by their last claim only.
         claim_memory [s]: with "assignment", a claim older than contact_age is weighted
             linearly down to 0 at this age (team mates are remembered this long).
-        team_announce_period [s]: with "assignment", the goal (or, with none, the position)
-            is announced at least this often, so team mates know where this robot is.
+        team_announce_period [s]: with "assignment" or team_search, the goal (or, with
+            none, the position) is announced at least this often, so team mates know where
+            this robot is.
         share_crowded: regions team mates' percolators found crowded (sent with their team
             goals) scale the gain like this robot's own crowded regions (percolator only).
         leave_own_side: while leaving (U_I alone), frontiers the team covers (near a team
@@ -163,6 +171,7 @@ class ExplorerConfig:
     search_range: float = 3.0
     search_weight: float = 0.3
     search_team_map: bool = False
+    team_search: bool = False
     free_below: int = 25
     occupied_from: int = 65
     coordination: str = "utility_reduction"

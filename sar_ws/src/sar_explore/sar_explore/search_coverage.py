@@ -118,6 +118,23 @@ class SearchCoverage:
         span = float(np.ptp(scan.angles[use])) if use.sum() > 1 else 0.0
         if span < 2 * math.pi - 0.2:  # not all round: the polygon closes at the sensor
             px, py = np.append(px, x), np.append(py, y)
+        self._fill(px, py)
+
+    def add_visible(self, xy: tuple[float, float], occ: np.ndarray, meta: GridMeta,
+                    free_below: int) -> None:
+        """Mark what a victim sensor at `xy` (a team mate's announced position, in the map
+        frame of `meta`) would see on the map `occ`: the free cells within the search range in
+        line of sight (`visible_polygon`). Nothing when `meta`'s grid does not share cells
+        with the coverage grid or `xy` is not on a free cell of `occ`."""
+        self._anchor(meta)
+        if self._offset(meta) is None:
+            return
+        poly = visible_polygon(occ, meta, xy, self.search_range, free_below)
+        if poly is not None:
+            self._fill(poly[:, 0], poly[:, 1])
+
+    def _fill(self, px: np.ndarray, py: np.ndarray) -> None:
+        """Mark the polygon with vertices (px, py) (m, anchor frame) as covered."""
         res = self._res
         cols = np.floor((px - self._ox) / res).astype(np.int64)
         rows = np.floor((py - self._oy) / res).astype(np.int64)
@@ -146,6 +163,42 @@ class SearchCoverage:
         if r0 < r1 and c0 < c1:
             out[r0:r1, c0:c1] = self._covered[r0 + r_a:r1 + r_a, c0 + c_a:c1 + c_a]
         return out
+
+
+def visible_polygon(occ: np.ndarray, meta: GridMeta, xy: tuple[float, float], radius: float,
+                    free_below: int) -> np.ndarray | None:
+    """The part of the disc of `radius` around `xy` a sensor there sees on the map `occ`, as
+    a polygon (K, 2) of ray ends (m, `meta`'s frame): one ray per cell of arc at the rim,
+    each marched in half-cell steps until the first cell that is not free (occupied or
+    unknown: what this map cannot show free is not claimed seen) or leaves the grid. None
+    when `xy` is off the grid or not on a free cell."""
+    occ = np.asarray(occ)
+    x, y = float(xy[0]), float(xy[1])
+    if not (math.isfinite(x) and math.isfinite(y) and radius > 0):
+        return None
+    res = float(meta.resolution)
+    r0, c0 = meta.world_to_cell(x, y)
+    h, w = occ.shape
+    if not (0 <= int(r0) < h and 0 <= int(c0) < w) or \
+            not 0 <= int(occ[int(r0), int(c0)]) < free_below:
+        return None
+    n_rays = max(8, int(math.ceil(2 * math.pi * radius / res)))
+    ang = np.linspace(0.0, 2 * math.pi, n_rays, endpoint=False)
+    steps = np.arange(1, int(math.ceil(radius / (0.5 * res))) + 1) * 0.5 * res
+    steps = np.minimum(steps, radius)
+    sx = x + steps[None, :] * np.cos(ang)[:, None]
+    sy = y + steps[None, :] * np.sin(ang)[:, None]
+    rr, cc = meta.world_to_cell(sx, sy)
+    rr, cc = np.asarray(rr, dtype=np.int64), np.asarray(cc, dtype=np.int64)
+    inside = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+    val = np.full(rr.shape, -1, dtype=np.int64)
+    val[inside] = occ[rr[inside], cc[inside]]
+    free = (val >= 0) & (val < free_below)
+    # index of the first blocked sample per ray; the ray reaches the sample before it
+    blocked = ~free
+    first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(steps))
+    reach = np.where(first > 0, steps[np.maximum(first - 1, 0)], 0.0)
+    return np.stack([x + reach * np.cos(ang), y + reach * np.sin(ang)], axis=1)
 
 
 def search_view(occ: np.ndarray, covered: np.ndarray, own_known: np.ndarray,

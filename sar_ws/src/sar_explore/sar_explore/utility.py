@@ -77,7 +77,8 @@ def team_partition(points_xy: np.ndarray, own_xy: np.ndarray, team_goals: np.nda
     """
     points_xy = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     goals = np.asarray(team_goals, dtype=float).reshape(-1, 3)
-    goals = goals[np.all(np.isfinite(goals), axis=1)]
+    # radius 0: a position announced without a goal, no claim to split by
+    goals = goals[np.all(np.isfinite(goals), axis=1) & (goals[:, 2] > 0)]
     if goals.shape[0] == 0 or points_xy.shape[0] == 0:
         return np.zeros(points_xy.shape[0])
     own = np.hypot(points_xy[:, 0] - float(own_xy[0]), points_xy[:, 1] - float(own_xy[1]))

@@ -194,6 +194,22 @@ def test_assignment_announces_position_and_crowded_region_periodically():
     assert mate.position == pytest.approx((0.5, 0.5))
 
 
+def test_team_search_announces_periodically_under_utility_reduction():
+    """Team mates count this robot's victim-sensor views from its announced positions, so
+    with team_search the baseline coordination announces every team_announce_period too;
+    without it only when the goal changes."""
+    counts = {}
+    for team_search in (False, True):
+        ex = ExploreInputs(ExplorerConfig(team_search=team_search), "r1", "r1/map",
+                           lockstep=True, input_lag=0.0, local_input_lag=0.0, scan_lag=0.0)
+        ex.on_map(GridInput(0.0, 0.0, corridor(), META))
+        sent = [s.team_goal for k in range(60) for s in ex.on_pose(pose(0.1 * (k + 1)))
+                if s.team_goal is not None]
+        assert all(math.isfinite(g.px) for g in sent)
+        counts[team_search] = len(sent)
+    assert counts[False] == 1 and counts[True] >= 3
+
+
 def test_free_running_applies_inputs_on_arrival():
     ex = ExploreInputs(ExplorerConfig(), "r1", "r1/map", lockstep=False)
     ex.on_map(GridInput(5.0, 5.0, corridor(), META))

@@ -7,8 +7,14 @@ import pytest
 
 from sar_common.grid import GridMeta
 from sar_common.validation import sanitize_scan
+from sar_explore.coordination import Teammate
 from sar_explore.explorer import EXPLORED, EXPLORING, Explorer, ExplorerConfig
-from sar_explore.search_coverage import SearchCoverage, SearchCoverageError, search_view
+from sar_explore.search_coverage import (
+    SearchCoverage,
+    SearchCoverageError,
+    search_view,
+    visible_polygon,
+)
 from sar_explore.utility import UtilityWeights
 
 META = GridMeta(0.1, frame_id="r1/map")
@@ -97,3 +103,45 @@ def test_laser_frontiers_stay_candidates_next_to_the_searched_edge():
     assert dec.status.state == EXPLORING and dec.status.goal[0] == pytest.approx(8.95)
     xs = sorted(float(np.mean(g[:, 0])) for g in dec.frontiers)
     assert len(xs) == 2 and xs[0] == pytest.approx(4.0, abs=0.3) and xs[1] > 8.5
+
+
+def test_visible_polygon_is_the_free_disc_cut_by_walls_and_unknown():
+    occ = np.zeros((100, 100), dtype=np.int8)
+    cov = SearchCoverage(3.0)
+    cov.add_visible((5.0, 5.0), occ, META, 25)
+    m = cov.mask_for(META, occ.shape)
+    assert m.sum() == pytest.approx(math.pi * 30 ** 2, rel=0.05)
+    occ[:, 60] = 100                      # a wall 1 m east of the sensor
+    occ[:, :35] = -1                      # unknown from 1.5 m west on
+    cov = SearchCoverage(3.0)
+    cov.add_visible((5.0, 5.0), occ, META, 25)
+    m = cov.mask_for(META, occ.shape)
+    assert m[50, 58] and not m[50, 62] and not m[50, 75]    # nothing seen behind the wall
+    assert m[50, 37] and not m[50, 30]                      # nor into the unknown
+    assert m[75, 50] and not m[82, 50]                      # open north: 2.5 m in, 3.2 out
+    # a sensor not on a free cell of this map (or off it) sees nothing here
+    assert visible_polygon(occ, META, (6.05, 5.0), 3.0, 25) is None
+    assert visible_polygon(occ, META, (20.0, 5.0), 3.0, 25) is None
+    assert visible_polygon(occ, META, (2.0, 5.0), 3.0, 25) is None
+
+
+def test_team_search_takes_what_a_team_mate_searched_off_the_goals():
+    """An 8 m corridor mapped from its west end, the victim sensor of this robot covered its
+    first 3 m; a team mate announced positions along the rest: with team_search nothing is
+    left to search, without it the robot goes down the corridor."""
+    occ = np.full((30, 100), 100, dtype=np.int8)
+    occ[10:20, 5:95] = 0
+    pose = np.array([1.0, 1.5, 0.0])
+    walls = np.full(360, np.inf)
+    goals = {}
+    for team_search in (False, True):
+        exp = Explorer(ExplorerConfig(strategy="nearest_frontier", search_range=3.0,
+                                      team_search=team_search))
+        exp.set_map(occ, META)
+        for x in (4.0, 5.5, 7.0, 8.5):   # 1.5 m apart: interpolated views
+            exp.set_team([Teammate("r2", (x, 1.5), None, age=0.0)], own_id="r1")
+            assert len(exp._mate_at) == team_search
+        dec = exp.step(0.0, pose, scan(walls))
+        goals[team_search] = (dec.status.state, dec.status.goal)
+    assert goals[False][0] == EXPLORING and 3.5 <= goals[False][1][0] <= 4.5
+    assert goals[True] == (EXPLORED, None)

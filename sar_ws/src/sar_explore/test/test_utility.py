@@ -28,6 +28,9 @@ def test_team_partition_gives_each_robot_its_side():
     assert team_partition(pts, np.array([0.0, 0.0]), np.zeros((0, 3))).tolist() == [0.0] * 4
     assert team_partition(pts, np.array([0.0, 0.0]),
                           np.array([[np.nan, 0.0, 3.0]])).tolist() == [0.0] * 4
+    # a position announced without a goal (radius 0) claims no side
+    assert team_partition(pts, np.array([0.0, 0.0]),
+                          np.array([[10.0, 0.0, 0.0]])).tolist() == [0.0] * 4
 
 
 def test_utility_reduces_covered_gain_and_checks_shapes():

@@ -150,16 +150,18 @@ def run_team_trial(config: dict, seed: int) -> dict:
     from sar_bringup.mission_core import run_core_mission
 
     mission = {k: v for k, v in config.items()
-               if k not in ("family", "coordination", "map_yaml", "maps_dir")}
+               if k not in ("family", "coordination", "map_yaml", "maps_dir", "explore")}
     if config.get("map_yaml"):
         from sar_merge.bench import default_maps_dir
 
         maps_dir = Path(config["maps_dir"]) if config.get("maps_dir") else default_maps_dir()
         mission["from_map"] = str(maps_dir / config["map_yaml"])
-    if "coordination" in config:
+    explore = {**(config.get("explore") or {}),
+               **({"coordination": config["coordination"]} if "coordination" in config
+                  else {})}
+    if explore:
         overrides = dict(mission.get("overrides") or {})
-        overrides["explore"] = {**overrides.get("explore", {}),
-                                "coordination": config["coordination"]}
+        overrides["explore"] = {**overrides.get("explore", {}), **explore}
         mission["overrides"] = overrides
     commit = _worker_commit()     # before the mission: the code this worker imports
     out = run_core_mission(mission, seed)
@@ -392,6 +394,8 @@ def mission_rows(rows: list[dict]) -> list[dict]:
         out.append({**{k: r["config"].get(k, "") for k in (
             "family", "robots", "strategy", "coordination", "scenario_robots", "size",
             "time_limit", "particles")}, "seed": r["seed"],
+            "explore": json.dumps(r["config"]["explore"], sort_keys=True)
+            if r["config"].get("explore") else "",
             **{k: res.get(k, "") for k in (
                 "state", "success", "time_to_victim", "reached_by", "sim_time",
                 "path_length_total", "path_length_mean", "redundant_coverage", "coverage",
@@ -473,6 +477,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run nothing: tables and targets from the missions already in "
                              "--out's runs.jsonl (e.g. while a run goes on, or after one was "
                              "cut short)")
+    parser.add_argument("--explore", action="append", default=[], metavar="NAME=VALUE",
+                        help="an explorer parameter for every mission (repeatable), e.g. "
+                             "team_search=true; recorded in each row's config")
     parser.add_argument("--maps", default=None,
                         help="folder of the vendored maps (default: tests/data/maps)")
 
@@ -534,6 +541,9 @@ def _parse(args: argparse.Namespace) -> dict:
         raise BenchInputError(f"--maps: map file(s) not found: {', '.join(missing)}")
     common = {"size": float(args.size), "time_limit": float(args.time_limit),
               "comm": args.comm}
+    explore = explore_overrides(getattr(args, "explore", None) or [])
+    if explore:
+        common["explore"] = explore
     if args.particles is not None:
         common["particles"] = int(args.particles)
     if args.slam == "off":
@@ -542,6 +552,42 @@ def _parse(args: argparse.Namespace) -> dict:
                                                       args.first_seed + args.seeds)),
             "robots": robots, "strategies": strategies, "coordinations": coordinations,
             "common": common, "maps_dir": maps_dir}
+
+
+def explore_overrides(items: list[str]) -> dict:
+    """``NAME=VALUE`` items -> explorer parameters, checked against the node's parameter
+    table and typed like each parameter's default; raises BenchInputError."""
+    from sar_explore.explore_settings import PARAMETERS
+
+    out: dict = {}
+    for item in items:
+        name, sep, text = str(item).partition("=")
+        name = name.strip()
+        if not sep or name not in PARAMETERS:
+            raise BenchInputError(f"--explore {item!r}: expected NAME=VALUE with NAME an "
+                                  f"explorer parameter")
+        default = PARAMETERS[name][0]
+        text = text.strip()
+        try:
+            if isinstance(default, bool):
+                if text.lower() not in ("true", "false"):
+                    raise ValueError(text)
+                value = text.lower() == "true"
+            elif isinstance(default, int):
+                value = int(text)
+            elif isinstance(default, float):
+                value = float(text)
+            elif isinstance(default, str):
+                value = text
+            else:
+                raise ValueError(text)
+        except ValueError:
+            raise BenchInputError(f"--explore {item!r}: {name} takes a "
+                                  f"{type(default).__name__}") from None
+        if name == "coordination":
+            raise BenchInputError("--explore coordination: use --coordination")
+        out[name] = value
+    return out
 
 
 def _recorded_rows(out: Path) -> list[dict]:
