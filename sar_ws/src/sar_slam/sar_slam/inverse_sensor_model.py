@@ -14,8 +14,9 @@ when one beam ends in a cell another beam passes through.
 Ray traversal is vectorised: the beams are prepared once per scan in the robot's body frame
 (``ScanRays``); for a stack of particle poses all beam segments of all particles are
 transformed together and traversed cell by cell (Bresenham, 8-connected) by ONE
-``cv2.polylines`` call over the stacked windows, end-point cells are scattered with numpy --
-no Python loop over beams or particles. Drawing into a boolean mask de-duplicates cells.
+``cv2.polylines`` call over the stacked windows (one polyline per particle), end-point cells
+are scattered with numpy -- no Python loop over beams or particles. Drawing into one image
+de-duplicates cells, which come back as lists: the update touches only them.
 
 Option beyond the dissertation (``clear_no_return``, GMapping's ``maxUrange`` behaviour): a beam
 with no return proves free space up to the usable range, so it may carve free cells instead of
@@ -165,49 +166,69 @@ def scan_cell_masks(rays: ScanRays, pose: np.ndarray, resolution: float, row0: i
     return free.reshape(h, w), occ.reshape(h, w)
 
 
+def covered_logodds(values: np.ndarray, occupied: np.ndarray,
+                    model: InverseSensorModel) -> np.ndarray:
+    """Eq. 3.14 for the cells a scan covers: l + l(P) - l_0, clamped, in float32.
+
+    Args:
+        values: (K,) float32 log-odds of covered cells (each cell once).
+        occupied: (K,) bool, True where eq. 3.15 says occupied (else free).
+
+    Returns:
+        (K,) float32 updated log-odds. Exactly 0.0 means "never observed"
+        (sar_common.grid), so a covered cell landing on it is set to 1e-6.
+    """
+    inc = np.where(occupied, np.float32(model.l_occ), np.float32(model.l_free))
+    out = np.asarray(values, dtype=np.float32) + inc
+    np.clip(out, np.float32(model.logodds_min), np.float32(model.logodds_max), out=out)
+    out[out == 0.0] = np.float32(1e-6)
+    return out
+
+
 def update_logodds(window: np.ndarray, free: np.ndarray, occupied: np.ndarray,
                    model: InverseSensorModel) -> None:
-    """Eq. 3.14 in place: l += l(P) - l_0 on the covered cells, clamped; others untouched.
-
-    `window` is float32, either C-contiguous (any shape, e.g. a flat stack of windows) or a
-    2-D view with contiguous rows (e.g. one particle's footprint inside its larger window);
-    the boolean masks have its shape. OpenCV's masked add does the work (several times
-    faster than numpy's `where=` ufuncs on millions of cells).
-    """
+    """Eq. 3.14 in place on the cells of two disjoint boolean masks of `window`'s shape
+    (covered_logodds on them; other cells untouched). `window` is float32, any layout
+    (e.g. a view into a larger grid)."""
     if window.dtype != np.float32:
         raise ValueError("window must be float32")
-    if window.flags.c_contiguous:
-        w2 = window.reshape(1, -1) if window.ndim == 1 else window.reshape(-1, window.shape[-1])
-    elif window.ndim == 2 and window.strides[1] == window.itemsize:
-        w2 = window  # OpenCV takes the row stride as the step: the update lands in the view
-    else:
-        raise ValueError("window must be C-contiguous or a 2-D view with contiguous rows")
-    f2 = np.ascontiguousarray(free).view(np.uint8).reshape(w2.shape)
-    o2 = np.ascontiguousarray(occupied).view(np.uint8).reshape(w2.shape)
-    cv2.add(w2, model.l_free, dst=w2, mask=f2)
-    cv2.add(w2, model.l_occ, dst=w2, mask=o2)
-    # Untouched cells already lie inside the clamp, so clipping everything changes only these.
-    cv2.max(w2, model.logodds_min, dst=w2)
-    cv2.min(w2, model.logodds_max, dst=w2)
-    # Exactly 0.0 means "never observed" (sar_common.grid); keep covered cells off it (they
-    # are exactly 0.0, so adding 1e-6 sets them to it).
-    zero = cv2.compare(w2, 0.0, cv2.CMP_EQ)
-    hit = cv2.bitwise_and(zero, cv2.bitwise_or(f2, o2))
-    if cv2.countNonZero(hit):
-        cv2.add(w2, 1e-6, dst=w2, mask=hit)
+    free = np.asarray(free, dtype=bool)
+    occupied = np.asarray(occupied, dtype=bool)
+    covered = free | occupied
+    window[covered] = covered_logodds(window[covered], occupied[covered], model)
 
 
-def batch_cell_masks(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,
-                     shape: tuple[int, int, int], resolution: float
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def update_logodds_cells(flat: np.ndarray, free: np.ndarray, occupied: np.ndarray,
+                         model: InverseSensorModel) -> None:
+    """Eq. 3.14 in place on a flat float32 array at disjoint index lists of free and
+    occupied cells (batch_cells, mapped to the array's cells), each index once."""
+    if flat.dtype != np.float32 or flat.ndim != 1:
+        raise ValueError("flat must be a 1-D float32 array")
+    cells = np.concatenate([free, occupied])
+    is_occ = np.zeros(cells.size, dtype=bool)
+    is_occ[free.size:] = True
+    flat[cells] = covered_logodds(flat[cells], is_occ, model)
+
+
+def batch_cells(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,
+                shape: tuple[int, int, int], resolution: float
+                ) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 3.15's free and occupied cells for N particles at once on a stack of windows.
 
     The windows (N, H, W) are stacked vertically into one (N*H, W) image; every beam segment
-    of every particle, from the laser cell to the end cell, is traversed by a single
-    cv2.polylines call (8-connected Bresenham), end-point cells are scattered with numpy.
-    The caller sizes the windows so every segment of every pose lies inside its own window
-    (scan extent plus a margin the poses stay within); coordinates are clipped to the window
-    edge as a guard, so nothing ever reaches a neighbouring particle's window.
+    of every particle, from the laser cell to the end cell, is traversed (8-connected
+    Bresenham) by a single cv2.polylines call, end-point cells are scattered with numpy.
+    Each particle's segments are drawn as ONE polyline laser -> end 1 -> laser -> end 2 ...:
+    OpenCV draws every segment left to right, so end -> laser covers the same cells as
+    laser -> end, and one polyline per particle instead of one per beam saves the per-line
+    overhead (about two thirds of the call; the cells are identical). The caller sizes the
+    windows so every segment of every pose lies inside its own window (scan extent plus a
+    margin the poses stay within); coordinates are clipped to the window edge as a guard, so
+    nothing ever reaches a neighbouring particle's window.
+
+    A scan covers a few per cent of its footprint, so the cells come back as lists
+    (cv2.findNonZero reads the drawn image once) rather than as masks: the update then
+    touches those cells alone (update_logodds_cells).
 
     Args:
         rays: the scan in the body frame.
@@ -217,7 +238,9 @@ def batch_cell_masks(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,
         resolution: cell size (m).
 
     Returns:
-        (free, occupied) flat boolean masks over the N*H*W stack, disjoint.
+        (free, occupied): (K, 2) int32 (row, col) in the (N*H, W) stack (particle i's
+        window holds rows i*H to i*H + H - 1), each in row-major order without repeats,
+        disjoint (occupied wins).
     """
     n, h, w = shape
     inv = 1.0 / resolution
@@ -235,22 +258,43 @@ def batch_cell_masks(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,
         return row, col
 
     stack_row = (np.arange(n, dtype=np.int32) * h)[:, None]
-    free_img = np.zeros((n * h, w), dtype=np.uint8)
-    if rays.ends.shape[0]:
-        er, ec = cells(rays.ends)
-        orr, occ_ = cells(rays.origin[None, :])
-        seg = np.empty((n, rays.ends.shape[0], 2, 2), dtype=np.int32)
-        seg[:, :, 0, 0] = occ_
-        seg[:, :, 0, 1] = orr + stack_row
-        seg[:, :, 1, 0] = ec
-        seg[:, :, 1, 1] = er + stack_row
-        cv2.polylines(free_img, seg.reshape(-1, 2, 2), False, 1, 1, cv2.LINE_8)
-    occ = np.zeros(n * h * w, dtype=bool)
+    none = np.zeros((0, 2), dtype=np.int32)
+    occ = none
     if rays.hits.shape[0]:
         hr, hc = cells(rays.hits)
-        occ[((hr + stack_row).astype(np.int64) * w + hc).ravel()] = True
-    free = free_img.reshape(-1).view(bool) & ~occ
-    return free, occ
+        flat = np.unique(((hr + stack_row).astype(np.int64) * w + hc).ravel())
+        occ = np.column_stack(np.divmod(flat, w)).astype(np.int32)
+    if not rays.ends.shape[0]:
+        return none, occ
+    free_img = np.zeros((n * h, w), dtype=np.uint8)
+    er, ec = cells(rays.ends)
+    orr, occ_ = cells(rays.origin[None, :])
+    b = rays.ends.shape[0]
+    zigzag = np.empty((n, 2 * b + 1, 2), dtype=np.int32)   # (x, y) = (col, stack row)
+    zigzag[:, 0:-1:2, 0] = occ_
+    zigzag[:, 0:-1:2, 1] = orr + stack_row
+    zigzag[:, 1::2, 0] = ec
+    zigzag[:, 1::2, 1] = er + stack_row
+    zigzag[:, -1] = zigzag[:, 0]
+    cv2.polylines(free_img, zigzag, False, 1, 1, cv2.LINE_8)
+    free_img[occ[:, 0], occ[:, 1]] = 0
+    pts = cv2.findNonZero(free_img)   # (K, 1, 2) (x, y) in row-major order, or None
+    if pts is None:
+        return none, occ
+    return pts.reshape(-1, 2)[:, ::-1], occ
+
+
+def batch_cell_masks(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,
+                     shape: tuple[int, int, int], resolution: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """batch_cells as (free, occupied) flat boolean masks over the N*H*W stack."""
+    free_rc, occ_rc = batch_cells(rays, poses, origins, shape, resolution)
+    n, h, w = shape
+    free = np.zeros((n * h, w), dtype=bool)
+    occ = np.zeros((n * h, w), dtype=bool)
+    free[free_rc[:, 0], free_rc[:, 1]] = True
+    occ[occ_rc[:, 0], occ_rc[:, 1]] = True
+    return free.reshape(-1), occ.reshape(-1)
 
 
 def ray_extent(rays: ScanRays) -> float:

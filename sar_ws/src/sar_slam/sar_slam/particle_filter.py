@@ -47,9 +47,11 @@ from sar_slam.inverse_sensor_model import (
     InverseSensorModel,
     ScanRays,
     batch_cell_masks,
+    batch_cells,
     build_scan_rays,
     ray_extent,
     update_logodds,
+    update_logodds_cells,
 )
 from sar_slam.measurement_model import (
     LikelihoodFieldModel,
@@ -557,35 +559,30 @@ class ParticleFilterSlam:
         touched cell are marked for write-back.
 
         Only the scan's footprint (pose +- ray extent) can change, ~55 % of a 5 x 5-tile
-        window at 0.05 m and a 6 m laser: the ray masks are built for a stack of footprints
-        and the update runs on each footprint's view of its window.
+        window at 0.05 m and a 6 m laser: the rays are drawn on a stack of footprints, and
+        the cells they cover (a few per cent of the footprint) are updated by index.
         """
         c = self.config
         win = self._win
         n, side, t = win.shape[0], win.shape[1], c.tile_size
         f = 2 * int(np.ceil(ray_extent(rays) / c.resolution)) + 4
-        f = min(-(-f // 8) * 8, side)  # a multiple of 8 when it can: see the tile test below
+        f = min(-(-f // 8) * 8, side)  # rounded up to 8 cells (the footprint as before)
         centre = np.floor(poses[:, 1::-1] / c.resolution).astype(np.int64)  # (row, col)
         offs = np.clip(centre - self._wtile * t - f // 2, 0, side - f)
-        free, occ = batch_cell_masks(rays, poses, self._wtile * t + offs, (n, f, f),
-                                     c.resolution)
-        free = free.reshape(n, f, f)
-        occ = occ.reshape(n, f, f)
-        touched = free | occ
-        for i, (r, q) in enumerate(offs.tolist()):
-            update_logodds(win[i, r:r + f, q:q + f], free[i], occ[i], c.sensor)
-            # Tiles of the window holding a touched cell: bands of footprint rows / columns
-            # cut at the tile boundaries.
-            rs = np.arange(-(r % t), f, t)
-            cs = np.arange(-(q % t), f, t)
-            rs[0] = cs[0] = 0
-            if f % 8 == 0:  # OR the row bands eight cells at a time
-                bands = np.bitwise_or.reduceat(touched[i].view(np.uint64), rs, axis=0)
-                bands = bands.view(bool)
-            else:
-                bands = np.logical_or.reduceat(touched[i], rs, axis=0)
-            hit = np.logical_or.reduceat(bands, cs, axis=1)
-            self._wdirty[i, r // t:r // t + rs.size, q // t:q // t + cs.size] |= hit
+        free, occ = batch_cells(rays, poses, self._wtile * t + offs, (n, f, f), c.resolution)
+        # Footprint stack cell (row i*f + fr, col fc) -> cell (offs_i + (fr, fc)) of particle
+        # i's window buffer.
+        rows = np.concatenate([free[:, 0], occ[:, 0]])
+        i = rows // f
+        wr = rows + (offs[:, 0] - np.arange(n) * f).astype(np.int32)[i]
+        wc = np.concatenate([free[:, 1], occ[:, 1]]) + offs[:, 1].astype(np.int32)[i]
+        if not win.flags.c_contiguous:   # (never so far: np.empty / a fancy index)
+            self._win = win = np.ascontiguousarray(win)
+        windex = (i * side + wr).astype(np.int64) * side + wc
+        update_logodds_cells(win.reshape(-1), windex[:len(free)], windex[len(free):],
+                             c.sensor)
+        # Tiles of the window holding a touched cell.
+        self._wdirty[i, wr // t, wc // t] = True
         self._wtok = np.arange(self._next_tok, self._next_tok + n, dtype=np.int64)
         self._next_tok += n
 

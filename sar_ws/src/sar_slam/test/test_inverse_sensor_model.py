@@ -92,3 +92,91 @@ def test_bad_model_parameters_are_refused():
         InverseSensorModel(p_free=0.6)
     with pytest.raises(ValueError, match="logodds_min"):
         InverseSensorModel(logodds_min=1.0)
+
+
+def _dense_reference(rays, poses, origins, shape, resolution):
+    """The masks as built before session 8: one polyline per beam into a mask, end-point
+    cells scattered into a second one, free = drawn and not occupied."""
+    import cv2
+
+    n, h, w = shape
+    inv = 1.0 / resolution
+    c = np.cos(poses[:, 2])[:, None]
+    s = np.sin(poses[:, 2])[:, None]
+    ox = (poses[:, 0] * inv - origins[:, 1])[:, None]
+    oy = (poses[:, 1] * inv - origins[:, 0])[:, None]
+
+    def cells(points):
+        px, py = points[:, 0] * inv, points[:, 1] * inv
+        col = np.clip(np.floor(ox + c * px - s * py).astype(np.int32), 0, w - 1)
+        row = np.clip(np.floor(oy + s * px + c * py).astype(np.int32), 0, h - 1)
+        return row, col
+
+    stack_row = (np.arange(n, dtype=np.int32) * h)[:, None]
+    img = np.zeros((n * h, w), dtype=np.uint8)
+    er, ec = cells(rays.ends)
+    orr, occ_ = cells(rays.origin[None, :])
+    seg = np.empty((n, rays.ends.shape[0], 2, 2), dtype=np.int32)
+    seg[:, :, 0, 0], seg[:, :, 0, 1] = occ_, orr + stack_row
+    seg[:, :, 1, 0], seg[:, :, 1, 1] = ec, er + stack_row
+    cv2.polylines(img, seg.reshape(-1, 2, 2), False, 1, 1, cv2.LINE_8)
+    occ = np.zeros(n * h * w, dtype=bool)
+    hr, hc = cells(rays.hits)
+    occ[((hr + stack_row).astype(np.int64) * w + hc).ravel()] = True
+    return img.reshape(-1).view(bool) & ~occ, occ
+
+
+def _opencv_reference_update(window, free, occupied, model):
+    """Eq. 3.14 as OpenCV masked passes over the whole window (before session 8)."""
+    import cv2
+
+    w2 = window.reshape(-1, window.shape[-1])
+    f2 = free.view(np.uint8).reshape(w2.shape)
+    o2 = occupied.view(np.uint8).reshape(w2.shape)
+    cv2.add(w2, model.l_free, dst=w2, mask=f2)
+    cv2.add(w2, model.l_occ, dst=w2, mask=o2)
+    cv2.max(w2, model.logodds_min, dst=w2)
+    cv2.min(w2, model.logodds_max, dst=w2)
+    hit = cv2.bitwise_and(cv2.compare(w2, 0.0, cv2.CMP_EQ), cv2.bitwise_or(f2, o2))
+    if cv2.countNonZero(hit):
+        cv2.add(w2, 1e-6, dst=w2, mask=hit)
+
+
+def test_index_lists_equal_the_dense_masks_and_update():
+    """Random scans and particle stacks: batch_cells gives exactly the cells of the dense
+    masks, and the update by index the same float32 bits as the dense OpenCV passes."""
+    from sar_slam.inverse_sensor_model import batch_cells, update_logodds_cells
+
+    rng = np.random.default_rng(7)
+    model = InverseSensorModel()
+    for trial in range(20):
+        beams = int(rng.integers(1, 400))
+        ranges = rng.uniform(0.05, 3.5, beams).astype(np.float32)
+        ranges[rng.random(beams) < 0.2] = np.inf
+        angles = np.sort(rng.uniform(-math.pi, math.pi, beams))
+        rays = rays_for(ranges, angles, range_max=3.0)
+        n, res = int(rng.integers(1, 12)), 0.05
+        side = 2 * int(3.1 / res) + 8
+        poses = np.column_stack([rng.uniform(-2, 2, n), rng.uniform(-2, 2, n),
+                                 rng.uniform(-math.pi, math.pi, n)])
+        origins = (np.floor(poses[:, 1::-1] / res).astype(np.int64) - side // 2)
+        shape = (n, side, side)
+        free_rc, occ_rc = batch_cells(rays, poses, origins, shape, res)
+        free_i = free_rc[:, 0].astype(np.int64) * side + free_rc[:, 1]
+        occ_i = occ_rc[:, 0].astype(np.int64) * side + occ_rc[:, 1]
+        free_m, occ_m = _dense_reference(rays, poses, origins, shape, res)
+        assert np.array_equal(free_i, np.flatnonzero(free_m))
+        assert np.array_equal(occ_i, np.flatnonzero(occ_m))
+        # Log-odds on random values, including the clamps and exact zeros.
+        base = rng.choice(np.array([0.0, -0.405465, 0.405465, 3.9, -3.9, 4.0, -4.0],
+                                   dtype=np.float32), size=n * side * side)
+        base += (rng.normal(size=base.size) * (trial % 2)).astype(np.float32)
+        np.clip(base, -4.0, 4.0, out=base)   # a map's cells always lie inside the clamp
+        dense = base.copy()
+        _opencv_reference_update(dense, free_m, occ_m, model)
+        by_index = base.copy()
+        update_logodds_cells(by_index, free_i, occ_i, model)
+        assert np.array_equal(dense.view(np.int32), by_index.view(np.int32))
+        masked = base.copy()
+        update_logodds(masked, free_m, occ_m, model)
+        assert np.array_equal(dense.view(np.int32), masked.view(np.int32))
