@@ -166,13 +166,14 @@ def scan_cell_masks(rays: ScanRays, pose: np.ndarray, resolution: float, row0: i
     return free.reshape(h, w), occ.reshape(h, w)
 
 
-def covered_logodds(values: np.ndarray, occupied: np.ndarray,
+def covered_logodds(values: np.ndarray, occupied: np.ndarray | bool,
                     model: InverseSensorModel) -> np.ndarray:
     """Eq. 3.14 for the cells a scan covers: l + l(P) - l_0, clamped, in float32.
 
     Args:
         values: (K,) float32 log-odds of covered cells (each cell once).
-        occupied: (K,) bool, True where eq. 3.15 says occupied (else free).
+        occupied: (K,) bool, or one bool for all: True where eq. 3.15 says occupied (else
+            free).
 
     Returns:
         (K,) float32 updated log-odds. Exactly 0.0 means "never observed"
@@ -204,10 +205,8 @@ def update_logodds_cells(flat: np.ndarray, free: np.ndarray, occupied: np.ndarra
     occupied cells (batch_cells, mapped to the array's cells), each index once."""
     if flat.dtype != np.float32 or flat.ndim != 1:
         raise ValueError("flat must be a 1-D float32 array")
-    cells = np.concatenate([free, occupied])
-    is_occ = np.zeros(cells.size, dtype=bool)
-    is_occ[free.size:] = True
-    flat[cells] = covered_logodds(flat[cells], is_occ, model)
+    flat[free] = covered_logodds(flat[free], False, model)
+    flat[occupied] = covered_logodds(flat[occupied], True, model)
 
 
 def batch_cells(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,

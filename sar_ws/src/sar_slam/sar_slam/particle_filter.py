@@ -571,18 +571,21 @@ class ParticleFilterSlam:
         offs = np.clip(centre - self._wtile * t - f // 2, 0, side - f)
         free, occ = batch_cells(rays, poses, self._wtile * t + offs, (n, f, f), c.resolution)
         # Footprint stack cell (row i*f + fr, col fc) -> cell (offs_i + (fr, fc)) of particle
-        # i's window buffer.
-        rows = np.concatenate([free[:, 0], occ[:, 0]])
+        # i's window buffer. (intp indices: numpy converts int32 ones on every scatter.)
+        rows = np.concatenate([free[:, 0], occ[:, 0]]).astype(np.intp)
+        cols = np.concatenate([free[:, 1], occ[:, 1]]).astype(np.intp)
         i = rows // f
-        wr = rows + (offs[:, 0] - np.arange(n) * f).astype(np.int32)[i]
-        wc = np.concatenate([free[:, 1], occ[:, 1]]) + offs[:, 1].astype(np.int32)[i]
-        if not win.flags.c_contiguous:   # (never so far: np.empty / a fancy index)
-            self._win = win = np.ascontiguousarray(win)
-        windex = (i * side + wr).astype(np.int64) * side + wc
+        wr = rows + (offs[:, 0] - np.arange(n) * f)[i]
+        wc = cols + offs[:, 1][i]
+        if not (win.flags.c_contiguous and self._wdirty.flags.c_contiguous):
+            self._win = win = np.ascontiguousarray(win)    # (never so far: np.empty / a
+            self._wdirty = np.ascontiguousarray(self._wdirty)   # fancy index)
+        windex = (i * side + wr) * side + wc
         update_logodds_cells(win.reshape(-1), windex[:len(free)], windex[len(free):],
                              c.sensor)
         # Tiles of the window holding a touched cell.
-        self._wdirty[i, wr // t, wc // t] = True
+        nt = self._wdirty.shape[1]
+        self._wdirty.reshape(-1)[(i * nt + wr // t) * nt + wc // t] = True
         self._wtok = np.arange(self._next_tok, self._next_tok + n, dtype=np.int64)
         self._next_tok += n
 
