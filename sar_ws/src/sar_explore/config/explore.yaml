@@ -170,6 +170,8 @@ explore:
     occupied_from: 65
     # publish explore/frontiers at most this often (s)
     marker_period: 1.0
+    # publish explore/status when its content (but the distance travelled) changes and at least this often (s); 0 = every step
+    status_period: 1.0
     # how the team divides the work: 'assignment' (greedy assignment of frontiers over path costs from team mates' announced positions, Burgard et al. 2005) or 'utility_reduction' (the dissertation's reduction near team mates' goals, the earlier behaviour)
     coordination: "utility_reduction"
     # assignment: team mates heard within this are agents of the assignment; older ones count by their last claim (s)

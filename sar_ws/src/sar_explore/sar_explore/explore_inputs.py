@@ -178,7 +178,8 @@ class TeamGoalOutput:
 @dataclass(frozen=True)
 class ExploreStep:
     """What the node publishes for one pose: the command (zero when the step failed), the
-    decision (None then), a team goal to announce, whether the markers are due."""
+    decision (None then), a team goal to announce, whether the markers and the status are
+    due."""
 
     stamp_ns: int
     t: float
@@ -187,6 +188,7 @@ class ExploreStep:
     decision: Decision | None
     team_goal: TeamGoalOutput | None
     markers_due: bool
+    status_due: bool = True
 
 
 def split_due(pending: list[PendingInput], t: float, input_lag: float, local_input_lag: float
@@ -312,14 +314,15 @@ class ExploreInputs:
         cfg: the explorer's settings (``explore_settings.config_from_parameters``).
         robot_id, map_frame: this robot and its SLAM frame.
         lockstep: gate inputs by their stamps (see the module docstring).
-        input_lag, local_input_lag, scan_lag, late_input_period, marker_period: seconds, as
-            the node's parameters of the same names.
+        input_lag, local_input_lag, scan_lag, late_input_period, marker_period,
+            status_period: seconds, as the node's parameters of the same names.
         warn, info: log sinks; a warning is passed on once per kind.
     """
 
     def __init__(self, cfg: ExplorerConfig, robot_id: str, map_frame: str, lockstep: bool,
                  input_lag: float = 1.0, local_input_lag: float = 0.3, scan_lag: float = 0.1,
                  late_input_period: float = 0.5, marker_period: float = 1.0,
+                 status_period: float = 1.0,
                  warn: Callable[[str], None] = _no_log,
                  info: Callable[[str], None] = _no_log) -> None:
         self.explorer = Explorer(cfg)
@@ -331,6 +334,7 @@ class ExploreInputs:
         self.scan_lag = float(scan_lag)
         self.late_input_period = float(late_input_period)
         self.marker_period = float(marker_period)
+        self.status_period = float(status_period)
         self._warn_sink, self._info = warn, info
         self._warned: set[str] = set()
         self._pending: list[PendingInput] = []
@@ -349,6 +353,8 @@ class ExploreInputs:
         self._map_stamps: dict[InputKind, float] = {}   # last own / merged map applied
         self.stale_maps = 0    # maps ignored as re-delivered or overtaken (`_stale`)
         self._last_marker_t = -math.inf
+        self._last_status: tuple | None = None   # what the last published status said
+        self._last_status_t = -math.inf
         self._last_announce_t = -math.inf
         self.decision: Decision | None = None
 
@@ -641,5 +647,18 @@ class ExploreInputs:
         if markers:
             self._last_marker_t = t
         out.append(ExploreStep(p.stamp_ns, t, float(dec.command.v), float(dec.command.w), dec,
-                               team, markers))
+                               team, markers, self._status_due(t, dec.status)))
         return out
+
+    def _status_due(self, t: float, status) -> bool:
+        """explore/status goes out when what it says changed (all but the distance travelled,
+        which grows every moving step) and at least every `status_period` s: ~3 of 4 steps
+        repeat the last status, and its readers (the monitor, a user's view) keep the latest."""
+        key = tuple(None if isinstance(v, float) and math.isnan(v) else v for v in (
+            status.state, status.strategy, status.p_find, status.utility, status.goal,
+            status.frontier_count, status.using_global_map, status.leave_events))
+        due = (key != self._last_status or t - self._last_status_t >= self.status_period
+               or t < self._last_status_t)
+        if due:
+            self._last_status, self._last_status_t = key, t
+        return due

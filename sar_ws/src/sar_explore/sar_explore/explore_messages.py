@@ -225,7 +225,7 @@ class ExplorePort:
         dec = step.decision
         if dec is None:
             return out
-        if "explore/status" in topics:
+        if step.status_due and "explore/status" in topics:
             out.append(("explore/status", status_msg(dec, step.stamp_ns, rid, frame)))
         if step.team_goal is not None:
             if "explore/goal" in topics and step.team_goal.radius > 0:

@@ -129,6 +129,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "free_below": (25, "occupancy below which a cell is free (0..100)"),
     "occupied_from": (65, "occupancy from which a cell is occupied (0..100)"),
     "marker_period": (1.0, "publish explore/frontiers at most this often (s)"),
+    "status_period": (1.0, "publish explore/status when its content (but the distance "
+                           "travelled) changes and at least this often (s); 0 = every step"),
     "coordination": ("utility_reduction", "how the team divides the work: 'assignment' (greedy "
                      "assignment of frontiers over path costs from team mates' announced "
                      "positions, Burgard et al. 2005) or 'utility_reduction' (the "
@@ -243,5 +245,6 @@ def inputs_from_parameters(p: dict, namespace: str = "",
                          local_input_lag=float(p["local_input_lag"]),
                          scan_lag=float(p["scan_lag"]),
                          late_input_period=float(p["late_input_period"]),
-                         marker_period=float(p["marker_period"]), **extra)
+                         marker_period=float(p["marker_period"]),
+                         status_period=float(p["status_period"]), **extra)
 

@@ -234,3 +234,26 @@ def test_a_map_delivered_again_changes_nothing():
     plain, _ = run(False)
     repeated, stale = run(True)
     assert stale == 1 and repeated == plain
+
+
+def test_status_is_due_on_a_change_and_at_least_every_status_period():
+    """explore/status repeats nothing within `status_period` but the distance travelled;
+    every change of what it says goes out at its step."""
+    ex = inputs(scan_lag=0.0, local_input_lag=0.3, status_period=1.0)
+    ex.on_map(GridInput(0.5, 0.5, corridor(), META))   # idle, then exploring from t=0.8
+    steps = [s for k in range(1, 31) for s in ex.on_pose(pose(0.1 * k, x=5.05 + 0.001 * k))]
+    assert {s.decision.status.state for s in steps} == {"idle", "exploring"}
+    assert steps[0].status_due                                    # the first one
+    said, last = None, None
+    for s in steps:
+        st = s.decision.status
+        key = (st.state, st.p_find if not math.isnan(st.p_find) else None, st.goal,
+               st.frontier_count, st.utility if not math.isnan(st.utility) else None)
+        if key != said:
+            assert s.status_due, f"a changed status was held back at t={s.t:.1f}"
+        if s.status_due:
+            assert last is None or key != said or s.t - last >= 1.0 - 1e-9
+            said, last = key, s.t
+    assert sum(s.status_due for s in steps) < len(steps)         # repeats were held back
+    every = inputs(scan_lag=0.0, local_input_lag=0.0, status_period=0.0)
+    assert all(s.status_due for k in range(1, 11) for s in every.on_pose(pose(0.1 * k)))

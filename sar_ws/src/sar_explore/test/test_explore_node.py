@@ -68,7 +68,8 @@ def harness(rclpy_context):
                        parameter_overrides=[Parameter("lockstep", value=True),
                                             Parameter("input_lag", value=0.0),
                                             Parameter("scan_lag", value=0.0),
-                                            Parameter("marker_period", value=0.0)])
+                                            Parameter("marker_period", value=0.0),
+                                            Parameter("status_period", value=0.0)])
     peer = Node("peer", context=rclpy_context)
     got = {"cmd": [], "status": [], "ack": [], "markers": [], "team": []}
     peer.create_subscription(Twist, "/r1/cmd_vel", got["cmd"].append, RELIABLE_QOS)

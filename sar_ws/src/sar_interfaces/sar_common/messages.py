@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import array
 import math
+import struct
+from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -46,7 +48,64 @@ def xy_to_points(xy) -> list[Point]:
 
 def quaternion_to_yaw(q: Quaternion) -> float:
     """Yaw (rad) of a quaternion, ignoring roll and pitch."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return _yaw(q.x, q.y, q.z, q.w)
+
+
+def _yaw(x: float, y: float, z: float, w: float) -> float:
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class StampedPose2D(NamedTuple):
+    """A header stamp and a planar pose read from a serialized message: t = sec + nanosec *
+    1e-9 (as `time_to_sec`), pose = [x, y, yaw] (yaw as `quaternion_to_yaw`)."""
+
+    stamp_ns: int
+    t: float
+    frame_id: str
+    pose: np.ndarray
+
+
+_CDR_ORDER = {b"\x00\x01": "<", b"\x00\x00": ">"}   # XCDR1 (plain CDR) little / big endian
+
+
+def header_stamp_ns(data: bytes) -> int | None:
+    """Header stamp (ns) of a serialized message whose first field is a std_msgs/Header: the
+    CDR encapsulation (4 bytes, byte 1 = 1 for little endian) is followed by stamp.sec
+    (int32) and stamp.nanosec (uint32). None for data too short to hold them."""
+    if len(data) < 12:
+        return None
+    sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+    return int(sec) * 1_000_000_000 + int(nsec)
+
+
+def stamped_pose_from_cdr(data: bytes, strings_after_header: int = 0) -> StampedPose2D:
+    """The header stamp and the planar pose of a serialized message laid out as std_msgs/Header,
+    `strings_after_header` more strings, then geometry_msgs/Pose: PoseWithCovarianceStamped
+    and PoseStamped (0), nav_msgs/Odometry (1: child_frame_id). Reads the few fields a
+    subscriber of ``raw=True`` needs without building the message's ~15 Python objects
+    (deserializing an Odometry costs ~100-300 us, this ~3 us); same values as
+    deserializing and reading ``time_to_sec``, ``time_to_ns`` and ``quaternion_to_yaw``.
+
+    Raises:
+        ValueError: not plain CDR (XCDR1) or too short for that layout.
+    """
+    order = _CDR_ORDER.get(bytes(data[:2]))
+    if order is None:
+        raise ValueError(f"not a plain CDR payload (encapsulation {bytes(data[:2])!r})")
+    try:
+        sec, nanosec, n = struct.unpack_from(order + "iII", data, 4)
+        frame_id = bytes(data[16:16 + n - 1]).decode()
+        off = 12 + n                        # offsets count from the payload, after 4 bytes
+        for _ in range(strings_after_header):
+            off += -off % 4
+            (n,) = struct.unpack_from(order + "I", data, 4 + off)
+            off += 4 + n
+        off += -off % 8
+        x, y, _z, qx, qy, qz, qw = struct.unpack_from(order + "7d", data, 4 + off)
+    except (struct.error, UnicodeDecodeError) as e:
+        raise ValueError(f"truncated or malformed CDR payload: {e}") from None
+    return StampedPose2D(sec * 1_000_000_000 + nanosec, float(sec) + float(nanosec) * 1e-9,
+                         frame_id, np.array([x, y, _yaw(qx, qy, qz, qw)]))
 
 
 def time_to_sec(t: Time) -> float:
@@ -68,6 +127,23 @@ def ns_to_time(time_ns: int) -> Time:
 def sec_to_time(seconds: float) -> Time:
     return ns_to_time(int(round(seconds * 1e9)))
 
+
+
+def stamped_pose_of(data: bytes, msg_type: type, strings_after_header: int = 0
+                    ) -> StampedPose2D:
+    """`stamped_pose_from_cdr`, or, for a payload it cannot read (another encoding), the same
+    fields of the deserialized `msg_type` message (a Header, then a Pose at ``msg.pose`` or
+    ``msg.pose.pose``)."""
+    try:
+        return stamped_pose_from_cdr(data, strings_after_header)
+    except ValueError:
+        from rclpy.serialization import deserialize_message
+
+        msg = deserialize_message(data, msg_type)
+    p = msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose
+    return StampedPose2D(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp),
+                         msg.header.frame_id, np.array([p.position.x, p.position.y,
+                                                        quaternion_to_yaw(p.orientation)]))
 
 def grid_to_msg(occ: np.ndarray, meta: GridMeta, stamp: Time | None = None) -> OccupancyGrid:
     """int8 occupancy array (grid convention) -> nav_msgs/OccupancyGrid."""

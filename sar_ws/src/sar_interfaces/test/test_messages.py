@@ -1,6 +1,7 @@
 """sar_common.messages helpers that build message fields."""
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import Point
 
 from sar_common.messages import xy_to_points
@@ -16,3 +17,54 @@ def test_xy_to_points_equals_the_constructed_points():
 def test_xy_to_points_takes_pairs_and_empty_input():
     assert xy_to_points([(1, 2)]) == [Point(x=1.0, y=2.0)]
     assert xy_to_points(np.zeros((0, 2))) == []
+
+
+@pytest.mark.parametrize("frame, child", [("", ""), ("w", "r1/base_link"), ("world", "abc"),
+                                          ("r12/map", "r12/base_link_x")])
+def test_stamped_pose_from_cdr_reads_what_deserializing_reads(frame, child):
+    """Every string length (alignment after the header's and the child frame's strings), both
+    message layouts, the same stamp, position and yaw (bit for bit) as the message objects."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+
+    from sar_common.messages import (
+        quaternion_to_yaw,
+        stamped_pose_from_cdr,
+        time_to_ns,
+        time_to_sec,
+        yaw_to_quaternion,
+    )
+
+    rng = np.random.default_rng(len(frame) * 7 + len(child))
+    for _ in range(20):
+        odom, est = Odometry(), PoseWithCovarianceStamped()
+        odom.child_frame_id = child
+        for m in (odom, est):
+            m.header.frame_id = frame
+            m.header.stamp.sec = int(rng.integers(0, 10**6))
+            m.header.stamp.nanosec = int(rng.integers(0, 10**9))
+            m.pose.pose.position.x, m.pose.pose.position.y = (float(v) for v in
+                                                              rng.normal(0, 20, 2))
+            m.pose.pose.orientation = yaw_to_quaternion(float(rng.uniform(-4, 4)))
+            m.pose.covariance = rng.normal(size=36)
+        for m, strings in ((odom, 1), (est, 0)):
+            got = stamped_pose_from_cdr(serialize_message(m), strings)
+            p = m.pose.pose
+            assert got.stamp_ns == time_to_ns(m.header.stamp)
+            assert got.t == time_to_sec(m.header.stamp) and got.frame_id == frame
+            assert got.pose.tolist() == [p.position.x, p.position.y,
+                                         quaternion_to_yaw(p.orientation)]
+
+
+def test_stamped_pose_from_cdr_refuses_what_it_cannot_read():
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+
+    from sar_common.messages import stamped_pose_from_cdr
+
+    data = serialize_message(Odometry())
+    with pytest.raises(ValueError, match="truncated"):
+        stamped_pose_from_cdr(data[:40], 1)
+    with pytest.raises(ValueError, match="plain CDR"):
+        stamped_pose_from_cdr(b"\x00\x07" + data[2:], 1)

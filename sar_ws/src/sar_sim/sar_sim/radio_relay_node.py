@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import functools
 import math
-import struct
 import sys
 from dataclasses import dataclass
 
@@ -36,7 +35,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from sar_common.messages import time_to_ns, time_to_sec
+from sar_common.messages import header_stamp_ns, time_to_ns, time_to_sec
 from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import LockstepReady, run_node
 from sar_interfaces.msg import MapAlignmentArray, RadioGraph, StepAck, TeamGoal
@@ -94,17 +93,6 @@ class _Source:
     msg_type: type
     qos: QoSProfile
     sub: object = None
-
-
-def header_stamp_ns(data: bytes) -> int | None:
-    """Header stamp (ns) of a serialized message whose first field is a std_msgs/Header
-    (every relayed type: OccupancyGrid, TeamGoal, MapAlignmentArray): the CDR encapsulation
-    (4 bytes, byte 1 = 1 for little endian) is followed by stamp.sec (int32) and
-    stamp.nanosec (uint32). None for data too short to hold them."""
-    if len(data) < 12:
-        return None
-    sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
-    return int(sec) * 1_000_000_000 + int(nsec)
 
 
 # name -> (default, description, read-only). The one list of the relay's parameters (also read

@@ -33,17 +33,22 @@ def scan_input(msg: LaserScan) -> ScanInput:
     return ScanInput(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp), clean, error)
 
 
+_XY_YAW = np.ix_([0, 1, 5], [0, 1, 5])   # (x, y, yaw) rows/columns of the 6 x 6 covariance
+
+
 def pose_msg(step: SlamStep, frame: str) -> PoseWithCovarianceStamped:
     out = PoseWithCovarianceStamped()
     out.header.stamp = ns_to_time(step.stamp_ns)
     out.header.frame_id = frame
-    out.pose.pose.position.x = float(step.pose[0])
-    out.pose.pose.position.y = float(step.pose[1])
-    out.pose.pose.orientation = yaw_to_quaternion(float(step.pose[2]))
+    pose = out.pose.pose
+    pose.position.x = float(step.pose[0])
+    pose.position.y = float(step.pose[1])
+    pose.orientation = yaw_to_quaternion(float(step.pose[2]))
     c = np.zeros((6, 6))
-    c[np.ix_([0, 1, 5], [0, 1, 5])] = step.covariance
+    c[_XY_YAW] = step.covariance
     c[2, 2] = c[3, 3] = c[4, 4] = 1e6  # z, roll, pitch: not estimated
-    out.pose.covariance = [float(v) for v in c.ravel()]
+    # a float64 array of 36 is stored as is (a list would be converted value by value)
+    out.pose.covariance = c.ravel()
     return out
 
 

@@ -99,6 +99,9 @@ def lockstep_consumers(cfg: MissionConfig) -> list[str]:
 
 def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
     """NodeSpecs of the whole mission graph, simulator first."""
+    # Nodes that read the ROS clock run on sim time (a /clock subscription each); SLAM reads no
+    # clock (every output is stamped with its scan's stamp) and the monitor has its own /clock
+    # subscription, so neither pays for a second copy of every tick.
     sim_time = {"use_sim_time": True}
     logs = {"PYTHONUNBUFFERED": "1", **single_threaded_libraries()}
 
@@ -125,7 +128,7 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
                     **extra("radio_relay")}, restart=cfg.restart,
         env=logs))
     for i, rid in enumerate(cfg.robot_ids):
-        slam = {**sim_time, "lockstep": cfg.lockstep, "seed": cfg.seed * 100 + i, **extra("slam")}
+        slam = {"lockstep": cfg.lockstep, "seed": cfg.seed * 100 + i, **extra("slam")}
         if cfg.particles is not None:
             slam["particles"] = int(cfg.particles)
         specs.append(NodeSpec("slam", "sar_slam.slam_node", namespace=f"/{rid}",
@@ -145,7 +148,7 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
             restart=cfg.restart, env=logs))
     specs.append(NodeSpec(
         "monitor", "sar_bringup.nodes.monitor_node",
-        parameters={**sim_time, "robot_ids": cfg.robot_ids, "time_limit": float(cfg.time_limit),
+        parameters={"robot_ids": cfg.robot_ids, "time_limit": float(cfg.time_limit),
                     "lockstep": cfg.lockstep,
                     "report_dir": os.path.abspath(cfg.out_dir),
                     "victims_xy": [float(v) for v in cfg.victims_xy] or [0.0]},

@@ -13,8 +13,8 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
 import rclpy
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 
 from sar_bringup.mission.monitor import ABORTED, RUNNING, Alignment, MissionMonitor
 from sar_bringup.mission.report import render_report, write_report_json
-from sar_common.messages import msg_to_grid, quaternion_to_yaw, time_to_sec
+from sar_common.messages import msg_to_grid, stamped_pose_of, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS
 from sar_common.ros_utils import (
     declare_parameters_from,
@@ -74,15 +74,6 @@ DESCRIPTIONS = {
 }
 
 
-def _odom_pose(msg) -> np.ndarray:
-    p = msg.pose.pose
-    return np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)])
-
-
-def _stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-
 class MonitorNode(Node):
     """ROS adapter of `sar_bringup.mission.monitor.MissionMonitor`: messages in, the status
     topic and the report files out; in lockstep the report waits (5 wall s at most) for every
@@ -103,6 +94,7 @@ class MonitorNode(Node):
         self.lockstep = bool(p["lockstep"])
         self._finish_timer = None
         self._finish_deadline: float | None = None   # wall time the report waits until
+        self._clock_stamp = Time()
 
         self.pub = self.create_publisher(MissionStatus, "/mission/status", RELIABLE_QOS)
         stream = RELIABLE_QOS if self.lockstep else STREAM_QOS
@@ -118,10 +110,12 @@ class MonitorNode(Node):
         for rid in self.robot_ids:
             ns = f"/{rid}"
             # Best effort matches both the lockstep (reliable) and free-running publishers.
+            # Raw: 10 a second per robot each, read without building the message objects.
             self.create_subscription(Odometry, f"{ns}/ground_truth",
-                                     lambda m, r=rid: self.on_ground_truth(r, m), stream)
+                                     lambda m, r=rid: self.on_ground_truth(r, m), stream,
+                                     raw=True)
             self.create_subscription(PoseWithCovarianceStamped, f"{ns}/pose",
-                                     lambda m, r=rid: self.on_pose(r, m), stream)
+                                     lambda m, r=rid: self.on_pose(r, m), stream, raw=True)
             self.create_subscription(VictimDetection, f"{ns}/victim",
                                      lambda m, r=rid: self.on_victim(r, m), RELIABLE_QOS)
             self.create_subscription(OccupancyGrid, f"{ns}/map",
@@ -135,6 +129,7 @@ class MonitorNode(Node):
 
     # -- callbacks ------------------------------------------------------------------------
     def on_clock(self, msg: Clock) -> None:
+        self._clock_stamp = msg.clock
         tick = self.monitor.on_clock(time_to_sec(msg.clock))
         if tick.ended:
             self.finish()
@@ -170,16 +165,15 @@ class MonitorNode(Node):
                 except ValueError:
                     pass
 
-    def on_ground_truth(self, rid: str, msg: Odometry) -> None:
-        self.monitor.on_ground_truth(rid, time_to_sec(msg.header.stamp), _stamp_ns(msg),
-                                     _odom_pose(msg))
+    def on_ground_truth(self, rid: str, data: bytes) -> None:
+        gt = stamped_pose_of(data, Odometry, strings_after_header=1)   # child_frame_id
+        self.monitor.on_ground_truth(rid, gt.t, gt.stamp_ns, gt.pose)
         if self._finish_deadline is not None:
             self._try_finish()
 
-    def on_pose(self, rid: str, msg: PoseWithCovarianceStamped) -> None:
-        p = msg.pose.pose
-        self.monitor.on_pose(rid, _stamp_ns(msg), np.array(
-            [p.position.x, p.position.y, quaternion_to_yaw(p.orientation)]))
+    def on_pose(self, rid: str, data: bytes) -> None:
+        est = stamped_pose_of(data, PoseWithCovarianceStamped)
+        self.monitor.on_pose(rid, est.stamp_ns, est.pose)
 
     def on_victim(self, rid: str, msg: VictimDetection) -> None:
         if self.monitor.on_victim(rid, msg.victim_id, msg.reached,
@@ -201,7 +195,7 @@ class MonitorNode(Node):
     def publish_status(self) -> None:
         s = self.monitor.status()
         msg = MissionStatus()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = self._clock_stamp   # the latest tick (the node needs no sim clock)
         msg.state = s.state
         msg.elapsed = s.elapsed
         msg.time_limit = s.time_limit
