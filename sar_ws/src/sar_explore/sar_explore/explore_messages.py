@@ -8,7 +8,6 @@ aged from `now`, the receiver's clock.
 
 from __future__ import annotations
 
-import numpy as np
 from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped, Twist
 from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import LaserScan
@@ -17,9 +16,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from sar_common.messages import (
     msg_to_grid,
     ns_to_time,
-    quaternion_to_yaw,
     scan_to_clean,
-    time_to_ns,
+    stamped_pose_of,
     time_to_sec,
     xy_to_points,
 )
@@ -57,11 +55,10 @@ def scan_input(msg: LaserScan) -> tuple[float, CleanScan]:
     return time_to_sec(msg.header.stamp), scan_to_clean(msg)
 
 
-def pose_input(msg: PoseWithCovarianceStamped, now: float = 0.0) -> PoseInput:
-    p = msg.pose.pose
-    pose = np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)])
-    return PoseInput(time_to_ns(msg.header.stamp), _stamp_or(msg.header.stamp, now),
-                     msg.header.frame_id, pose)
+def pose_input(msg: PoseWithCovarianceStamped | bytes, now: float = 0.0) -> PoseInput:
+    """A pose message or its serialized bytes (the node's raw subscription)."""
+    est = stamped_pose_of(msg, PoseWithCovarianceStamped)
+    return PoseInput(est.stamp_ns, est.t if est.t > 0.0 else now, est.frame_id, est.pose)
 
 
 def victim_input(msg: VictimDetection) -> VictimInput:

@@ -75,7 +75,9 @@ class ExploreNode(Node):
         self.create_subscription(TeamGoal, "team_goals", self.on_team_goal, RELIABLE_QOS)
         self.create_subscription(MapAlignmentArray, "alignments", self.on_alignments, MAP_QOS)
         # Created last: poses drive the decisions, everything else only updates state.
-        self.create_subscription(PoseWithCovarianceStamped, "pose", self.on_pose, RELIABLE_QOS)
+        # (raw: 10 a second, read without building the message's Python objects)
+        self.create_subscription(PoseWithCovarianceStamped, "pose", self.on_pose, RELIABLE_QOS,
+                                 raw=True)
         log.info(
             f"explorer for {self.robot_id} in {self.map_frame}: strategy "
             f"{self.explorer.cfg.strategy}, P_find threshold "
@@ -103,7 +105,7 @@ class ExploreNode(Node):
     def on_team_goal(self, msg: TeamGoal) -> None:
         self.port.on_team_goal(msg, self._now())
 
-    def on_pose(self, msg: PoseWithCovarianceStamped) -> None:
+    def on_pose(self, msg: PoseWithCovarianceStamped | bytes) -> None:
         self._publish(self.port.on_pose(msg, self._now()))
 
     # ----- outputs ------------------------------------------------------------------------

@@ -129,17 +129,18 @@ def sec_to_time(seconds: float) -> Time:
 
 
 
-def stamped_pose_of(data: bytes, msg_type: type, strings_after_header: int = 0
-                    ) -> StampedPose2D:
-    """`stamped_pose_from_cdr`, or, for a payload it cannot read (another encoding), the same
-    fields of the deserialized `msg_type` message (a Header, then a Pose at ``msg.pose`` or
-    ``msg.pose.pose``)."""
-    try:
-        return stamped_pose_from_cdr(data, strings_after_header)
-    except ValueError:
-        from rclpy.serialization import deserialize_message
+def stamped_pose_of(msg, msg_type: type, strings_after_header: int = 0) -> StampedPose2D:
+    """The header stamp and planar pose of a message laid out as `stamped_pose_from_cdr`
+    describes, given as its serialized bytes (a ``raw=True`` subscription) or as the message
+    object: the same values either way. Bytes it cannot read (another encoding) are
+    deserialized as `msg_type` first."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        try:
+            return stamped_pose_from_cdr(msg, strings_after_header)
+        except ValueError:
+            from rclpy.serialization import deserialize_message
 
-        msg = deserialize_message(data, msg_type)
+            msg = deserialize_message(bytes(msg), msg_type)
     p = msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose
     return StampedPose2D(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp),
                          msg.header.frame_id, np.array([p.position.x, p.position.y,

@@ -31,6 +31,7 @@ def test_stamped_pose_from_cdr_reads_what_deserializing_reads(frame, child):
     from sar_common.messages import (
         quaternion_to_yaw,
         stamped_pose_from_cdr,
+        stamped_pose_of,
         time_to_ns,
         time_to_sec,
         yaw_to_quaternion,
@@ -55,6 +56,10 @@ def test_stamped_pose_from_cdr_reads_what_deserializing_reads(frame, child):
             assert got.t == time_to_sec(m.header.stamp) and got.frame_id == frame
             assert got.pose.tolist() == [p.position.x, p.position.y,
                                          quaternion_to_yaw(p.orientation)]
+            # the message object and its bytes (a raw subscription): the same values
+            for given in (m, serialize_message(m)):
+                same = stamped_pose_of(given, type(m), strings)
+                assert same[:3] == got[:3] and same.pose.tolist() == got.pose.tolist()
 
 
 def test_stamped_pose_from_cdr_refuses_what_it_cannot_read():

@@ -12,8 +12,8 @@ from sensor_msgs.msg import LaserScan
 from sar_common.messages import (
     grid_to_msg,
     ns_to_time,
-    quaternion_to_yaw,
     scan_to_clean,
+    stamped_pose_of,
     time_to_ns,
     time_to_sec,
     yaw_to_quaternion,
@@ -66,10 +66,10 @@ class SlamPort:
     def __init__(self, inputs: SlamInputs) -> None:
         self.inputs = inputs
 
-    def on_odom(self, msg: Odometry) -> list[SlamStep]:
-        p = msg.pose.pose
-        pose = np.array([p.position.x, p.position.y, quaternion_to_yaw(p.orientation)])
-        return self.inputs.on_odom(time_to_sec(msg.header.stamp), pose)
+    def on_odom(self, msg: Odometry | bytes) -> list[SlamStep]:
+        """An Odometry message, or its serialized bytes (the node's raw subscription)."""
+        od = stamped_pose_of(msg, Odometry, strings_after_header=1)   # child_frame_id
+        return self.inputs.on_odom(od.t, od.pose)
 
     def on_scan(self, msg: LaserScan) -> list[SlamStep]:
         return self.inputs.on_scan(scan_input(msg))

@@ -162,7 +162,8 @@ class SlamNode(Node):
                         if self.lockstep else None)
         self.ready = (LockstepReady(self, self.ack_pub, ["scan", "odom"])
                       if self.lockstep else None)
-        self.create_subscription(Odometry, "odom", self.on_odom, qos)
+        # raw: 10 a second, read without building the message's Python objects
+        self.create_subscription(Odometry, "odom", self.on_odom, qos, raw=True)
         self.create_subscription(LaserScan, "scan", self.on_scan, qos)
         log.info(
             f"SLAM with {self.config.particles} particles, proposal {self.config.proposal}, "
@@ -177,7 +178,7 @@ class SlamNode(Node):
     def counts(self) -> dict[str, int]:
         return self.inputs.counts
 
-    def on_odom(self, msg: Odometry) -> None:
+    def on_odom(self, msg: Odometry | bytes) -> None:
         self._publish(self.port.on_odom(msg))
 
     def on_scan(self, msg: LaserScan) -> None:
