@@ -132,6 +132,7 @@ class Explorer(GoalSelection, VictimApproach):
         self._frontier_pts: tuple[np.ndarray, ...] = ()
         self._prev_goal: tuple[float, float] | None = None
         self._cache: dict = {}
+        self._narrow_cache: dict = {}   # tight -> (key, map bytes, result): _narrow_field
         self._search = SearchCoverage(self.cfg.search_range) if self.cfg.search_range > 0 \
             else None
         self._search_scan: CleanScan | None = None
@@ -318,6 +319,15 @@ class Explorer(GoalSelection, VictimApproach):
         # instead of their edges finds it (measured: a lone robot on a density-0.7 world,
         # seed 2, sat "explored" in a pocket after 0.7 m; the follower's scan check and
         # squeeze keep the true clearance).
+        # The result is a function of the map, the start cell and the trail alone, and the
+        # goal selection asks for it again on the same ones (each re-plan that finds nothing
+        # reachable with the margin: 62 of the 78 calls of the 3-robot 60 s bench mission),
+        # so the last one per level is kept; a hit needs the same map bytes.
+        key = (meta, int(r), int(c), self.trail.version, occ.shape, occ.dtype.str)
+        data = np.ascontiguousarray(occ).tobytes()
+        kept = self._narrow_cache.get(tight)
+        if kept is not None and kept[0] == key and kept[1] == data:
+            return kept[2]
         radius = self.cfg.cost.robot_radius
         if tight:
             radius = max(0.0, radius - 0.5 * meta.resolution)
@@ -326,11 +336,13 @@ class Explorer(GoalSelection, VictimApproach):
                        else self.cfg.cost.unknown_mode)
         try:
             grid = self._with_trail(build_cost_grid(occ, meta.resolution, cost), occ, meta)
-            return grid, wavefront(grid, (int(r), int(c)),
-                                   escape_radius_m=cost.lethal_radius + 0.3,
-                                   occupied=occ >= self.cfg.occupied_from)
+            out = grid, wavefront(grid, (int(r), int(c)),
+                                  escape_radius_m=cost.lethal_radius + 0.3,
+                                  occupied=occ >= self.cfg.occupied_from)
         except PathCostError:
-            return None
+            out = None
+        self._narrow_cache[tight] = (key, data, out)
+        return out
 
     def _stop(self, t: float, state: str, warnings: tuple[str, ...] = (),
               using_global: bool = False) -> Decision:

@@ -112,6 +112,12 @@ class Trail:
         elif d >= 0.05:
             self.lines[-1].append(xy)
 
+    @property
+    def version(self) -> tuple[int, int]:
+        """(lines, points of the last line): the trail only grows, so equal versions mean
+        equal trails."""
+        return len(self.lines), len(self.lines[-1]) if self.lines else 0
+
     def mask(self, occ: np.ndarray, meta: GridMeta) -> np.ndarray:
         """Cells of `occ`'s grid the robot's centre passed through, 4-connected (so the
         planner's no-corner-cutting diagonal rule keeps the trail one connected corridor).

@@ -484,3 +484,44 @@ def test_through_narrow_samples_the_pruned_segments():
     assert not _through_narrow(grid, np.array([[2, 0], [2, 9], [9, 9]]))
     assert not _through_narrow(CostGrid(grid.traversable, grid.factor, grid.obstacle_distance,
                                         0.1, None), np.array([[5, 0], [5, 9]]))
+
+
+def _same_field(a, b):
+    if a is None or b is None:
+        return a is None and b is None
+    (ga, fa), (gb, fb) = a, b
+    return (np.array_equal(ga.traversable, gb.traversable) and
+            np.array_equal(ga.factor, gb.factor) and
+            np.array_equal(fa.cost, fb.cost) and
+            np.array_equal(fa.predecessors, fb.predecessors) and fa.start == fb.start)
+
+
+def test_kept_narrow_field_equals_the_recomputed_one():
+    """The fallback field kept per level (`Explorer._narrow_field`) is returned only for the
+    same map bytes, start cell and trail: on random maps with random changed windows, random
+    moves and trail growth, every answer equals a fresh explorer's computation."""
+    rng = np.random.default_rng(3)
+    ex = Explorer(ExplorerConfig())
+    occ = np.where(rng.random((60, 70)) < 0.08, 100, 0).astype(np.int8)
+    occ[rng.random(occ.shape) < 0.2] = -1
+    pose = np.array([3.0, 3.0, 0.0])
+    hits = 0
+    for _ in range(60):
+        action = rng.integers(4)
+        if action == 0:        # a changed window of the map
+            r, c = rng.integers(0, 50), rng.integers(0, 60)
+            occ = occ.copy()
+            occ[r:r + rng.integers(1, 10), c:c + rng.integers(1, 10)] = rng.choice(
+                np.array([-1, 0, 100], dtype=np.int8))
+        elif action == 1:      # the robot moves (and its trail grows)
+            pose = pose + np.array([*rng.normal(scale=0.3, size=2), 0.0])
+            pose[:2] = np.clip(pose[:2], 0.2, 5.8)
+            ex.trail.record(pose, 1.0)
+        tight = bool(rng.integers(2))
+        before = ex._narrow_cache.get(tight)
+        got = ex._narrow_field(occ, META, pose, tight=tight)
+        hits += before is not None and got is before[2]
+        fresh = Explorer(ExplorerConfig())
+        fresh.trail.lines = [list(line) for line in ex.trail.lines]
+        assert _same_field(got, fresh._narrow_field(occ, META, pose, tight=tight))
+    assert hits > 5   # the kept field was used
