@@ -11,7 +11,8 @@ every consumer named in `lockstep_consumers` has acknowledged stamp t_k on /sim/
 after `lockstep_timeout` wall seconds, when it warns naming the missing consumers and stops
 waiting for them until they acknowledge a current step again. Before the first step it waits
 (up to `startup_timeout`) until every consumer is discovered (it publishes /sim/step_ack and
-subscribes /clock). Stamps are t_k = k * step_dt exactly (integer nanoseconds), k = 1, 2, ...
+subscribes /clock or a robot's scan). Stamps are t_k = k * step_dt exactly (integer
+nanoseconds), k = 1, 2, ...
 
 Free-running (lockstep:=false): steps are paced by wall time at `real_time_factor`
 (0 = as fast as possible), scans go out with sensor-data QoS.
@@ -269,13 +270,18 @@ class SimNode(Node):
                    if self.alive.get(c) and c in self.acked)
 
     def _consumers_discovered(self) -> list[str]:
-        """Consumers not yet seen as /sim/step_ack publishers and /clock subscribers."""
-        def names(infos) -> set[str]:
-            return {(i.node_namespace.rstrip("/") + "/" + i.node_name) for i in infos}
+        """Consumers not yet seen as /sim/step_ack publishers and as subscribers of the
+        simulator's step: /clock, or a robot's scan (SLAM reads no clock)."""
+        def names(topic: str) -> set[str]:
+            return {(i.node_namespace.rstrip("/") + "/" + i.node_name)
+                    for i in self.get_subscriptions_info_by_topic(topic)}
 
-        ack_pubs = names(self.get_publishers_info_by_topic("/sim/step_ack"))
-        clock_subs = names(self.get_subscriptions_info_by_topic("/clock"))
-        return [c for c in self.consumers if c not in ack_pubs or c not in clock_subs]
+        ack_pubs = {(i.node_namespace.rstrip("/") + "/" + i.node_name)
+                    for i in self.get_publishers_info_by_topic("/sim/step_ack")}
+        step_subs = names("/clock")
+        for rid in self.sim.robot_ids:
+            step_subs |= names(f"/{rid}/scan")
+        return [c for c in self.consumers if c not in ack_pubs or c not in step_subs]
 
     def _on_poll(self) -> None:
         """Lockstep: start once consumers are discovered; enforce the per-step timeout."""

@@ -238,3 +238,27 @@ def test_bad_scenario_is_a_one_line_error(rclpy_context, tmp_path) -> None:
     with pytest.raises(ScenarioError, match="world") as e:
         SimNode(context=rclpy_context, parameter_overrides=[Parameter("scenario", value=str(bad))])
     assert "\n" not in str(e.value)
+
+
+def test_a_consumer_without_a_clock_subscription_is_discovered(rclpy_context,
+                                                               scenario_path) -> None:
+    """SLAM reads no clock (no /clock subscription): subscribing a robot's scan and publishing
+    acks is enough, so the first step does not wait out `startup_timeout`."""
+    from rclpy.node import Node
+
+    node = Node("slam", namespace="r1", context=rclpy_context)
+    node.create_publisher(StepAck, "/sim/step_ack", ACK_QOS)
+    scans = []
+    node.create_subscription(LaserScan, "/r1/scan", scans.append, RELIABLE_QOS)
+    sim = SimNode(context=rclpy_context, parameter_overrides=_params(
+        scenario_path, lockstep_consumers=["/r1/slam"], startup_timeout=60.0))
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    ex.add_node(sim)
+    try:
+        assert spin_until(ex, lambda: len(scans) >= 1, 20.0)   # stepped long before 60 s
+        assert not sim._consumers_discovered()
+    finally:
+        ex.shutdown()
+        sim.destroy_node()
+        node.destroy_node()
