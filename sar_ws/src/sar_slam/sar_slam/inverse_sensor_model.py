@@ -261,7 +261,10 @@ def batch_cells(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,
     occ = none
     if rays.hits.shape[0]:
         hr, hc = cells(rays.hits)
-        flat = np.unique(((hr + stack_row).astype(np.int64) * w + hc).ravel())
+        # Sorted unique by sort + neighbour test: np.unique (hash-based in numpy 2.4) took
+        # ~5 ms on these ~10 000 indices, this ~0.3 ms; the same array.
+        flat = np.sort(((hr + stack_row).astype(np.int64) * w + hc).ravel())
+        flat = flat[np.concatenate(([True], flat[1:] != flat[:-1]))]
         occ = np.column_stack(np.divmod(flat, w)).astype(np.int32)
     if not rays.ends.shape[0]:
         return none, occ
