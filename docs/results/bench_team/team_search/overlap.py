@@ -1,0 +1,49 @@
+"""Overlap figures of traces made by `trace.py`: the share of each robot's path within the
+victim sensor's range (3 m) of where a team mate had driven before, and how many of the
+targets each robot chose lay there (a target = a goal more than 1.5 m, the explorer's
+goal_keep_radius, from the previous one).
+
+    python docs/results/bench_team/team_search/overlap.py TRACE.json ...
+"""
+
+import gzip
+import json
+import sys
+
+import numpy as np
+
+RANGE, KEEP, PERIOD = 3.0, 1.5, 0.5   # search range, goal_keep_radius, path sampling (s)
+
+
+def earlier_mate_near(paths: dict, r: str, i: int, xy) -> bool:
+    for q, b in paths.items():
+        k = min(i, len(b))
+        if q != r and k and (np.hypot(*(b[:k] - np.asarray(xy)).T) < RANGE).any():
+            return True
+    return False
+
+
+for fn in sys.argv[1:]:
+    d = json.load(gzip.open(fn, "rt") if fn.endswith(".gz") else open(fn))
+    paths = {r: np.array(v) for r, v in d["paths"].items()}
+    share = {r: np.mean([earlier_mate_near(paths, r, i, p) for i, p in enumerate(a)])
+             for r, a in paths.items()}
+    prev, total, inside = {}, 0, 0
+    for rec in d["trace"]:
+        i = int(rec["t"] / PERIOD)
+        for r in paths:
+            g = rec[r]["goal"]
+            if g is None:
+                continue
+            p = prev.get(r)
+            prev[r] = g
+            if p is not None and np.hypot(g[0] - p[0], g[1] - p[1]) < KEEP:
+                continue
+            total += 1
+            inside += earlier_mate_near(paths, r, i, g)
+    res = d["result"]
+    print(f"{fn}: {d['strategy']} seed {d['seed']} {d['explore'] or 'defaults'}: victim "
+          f"{res['time_to_victim']} s, path {res['path_length_total']:.1f} m, redundant "
+          f"{res['redundant_coverage']:.2f}; path near a mate's earlier path: "
+          + ", ".join(f"{r} {v:.2f}" for r, v in share.items())
+          + f"; targets there: {inside}/{total}")
