@@ -84,12 +84,48 @@ def per_mission(before: dict, after: dict) -> list[str]:
     return lines
 
 
+def speedups(before: dict, after: dict) -> list[str]:
+    """On the same world: 1 robot (team_search has no team mate to act on) / 3 robots, and
+    nearest frontier / percolator at 3 robots, before and after (900 s limit)."""
+    lines = ["| comparison (same world, paired seeds) | before: n, median ratio, Wilcoxon p | "
+             "after: n, median ratio, Wilcoxon p |", "|---|---|---|"]
+
+    def ratio(a_rows: dict, b_rows: dict, keys_a: list, keys_b: list) -> str:
+        ok = [(ka, kb) for ka, kb in zip(keys_a, keys_b, strict=True)
+              if ka in a_rows and kb in b_rows]
+        if not ok:
+            return "-"
+        ta = [a_rows[k].get("time_to_victim", math.nan) for k, _ in ok]
+        tb = [b_rows[k].get("time_to_victim", math.nan) for _, k in ok]
+        ca = [not a_rows[k].get("success") for k, _ in ok]
+        cb = [not b_rows[k].get("success") for _, k in ok]
+        ta, tb = censored_times(ta, [not c for c in ca], 900.0), \
+            censored_times(tb, [not c for c in cb], 900.0)
+        r = paired_ratio(ta, tb, ca, cb)
+        p = paired_wilcoxon(ta, tb, ca, cb)["p"]
+        return f"{r['n_used']}, {r['median_ratio']:.2f}, {p:.3f}"
+
+    seeds = sorted({k[3] for k in after if k[0] == "same_world"})
+    for strategy in ("percolator", "nearest_frontier"):
+        one = [("same_world", strategy, 1, s) for s in seeds]
+        three = [("same_world", strategy, 3, s) for s in seeds]
+        lines.append(f"| time 1 robot / 3 robots, {strategy} | "
+                     f"{ratio(before, before, one, three)} | {ratio(before, after, one, three)} |")
+    nf = [("same_world", "nearest_frontier", 3, s) for s in seeds]
+    pc = [("same_world", "percolator", 3, s) for s in seeds]
+    lines.append(f"| time NF / percolator, 3 robots | {ratio(before, before, nf, pc)} | "
+                 f"{ratio(after, after, nf, pc)} |")
+    return lines
+
+
 def main() -> None:
     before = {**rows(SAME_WORLD_BEFORE, "before"), **rows(HERE / "before" / "runs.jsonl", "")}
     after = {**rows(HERE / "same_world_after" / "runs.jsonl", ""),
              **rows(HERE / "after" / "runs.jsonl", "")}
     limit = {"same_world": 900.0, "rubble_0.7": 600.0, "willow_garage": 600.0}
     print("\n".join(table(before, after, limit)))
+    print()
+    print("\n".join(speedups(before, after)))
     print()
     print("\n".join(per_mission(before, after)))
 
