@@ -4,9 +4,7 @@ every goal held (crosses), starts (discs), victim (star). OpenCV only.
     ./sar exec -- python docs/results/bench_team/team_search/draw.py TRACE.json OUT.png
 """
 
-import contextlib
 import gzip
-import io
 import json
 import sys
 import tempfile
@@ -14,19 +12,15 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from world import FIXED, same_world
 
-from sar_bringup.experiments.specs import EXPERIMENTS
-from sar_bringup.mission.run_mission import generate_world_files
 from sar_sim.scenario import load_scenario
 
 d = json.load(gzip.open(sys.argv[1], "rt") if sys.argv[1].endswith(".gz") else
               open(sys.argv[1]))
-fixed = EXPERIMENTS["fig5_9_same_world"].fixed
+fixed = FIXED
 with tempfile.TemporaryDirectory() as tmp:
-    with contextlib.redirect_stdout(io.StringIO()):
-        path = generate_world_files(Path(tmp) / "world", density=fixed["density"],
-                                    seed=fixed["world_seed"], n_robots=3, size=fixed["size"],
-                                    radio_range=10.0, extra=["--noise-pct", "0"])
+    path = same_world(Path(tmp))
     world = load_scenario(path).world
     occ, meta = world.occupancy(), world.meta
 S = 3

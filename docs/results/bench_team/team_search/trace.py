@@ -6,28 +6,22 @@ mission's result, as JSON; then the overlap figures of `overlap`.
         ['{"team_search": true}']
 """
 
-import contextlib
-import io
 import json
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+from world import FIXED, same_world
 
-from sar_bringup.experiments.specs import EXPERIMENTS
-from sar_bringup.mission.run_mission import generate_world_files
 from sar_bringup.mission_core import CoreMission
 from sar_common.motion import compose
 
 strategy, seed, out = sys.argv[1], int(sys.argv[2]), Path(sys.argv[3])
 explore = json.loads(sys.argv[4]) if len(sys.argv) > 4 else {}
-fixed = EXPERIMENTS["fig5_9_same_world"].fixed
+fixed = FIXED
 with tempfile.TemporaryDirectory() as tmp:
-    with contextlib.redirect_stdout(io.StringIO()):
-        path = generate_world_files(Path(tmp) / "world", density=fixed["density"],
-                                    seed=fixed["world_seed"], n_robots=3, size=fixed["size"],
-                                    radio_range=10.0, extra=["--noise-pct", "0"])
+    path = same_world(Path(tmp))
     m = CoreMission(path, strategy=strategy, comm=fixed["comm"], merge=True, seed=seed,
                     time_limit=fixed["time_limit"], particles=fixed["particles"],
                     overrides={"explore": explore} if explore else {})
