@@ -209,6 +209,25 @@ def update_logodds_cells(flat: np.ndarray, free: np.ndarray, occupied: np.ndarra
     flat[occupied] = covered_logodds(flat[occupied], True, model)
 
 
+def window_cells(points: np.ndarray, poses: np.ndarray, origins: np.ndarray,
+                 shape: tuple[int, int, int], resolution: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Body-frame points (M, 2) as (row, col) (N, M) int32 cells of each particle's window
+    (`batch_cells`' windows), clipped to the window edge."""
+    _, h, w = shape
+    inv = 1.0 / resolution
+    c = np.cos(poses[:, 2])[:, None]
+    s = np.sin(poses[:, 2])[:, None]
+    ox = (poses[:, 0] * inv - origins[:, 1])[:, None]
+    oy = (poses[:, 1] * inv - origins[:, 0])[:, None]
+    px, py = points[:, 0] * inv, points[:, 1] * inv
+    col = np.floor(ox + c * px - s * py).astype(np.int32)
+    row = np.floor(oy + s * px + c * py).astype(np.int32)
+    np.clip(col, 0, w - 1, out=col)
+    np.clip(row, 0, h - 1, out=row)
+    return row, col
+
+
 def batch_cells(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,
                 shape: tuple[int, int, int], resolution: float
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -242,19 +261,9 @@ def batch_cells(rays: ScanRays, poses: np.ndarray, origins: np.ndarray,
         disjoint (occupied wins).
     """
     n, h, w = shape
-    inv = 1.0 / resolution
-    c = np.cos(poses[:, 2])[:, None]
-    s = np.sin(poses[:, 2])[:, None]
-    ox = (poses[:, 0] * inv - origins[:, 1])[:, None]
-    oy = (poses[:, 1] * inv - origins[:, 0])[:, None]
 
     def cells(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        px, py = points[:, 0] * inv, points[:, 1] * inv
-        col = np.floor(ox + c * px - s * py).astype(np.int32)
-        row = np.floor(oy + s * px + c * py).astype(np.int32)
-        np.clip(col, 0, w - 1, out=col)
-        np.clip(row, 0, h - 1, out=row)
-        return row, col
+        return window_cells(points, poses, origins, shape, resolution)
 
     stack_row = (np.arange(n, dtype=np.int32) * h)[:, None]
     none = np.zeros((0, 2), dtype=np.int32)

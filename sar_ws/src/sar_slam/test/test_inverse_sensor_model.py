@@ -96,21 +96,16 @@ def test_bad_model_parameters_are_refused():
 
 def _dense_reference(rays, poses, origins, shape, resolution):
     """The masks as built before session 8: one polyline per beam into a mask, end-point
-    cells scattered into a second one, free = drawn and not occupied."""
+    cells scattered into a second one, free = drawn and not occupied. The points' window
+    cells come from the module's own transform: what is compared is the rasterisation."""
     import cv2
 
+    from sar_slam.inverse_sensor_model import window_cells
+
     n, h, w = shape
-    inv = 1.0 / resolution
-    c = np.cos(poses[:, 2])[:, None]
-    s = np.sin(poses[:, 2])[:, None]
-    ox = (poses[:, 0] * inv - origins[:, 1])[:, None]
-    oy = (poses[:, 1] * inv - origins[:, 0])[:, None]
 
     def cells(points):
-        px, py = points[:, 0] * inv, points[:, 1] * inv
-        col = np.clip(np.floor(ox + c * px - s * py).astype(np.int32), 0, w - 1)
-        row = np.clip(np.floor(oy + s * px + c * py).astype(np.int32), 0, h - 1)
-        return row, col
+        return window_cells(points, poses, origins, shape, resolution)
 
     stack_row = (np.arange(n, dtype=np.int32) * h)[:, None]
     img = np.zeros((n * h, w), dtype=np.uint8)
