@@ -402,6 +402,8 @@ class CoreMission:
         per = mon.path_lengths()
         te, re_ = mon.mean_merge_errors()
         leaves = [int(self.explore[r].inputs.explorer.stats["leaves"]) for r in self.robot_ids]
+        region_timeouts = [int(self.explore[r].inputs.explorer.stats["region_timeouts"])
+                           for r in self.robot_ids]
         # time each explorer spent heading for a victim it saw (a timeout with time here:
         # the victim was seen and not reached)
         to_victim = [float(self.explore[r].inputs.explorer.stats["time_by_state"].get(
@@ -421,6 +423,7 @@ class CoreMission:
             "redundant_coverage": mon.cov.redundant,
             "leave_events": int(sum(leaves)),
             "leave_events_per_robot": leaves,
+            "region_timeouts": int(sum(region_timeouts)),
             "to_victim_time": float(sum(to_victim)),
             "merges_accepted": status.merges_accepted,
             "merges_rejected": status.merges_rejected,

@@ -141,6 +141,8 @@ explore:
     progress_timeout: 15.0
     # least path-cost drop counted as progress (m)
     progress_min: 0.3
+    # a goal set this close to the current one inherits its progress clock; 0 = a clock per goal cell (m)
+    progress_region_radius: 0.0
     # blacklisted goals block candidates within this (m)
     blacklist_radius: 0.5
     # how long a goal stays blacklisted (s)

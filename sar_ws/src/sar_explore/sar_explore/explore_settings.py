@@ -107,6 +107,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "progress_timeout": (15.0, "goal blacklisted if its path cost has not dropped by "
                          "progress_min within this (s)"),
     "progress_min": (0.3, "least path-cost drop counted as progress (m)"),
+    "progress_region_radius": (0.0, "a goal set this close to the current one inherits its "
+                               "progress clock; 0 = a clock per goal cell (m)"),
     "blacklist_radius": (0.5, "blacklisted goals block candidates within this (m)"),
     "blacklist_timeout": (60.0, "how long a goal stays blacklisted (s)"),
     "max_recoveries": (2, "follower recoveries on one goal before it is blacklisted"),
@@ -201,6 +203,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         idle_replan_period=float(p["idle_replan_period"]), switch_margin=float(p["switch_margin"]),
         goal_keep_radius=float(p["goal_keep_radius"]),
         progress_timeout=float(p["progress_timeout"]), progress_min=float(p["progress_min"]),
+        progress_region_radius=float(p["progress_region_radius"]),
         blacklist_radius=float(p["blacklist_radius"]),
         blacklist_timeout=float(p["blacklist_timeout"]),
         max_recoveries=int(p["max_recoveries"]), narrow_fallback=bool(p["narrow_fallback"]),

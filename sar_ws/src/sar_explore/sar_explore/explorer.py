@@ -105,7 +105,8 @@ class Explorer(GoalSelection, VictimApproach):
                                              robot_radius=self.cfg.cost.robot_radius))
         self.percolator = Percolator(replace(self.cfg.percolator,
                                              robot_radius=self.cfg.cost.robot_radius))
-        self.memory = GoalMemory(self.cfg.blacklist_radius, self.cfg.blacklist_timeout)
+        self.memory = GoalMemory(self.cfg.blacklist_radius, self.cfg.blacklist_timeout,
+                                 self.cfg.progress_region_radius)
         self.trail = Trail()
         self.leave = LeavePolicy(self.cfg, self.percolator)
         self._own: tuple[np.ndarray, GridMeta] | None = None
@@ -142,9 +143,10 @@ class Explorer(GoalSelection, VictimApproach):
         self._mate_views: list[tuple[float, float]] = []
         self._last_t: float | None = None
         # Diagnostics (evaluation only, no effect on decisions): sim time (s) and distance
-        # (m) spent in each state, goals newly chosen, goals blacklisted, percolator leaves.
+        # (m) spent in each state, goals newly chosen, goals blacklisted, percolator leaves,
+        # watchdog timeouts on a clock shared by several goals of one region.
         self.stats: dict = {"time_by_state": {}, "distance_by_state": {}, "goal_switches": 0,
-                            "blacklisted": 0, "leaves": 0}
+                            "blacklisted": 0, "leaves": 0, "region_timeouts": 0}
 
     # ----- inputs -------------------------------------------------------------------------
     def set_map(self, occ: np.ndarray, meta: GridMeta) -> None:
@@ -268,11 +270,14 @@ class Explorer(GoalSelection, VictimApproach):
             return None
         return self._own[0], self._own[1], False
 
-    def _blacklist_goal(self, t: float) -> None:
+    def _blacklist_goal(self, t: float, region: bool = False) -> None:
         goal = self.memory.goal
         if goal is not None:
             self.stats["blacklisted"] += 1
-            self.memory.forbid(goal[0], goal[1], t)
+            if region:   # the watchdog gave up: every goal of its clock's region
+                self.memory.forbid_region(t)
+            else:
+                self.memory.forbid(goal[0], goal[1], t)
         self._clear_goal(t)
 
     def _clear_goal(self, t: float) -> None:

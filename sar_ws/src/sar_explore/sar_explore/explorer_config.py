@@ -54,6 +54,9 @@ class ExplorerConfig:
             same target when goals are re-evaluated.
         progress_timeout [s], progress_min [m]: the remaining path cost must drop by
             progress_min within progress_timeout or the goal is blacklisted.
+        progress_region_radius [m]: a goal set within this of the current goal inherits
+            its progress clock and lowest path cost, and a timeout blacklists every goal that
+            shared the clock (0: each goal cell has its own clock, the rule before issue 17).
         blacklist_radius [m], blacklist_timeout [s]: blacklisted goals block candidates
             within the radius for the timeout.
         max_recoveries: follower recoveries on one goal before it is blacklisted.
@@ -147,6 +150,7 @@ class ExplorerConfig:
     goal_keep_radius: float = 1.5
     progress_timeout: float = 15.0
     progress_min: float = 0.3
+    progress_region_radius: float = 0.0
     blacklist_radius: float = 0.5
     blacklist_timeout: float = 60.0
     max_recoveries: int = 2
@@ -196,7 +200,8 @@ class ExplorerConfig:
                      "leave_min_distance", "cluster_radius", "victim_approach_distance",
                      "global_map_timeout", "team_goal_timeout", "percolator_period",
                      "jump_distance", "min_goal_gain", "switch_margin", "goal_keep_radius",
-                     "progress_min", "leave_hysteresis", "crowded_memory", "search_range",
+                     "progress_min", "progress_region_radius", "leave_hysteresis",
+                     "crowded_memory", "search_range",
                      "stand_down_timeout", "search_weight", "contact_age", "claim_memory",
                      "team_announce_period"):
             v = getattr(self, name)

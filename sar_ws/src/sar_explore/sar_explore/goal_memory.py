@@ -32,6 +32,8 @@ class GoalMemory:
         utility: U of the goal when it was chosen (NaN for a victim or no goal).
         set_t, best_cost, best_t: when the goal was set, the lowest path cost to it seen and
             when: the progress watchdog.
+        region: the goals that shared the current progress clock (a goal set within
+            `region_radius` of the previous one inherits its clock; see `set`).
         recoveries, recoveries_base: follower recoveries on this goal, and the follower's
             count when it was set.
         narrow_mode: 0 (False) the goal was found on the normal grid, else the fallback
@@ -39,9 +41,11 @@ class GoalMemory:
         blacklist: blacklisted goals, forgotten at their expiry.
     """
 
-    def __init__(self, radius: float, timeout: float) -> None:
+    def __init__(self, radius: float, timeout: float, region_radius: float = 0.0) -> None:
         self.radius = float(radius)
         self.timeout = float(timeout)
+        self.region_radius = float(region_radius)
+        self.region: list[tuple[float, float]] = []
         self.goal: tuple[float, float] | None = None
         self.anchor: tuple[float, float] | None = None
         self.utility = float("nan")
@@ -70,24 +74,49 @@ class GoalMemory:
         """No goal (the blacklist stays)."""
         self.goal = None
         self.anchor = None
+        self.region = []
         self.narrow_mode = 0
         self.utility = float("nan")
         self.recoveries = 0
 
     def set(self, xy: tuple[float, float], u: float, t: float,
             follower_recoveries: int) -> None:
-        """Make (x, y) the goal with utility u; a new goal (not the current one) restarts the
-        watchdog."""
-        same = self.goal is not None and np.hypot(xy[0] - self.goal[0],
-                                                  xy[1] - self.goal[1]) < 1e-6
+        """Make (x, y) the goal with utility u; a new goal restarts the watchdog, except one
+        within `region_radius` (> 0) of the current goal: it replaces a goal of the same
+        frontier region and inherits its clock and lowest path cost, so the watchdog judges
+        the robot's progress towards the region (a robot that cannot get closer and re-picks
+        neighbouring cells of one frontier restarted the clock at each pick and never gave
+        up: issue 17, 63 s at one spot)."""
+        d = np.inf if self.goal is None else float(np.hypot(xy[0] - self.goal[0],
+                                                            xy[1] - self.goal[1]))
         self.goal = (float(xy[0]), float(xy[1]))
         self.utility = float(u)
-        if not same:
-            self.set_t = t
-            self.best_cost = np.inf
-            self.best_t = t
-            self.recoveries = 0
-            self.recoveries_base = follower_recoveries
+        if d < 1e-6:
+            return
+        if d <= self.region_radius:
+            self.region.append(self.goal)
+            return
+        self.region = [self.goal]
+        self.set_t = t
+        self.best_cost = np.inf
+        self.best_t = t
+        self.recoveries = 0
+        self.recoveries_base = follower_recoveries
+
+    def no_progress(self, cost_now: float, t: float, progress_min: float,
+                    progress_timeout: float) -> bool:
+        """The progress watchdog: record `cost_now`, the path cost from the robot to the
+        current goal at t, and say whether the goal has shown no progress (unreachable, or
+        the cost has not dropped by `progress_min` below its lowest value within
+        `progress_timeout`)."""
+        if cost_now < self.best_cost - progress_min:
+            self.best_cost, self.best_t = cost_now, t
+        return bool(not np.isfinite(cost_now) or t - self.best_t > progress_timeout)
+
+    def forbid_region(self, t: float) -> None:
+        """Blacklist the current goal and every goal that shared its progress clock."""
+        for x, y in self.region or ([self.goal] if self.goal is not None else []):
+            self.forbid(x, y, t)
 
 
 class Trail:

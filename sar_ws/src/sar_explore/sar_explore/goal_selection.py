@@ -260,11 +260,11 @@ class GoalSelection:
             gr, gc = int(gr), int(gc)
             inside = 0 <= gr < occ.shape[0] and 0 <= gc < occ.shape[1]
             cost_now = reach_cost[gr, gc] if inside else np.inf
-            if cost_now < mem.best_cost - cfg.progress_min:
-                mem.best_cost, mem.best_t = cost_now, t
-            if (not np.isfinite(cost_now) or t - mem.best_t > cfg.progress_timeout or
-                    mem.recoveries >= cfg.max_recoveries):
-                self._blacklist_goal(t)
+            stalled = mem.no_progress(cost_now, t, cfg.progress_min, cfg.progress_timeout)
+            if stalled or mem.recoveries >= cfg.max_recoveries:
+                if stalled and len(mem.region) > 1:
+                    self.stats["region_timeouts"] += 1
+                self._blacklist_goal(t, region=True)
         cand = self._candidates(t, pose, occ, meta, reach_cost, fld, goal_occ, gain_map)
         if cand is None and cfg.narrow_fallback and not narrow_mode:
             # Nothing reachable with the safety margin: try passages just wider than the

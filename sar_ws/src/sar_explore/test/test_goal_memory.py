@@ -1,0 +1,73 @@
+"""The progress watchdog of `goal_memory.GoalMemory` (fast, no ROS): progress is judged for
+the frontier region the robot heads for, not per goal cell (issue 17)."""
+
+import numpy as np
+
+from sar_explore.goal_memory import GoalMemory
+
+TIMEOUT, PROGRESS_MIN, REPLAN = 15.0, 0.3, 2.0
+
+
+def _drive(mem: GoalMemory, goals, costs) -> float | None:
+    """Re-plan every REPLAN s as the explorer does: watchdog on the current goal, then set
+    the next goal. Returns the time the watchdog gave up, or None."""
+    t = 0.0
+    mem.set(goals[0], 1.0, t, 0)
+    for goal, cost in zip(goals[1:], costs[1:], strict=True):
+        t += REPLAN
+        if mem.no_progress(cost, t, PROGRESS_MIN, TIMEOUT):
+            return t
+        mem.set(goal, 1.0, t, 0)
+    return None
+
+
+def _sliding(n: int, step: float = 0.35) -> list[tuple[float, float]]:
+    # goals a few cells apart along one frontier (the traced case: 0.3-0.4 m steps)
+    return [(5.0, 2.0 + step * i) for i in range(n)]
+
+
+def test_nearby_goals_without_motion_share_one_clock_and_time_out():
+    goals = _sliding(40)
+    costs = [4.0] * len(goals)   # the robot does not get closer
+    mem = GoalMemory(0.5, 60.0, region_radius=0.5)
+    t_fire = _drive(mem, goals, costs)
+    # the first check records the cost, so it fires within a re-plan after TIMEOUT from then
+    assert t_fire is not None and TIMEOUT < t_fire <= TIMEOUT + 2 * REPLAN
+    # the region is blacklisted, not just the last cell
+    mem.forbid_region(t_fire)
+    visited = np.array([g for g in goals if g[1] <= mem.goal[1] + 1e-9])
+    assert len(visited) >= int(TIMEOUT / REPLAN)
+    assert mem.blacklisted(visited, t_fire + 1.0).all()
+    assert not mem.blacklisted(np.array([[5.0, 30.0]]), t_fire + 1.0).any()
+
+
+def test_per_cell_clock_never_fires_on_the_same_sequence():
+    # the rule before issue 17 (region_radius 0): each new cell restarts the clock
+    mem = GoalMemory(0.5, 60.0, region_radius=0.0)
+    assert _drive(mem, _sliding(40), [4.0] * 40) is None
+
+
+def test_real_progress_towards_the_region_keeps_the_goal():
+    goals = _sliding(40)
+    costs = [20.0 - 0.4 * i for i in range(len(goals))]   # 0.2 m/s closer, goals sliding
+    mem = GoalMemory(0.5, 60.0, region_radius=0.5)
+    assert _drive(mem, goals, costs) is None
+
+
+def test_a_goal_beyond_the_region_radius_restarts_the_clock():
+    mem = GoalMemory(0.5, 60.0, region_radius=0.5)
+    mem.set((0.0, 0.0), 1.0, 0.0, 0)
+    assert not mem.no_progress(4.0, 10.0, PROGRESS_MIN, TIMEOUT)
+    mem.set((0.0, 2.0), 1.0, 10.0, 0)          # another region
+    assert mem.region == [(0.0, 2.0)] and mem.best_t == 10.0 and mem.best_cost == np.inf
+    assert not mem.no_progress(4.0, 10.0, PROGRESS_MIN, TIMEOUT)
+    assert not mem.no_progress(4.0, 20.0, PROGRESS_MIN, TIMEOUT)
+    assert mem.no_progress(4.0, 25.5, PROGRESS_MIN, TIMEOUT)
+    mem.set((0.0, 2.3), 1.0, 26.0, 0)          # same region: the clock is kept
+    assert mem.best_t == 10.0 and len(mem.region) == 2
+
+
+def test_unreachable_goal_is_no_progress():
+    mem = GoalMemory(0.5, 60.0, region_radius=0.5)
+    mem.set((1.0, 1.0), 1.0, 0.0, 0)
+    assert mem.no_progress(np.inf, 1.0, PROGRESS_MIN, TIMEOUT)
