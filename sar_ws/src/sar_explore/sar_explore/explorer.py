@@ -284,8 +284,9 @@ class Explorer(GoalSelection, VictimApproach):
         self.memory.clear()
         self.follower.set_path(None, t)
 
-    def _set_goal(self, xy: tuple[float, float], u: float, t: float) -> None:
-        self.memory.set(xy, u, t, self.follower.recoveries)
+    def _set_goal(self, xy: tuple[float, float], u: float, t: float,
+                  cost: float = float("inf")) -> None:
+        self.memory.set(xy, u, t, self.follower.recoveries, cost)
 
     def _update_leave_policy(self, t: float, occ: np.ndarray, meta: GridMeta) -> None:
         event = self.leave.update(t, occ, meta, self._last_pose)

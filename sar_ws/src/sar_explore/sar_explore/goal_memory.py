@@ -80,13 +80,14 @@ class GoalMemory:
         self.recoveries = 0
 
     def set(self, xy: tuple[float, float], u: float, t: float,
-            follower_recoveries: int) -> None:
-        """Make (x, y) the goal with utility u; a new goal restarts the watchdog, except one
-        within `region_radius` (> 0) of the current goal: it replaces a goal of the same
-        frontier region and inherits its clock and lowest path cost, so the watchdog judges
-        the robot's progress towards the region (a robot that cannot get closer and re-picks
-        neighbouring cells of one frontier restarted the clock at each pick and never gave
-        up: issue 17, 63 s at one spot)."""
+            follower_recoveries: int, cost: float = np.inf) -> None:
+        """Make (x, y) the goal with utility u and path cost `cost` from the robot now; a new
+        goal restarts the watchdog, except one within `region_radius` (> 0) of the current
+        goal: it replaces a goal of the same frontier region and keeps the clock (the time
+        of the last progress), its own cost now becoming the one to beat. So the watchdog
+        judges whether the robot gets closer, not whether the goal cell moved (a robot that
+        could not get closer and re-picked neighbouring cells of one frontier restarted the
+        clock at each pick and never gave up: issue 17, 63 s at one spot)."""
         d = np.inf if self.goal is None else float(np.hypot(xy[0] - self.goal[0],
                                                             xy[1] - self.goal[1]))
         self.goal = (float(xy[0]), float(xy[1]))
@@ -95,6 +96,7 @@ class GoalMemory:
             return
         if d <= self.region_radius:
             self.region.append(self.goal)
+            self.best_cost = float(cost)
             return
         self.region = [self.goal]
         self.set_t = t

@@ -279,7 +279,7 @@ class GoalSelection:
                 cand = self._candidates(t, pose, occ, meta, reach_n, fld_n, goal_occ,
                                         gain_map)
                 if cand is not None:
-                    grid, fld, narrow_mode = grid_n, fld_n, level
+                    grid, fld, narrow_mode, reach_cost = grid_n, fld_n, level, reach_n
                     break
         if cand is None:
             self._clear_goal(t)
@@ -337,7 +337,8 @@ class GoalSelection:
         xy = cand.xy[best]
         same = mem.goal is not None and np.hypot(xy[0] - mem.goal[0],
                                                  xy[1] - mem.goal[1]) < 1e-6
-        self._set_goal((float(xy[0]), float(xy[1])), float(u_all[best]), t)
+        self._set_goal((float(xy[0]), float(xy[1])), float(u_all[best]), t,
+                       float(reach_cost[goal_cell]))
         if not kept or mem.anchor is None:
             mem.anchor = mem.goal
             self.stats["goal_switches"] += 1

@@ -8,16 +8,17 @@ from sar_explore.goal_memory import GoalMemory
 TIMEOUT, PROGRESS_MIN, REPLAN = 15.0, 0.3, 2.0
 
 
-def _drive(mem: GoalMemory, goals, costs) -> float | None:
-    """Re-plan every REPLAN s as the explorer does: watchdog on the current goal, then set
-    the next goal. Returns the time the watchdog gave up, or None."""
+def _drive(mem: GoalMemory, goals, cost_at_set, cost_at_check) -> float | None:
+    """Re-plan every REPLAN s as the explorer does: the watchdog on the current goal, then the
+    next goal is set. goal i has path cost cost_at_set[i] when it is set and
+    cost_at_check[i] at the next re-plan. Returns the time the watchdog gave up, or None."""
     t = 0.0
-    mem.set(goals[0], 1.0, t, 0)
-    for goal, cost in zip(goals[1:], costs[1:], strict=True):
+    mem.set(goals[0], 1.0, t, 0, cost_at_set[0])
+    for i in range(1, len(goals)):
         t += REPLAN
-        if mem.no_progress(cost, t, PROGRESS_MIN, TIMEOUT):
+        if mem.no_progress(cost_at_check[i - 1], t, PROGRESS_MIN, TIMEOUT):
             return t
-        mem.set(goal, 1.0, t, 0)
+        mem.set(goals[i], 1.0, t, 0, cost_at_set[i])
     return None
 
 
@@ -30,7 +31,7 @@ def test_nearby_goals_without_motion_share_one_clock_and_time_out():
     goals = _sliding(40)
     costs = [4.0] * len(goals)   # the robot does not get closer
     mem = GoalMemory(0.5, 60.0, region_radius=0.5)
-    t_fire = _drive(mem, goals, costs)
+    t_fire = _drive(mem, goals, costs, costs)
     # the first check records the cost, so it fires within a re-plan after TIMEOUT from then
     assert t_fire is not None and TIMEOUT < t_fire <= TIMEOUT + 2 * REPLAN
     # the region is blacklisted, not just the last cell
@@ -44,14 +45,24 @@ def test_nearby_goals_without_motion_share_one_clock_and_time_out():
 def test_per_cell_clock_never_fires_on_the_same_sequence():
     # the rule before issue 17 (region_radius 0): each new cell restarts the clock
     mem = GoalMemory(0.5, 60.0, region_radius=0.0)
-    assert _drive(mem, _sliding(40), [4.0] * 40) is None
+    assert _drive(mem, _sliding(40), [4.0] * 40, [4.0] * 40) is None
+
+
+def test_a_goal_sliding_towards_a_robot_that_stands_still_is_no_progress():
+    # each new cell is nearer the robot (its cost lower when chosen), the robot does not move
+    costs = [20.0 - 0.35 * i for i in range(40)]
+    mem = GoalMemory(0.5, 60.0, region_radius=0.5)
+    assert _drive(mem, _sliding(40), costs, costs) is not None
 
 
 def test_real_progress_towards_the_region_keeps_the_goal():
     goals = _sliding(40)
-    costs = [20.0 - 0.4 * i for i in range(len(goals))]   # 0.2 m/s closer, goals sliding
+    # a frontier that recedes as the robot drives at it: each goal is as far as the last
+    # when chosen, and 0.4 m nearer two seconds later
+    at_set = [6.0] * len(goals)
+    at_check = [6.0 - 0.4] * len(goals)
     mem = GoalMemory(0.5, 60.0, region_radius=0.5)
-    assert _drive(mem, goals, costs) is None
+    assert _drive(mem, goals, at_set, at_check) is None
 
 
 def test_a_goal_beyond_the_region_radius_restarts_the_clock():
