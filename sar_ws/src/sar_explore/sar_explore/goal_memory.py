@@ -51,6 +51,7 @@ class GoalMemory:
         self.utility = float("nan")
         self.set_t = 0.0
         self.best_cost = np.inf
+        self.last_cost = np.inf
         self.best_t = 0.0
         self.recoveries = 0
         self.recoveries_base = 0
@@ -84,7 +85,8 @@ class GoalMemory:
         """Make (x, y) the goal with utility u and path cost `cost` from the robot now; a new
         goal restarts the watchdog, except one within `region_radius` (> 0) of the current
         goal: it replaces a goal of the same frontier region and keeps the clock (the time
-        of the last progress), its own cost now becoming the one to beat. So the watchdog
+        of the last progress), its own cost now plus the drop made since the last progress
+        becoming the one to beat. So the watchdog
         judges whether the robot gets closer, not whether the goal cell moved (a robot that
         could not get closer and re-picked neighbouring cells of one frontier restarted the
         clock at each pick and never gave up: issue 17, 63 s at one spot)."""
@@ -95,8 +97,11 @@ class GoalMemory:
         if d < 1e-6:
             return
         if d <= self.region_radius:
+            # The drop already made since the last progress carries over (a robot closing in
+            # slowly on goal cells replaced every re-plan would otherwise never show one).
+            made = self.best_cost - self.last_cost
             self.region.append(self.goal)
-            self.best_cost = float(cost)
+            self.best_cost = float(cost) + (made if np.isfinite(made) and made > 0 else 0.0)
             return
         self.region = [self.goal]
         self.set_t = t
@@ -111,6 +116,7 @@ class GoalMemory:
         current goal at t, and say whether the goal has shown no progress (unreachable, or
         the cost has not dropped by `progress_min` below its lowest value within
         `progress_timeout`)."""
+        self.last_cost = float(cost_now)
         if cost_now < self.best_cost - progress_min:
             self.best_cost, self.best_t = cost_now, t
         return bool(not np.isfinite(cost_now) or t - self.best_t > progress_timeout)

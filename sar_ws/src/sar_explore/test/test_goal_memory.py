@@ -82,3 +82,11 @@ def test_unreachable_goal_is_no_progress():
     mem = GoalMemory(0.5, 60.0, region_radius=0.5)
     mem.set((1.0, 1.0), 1.0, 0.0, 0)
     assert mem.no_progress(np.inf, 1.0, PROGRESS_MIN, TIMEOUT)
+
+
+def test_slow_progress_over_goal_cells_replaced_every_replan_adds_up():
+    # 0.2 m closer per re-plan (below progress_min per goal), a new cell every re-plan
+    at_set = [6.0] * 40
+    at_check = [6.0 - 0.2] * 40
+    mem = GoalMemory(0.5, 60.0, region_radius=0.5)
+    assert _drive(mem, _sliding(40), at_set, at_check) is None
