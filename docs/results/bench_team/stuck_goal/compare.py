@@ -1,14 +1,17 @@
 """Before/after table of the region progress clock (issue 17): paired by world, strategy and
 seed; time to the victim censored at the limit; 'after/before' is the ratio per pair.
 
-    python docs/results/bench_team/stuck_goal/compare.py            # the final rule
-    python docs/results/bench_team/stuck_goal/compare.py first_rule # the first attempt
+    ./sar exec -- python docs/results/bench_team/stuck_goal/compare.py  # the final rule
+    ./sar exec -- python docs/results/bench_team/stuck_goal/compare.py first_rule  # the first attempt
 """
 
 import json
+import math
 import statistics
 import sys
 from pathlib import Path
+
+from sar_bringup.experiments.paired import censored_times
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE.parents[1]
@@ -24,7 +27,9 @@ def rows(path: Path, world: str) -> dict:
         c, res = r["config"], r["result"]
         if c.get("robots") != 3 or c.get("family", world) != world:
             continue
-        t = res["time_to_victim"] if res["time_to_victim"] is not None else c["time_limit"]
+        t = res["time_to_victim"]
+        (t,) = censored_times([math.nan if t is None else t], [bool(res["success"])],
+                              float(c["time_limit"]))
         out[(world, c["strategy"], r["seed"])] = (float(t), res.get("region_timeouts"))
     return out
 
