@@ -2,7 +2,7 @@
 seed; time to the victim censored at the limit; 'after/before' is the ratio per pair.
 
     ./sar exec -- python docs/results/bench_team/stuck_goal/compare.py  # the final rule
-    ./sar exec -- python docs/results/bench_team/stuck_goal/compare.py first_rule  # the first attempt
+    ./sar exec -- python docs/results/bench_team/stuck_goal/compare.py first_rule  # first try
 """
 
 import json
