@@ -5,6 +5,7 @@ and by SLAM (to sample particle poses). Poses are (x, y, theta) in metres and ra
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,10 @@ class OdometryNoise:
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
     """Wrap angle(s) to [-pi, pi)."""
+    if isinstance(a, float):
+        # The same IEEE operations as the array form (Python's float % is numpy's
+        # remainder), without building an array: most callers wrap one angle.
+        return (a + math.pi) % (2.0 * math.pi) - math.pi
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
@@ -73,9 +78,12 @@ def sample_odometry_motion(poses: np.ndarray, delta: tuple[float, float, float],
     sd_rot1 = np.sqrt(a1 * rot1 ** 2 + a2 * trans ** 2)
     sd_trans = np.sqrt(a3 * trans ** 2 + a4 * (rot1 ** 2 + rot2 ** 2))
     sd_rot2 = np.sqrt(a1 * rot2 ** 2 + a2 * trans ** 2)
-    r1 = rot1 - rng.normal(0.0, 1.0, n) * sd_rot1
-    tr = trans - rng.normal(0.0, 1.0, n) * sd_trans
-    r2 = rot2 - rng.normal(0.0, 1.0, n) * sd_rot2
+    # One draw of 3 x n standard normals: the same stream values, in the same order, as
+    # three draws of n.
+    z = rng.standard_normal((3, n))
+    r1 = rot1 - z[0] * sd_rot1
+    tr = trans - z[1] * sd_trans
+    r2 = rot2 - z[2] * sd_rot2
     out = np.empty_like(poses)
     heading = poses[:, 2] + r1
     out[:, 0] = poses[:, 0] + tr * np.cos(heading)

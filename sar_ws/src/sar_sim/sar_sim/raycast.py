@@ -83,12 +83,19 @@ class GridRaycaster:
         edt = euclidean_distance(~padded)
         # Safe skip (cells) from any point of a cell: D - 1.5 (see the class docstring).
         self.skip = np.maximum(edt - 1.5, 0.0).astype(np.float64).ravel()
+        # Added to a crossing's time: 0 where it enters an occupied cell, 1e300 elsewhere.
+        self._miss = np.where(self.flat, 0.0, 1e300)
+        self._origin = np.array([[meta.origin_x], [meta.origin_y]])
+        self._w_along = np.array([[1.0], [float(self.width)]])
+        self._w_across = np.array([[float(self.width)], [1.0]])
+        self._ray_index = np.arange(4096, dtype=np.float64)
         # Crossings of one axis inside a window of w cells: at most w + 1.
         self._steps = np.arange(self.range_cells + 1, dtype=np.float64)[:, None, None]
 
     def _cells(self, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
-        """Flat indices of the cells holding frame points (gx, gy) (cells)."""
-        return np.floor(gy).astype(np.intp) * self.width + np.floor(gx).astype(np.intp)
+        """Flat indices of the cells holding frame points (gx, gy) (cells, >= 0: there
+        truncation is the floor)."""
+        return gy.astype(np.intp) * self.width + gx.astype(np.intp)
 
     def cast(self, origins: np.ndarray, angles: np.ndarray,
              max_range: np.ndarray | float | None = None) -> np.ndarray:
@@ -113,38 +120,62 @@ class GridRaycaster:
         r_all = np.broadcast_to(np.asarray(max_range, dtype=np.float64), (n,)) / self.res
         if np.any(r_all > self.max_range / self.res + 1e-9):
             raise ValueError(f"max_range above the caster's limit {self.max_range}")
-        gx = (origins[:, 0] - self.meta.origin_x) / self.res + self.pad
-        gy = (origins[:, 1] - self.meta.origin_y) / self.res + self.pad
-        if not (np.all(np.isfinite(gx)) and np.all(np.isfinite(gy))
-                and np.all(np.isfinite(angles))):
-            raise ValueError("ray origins and angles must be finite")
-        c, s = np.cos(angles), np.sin(angles)
-        out = np.full(n, np.inf)
-        inside = (gx >= 0) & (gx < self.width) & (gy >= 0) & (gy < self.height)
-        start_occ = np.ones(n, dtype=bool)
-        start_occ[inside] = self.flat[self._cells(gx[inside], gy[inside])]
-        out[start_occ] = 0.0
         # Axis 0 of the per-axis fields: x boundaries (new columns), then y boundaries (rows).
-        g_along = np.stack([gx, gy])
-        d_along = np.stack([c, s])
+        g_along = np.empty((2, n))
+        np.subtract(origins.T, self._origin, out=g_along)
+        g_along /= self.res
+        g_along += self.pad
+        gx, gy = g_along
+        if not (np.isfinite(g_along).all() and np.isfinite(angles).all()):
+            raise ValueError("ray origins and angles must be finite")
+        d_along = np.empty((2, n))
+        c, s = d_along
+        np.cos(angles, out=c)
+        np.sin(angles, out=s)
+        out = np.full(n, np.inf)
+        lo, hi = g_along.min(axis=1), g_along.max(axis=1)
+        if lo[0] >= 0 and lo[1] >= 0 and hi[0] < self.width and hi[1] < self.height:
+            start_occ = self.flat.take(self._cells(gx, gy))
+        else:
+            inside = (gx >= 0) & (gx < self.width) & (gy >= 0) & (gy < self.height)
+            start_occ = np.ones(n, dtype=bool)
+            start_occ[inside] = self.flat[self._cells(gx[inside], gy[inside])]
         pos = d_along > 0
-        safe = np.where(np.abs(d_along) < 1e-12, np.where(pos, 1e-12, -1e-12), d_along)
+        tiny = np.abs(d_along) < 1e-12
+        safe = d_along
+        if tiny.any():
+            safe = d_along.copy()
+            safe[tiny] = np.where(pos[tiny], 1e-12, -1e-12)
         cell0 = np.floor(g_along)
-        b0 = np.where(pos, cell0 + 1.0, cell0)           # first boundary ahead
+        b0 = cell0 + pos                                  # first boundary ahead
         sign = np.where(pos, 1.0, -1.0)
-        w_along = np.array([[1.0], [float(self.width)]])
-        w_across = np.array([[float(self.width)], [1.0]])
+        abs_safe = np.abs(safe)
         # Per axis and ray: t0, dt, flat index of the first cell entered (without the across
         # part), flat step per crossing, across coordinate and direction, across stride.
-        axis = np.stack([(b0 - g_along) / safe, 1.0 / np.abs(safe), (cell0 + sign) * w_along,
-                         sign * w_along, np.stack([gy, gx]), np.stack([s, c]),
-                         np.broadcast_to(w_across, (2, n))])
+        axis = np.empty((7, 2, n))
+        np.subtract(b0, g_along, out=axis[0])
+        axis[0] /= safe
+        np.divide(1.0, abs_safe, out=axis[1])
+        cell0 += sign
+        np.multiply(cell0, self._w_along, out=axis[2])
+        np.multiply(sign, self._w_along, out=axis[3])
+        axis[4] = g_along[::-1]
+        axis[5] = d_along[::-1]
+        axis[6] = self._w_across
         # A window of w rows per axis spans w / max(|c|, |s|) cells of travel: the major
-        # axis crosses at most one boundary per cell of its own, the minor axis fewer.
-        stretch = 1.0 / np.maximum(np.abs(c), np.abs(s))
-        ray = np.stack([gx, gy, c, s, r_all, np.arange(n, dtype=np.float64), stretch,
-                        np.zeros(n)])
-        axis, ray = _compact(~start_occ, axis, ray)
+        # axis crosses at most one boundary per cell of its own, the minor axis fewer
+        # (|c|, |s| >= 1e-12 where the guard replaced them, so the maximum is the same).
+        ray = np.empty((8, n))
+        ray[:2] = g_along
+        ray[2:4] = d_along
+        ray[4] = r_all
+        ray[5] = self._ray_index[:n] if n <= self._ray_index.size else np.arange(n)
+        np.maximum(abs_safe[0], abs_safe[1], out=ray[6])
+        np.divide(1.0, ray[6], out=ray[6])
+        ray[7] = 0.0
+        if start_occ.any():
+            out[start_occ] = 0.0
+            axis, ray = _compact(~start_occ, axis, ray)
         window = self.first_window
         while ray.shape[1]:
             px, py, cx, sy, r, idx, stretch, tl = ray
@@ -174,8 +205,7 @@ class GridRaycaster:
             # Only crossings before t_hi count, and those lie inside the padding; the others'
             # indices are clipped (the cell they read does not matter). Misses get t + 1e300,
             # hits keep t exactly, so the minimum is the first hit when it is below t_hi.
-            miss = ~self.flat.take(flat.astype(np.intp), mode="clip")
-            t += miss * 1e300
+            t += self._miss.take(flat.astype(np.intp), mode="clip")
             h = t.reshape(-1, t.shape[-1]).min(axis=0)
             done = h < t_hi
             out[idx[done].astype(np.intp)] = h[done] * self.res
@@ -194,7 +224,8 @@ def _compact(keep: np.ndarray, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 def cast_discs(origins: np.ndarray, angles: np.ndarray, centres: np.ndarray,
-               radii: np.ndarray, ray_owner: np.ndarray | None = None) -> np.ndarray:
+               radii: np.ndarray, ray_owner: np.ndarray | None = None,
+               candidates: np.ndarray | None = None) -> np.ndarray:
     """Distance along each ray to the nearest disc it enters (exact ray-circle intersection).
 
     Args:
@@ -203,6 +234,7 @@ def cast_discs(origins: np.ndarray, angles: np.ndarray, centres: np.ndarray,
         centres: (M, 2) disc centres (m).
         radii: (M,) disc radii (m).
         ray_owner: (R,) index of the disc each ray belongs to (ignored), or -1 / None.
+        candidates: (R, M) bool, the discs each ray may hit (the others are ignored), or None.
 
     Returns:
         (R,) distances (m), +inf when no disc is hit ahead of the origin.
@@ -223,4 +255,6 @@ def cast_discs(origins: np.ndarray, angles: np.ndarray, centres: np.ndarray,
     ok = (disc >= 0) & (cc > 0) & (t >= 0)
     if ray_owner is not None:
         ok &= np.arange(centres.shape[0])[None, :] != np.asarray(ray_owner)[:, None]
+    if candidates is not None:
+        ok &= candidates
     return np.where(ok, t, np.inf).min(axis=1)

@@ -292,17 +292,15 @@ class MultiRobotSimulator:
         limits = np.repeat([r.spec.laser.max_range for r in robots], sizes)
         ranges = self.caster.cast(origins, angles, limits)
         if self.robots_block_lasers and len(self._robots) > 1:
+            # Discs each due robot's laser can reach (not its own), all due robots at once.
             centres = np.array([r.pose[:2] for r in self._robots])
-            k = 0
-            for i, r in zip(due, robots, strict=True):
-                n = r.angles.size
-                d = np.hypot(*(centres - r.pose[:2]).T)
-                near = (d <= r.spec.laser.max_range + self._radii) & (np.arange(d.size) != i)
-                if near.any():
-                    sl = slice(k, k + n)
-                    ranges[sl] = np.minimum(ranges[sl], cast_discs(
-                        origins[sl], angles[sl], centres[near], self._radii[near]))
-                k += n
+            rel = centres[None, :, :] - centres[due][:, None, :]
+            reach = np.array([r.spec.laser.max_range for r in robots])
+            near = np.hypot(rel[..., 0], rel[..., 1]) <= reach[:, None] + self._radii[None, :]
+            near[np.arange(len(due)), due] = False
+            if near.any():
+                ranges = np.minimum(ranges, cast_discs(origins, angles, centres, self._radii,
+                                                       candidates=np.repeat(near, sizes, axis=0)))
         # Noise: each robot draws from its own stream (all three draws always, so the stream
         # does not depend on the values); the arithmetic runs once over all due robots.
         u, g, drop = [], [], []

@@ -100,6 +100,27 @@ def test_discs_of_other_robots_exact_and_own_disc_ignored() -> None:
     assert t[2] == pytest.approx(b - math.sqrt(0.04 - perp ** 2))
 
 
+def test_disc_candidates_equal_casting_each_robot_on_its_own_discs() -> None:
+    """The simulator casts every due robot's rays against all discs at once, each ray limited
+    to its robot's candidate discs: the same distances, bit for bit, as one call per robot
+    on that robot's discs alone."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        m, per = int(rng.integers(2, 8)), int(rng.integers(1, 40))
+        centres = rng.uniform(-3.0, 3.0, (m, 2))
+        radii = rng.uniform(0.1, 0.4, m)
+        near = rng.random((m, m)) < 0.6
+        np.fill_diagonal(near, False)
+        origins = np.repeat(centres, per, axis=0)
+        angles = rng.uniform(-math.pi, math.pi, m * per)
+        both = cast_discs(origins, angles, centres, radii,
+                          candidates=np.repeat(near, per, axis=0))
+        for i in range(m):
+            sl = slice(i * per, (i + 1) * per)
+            alone = cast_discs(origins[sl], angles[sl], centres[near[i]], radii[near[i]])
+            assert both[sl].tobytes() == alone.tobytes()
+
+
 def random_rays(world, rng, cells: int, per_cell: int, jitter: float):
     """Rays from `per_cell` jittered origins in each of `cells` random free cells, at random
     angles: (origins (N, 2), angles (N,))."""

@@ -4,7 +4,7 @@ statistics: unbiased mean and the spread the alphas predict."""
 import numpy as np
 import pytest
 
-from sar_common.motion import OdometryNoise, odometry_delta, sample_odometry_motion
+from sar_common.motion import OdometryNoise, odometry_delta, sample_odometry_motion, wrap_angle
 
 
 def test_sample_mean_and_spread_match_the_alphas():
@@ -37,3 +37,33 @@ def test_zero_noise_is_deterministic_and_seeded_runs_repeat():
     a = sample_odometry_motion(p, delta, OdometryNoise(), np.random.default_rng(7))
     b = sample_odometry_motion(p, delta, OdometryNoise(), np.random.default_rng(7))
     assert np.array_equal(a, b)
+
+
+def test_wrap_angle_of_a_float_equals_the_array_form_bit_for_bit():
+    """Scalars take a path without numpy; it must wrap exactly as the array form does
+    (including the boundaries and the sign of zero)."""
+    rng = np.random.default_rng(4)
+    x = np.concatenate([rng.normal(size=20000) * s for s in (1.0, 4.0, 100.0)]
+                       + [np.array([np.pi, -np.pi, 0.0, -0.0, 3 * np.pi, -3 * np.pi, 1e-300,
+                                    np.nextafter(np.pi, 0.0), np.nextafter(-np.pi, 0.0)])])
+    scalar = np.array([wrap_angle(float(v)) for v in x])
+    assert scalar.tobytes() == np.asarray(wrap_angle(x)).tobytes()
+    assert all(isinstance(wrap_angle(float(v)), float) for v in x[:10])
+
+
+def test_samples_equal_three_separate_standard_normal_draws():
+    """One (3, N) draw gives the stream's values in the order of three draws of N."""
+    noise = OdometryNoise(0.05, 0.01, 0.05, 0.01)
+    poses = np.random.default_rng(2).normal(size=(30, 3))
+    delta = (0.1, 0.4, -0.05)
+    out = sample_odometry_motion(poses, delta, noise, np.random.default_rng(9))
+    rng = np.random.default_rng(9)
+    z = [rng.normal(0.0, 1.0, 30) for _ in range(3)]
+    r1 = delta[0] - z[0] * np.sqrt(0.05 * delta[0] ** 2 + 0.01 * delta[1] ** 2)
+    tr = delta[1] - z[1] * np.sqrt(0.05 * delta[1] ** 2 + 0.01 * (delta[0] ** 2 + delta[2] ** 2))
+    r2 = delta[2] - z[2] * np.sqrt(0.05 * delta[2] ** 2 + 0.01 * delta[1] ** 2)
+    heading = poses[:, 2] + r1
+    expected = np.column_stack([poses[:, 0] + tr * np.cos(heading),
+                                poses[:, 1] + tr * np.sin(heading),
+                                wrap_angle(heading + r2)])
+    assert out.tobytes() == expected.tobytes()
