@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import threading
+import traceback
 
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
@@ -43,6 +44,7 @@ class InProcessGraph:
         self.executor: MultiThreadedExecutor | None = None
         self._threads = threads
         self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
 
     def start(self) -> None:
         rclpy.init(context=self.context)
@@ -57,16 +59,33 @@ class InProcessGraph:
         self._thread.start()
 
     def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:  # noqa: BLE001 - shutdown races end the spin; nothing to report
-            pass
+        while not self._stop.is_set() and self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.1)
+            except Exception:  # noqa: BLE001 - a callback raised: say which, keep the graph up
+                if self._stop.is_set() or not self.context.ok():
+                    return
+                traceback.print_exc()
 
     def stop(self) -> None:
-        if self.executor is not None:
-            self.executor.shutdown(timeout_sec=2.0)
+        """Stops spinning, lets the callbacks already handed to the executor's thread pool
+        finish while every handle is alive, then destroys the nodes.
+
+        rclpy's MultiThreadedExecutor.shutdown (this version; fixed upstream by
+        ros2/rclpy#1309, jazzy #1670) neither waits for that pool nor closes it, and destroys
+        its guard condition at once: a queued callback then fails on that guard ("The following
+        exception was never retrieved: cannot use Destroyable" at exit). The pool is drained
+        only after the spin thread has returned, so nothing is submitted to a closed pool
+        (ros2/rclpy#1724).
+        """
+        self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
+        if self.executor is not None:
+            pool = getattr(self.executor, "_executor", None)
+            if pool is not None and (self._thread is None or not self._thread.is_alive()):
+                pool.shutdown(wait=True)
+            self.executor.shutdown(timeout_sec=2.0)
         for node in self.nodes:
             node.destroy_node()
         self.context.try_shutdown()
