@@ -3,7 +3,9 @@ node and the experiments' in-process runner convert through these, so the compon
 same values in both.
 
 An unstamped input (stamp 0) is gated by that stamp in lockstep (used at the next pose) and
-aged from `now`, the receiver's clock.
+aged from `now`, the receiver's clock: in `ExplorePort`, unless given, the latest stamp of the
+robot's own scans and poses (the explore node reads no ROS clock, so /clock is not delivered
+to it).
 """
 
 from __future__ import annotations
@@ -180,16 +182,20 @@ class ExplorePort:
 
     def __init__(self, inputs: ExploreInputs) -> None:
         self.inputs = inputs
+        self.latest_t = 0.0   # the receiver's clock: latest stamp of a scan or pose (s)
 
-    def on_map(self, msg: OccupancyGrid, now: float = 0.0) -> None:
+    def _now(self, now: float | None) -> float:
+        return self.latest_t if now is None else now
+
+    def on_map(self, msg: OccupancyGrid, now: float | None = None) -> None:
         try:
-            self.inputs.on_map(grid_input(msg, now))
+            self.inputs.on_map(grid_input(msg, self._now(now)))
         except GridValidationError as exc:
             self.inputs.warn(f"map:{type(exc).__name__}", f"map dropped: {exc}")
 
-    def on_global_map(self, msg: OccupancyGrid, now: float = 0.0) -> None:
+    def on_global_map(self, msg: OccupancyGrid, now: float | None = None) -> None:
         try:
-            self.inputs.on_merged_map(grid_input(msg, now))
+            self.inputs.on_merged_map(grid_input(msg, self._now(now)))
         except GridValidationError as exc:
             self.inputs.warn(f"global:{type(exc).__name__}", f"global map dropped: {exc}")
 
@@ -199,6 +205,7 @@ class ExplorePort:
         except ScanValidationError as exc:
             self.inputs.warn("scan", f"scan dropped: {exc}")
             stamp, clean = time_to_sec(msg.header.stamp), None
+        self.latest_t = max(self.latest_t, stamp)
         return self.inputs.on_scan(stamp, clean)
 
     def on_victim(self, msg: VictimDetection) -> None:
@@ -207,11 +214,14 @@ class ExplorePort:
     def on_alignments(self, msg: MapAlignmentArray) -> None:
         self.inputs.on_alignments(*alignments_input(msg))
 
-    def on_team_goal(self, msg: TeamGoal, now: float = 0.0) -> None:
-        self.inputs.on_team_goal(team_goal_input(msg, now))
+    def on_team_goal(self, msg: TeamGoal, now: float | None = None) -> None:
+        self.inputs.on_team_goal(team_goal_input(msg, self._now(now)))
 
-    def on_pose(self, msg: PoseWithCovarianceStamped, now: float = 0.0) -> list[ExploreStep]:
-        return self.inputs.on_pose(pose_input(msg, now))
+    def on_pose(self, msg: PoseWithCovarianceStamped | bytes, now: float | None = None
+                ) -> list[ExploreStep]:
+        pose = pose_input(msg, self._now(now))
+        self.latest_t = max(self.latest_t, pose.t)
+        return self.inputs.on_pose(pose)
 
     def outputs(self, step: ExploreStep, topics: frozenset[str] = OUTPUT_TOPICS
                 ) -> list[tuple[str, object]]:

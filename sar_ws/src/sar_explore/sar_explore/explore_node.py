@@ -12,7 +12,9 @@ explore/frontiers (MarkerArray), team_goal (TeamGoal, when the goal changes) and
 A thin adapter: the input rules, the explorer and what a pose's decision puts out live in
 `explore_inputs.ExploreInputs` (the experiments' runner calls the same component); messages
 are converted by `explore_messages`, parameters come from `explore_settings`. Every decision
-is driven by a pose message and stamped with that pose's time. Bad input (malformed grid,
+is driven by a pose message and stamped with that pose's time. The node reads no ROS clock:
+an unstamped input is aged from the latest scan or pose stamp (`ExplorePort.latest_t`), so it
+needs no /clock subscription (`use_sim_time` changes nothing). Bad input (malformed grid,
 scan, non-finite pose, wrong frame) is logged once per kind and dropped.
 """
 
@@ -83,15 +85,12 @@ class ExploreNode(Node):
             f"{self.explorer.cfg.strategy}, P_find threshold "
             f"{self.explorer.percolator.cfg.effective_threshold:.6f}, lockstep {self.lockstep}")
 
-    def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
     # ----- inputs: the port converts and calls the component --------------------------------
     def on_map(self, msg: OccupancyGrid) -> None:
-        self.port.on_map(msg, self._now())
+        self.port.on_map(msg)
 
     def on_global_map(self, msg: OccupancyGrid) -> None:
-        self.port.on_global_map(msg, self._now())
+        self.port.on_global_map(msg)
 
     def on_scan(self, msg: LaserScan) -> None:
         self._publish(self.port.on_scan(msg))
@@ -103,10 +102,10 @@ class ExploreNode(Node):
         self.port.on_alignments(msg)
 
     def on_team_goal(self, msg: TeamGoal) -> None:
-        self.port.on_team_goal(msg, self._now())
+        self.port.on_team_goal(msg)
 
     def on_pose(self, msg: PoseWithCovarianceStamped | bytes) -> None:
-        self._publish(self.port.on_pose(msg, self._now()))
+        self._publish(self.port.on_pose(msg))
 
     # ----- outputs ------------------------------------------------------------------------
     def _publish(self, steps: list[ExploreStep]) -> None:

@@ -99,9 +99,9 @@ def lockstep_consumers(cfg: MissionConfig) -> list[str]:
 
 def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
     """NodeSpecs of the whole mission graph, simulator first."""
-    # Nodes that read the ROS clock run on sim time (a /clock subscription each); SLAM reads no
-    # clock (every output is stamped with its scan's stamp) and the monitor has its own /clock
-    # subscription, so neither pays for a second copy of every tick.
+    # Nodes that read the ROS clock run on sim time (a /clock subscription each); SLAM and the
+    # explorer read no clock (every output is stamped with its input's stamp) and the monitor
+    # has its own /clock subscription, so none of them pays for a copy of every tick.
     sim_time = {"use_sim_time": True}
     logs = {"PYTHONUNBUFFERED": "1", **single_threaded_libraries()}
 
@@ -137,7 +137,7 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
         specs.append(NodeSpec(
             "explore", "sar_explore.explore_node", namespace=f"/{rid}",
             parameter_files=files("sar_explore", "explore.yaml"),
-            parameters={**sim_time, "lockstep": cfg.lockstep, "strategy": cfg.strategy,
+            parameters={"lockstep": cfg.lockstep, "strategy": cfg.strategy,
                         "robot_id": rid, "seed": cfg.seed * 100 + i, **extra("explore")},
             restart=cfg.restart, env=logs))
     if cfg.merge:
