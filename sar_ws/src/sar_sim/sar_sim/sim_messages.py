@@ -74,17 +74,26 @@ class StepMessages:
         return scan
 
     def messages(self, step: SimStep) -> list[tuple[str, object]]:
-        """(topic, message) in publication order: /clock, then per robot odom, scan, ground
-        truth, victims, then /sim/radio on radio steps."""
+        """(topic, message) in publication order: per robot odom and scan, then /clock, then
+        per robot ground truth and victims, then /sim/radio on radio steps.
+
+        The robots' odometry and scans go first because each lockstep step waits on the chain
+        they start (SLAM -> pose -> explorer -> ack): every publish is a synchronous write to
+        each reader, and the last robot's scan used to wait for the ~10 writes before it. The
+        rest keeps its order (the monitor reads /clock before the step's ground truth); no
+        reader of /clock reads odometry or scans, and each robot's topics keep theirs."""
         result = step.result
         stamp = ns_to_time(result.time_ns)
-        out: list[tuple[str, object]] = [("/clock", ClockMsg(clock=stamp))]
+        out: list[tuple[str, object]] = []
         for o in result.robots:
             rid = o.robot_id
             out.append((f"/{rid}/odom", self._odom(rid, stamp, o.odom_pose, o.odom_twist,
                                                     f"{rid}/odom")))
             if o.scan is not None:
                 out.append((f"/{rid}/scan", self._scan(rid, stamp, o.scan)))
+        out.append(("/clock", ClockMsg(clock=stamp)))
+        for o in result.robots:
+            rid = o.robot_id
             if self.ground_truth:
                 out.append((f"/{rid}/ground_truth", self._odom(rid, stamp, o.true_pose,
                                                                o.true_twist, "world")))

@@ -5,8 +5,9 @@ Publishes /clock, per robot /rK/scan, /rK/odom, /rK/ground_truth, /rK/victim, an
 (diagnostic_msgs/DiagnosticStatus: collisions, bad commands, real-time factor, missing
 consumers). Subscribes /rK/cmd_vel and /sim/step_ack.
 
-Lockstep protocol (lockstep:=true): after step k the node publishes /clock(t_k), then per
-robot odom, scan (stamp t_k), ground truth and victim detections; it advances to k+1 when
+Lockstep protocol (lockstep:=true): after step k the node publishes per robot odom and scan
+(stamp t_k), then /clock(t_k), then per robot ground truth and victim detections
+(`sim_messages.StepMessages.messages`); it advances to k+1 when
 every consumer named in `lockstep_consumers` has acknowledged stamp t_k on /sim/step_ack, or
 after `lockstep_timeout` wall seconds, when it warns naming the missing consumers and stops
 waiting for them until they acknowledge a current step again. Before the first step it waits
