@@ -68,14 +68,52 @@ class StampedPose2D(NamedTuple):
 _CDR_ORDER = {b"\x00\x01": "<", b"\x00\x00": ">"}   # XCDR1 (plain CDR) little / big endian
 
 
+def _cdr_order(data: bytes) -> str:
+    """The struct byte order ("<" or ">") of a plain CDR (XCDR1) payload, from its 4-byte
+    encapsulation header: the one rule every raw reader here uses.
+
+    Raises:
+        ValueError: another encapsulation (XCDR2, parameter lists) or none.
+    """
+    order = _CDR_ORDER.get(bytes(data[:2]))
+    if order is None:
+        raise ValueError(f"not a plain CDR payload (encapsulation {bytes(data[:2])!r})")
+    return order
+
+
 def header_stamp_ns(data: bytes) -> int | None:
     """Header stamp (ns) of a serialized message whose first field is a std_msgs/Header: the
-    CDR encapsulation (4 bytes, byte 1 = 1 for little endian) is followed by stamp.sec
-    (int32) and stamp.nanosec (uint32). None for data too short to hold them."""
+    CDR encapsulation (4 bytes) is followed by stamp.sec (int32) and stamp.nanosec (uint32).
+    None for data too short to hold them or not plain CDR (`_cdr_order`)."""
     if len(data) < 12:
         return None
-    sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+    try:
+        order = _cdr_order(data)
+    except ValueError:
+        return None
+    sec, nsec = struct.unpack_from(order + "iI", data, 4)
     return int(sec) * 1_000_000_000 + int(nsec)
+
+
+def step_ack_from_cdr(data: bytes) -> tuple[str, int]:
+    """(node, stamp in ns) of a serialized sar_interfaces/StepAck (string node, uint64 step,
+    builtin_interfaces/Time stamp), read without building the message: the simulator takes
+    one per consumer and step while the whole mission waits for the last. The same values
+    as deserializing and reading ``node`` and ``time_to_ns(stamp)``.
+
+    Raises:
+        ValueError: not plain CDR or too short for that layout.
+    """
+    order = _cdr_order(data)
+    try:
+        (n,) = struct.unpack_from(order + "I", data, 4)
+        node = bytes(data[8:8 + n - 1]).decode() if n else ""
+        off = 4 + n                         # offsets count from the payload, after 4 bytes
+        off += -off % 8                     # uint64 step
+        sec, nanosec = struct.unpack_from(order + "iI", data, 4 + off + 8)
+    except (struct.error, UnicodeDecodeError) as e:
+        raise ValueError(f"truncated or malformed CDR payload: {e}") from None
+    return node, sec * 1_000_000_000 + nanosec
 
 
 def stamped_pose_from_cdr(data: bytes, strings_after_header: int = 0) -> StampedPose2D:
@@ -89,9 +127,7 @@ def stamped_pose_from_cdr(data: bytes, strings_after_header: int = 0) -> Stamped
     Raises:
         ValueError: not plain CDR (XCDR1) or too short for that layout.
     """
-    order = _CDR_ORDER.get(bytes(data[:2]))
-    if order is None:
-        raise ValueError(f"not a plain CDR payload (encapsulation {bytes(data[:2])!r})")
+    order = _cdr_order(data)
     try:
         sec, nanosec, n = struct.unpack_from(order + "iII", data, 4)
         frame_id = bytes(data[16:16 + n - 1]).decode()
@@ -145,6 +181,22 @@ def stamped_pose_of(msg, msg_type: type, strings_after_header: int = 0) -> Stamp
     return StampedPose2D(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp),
                          msg.header.frame_id, np.array([p.position.x, p.position.y,
                                                         quaternion_to_yaw(p.orientation)]))
+
+def step_ack_of(msg) -> tuple[str, int]:
+    """(node, stamp in ns) of a StepAck given as its serialized bytes (a ``raw=True``
+    subscription) or as the message object: the same values either way. Bytes it cannot
+    read (another encoding) are deserialized first."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        try:
+            return step_ack_from_cdr(msg)
+        except ValueError:
+            from rclpy.serialization import deserialize_message
+
+            from sar_interfaces.msg import StepAck
+
+            msg = deserialize_message(bytes(msg), StepAck)
+    return msg.node, time_to_ns(msg.stamp)
+
 
 def grid_to_msg(occ: np.ndarray, meta: GridMeta, stamp: Time | None = None) -> OccupancyGrid:
     """int8 occupancy array (grid convention) -> nav_msgs/OccupancyGrid."""

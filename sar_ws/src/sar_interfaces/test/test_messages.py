@@ -73,3 +73,49 @@ def test_stamped_pose_from_cdr_refuses_what_it_cannot_read():
         stamped_pose_from_cdr(data[:40], 1)
     with pytest.raises(ValueError, match="plain CDR"):
         stamped_pose_from_cdr(b"\x00\x07" + data[2:], 1)
+
+
+@pytest.mark.parametrize("node", ["", "/a", "/r1/explore", "/merge", "/radio_relay", "/r12/slam"])
+def test_step_ack_from_cdr_reads_what_deserializing_reads(node):
+    """Every name length (the uint64 after the string is aligned to 8), random steps and
+    stamps; the message object and its bytes give the same values."""
+    from rclpy.serialization import serialize_message
+
+    from sar_common.messages import step_ack_from_cdr, step_ack_of, time_to_ns
+    from sar_interfaces.msg import StepAck
+
+    rng = np.random.default_rng(len(node))
+    for _ in range(20):
+        m = StepAck(node=node, step=int(rng.integers(0, 2**63)))
+        m.stamp.sec = int(rng.integers(0, 2**31))
+        m.stamp.nanosec = int(rng.integers(0, 10**9))
+        want = (node, time_to_ns(m.stamp))
+        assert step_ack_from_cdr(serialize_message(m)) == want
+        assert step_ack_of(serialize_message(m)) == want == step_ack_of(m)
+
+
+def test_raw_readers_share_one_byte_order_rule():
+    """header_stamp_ns, stamped_pose_from_cdr and step_ack_from_cdr read plain CDR (XCDR1)
+    of either byte order and nothing else."""
+    import struct
+
+    from rclpy.serialization import serialize_message
+
+    from sar_common.messages import header_stamp_ns, step_ack_from_cdr
+    from sar_interfaces.msg import StepAck
+
+    ack = StepAck(node="/r1/explore")
+    ack.stamp.sec, ack.stamp.nanosec = 12, 300_000_000
+    data = serialize_message(ack)
+    assert data[:2] == b"\x00\x01"                      # little endian on this machine
+    assert header_stamp_ns(b"\x00\x01\x00\x00" + struct.pack("<iI", 12, 5)) == 12_000_000_005
+    assert header_stamp_ns(b"\x00\x00\x00\x00" + struct.pack(">iI", 12, 5)) == 12_000_000_005
+    assert header_stamp_ns(b"\x00\x07\x00\x00" + struct.pack("<iI", 12, 5)) is None
+    assert header_stamp_ns(data[:8]) is None
+    big = (b"\x00\x00\x00\x00" + struct.pack(">I", 12) + b"/r1/explore\x00"
+           + struct.pack(">QiI", 7, 12, 300_000_000))
+    assert step_ack_from_cdr(big) == ("/r1/explore", 12_300_000_000)
+    with pytest.raises(ValueError, match="plain CDR"):
+        step_ack_from_cdr(b"\x00\x07" + data[2:])
+    with pytest.raises(ValueError, match="truncated"):
+        step_ack_from_cdr(data[:20])

@@ -36,7 +36,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 
-from sar_common.messages import grid_to_msg, ns_to_time
+from sar_common.messages import grid_to_msg, ns_to_time, step_ack_of
 from sar_common.qos import ACK_QOS, CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS, sensor_qos
 from sar_common.ros_utils import declare_parameters_from, run_node
 from sar_interfaces.msg import RadioGraph, StepAck, VictimDetection
@@ -153,7 +153,8 @@ class SimNode(Node):
             self.create_subscription(Twist, f"/{rid}/cmd_vel",
                                      lambda msg, rid=rid: self._on_cmd_vel(rid, msg), cmd_qos)
         # Created after cmd_vel: when both are ready at once the executor takes cmd_vel first.
-        self.create_subscription(StepAck, "/sim/step_ack", self._on_ack, ACK_QOS)
+        # (raw: one per consumer and step, read without building the message)
+        self.create_subscription(StepAck, "/sim/step_ack", self._on_ack, ACK_QOS, raw=True)
 
         # Lockstep state.
         self.alive = {c: True for c in self.consumers}
@@ -233,19 +234,20 @@ class SimNode(Node):
             else:
                 self._advance()
 
-    def _on_ack(self, msg: StepAck) -> None:
-        name = msg.node if msg.node.startswith("/") else "/" + msg.node
+    def _on_ack(self, msg: StepAck | bytes) -> None:
+        """A StepAck, or its serialized bytes (the node's raw subscription)."""
+        node, stamp_ns = step_ack_of(msg)
+        name = node if node.startswith("/") else "/" + node
         if name not in self.alive:
             return
         if self.last_result is None:
-            if msg.stamp.sec == 0 and msg.stamp.nanosec == 0:
+            if stamp_ns == 0:
                 self.ready.add(name)  # a "ready" ack before step 1
             return
         if not self.alive[name]:
             # Any ack from a consumer given up on: wait for it again from the next step.
             self.alive[name] = True
             self.get_logger().info(f"lockstep consumer {name} is back")
-        stamp_ns = int(msg.stamp.sec) * 1_000_000_000 + int(msg.stamp.nanosec)
         if stamp_ns != self.last_result.time_ns:
             return  # an old (or future) step: not what we wait for
         self.acked.add(name)
