@@ -58,6 +58,42 @@ def odometry_delta(prev: np.ndarray, cur: np.ndarray) -> tuple[float, float, flo
     return rot1, trans, rot2
 
 
+def odometry_spread(delta: tuple[float, float, float], noise: OdometryNoise
+                    ) -> tuple[float, float, float]:
+    """Standard deviations of rot1, trans and rot2 for a measured (rot1, trans, rot2)
+    (algorithm 3.3.1, lines 2-4)."""
+    rot1, trans, rot2 = delta
+    a1, a2, a3, a4 = noise.alpha1, noise.alpha2, noise.alpha3, noise.alpha4
+    return (math.sqrt(a1 * rot1 ** 2 + a2 * trans ** 2),
+            math.sqrt(a3 * trans ** 2 + a4 * (rot1 ** 2 + rot2 ** 2)),
+            math.sqrt(a1 * rot2 ** 2 + a2 * trans ** 2))
+
+
+def apply_odometry_motion(poses: np.ndarray, delta, spread, z: np.ndarray) -> np.ndarray:
+    """Algorithm 3.3.1, lines 5-10, with given standard normal draws.
+
+    Args:
+        poses: (N, 3) poses.
+        delta: (rot1, trans, rot2), each a float or an (N,) array (a delta per pose).
+        spread: their standard deviations (odometry_spread), floats or (N,) arrays likewise.
+        z: (3, N) standard normal draws for rot1, trans, rot2.
+
+    Returns:
+        (N, 3) new poses, angles wrapped.
+    """
+    rot1, trans, rot2 = delta
+    sd_rot1, sd_trans, sd_rot2 = spread
+    r1 = rot1 - z[0] * sd_rot1
+    tr = trans - z[1] * sd_trans
+    r2 = rot2 - z[2] * sd_rot2
+    out = np.empty_like(poses)
+    heading = poses[:, 2] + r1
+    out[:, 0] = poses[:, 0] + tr * np.cos(heading)
+    out[:, 1] = poses[:, 1] + tr * np.sin(heading)
+    out[:, 2] = wrap_angle(heading + r2)
+    return out
+
+
 def sample_odometry_motion(poses: np.ndarray, delta: tuple[float, float, float],
                            noise: OdometryNoise, rng: np.random.Generator) -> np.ndarray:
     """Apply a noisy (rot1, trans, rot2) to each pose (algorithm 3.3.1, vectorised).
@@ -72,24 +108,10 @@ def sample_odometry_motion(poses: np.ndarray, delta: tuple[float, float, float],
         (N, 3) new poses, angles wrapped.
     """
     poses = np.atleast_2d(np.asarray(poses, dtype=float))
-    n = poses.shape[0]
-    rot1, trans, rot2 = delta
-    a1, a2, a3, a4 = noise.alpha1, noise.alpha2, noise.alpha3, noise.alpha4
-    sd_rot1 = np.sqrt(a1 * rot1 ** 2 + a2 * trans ** 2)
-    sd_trans = np.sqrt(a3 * trans ** 2 + a4 * (rot1 ** 2 + rot2 ** 2))
-    sd_rot2 = np.sqrt(a1 * rot2 ** 2 + a2 * trans ** 2)
     # One draw of 3 x n standard normals: the same stream values, in the same order, as
     # three draws of n.
-    z = rng.standard_normal((3, n))
-    r1 = rot1 - z[0] * sd_rot1
-    tr = trans - z[1] * sd_trans
-    r2 = rot2 - z[2] * sd_rot2
-    out = np.empty_like(poses)
-    heading = poses[:, 2] + r1
-    out[:, 0] = poses[:, 0] + tr * np.cos(heading)
-    out[:, 1] = poses[:, 1] + tr * np.sin(heading)
-    out[:, 2] = wrap_angle(heading + r2)
-    return out
+    z = rng.standard_normal((3, poses.shape[0]))
+    return apply_odometry_motion(poses, delta, odometry_spread(delta, noise), z)
 
 
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:

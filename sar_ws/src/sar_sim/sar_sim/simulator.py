@@ -33,7 +33,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sar_common.motion import compose, inverse, odometry_delta, sample_odometry_motion, wrap_angle
+from sar_common.motion import (
+    apply_odometry_motion,
+    compose,
+    inverse,
+    odometry_delta,
+    odometry_spread,
+    wrap_angle,
+)
 from sar_sim.footprint import discs_collide
 from sar_sim.raycast import GridRaycaster, cast_discs
 from sar_sim.scenario import RobotSpec, Scenario, VictimSpec, check_scenario
@@ -386,13 +393,19 @@ class MultiRobotSimulator:
                 r.next_scan_ns = max(r.next_scan_ns + period, self.time_ns + period // 2)
         scans = self._scan(due)
         victims = self._victims()
+        # Wheel odometry: corrupt this step's true motion (algorithm 3.3.1); each robot
+        # draws from its own stream, the arithmetic runs once for all robots.
+        deltas = [odometry_delta(p, r.pose) for p, r in zip(prev, self._robots, strict=True)]
+        spread = [odometry_spread(d, r.spec.odometry_noise)
+                  for d, r in zip(deltas, self._robots, strict=True)]
+        z = np.concatenate([r.rng_odom.standard_normal((3, 1)) for r in self._robots], axis=1)
+        old_odoms = [r.odom for r in self._robots]
+        new_odoms = apply_odometry_motion(np.array(old_odoms), np.array(deltas).T,
+                                          np.array(spread).T, z)
         obs = []
         for i, r in enumerate(self._robots):
-            # Wheel odometry: corrupt this step's true motion (algorithm 3.3.1).
-            delta = odometry_delta(prev[i], r.pose)
-            old_odom = r.odom
-            r.odom = sample_odometry_motion(old_odom[None, :], delta, r.spec.odometry_noise,
-                                            r.rng_odom)[0]
+            old_odom = old_odoms[i]
+            r.odom = new_odoms[i]
             rel = compose(inverse(old_odom), r.odom)
             if blocked[i]:
                 r.blocked_steps += 1

@@ -4,7 +4,14 @@ statistics: unbiased mean and the spread the alphas predict."""
 import numpy as np
 import pytest
 
-from sar_common.motion import OdometryNoise, odometry_delta, sample_odometry_motion, wrap_angle
+from sar_common.motion import (
+    OdometryNoise,
+    apply_odometry_motion,
+    odometry_delta,
+    odometry_spread,
+    sample_odometry_motion,
+    wrap_angle,
+)
 
 
 def test_sample_mean_and_spread_match_the_alphas():
@@ -67,3 +74,24 @@ def test_samples_equal_three_separate_standard_normal_draws():
                                 poses[:, 1] + tr * np.sin(heading),
                                 wrap_angle(heading + r2)])
     assert out.tobytes() == expected.tobytes()
+
+
+def test_one_batched_step_equals_each_pose_sampled_on_its_own():
+    """The simulator moves every robot's odometry in one call (a delta, alphas and a stream
+    per robot): bit for bit what sampling each robot alone gives."""
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        m = int(rng.integers(1, 9))
+        poses = rng.normal(size=(m, 3)) * 3
+        deltas = [tuple(float(v) for v in rng.normal(size=3) * rng.choice([1e-4, 0.05, 1.0]))
+                  for _ in range(m)]
+        noises = [OdometryNoise(*rng.random(4) * 0.1) for _ in range(m)]
+        seeds = rng.integers(1 << 30, size=m)
+        alone = np.vstack([sample_odometry_motion(poses[i], deltas[i], noises[i],
+                                                  np.random.default_rng(seeds[i]))
+                           for i in range(m)])
+        z = np.concatenate([np.random.default_rng(s).standard_normal((3, 1)) for s in seeds],
+                           axis=1)
+        spread = [odometry_spread(d, nz) for d, nz in zip(deltas, noises, strict=True)]
+        both = apply_odometry_motion(poses, np.array(deltas).T, np.array(spread).T, z)
+        assert both.tobytes() == alone.tobytes()
