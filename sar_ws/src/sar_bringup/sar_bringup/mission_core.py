@@ -260,6 +260,7 @@ class CoreMission:
         self.trace: list | None = None  # set to [] to record (ns, rid, true pose, est xy, cmd)
         self.steps = 0
         self.t = 0.0
+        self.world_seed: int | None = None  # the generator's seed (`core_mission_from_config`)
 
     # -- helpers --------------------------------------------------------------------------
     def _relay(self, source: str, msg, now_ns: int) -> list:
@@ -463,9 +464,9 @@ def _sensing(scenario_path: Path, sensing: dict) -> None:
         raise CoreMissionError(f"sensing {sensing}: {e}") from None
 
 
-def run_core_mission(config: dict, seed: int) -> dict:
-    """The experiment runner's entry: generate the world as `./sar world` does, run the
-    mission through the cores, return the result dict.
+def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMission:
+    """The mission `run_core_mission` runs for ``config`` and ``seed`` (an experiment's
+    runs.jsonl row), its world generated into ``folder`` as `./sar world` does; not started.
 
     Config keys (defaults in brackets): robots [2], strategy ["percolator"], density [0.5],
     size [25.0 m], buildings [False] (building remnants), from_map [None: a map_server YAML
@@ -475,7 +476,8 @@ def run_core_mission(config: dict, seed: int) -> dict:
     runs the first ``robots`` of them, so team sizes share starts and victim], comm
     ["unlimited"], merge [True], radio_range [10.0 m], time_limit [600.0 s], particles [None:
     slam.yaml], noise_pct [0: one value, a list or "10,15"], sensing [{}: LaserSpec fields
-    for every robot], overrides [{}] (node parameters), wall_limit [None s].
+    for every robot], overrides [{}] (node parameters), wall_limit [None s; used by
+    `run_core_mission`].
 
     Raises:
         CoreMissionError: bad configuration or a world that could not be generated.
@@ -499,29 +501,42 @@ def run_core_mission(config: dict, seed: int) -> dict:
         extra.append("--buildings")
     if config.get("from_map"):
         extra += ["--from-map", str(config["from_map"])]
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # `sar world` reports its files
+            path = generate_world_files(
+                Path(folder) / "world", density=float(config.get("density", 0.5)),
+                seed=world_seed, n_robots=n_world, size=float(config.get("size", 25.0)),
+                radio_range=float(config.get("radio_range", 10.0)), extra=extra)
+    except MissionInputError as e:
+        raise CoreMissionError(str(e)) from None
+    if config.get("sensing"):
+        _sensing(path, dict(config["sensing"]))
+    mission = CoreMission(path, robot_ids=[f"r{i + 1}" for i in range(n)],
+                          strategy=str(config.get("strategy", "percolator")),
+                          comm=str(config.get("comm", "unlimited")),
+                          merge=bool(config.get("merge", True)), seed=int(seed),
+                          time_limit=float(config.get("time_limit", 600.0)),
+                          particles=config.get("particles"),
+                          overrides=config.get("overrides") or {})
+    mission.world_seed = world_seed
+    return mission
+
+
+def run_core_mission(config: dict, seed: int) -> dict:
+    """The experiment runner's entry: generate the world as `./sar world` does, run the
+    mission through the cores, return the result dict (config keys: see
+    `core_mission_from_config`).
+
+    Raises:
+        CoreMissionError: bad configuration or a world that could not be generated.
+    """
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="sar_core_") as tmp:
-        try:
-            with contextlib.redirect_stdout(io.StringIO()):  # `sar world` reports its files
-                path = generate_world_files(
-                    Path(tmp) / "world", density=float(config.get("density", 0.5)),
-                    seed=world_seed, n_robots=n_world, size=float(config.get("size", 25.0)),
-                    radio_range=float(config.get("radio_range", 10.0)), extra=extra)
-        except MissionInputError as e:
-            raise CoreMissionError(str(e)) from None
-        if config.get("sensing"):
-            _sensing(path, dict(config["sensing"]))
-        mission = CoreMission(path, robot_ids=[f"r{i + 1}" for i in range(n)],
-                              strategy=str(config.get("strategy", "percolator")),
-                              comm=str(config.get("comm", "unlimited")),
-                              merge=bool(config.get("merge", True)), seed=int(seed),
-                              time_limit=float(config.get("time_limit", 600.0)),
-                              particles=config.get("particles"),
-                              overrides=config.get("overrides") or {})
+        mission = core_mission_from_config(config, seed, Path(tmp))
         out = mission.run(wall_limit=config.get("wall_limit"))
         out["density_achieved"] = float(mission.scenario.world_info.get("density_achieved",
                                                                         math.nan))
-        out["world_seed"] = world_seed
+        out["world_seed"] = mission.world_seed
     out["wall_seconds"] = time.monotonic() - t0
     # Scalars for the CSV: the figures count path length only until the victim is found.
     for rid, length in zip(mission.robot_ids, out["path_length_per_robot"], strict=True):
