@@ -157,6 +157,8 @@ explore:
     search_range: 3.0
     # cells team mates' victim sensors covered (estimated from their announced positions, in line of sight on the map) count as searched; goals are then announced every team_announce_period
     team_search: false
+    # a spot a team mate stood at (within goal_keep_radius of its claim) and left is blacklisted here as if reached here
+    share_dead_ends: false
     # U_I of a free cell the victim sensor has not covered, with search_range > 0 (bits; an unknown cell counts 1)
     search_weight: 0.3
     # free cells known only from team mates' maps count as not covered by the victim sensor too

@@ -204,6 +204,41 @@ def greedy_assignment(points_xy: np.ndarray, gain: np.ndarray, costs: np.ndarray
     return cov, target
 
 
+def left_claims(claims: dict[str, tuple[float, float]], mates: list[Teammate],
+                near: float) -> tuple[list[tuple[float, float]], dict[str, tuple[float, float]]]:
+    """Spots team mates stood at and left (explorer parameter ``share_dead_ends``).
+
+    A team mate's claim that moves on -- its goal now farther than `near` from the claim
+    remembered in `claims`, or no goal -- while its announced position is within `near` of the
+    old claim: the mate got there, or as close as it could, and chose anew. A frontier still
+    there is one it could not resolve from there (a robot blacklists the spot it reached for
+    the same reason). Victim claims are not frontiers and are left out.
+
+    Args:
+        claims: robot id -> (x, y) of its last claim seen (this robot's map frame).
+        mates: the team as now known (`Teammate`, same frame).
+        near: how close counts as "at" the claim (m; the explorer's goal_keep_radius).
+
+    Returns:
+        the spots left, and the claims to remember for the next call (mates not in `mates`
+        keep their entry: an announcement that expired is still the last claim seen).
+    """
+    left: list[tuple[float, float]] = []
+    out = dict(claims)
+    for m in mates:
+        goal = m.goal[:2] if m.goal is not None and m.goal[2] > 0 and not m.victim else None
+        old = out.get(m.robot_id)
+        if old is not None and m.position is not None:
+            moved = goal is None or np.hypot(goal[0] - old[0], goal[1] - old[1]) > near
+            there = np.hypot(m.position[0] - old[0], m.position[1] - old[1]) <= near
+            if moved and there:
+                left.append((float(old[0]), float(old[1])))
+                out.pop(m.robot_id)
+        if goal is not None:
+            out[m.robot_id] = (float(goal[0]), float(goal[1]))
+    return left, out
+
+
 def crowded_factor(points_xy: np.ndarray, regions: np.ndarray, factor: float) -> np.ndarray:
     """Gain multiplier per point: `factor` inside any crowded region, (R, 3) rows
     (x, y, radius), else 1."""

@@ -123,6 +123,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "team_search": (False, "cells team mates' victim sensors covered (estimated from their "
                            "announced positions, in line of sight on the map) count as "
                            "searched; goals are then announced every team_announce_period"),
+    "share_dead_ends": (False, "a spot a team mate stood at (within goal_keep_radius of its "
+                               "claim) and left is blacklisted here as if reached here"),
     "search_weight": (0.3, "U_I of a free cell the victim sensor has not covered, with "
                            "search_range > 0 (bits; an unknown cell counts 1)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
@@ -218,6 +220,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         victim_approach_distance=float(p["victim_approach_distance"]),
         search_range=float(p["search_range"]), search_weight=float(p["search_weight"]),
         search_team_map=bool(p["search_team_map"]), team_search=bool(p["team_search"]),
+        share_dead_ends=bool(p["share_dead_ends"]),
         trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),

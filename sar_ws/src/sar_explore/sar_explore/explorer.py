@@ -36,7 +36,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.validation import CleanScan
-from sar_explore.coordination import Teammate
+from sar_explore.coordination import Teammate, left_claims
 from sar_explore.explorer_config import (  # re-exported: the explorer's public types
     COST_MODELS,
     EXPLORED,
@@ -141,12 +141,18 @@ class Explorer(GoalSelection, VictimApproach):
         # coverage, and the positions still to add (views need the decision map of a step)
         self._mate_at: dict[str, tuple[float, float]] = {}
         self._mate_views: list[tuple[float, float]] = []
+        # share_dead_ends: each team mate's last claim seen, and the spots team mates left
+        # still to blacklist (at the next step's time)
+        self._mate_claims: dict[str, tuple[float, float]] = {}
+        self._mate_left: list[tuple[float, float]] = []
         self._last_t: float | None = None
         # Diagnostics (evaluation only, no effect on decisions): sim time (s) and distance
         # (m) spent in each state, goals newly chosen, goals blacklisted, percolator leaves,
-        # watchdog timeouts on a clock shared by several goals of one region.
+        # watchdog timeouts on a clock shared by several goals of one region, spots team
+        # mates left (share_dead_ends).
         self.stats: dict = {"time_by_state": {}, "distance_by_state": {}, "goal_switches": 0,
-                            "blacklisted": 0, "leaves": 0, "region_timeouts": 0}
+                            "blacklisted": 0, "leaves": 0, "region_timeouts": 0,
+                            "mate_dead_ends": 0}
 
     # ----- inputs -------------------------------------------------------------------------
     def set_map(self, occ: np.ndarray, meta: GridMeta) -> None:
@@ -201,6 +207,10 @@ class Explorer(GoalSelection, VictimApproach):
         self._mates = list(mates)
         self._mate_crowded = regions.copy()
         self._own_id = str(own_id)
+        if self.cfg.share_dead_ends:
+            left, self._mate_claims = left_claims(self._mate_claims, mates,
+                                                  self.cfg.goal_keep_radius)
+            self._mate_left += left
         if self.cfg.team_search and self._search is not None:
             for m in mates:
                 if m.position is not None:
@@ -403,6 +413,12 @@ class Explorer(GoalSelection, VictimApproach):
                 and self._own is not None:
             self._search.add_view(pose, scan, self._own[1])
             self._search_scan = scan
+        if self._mate_left:
+            # a spot a team mate reached and left: blacklisted as if reached here
+            for x, y in self._mate_left:
+                self.memory.forbid(x, y, t)
+            self.stats["mate_dead_ends"] += len(self._mate_left)
+            self._mate_left = []
         if self._victim_reached:
             self.memory.goal = None
             return self._stop(t, VICTIM_REACHED)

@@ -111,6 +111,14 @@ class ExplorerConfig:
             (or position) at least every team_announce_period. Without it a robot's own laser
             maps 6 m into a team mate's ground, and the part its own 3 m victim sensor has not
             covered counts as unsearched: it goes to search what the team mate searched.
+        share_dead_ends: a spot a team mate stood at and left is blacklisted here as if this
+            robot had reached it (blacklist_timeout): when a team mate's claim moves on
+            (a new goal beyond goal_keep_radius, or none) while its announced position is
+            within goal_keep_radius of the old claim, the frontier there, if still one, is one
+            the mate could not resolve from as close as it got. Blacklists are each robot's
+            own, so without it every robot in turn drives to a frontier that cannot be
+            observed (issue 17: fig5_9_worlds seed 10, 54 of the team's 288 targets were a
+            team mate's earlier ones, none of them reached before).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
         coordination: how the team divides the work (`coordination`): "assignment" (greedy
             assignment of frontiers over path costs, Burgard et al. 2005) or
@@ -176,6 +184,7 @@ class ExplorerConfig:
     search_weight: float = 0.3
     search_team_map: bool = False
     team_search: bool = False
+    share_dead_ends: bool = False
     free_below: int = 25
     occupied_from: int = 65
     coordination: str = "utility_reduction"

@@ -13,6 +13,7 @@ from sar_explore.coordination import (
     claim_weight,
     crowded_factor,
     greedy_assignment,
+    left_claims,
     stale_claim_coverage,
     team_path_costs,
 )
@@ -105,3 +106,30 @@ def test_crowded_factor_scales_inside_any_region():
     f = crowded_factor(pts, np.array([[0.0, 0.0, 2.0], [10.0, 1.0, 2.0]]), 0.25)
     np.testing.assert_allclose(f, [0.25, 1.0, 0.25])
     np.testing.assert_allclose(crowded_factor(pts, np.zeros((0, 3)), 0.25), 1.0)
+
+
+def test_left_claims_are_the_spots_a_team_mate_stood_at_and_left():
+    at = (2.0, 3.0)
+    claims = {"r2": at}
+    # still heading there (a slide within goal_keep_radius is the same claim), or moved on
+    # from afar (a better target, not a dead end): nothing left
+    for mate in (Teammate("r2", (2.2, 3.1), (2.5, 3.0, 3.0), age=0.0),
+                 Teammate("r2", (8.0, 3.0), (9.0, 3.0, 3.0), age=0.0)):
+        left, _ = left_claims(claims, [mate], near=1.5)
+        assert left == []
+    # stood at it, then claimed a new goal far away, or announced no goal: left
+    for mate in (Teammate("r2", (2.3, 3.2), (9.0, 3.0, 3.0), age=0.0),
+                 Teammate("r2", (2.3, 3.2), None, age=0.0),
+                 Teammate("r2", (2.3, 3.2), (2.3, 3.2, 0.0), age=0.0)):
+        left, after = left_claims(claims, [mate], near=1.5)
+        assert left == [at]
+        # reported once: the claim remembered now is the new one (or none)
+        assert left_claims(after, [mate], near=1.5)[0] == []
+    # a victim claim is no frontier; a mate not heard from now keeps its last claim
+    left, after = left_claims(claims, [Teammate("r2", (2.3, 3.2), (9.0, 3.0, 3.0), age=0.0,
+                                                victim=True)], near=1.5)
+    assert left == [at] and "r2" not in after
+    assert left_claims(claims, [], near=1.5) == ([], claims)
+    # the first claim seen is only remembered
+    left, after = left_claims({}, [Teammate("r3", (0.0, 0.0), (1.0, 1.0, 3.0), age=0.0)], 1.5)
+    assert left == [] and after == {"r3": (1.0, 1.0)}

@@ -116,6 +116,26 @@ def test_team_goal_sends_robot_the_other_way():
     assert exp3.step(0.0, np.array([5.05, 2.05, 0.0]), no_scan()).status.goal[0] == gx
 
 
+@pytest.mark.parametrize("share", [False, True])
+def test_a_frontier_a_team_mate_reached_and_left_is_blacklisted_with_share_dead_ends(share):
+    pose = np.array([5.05, 2.05, 0.0])
+    cfg = ExplorerConfig(strategy="nearest_frontier", share_dead_ends=share)
+    alone = Explorer(cfg)
+    alone.set_map(corridor_map(), META)
+    goal = alone.step(0.0, pose, no_scan()).status.goal
+    # A team mate claimed that frontier, stood at it, and moved on to the other end.
+    exp = Explorer(cfg)
+    exp.set_map(corridor_map(), META)
+    exp.set_team([Teammate("r2", (1.0, 1.0), (goal[0], goal[1], 3.0), age=0.0)])
+    exp.set_team([Teammate("r2", (goal[0], goal[1]), (9.0, 2.0, 3.0), age=0.0)])
+    got = exp.step(0.0, pose, no_scan()).status.goal
+    if share:
+        assert np.hypot(got[0] - goal[0], got[1] - goal[1]) >= cfg.blacklist_radius
+        assert exp.stats["mate_dead_ends"] == 1
+    else:   # blacklists are each robot's own: the same choice
+        assert got == goal and exp.stats["mate_dead_ends"] == 0
+
+
 @pytest.mark.parametrize("strategy", ["utility", "percolator", "nearest_frontier"])
 def test_assignment_leaves_the_team_mates_side_to_it(strategy):
     pose = np.array([5.05, 2.05, 0.0])
