@@ -147,6 +147,8 @@ explore:
     blacklist_radius: 0.5
     # how long a goal stays blacklisted (s)
     blacklist_timeout: 60.0
+    # a spot blacklisted again stays blacklisted this many times as long as the last time (>= 1; 1 = always blacklist_timeout)
+    blacklist_growth: 1.0
     # follower recoveries on one goal before it is blacklisted
     max_recoveries: 2
     # with no reachable frontier, retry without the inflation margin before reporting 'explored'

@@ -111,6 +111,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                                "progress clock; 0 = a clock per goal cell (m)"),
     "blacklist_radius": (0.5, "blacklisted goals block candidates within this (m)"),
     "blacklist_timeout": (60.0, "how long a goal stays blacklisted (s)"),
+    "blacklist_growth": (1.0, "a spot blacklisted again stays blacklisted this many times as "
+                              "long as the last time (>= 1; 1 = always blacklist_timeout)"),
     "max_recoveries": (2, "follower recoveries on one goal before it is blacklisted"),
     "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "
                         "before reporting 'explored'"),
@@ -208,6 +210,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         progress_region_radius=float(p["progress_region_radius"]),
         blacklist_radius=float(p["blacklist_radius"]),
         blacklist_timeout=float(p["blacklist_timeout"]),
+        blacklist_growth=float(p["blacklist_growth"]),
         max_recoveries=int(p["max_recoveries"]), narrow_fallback=bool(p["narrow_fallback"]),
         leave_hysteresis=float(p["leave_hysteresis"]),
         leave_min_distance=float(p["leave_min_distance"]),

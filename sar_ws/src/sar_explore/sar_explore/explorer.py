@@ -106,7 +106,7 @@ class Explorer(GoalSelection, VictimApproach):
         self.percolator = Percolator(replace(self.cfg.percolator,
                                              robot_radius=self.cfg.cost.robot_radius))
         self.memory = GoalMemory(self.cfg.blacklist_radius, self.cfg.blacklist_timeout,
-                                 self.cfg.progress_region_radius)
+                                 self.cfg.progress_region_radius, self.cfg.blacklist_growth)
         self.trail = Trail()
         self.leave = LeavePolicy(self.cfg, self.percolator)
         self._own: tuple[np.ndarray, GridMeta] | None = None

@@ -59,6 +59,11 @@ class ExplorerConfig:
             shared the clock (0: each goal cell has its own clock, the rule before issue 17).
         blacklist_radius [m], blacklist_timeout [s]: blacklisted goals block candidates
             within the radius for the timeout.
+        blacklist_growth: a spot blacklisted again (within blacklist_radius of one
+            blacklisted before) stays blacklisted this many times as long as the last time
+            (>= 1; 1 = always blacklist_timeout, the rule before issue 17): a frontier given
+            up on again after its blacklist expired is not retried at a fixed period for the
+            rest of the mission.
         max_recoveries: follower recoveries on one goal before it is blacklisted.
         narrow_fallback: with no reachable frontier, plan once more without the inflation
             margin and with unknown cells passable at a cost before reporting "explored".
@@ -161,6 +166,7 @@ class ExplorerConfig:
     progress_region_radius: float = 0.0
     blacklist_radius: float = 0.5
     blacklist_timeout: float = 60.0
+    blacklist_growth: float = 1.0
     max_recoveries: int = 2
     narrow_fallback: bool = True
     leave_hysteresis: float = 0.05
@@ -218,6 +224,9 @@ class ExplorerConfig:
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")
         if not (np.isnan(self.crowded_radius) or self.crowded_radius >= 0):
             raise ExplorerError(f"crowded_radius must be >= 0 or NaN, got {self.crowded_radius}")
+        if not (np.isfinite(self.blacklist_growth) and self.blacklist_growth >= 1.0):
+            raise ExplorerError(f"blacklist_growth must be finite and >= 1, got "
+                                f"{self.blacklist_growth}")
         if not 0.0 <= self.crowded_gain_factor <= 1.0:
             raise ExplorerError(f"crowded_gain_factor must be in [0, 1], got "
                                 f"{self.crowded_gain_factor}")

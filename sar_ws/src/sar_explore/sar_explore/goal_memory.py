@@ -39,11 +39,20 @@ class GoalMemory:
         narrow_mode: 0 (False) the goal was found on the normal grid, else the fallback
             level it was found on (`goal_selection.NARROW`, `TIGHT`).
         blacklist: blacklisted goals, forgotten at their expiry.
+        forbidden: every (x, y, t) blacklisted so far, expired or not (`growth`).
+        growth: a spot blacklisted again (within `radius` of one blacklisted at an earlier
+            time) stays blacklisted `growth` times as long as the time before (1: always
+            `timeout`, the rule before issue 17).
     """
 
-    def __init__(self, radius: float, timeout: float, region_radius: float = 0.0) -> None:
+    def __init__(self, radius: float, timeout: float, region_radius: float = 0.0,
+                 growth: float = 1.0) -> None:
+        if not (np.isfinite(growth) and growth >= 1.0):
+            raise ValueError(f"blacklist growth must be finite and >= 1, got {growth}")
         self.radius = float(radius)
         self.timeout = float(timeout)
+        self.growth = float(growth)
+        self.forbidden: list[tuple[float, float, float]] = []
         self.region_radius = float(region_radius)
         self.region: list[tuple[float, float]] = []
         self.goal: tuple[float, float] | None = None
@@ -68,8 +77,20 @@ class GoalMemory:
         return out
 
     def forbid(self, x: float, y: float, t: float) -> None:
-        """Blacklist (x, y) from time t for `timeout` seconds."""
-        self.blacklist.append(BlacklistEntry(float(x), float(y), t + self.timeout))
+        """Blacklist (x, y) from time t for `timeout` seconds, times `growth` for each time
+        the spot was blacklisted before (at an earlier time: the goals of one region
+        blacklisted together count once). A frontier the robot gave up on again after its
+        blacklist expired is one it cannot resolve either way; retrying it at a fixed period
+        sent robots round the same dead ends for the rest of the mission (issue 17:
+        fig5_9_worlds seed 10, 90 of the team's 288 targets were the robot's own earlier
+        ones)."""
+        timeout = self.timeout
+        if self.growth > 1.0:
+            before = sum(1 for fx, fy, ft in self.forbidden
+                         if ft < t and np.hypot(x - fx, y - fy) < self.radius)
+            timeout *= self.growth ** before
+            self.forbidden.append((float(x), float(y), float(t)))
+        self.blacklist.append(BlacklistEntry(float(x), float(y), t + timeout))
 
     def clear(self) -> None:
         """No goal (the blacklist stays)."""

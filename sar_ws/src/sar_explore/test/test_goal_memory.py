@@ -2,6 +2,7 @@
 the frontier region the robot heads for, not per goal cell (issue 17)."""
 
 import numpy as np
+import pytest
 
 from sar_explore.goal_memory import GoalMemory
 
@@ -90,3 +91,28 @@ def test_slow_progress_over_goal_cells_replaced_every_replan_adds_up():
     at_check = [6.0 - 0.2] * 40
     mem = GoalMemory(0.5, 60.0, region_radius=0.5)
     assert _drive(mem, _sliding(40), at_set, at_check) is None
+
+
+def test_a_spot_blacklisted_again_stays_blacklisted_longer_with_growth():
+    pt = np.array([[1.0, 1.0]])
+    mem = GoalMemory(0.5, 60.0, growth=2.0)
+    mem.forbid(1.0, 1.0, 0.0)
+    assert mem.blacklisted(pt, 59.0)[0] and not mem.blacklisted(pt, 61.0)[0]
+    # given up again after it expired (a cell of the same spot): 120 s, then 240 s
+    mem.forbid(1.2, 1.0, 70.0)
+    assert mem.blacklisted(pt, 189.0)[0] and not mem.blacklisted(pt, 191.0)[0]
+    mem.forbid(1.0, 1.1, 200.0)
+    assert mem.blacklisted(pt, 439.0)[0] and not mem.blacklisted(pt, 441.0)[0]
+    # another spot starts at the base timeout; goals of one region forbidden at one time
+    # count once
+    far = np.array([[5.0, 5.0]])
+    mem.forbid(5.0, 5.0, 300.0)
+    mem.forbid(5.2, 5.0, 300.0)
+    assert mem.blacklisted(far, 359.0)[0] and not mem.blacklisted(far, 361.0)[0]
+    # growth 1 is the fixed timeout, as before
+    plain = GoalMemory(0.5, 60.0)
+    for t in (0.0, 70.0, 140.0):
+        plain.forbid(1.0, 1.0, t)
+        assert plain.blacklisted(pt, t + 59.0)[0] and not plain.blacklisted(pt, t + 61.0)[0]
+    with pytest.raises(ValueError):
+        GoalMemory(0.5, 60.0, growth=0.5)
