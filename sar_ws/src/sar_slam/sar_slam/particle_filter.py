@@ -674,8 +674,9 @@ class ParticleFilterSlam:
             ll_p = score_poses(fields, findex, forig, predicted[:, None, :], points,
                                c.resolution)[:, 0]
             if c.proposal == "scan_match":
+                # The climb starts from the motion samples' scores (ll_p, the same call).
                 matched, ll_m = hill_climb(fields, findex, forig, predicted, points,
-                                           c.resolution, c.matcher)
+                                           c.resolution, c.matcher, start_scores=ll_p)
                 far = float(lut[255])
                 gain_per_beam = (ll_m - far * points.shape[0]) / points.shape[0]
                 good = gain_per_beam >= c.matcher.min_score_per_beam
@@ -688,7 +689,7 @@ class ParticleFilterSlam:
                         angular_step=c.matcher.angular_step * c.wide_search,
                         iterations=c.matcher.iterations + 4)
                     m2, l2 = hill_climb(fields, findex[bad], forig[bad], predicted[bad],
-                                        points, c.resolution, wide)
+                                        points, c.resolution, wide, start_scores=ll_p[bad])
                     g2 = (l2 - far * points.shape[0]) / points.shape[0]
                     better = l2 > ll_m[bad]
                     matched[bad[better]] = m2[better]

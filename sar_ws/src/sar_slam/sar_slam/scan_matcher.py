@@ -114,7 +114,8 @@ def climb(score: CandidateScore, poses: np.ndarray, scores: np.ndarray, linear_s
 
 def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
                poses: np.ndarray, points: np.ndarray, resolution: float,
-               config: ScanMatcherConfig) -> tuple[np.ndarray, np.ndarray]:
+               config: ScanMatcherConfig, start_scores: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """Refine every particle's pose on its own likelihood field.
 
     Args:
@@ -126,12 +127,17 @@ def hill_climb(fields: np.ndarray, field_index: np.ndarray, origins: np.ndarray,
         points: (B, 2) body-frame end points (already subsampled).
         resolution: cell size (m).
         config: steps and iterations.
+        start_scores: (N,) the score_poses of `poses` on these fields and points when the
+            caller has them already (the filter weighs the motion samples by them), else
+            None (computed here).
 
     Returns:
         (matched poses (N, 3), their summed log-likelihood (N,)).
     """
-    start = score_poses(fields, field_index, origins, poses[:, None, :], points,
-                        resolution)[:, 0]
+    start = start_scores
+    if start is None:
+        start = score_poses(fields, field_index, origins, poses[:, None, :], points,
+                            resolution)[:, 0]
 
     def score(active: np.ndarray, cand: np.ndarray) -> np.ndarray:
         return score_poses(fields, field_index[active], origins[active], cand, points,
