@@ -10,18 +10,19 @@ to it).
 
 from __future__ import annotations
 
+import numpy as np
 from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped, Twist
 from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import LaserScan
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import Marker
 
 from sar_common.messages import (
+    CdrWriter,
     msg_to_grid,
     ns_to_time,
     scan_to_clean,
     stamped_pose_of,
     time_to_sec,
-    xy_to_points,
 )
 from sar_common.validation import CleanScan, GridValidationError, ScanValidationError
 from sar_explore.explore_inputs import (
@@ -135,41 +136,26 @@ def status_msg(dec: Decision, stamp_ns: int, robot_id: str, map_frame: str) -> E
     return out
 
 
-def markers_msg(dec: Decision, stamp_ns: int, map_frame: str) -> MarkerArray:
-    """Frontier cells, the goal and the path as RViz/Foxglove markers."""
-    arr = MarkerArray()
-    clear = Marker()
-    clear.action = Marker.DELETEALL
-    arr.markers.append(clear)
-    pts = Marker()
-    pts.header.stamp = ns_to_time(stamp_ns)
-    pts.header.frame_id = map_frame
-    pts.ns, pts.id, pts.type, pts.action = "frontiers", 0, Marker.POINTS, Marker.ADD
-    pts.scale.x = pts.scale.y = 0.08
-    pts.color.r, pts.color.g, pts.color.b, pts.color.a = 0.1, 0.4, 1.0, 1.0
-    pts.pose.orientation.w = 1.0
-    for group in dec.frontiers:
-        pts.points.extend(xy_to_points(group))
-    arr.markers.append(pts)
+def markers_msg(dec: Decision, stamp_ns: int, map_frame: str) -> bytes:
+    """Frontier cells, the goal and the path as RViz/Foxglove markers: a serialized
+    visualization_msgs/MarkerArray (a delete-all marker, then the frontier POINTS, the goal
+    SPHERE and the path LINE_STRIP), written by `CdrWriter` without building a Point object
+    per frontier cell (they were a quarter of the explore node's own CPU)."""
+    markers = 2 + (dec.status.goal is not None) + (len(dec.path) > 0)
+    w = CdrWriter().uint32(markers)
+    w.marker(0, "", "", 0, Marker.ARROW, Marker.DELETEALL)
+    frontiers = [np.asarray(g, np.float64).reshape(-1, 2) for g in dec.frontiers]
+    w.marker(stamp_ns, map_frame, "frontiers", 0, Marker.POINTS, Marker.ADD,
+             scale=(0.08, 0.08, 0.0), color=(0.1, 0.4, 1.0, 1.0),
+             points_xy=np.concatenate(frontiers) if frontiers else None)
     if dec.status.goal is not None:
-        g = Marker()
-        g.header = pts.header
-        g.ns, g.id, g.type, g.action = "goal", 1, Marker.SPHERE, Marker.ADD
-        g.pose.position.x, g.pose.position.y = map(float, dec.status.goal)
-        g.pose.orientation.w = 1.0
-        g.scale.x = g.scale.y = g.scale.z = 0.3
-        g.color.r, g.color.a = 1.0, 1.0
-        arr.markers.append(g)
+        gx, gy = map(float, dec.status.goal)
+        w.marker(stamp_ns, map_frame, "goal", 1, Marker.SPHERE, Marker.ADD,
+                 position=(gx, gy, 0.0), scale=(0.3, 0.3, 0.3), color=(1.0, 0.0, 0.0, 1.0))
     if len(dec.path):
-        path = Marker()
-        path.header = pts.header
-        path.ns, path.id, path.type, path.action = "path", 2, Marker.LINE_STRIP, Marker.ADD
-        path.scale.x = 0.04
-        path.pose.orientation.w = 1.0
-        path.color.g, path.color.a = 0.8, 1.0
-        path.points = xy_to_points(dec.path)
-        arr.markers.append(path)
-    return arr
+        w.marker(stamp_ns, map_frame, "path", 2, Marker.LINE_STRIP, Marker.ADD,
+                 scale=(0.04, 0.0, 0.0), color=(0.0, 0.8, 0.0, 1.0), points_xy=dec.path)
+    return w.getvalue()
 
 
 class ExplorePort:

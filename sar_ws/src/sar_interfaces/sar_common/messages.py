@@ -9,7 +9,7 @@ from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Quaternion
+from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import LaserScan
 
@@ -30,20 +30,6 @@ def yaw_to_quaternion(yaw: float) -> Quaternion:
     q.z = math.sin(yaw / 2.0)
     q.w = math.cos(yaw / 2.0)
     return q
-
-
-def xy_to_points(xy) -> list[Point]:
-    """Planar (x, y) pairs ((K, 2) array or pairs of numbers) as geometry_msgs/Point with z 0,
-    e.g. for a POINTS or LINE_STRIP marker. Filled through the fields of a default Point from
-    Python floats: about 2.5x cheaper than Point(x=float(x), y=float(y), z=0.0) per point,
-    which marker messages of a few hundred points spend most of their building time on."""
-    out = []
-    for x, y in np.asarray(xy, dtype=np.float64).reshape(-1, 2).tolist():
-        p = Point()
-        p.x = x
-        p.y = y
-        out.append(p)
-    return out
 
 
 def quaternion_to_yaw(q: Quaternion) -> float:
@@ -196,6 +182,87 @@ def step_ack_of(msg) -> tuple[str, int]:
 
             msg = deserialize_message(bytes(msg), StepAck)
     return msg.node, time_to_ns(msg.stamp)
+
+
+class CdrWriter:
+    """Plain little-endian CDR (XCDR1) laid out as rclpy's ``serialize_message`` lays it out
+    (with zero padding, where that leaves the padding uninitialised), for publishing a large
+    message as bytes (``publisher.publish`` takes them) without building its Python objects:
+    a Point object costs ~1 us to create and again to convert, and a frontier marker has
+    thousands. Alignment counts from the payload's start, after the 4-byte encapsulation
+    header. Fields are written in the message definition's order; `marker` writes a
+    visualization_msgs/Marker."""
+
+    def __init__(self) -> None:
+        self._parts: list[bytes] = [b"\x00\x01\x00\x00"]
+        self._size = 0                       # payload bytes so far
+
+    def _put(self, data: bytes, align: int) -> None:
+        pad = -self._size % align
+        if pad:
+            self._parts.append(b"\x00" * pad)
+        self._parts.append(data)
+        self._size += pad + len(data)
+
+    def int32(self, *values: int) -> CdrWriter:
+        self._put(struct.pack(f"<{len(values)}i", *values), 4)
+        return self
+
+    def uint32(self, value: int) -> CdrWriter:
+        self._put(struct.pack("<I", value), 4)
+        return self
+
+    def bool(self, value: bool) -> CdrWriter:
+        self._put(b"\x01" if value else b"\x00", 1)
+        return self
+
+    def float32(self, *values: float) -> CdrWriter:
+        self._put(struct.pack(f"<{len(values)}f", *values), 4)
+        return self
+
+    def float64(self, *values: float) -> CdrWriter:
+        self._put(struct.pack(f"<{len(values)}d", *values), 8)
+        return self
+
+    def string(self, text: str) -> CdrWriter:
+        data = text.encode() + b"\x00"
+        self._put(struct.pack("<I", len(data)) + data, 4)
+        return self
+
+    def sequence(self, rows: np.ndarray, dtype: str, align: int) -> CdrWriter:
+        """A sequence of fixed-size elements given as the rows of `rows` (Point[] as an
+        (N, 3) float64 array: elements back to back, each aligned to `align`)."""
+        arr = np.ascontiguousarray(rows, dtype=dtype)
+        self.uint32(len(arr))
+        if len(arr):
+            self._put(arr.tobytes(), align)
+        return self
+
+    def header(self, stamp_ns: int, frame_id: str) -> CdrWriter:
+        """std_msgs/Header: stamp (int32 sec, uint32 nanosec) and frame_id."""
+        self.int32(stamp_ns // 1_000_000_000).uint32(stamp_ns % 1_000_000_000)
+        return self.string(frame_id)
+
+    def marker(self, stamp_ns: int, frame_id: str, ns: str, marker_id: int,
+               marker_type: int, action: int, position: tuple = (0.0, 0.0, 0.0),
+               scale: tuple = (0.0, 0.0, 0.0), color: tuple = (0.0, 0.0, 0.0, 0.0),
+               points_xy: np.ndarray | None = None) -> CdrWriter:
+        """A visualization_msgs/Marker with identity orientation, no lifetime, not frame
+        locked, `points_xy` ((N, 2), z 0) as its points and no per-point colours, texture,
+        text or mesh."""
+        self.header(stamp_ns, frame_id).string(ns).int32(marker_id, marker_type, action)
+        self.float64(*position, 0.0, 0.0, 0.0, 1.0).float64(*scale).float32(*color)
+        self.int32(0).uint32(0).bool(False)                 # lifetime, frame_locked
+        xy = np.zeros((0, 2)) if points_xy is None else np.asarray(points_xy, np.float64)
+        xyz = np.zeros((len(xy), 3))
+        xyz[:, :2] = xy.reshape(-1, 2)
+        self.sequence(xyz, "<f8", 8).uint32(0)              # points, colors
+        self.string("").header(0, "").string("").uint32(0)  # texture_resource, texture
+        self.uint32(0).string("").string("")                # uv_coordinates, text, mesh
+        return self.string("").uint32(0).bool(False)        # mesh_file, embedded materials
+
+    def getvalue(self) -> bytes:
+        return b"".join(self._parts)
 
 
 def grid_to_msg(occ: np.ndarray, meta: GridMeta, stamp: Time | None = None) -> OccupancyGrid:

@@ -2,21 +2,6 @@
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Point
-
-from sar_common.messages import xy_to_points
-
-
-def test_xy_to_points_equals_the_constructed_points():
-    xy = np.array([[0.5, -1.25], [3.0, 2.0], [-7.125, 0.0]])
-    pts = xy_to_points(xy)
-    assert pts == [Point(x=float(x), y=float(y), z=0.0) for x, y in xy]
-    assert all(type(p.x) is float and p.z == 0.0 for p in pts)
-
-
-def test_xy_to_points_takes_pairs_and_empty_input():
-    assert xy_to_points([(1, 2)]) == [Point(x=1.0, y=2.0)]
-    assert xy_to_points(np.zeros((0, 2))) == []
 
 
 @pytest.mark.parametrize("frame, child", [("", ""), ("w", "r1/base_link"), ("world", "abc"),
@@ -119,3 +104,55 @@ def test_raw_readers_share_one_byte_order_rule():
         step_ack_from_cdr(b"\x00\x07" + data[2:])
     with pytest.raises(ValueError, match="truncated"):
         step_ack_from_cdr(data[:20])
+
+
+def _marker(stamp_ns, frame, ns, mid, mtype, action, position=(0.0, 0.0, 0.0),
+            scale=(0.0, 0.0, 0.0), color=(0.0, 0.0, 0.0, 0.0), points_xy=None):
+    """The message object `CdrWriter.marker` describes, built field by field (the oracle)."""
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker
+
+    m = Marker()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    m.header.frame_id, m.ns, m.id, m.type, m.action = frame, ns, mid, mtype, action
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = position
+    m.pose.orientation.w = 1.0
+    m.scale.x, m.scale.y, m.scale.z = scale
+    m.color.r, m.color.g, m.color.b, m.color.a = color
+    if points_xy is not None:
+        m.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in points_xy]
+    return m
+
+
+@pytest.mark.parametrize("frame, ns", [("", ""), ("r1/map", "frontiers"), ("world", "go"),
+                                       ("r12/map", "path")])
+def test_cdr_writer_marker_array_is_what_rclpy_serializes(frame, ns):
+    """Every string length (the alignment after each), 0 to 40 points, random poses, scales
+    and colours: as long as serialize_message's bytes of the message object (its padding bytes
+    are left uninitialised, so they are not compared) and deserialized, that object."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from sar_common.messages import CdrWriter
+
+    rng = np.random.default_rng(len(frame) * 5 + len(ns))
+    for _ in range(10):
+        specs = []
+        for k in range(int(rng.integers(1, 5))):
+            n = int(rng.integers(0, 40))
+            specs.append(dict(
+                stamp_ns=int(rng.integers(0, 10**15)), frame=frame, ns=ns[:k + 1], mid=k,
+                mtype=int(rng.choice([Marker.POINTS, Marker.SPHERE, Marker.LINE_STRIP])),
+                action=int(rng.choice([Marker.ADD, Marker.DELETEALL])),
+                position=tuple(float(v) for v in rng.normal(0, 10, 3)),
+                scale=tuple(float(v) for v in rng.uniform(0, 1, 3)),
+                color=tuple(float(v) for v in rng.uniform(0, 1, 4)),
+                points_xy=rng.normal(0, 10, (n, 2)) if n or k % 2 else None))
+        want = MarkerArray(markers=[_marker(**s) for s in specs])
+        w = CdrWriter().uint32(len(specs))
+        for s in specs:
+            w.marker(s["stamp_ns"], s["frame"], s["ns"], s["mid"], s["mtype"], s["action"],
+                     s["position"], s["scale"], s["color"], s["points_xy"])
+        assert len(w.getvalue()) == len(serialize_message(want))
+        assert deserialize_message(w.getvalue(), MarkerArray) == deserialize_message(
+            serialize_message(want), MarkerArray)   # float32 colours rounded alike

@@ -1,0 +1,59 @@
+"""explore_messages: what the explore node publishes, against the message objects."""
+
+import numpy as np
+
+
+def _expected_markers(dec, stamp_ns, frame):
+    """The frontier markers as message objects, field by field (the oracle for the CDR)."""
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    def points(xy):
+        return [Point(x=float(x), y=float(y), z=0.0) for x, y in np.reshape(xy, (-1, 2))]
+
+    arr = MarkerArray()
+    arr.markers.append(Marker(action=Marker.DELETEALL))
+    pts = Marker(ns="frontiers", id=0, type=Marker.POINTS, action=Marker.ADD)
+    pts.header.stamp.sec, pts.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    pts.header.frame_id = frame
+    pts.scale.x = pts.scale.y = 0.08
+    pts.color.r, pts.color.g, pts.color.b, pts.color.a = 0.1, 0.4, 1.0, 1.0
+    pts.points = [p for g in dec.frontiers for p in points(g)]
+    arr.markers.append(pts)
+    if dec.status.goal is not None:
+        g = Marker(header=pts.header, ns="goal", id=1, type=Marker.SPHERE, action=Marker.ADD)
+        g.pose.position.x, g.pose.position.y = map(float, dec.status.goal)
+        g.scale.x = g.scale.y = g.scale.z = 0.3
+        g.color.r, g.color.a = 1.0, 1.0
+        arr.markers.append(g)
+    if len(dec.path):
+        path = Marker(header=pts.header, ns="path", id=2, type=Marker.LINE_STRIP,
+                      action=Marker.ADD)
+        path.scale.x = 0.04
+        path.color.g, path.color.a = 0.8, 1.0
+        path.points = points(dec.path)
+        arr.markers.append(path)
+    return arr
+
+
+def test_frontier_markers_are_the_message_objects_serialized():
+    """With and without a goal, path and frontier groups (of one and several cells)."""
+    from types import SimpleNamespace
+
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    from sar_explore.explore_messages import markers_msg
+
+    rng = np.random.default_rng(3)
+    for k in range(12):
+        groups = [rng.normal(0, 5, (int(rng.integers(1, 30)), 2)) for _ in range(k % 4)]
+        goal = None if k % 3 == 0 else tuple(rng.normal(0, 5, 2))
+        path = rng.normal(0, 5, (int(rng.integers(0, 3)) * 7, 2))
+        dec = SimpleNamespace(frontiers=groups, path=path, status=SimpleNamespace(goal=goal))
+        stamp_ns = int(rng.integers(0, 10**12))
+        want = _expected_markers(dec, stamp_ns, "r1/map")
+        got = markers_msg(dec, stamp_ns, "r1/map")
+        assert len(got) == len(serialize_message(want))   # its padding is uninitialised
+        assert deserialize_message(got, MarkerArray) == deserialize_message(
+            serialize_message(want), MarkerArray)   # float32 colours rounded alike
