@@ -20,6 +20,7 @@ from sar_common.messages import (
     CdrWriter,
     msg_to_grid,
     ns_to_time,
+    scan_of,
     scan_to_clean,
     stamped_pose_of,
     time_to_sec,
@@ -53,9 +54,14 @@ def grid_input(msg: OccupancyGrid, now: float = 0.0) -> GridInput:
     return GridInput(time_to_sec(msg.header.stamp), _stamp_or(msg.header.stamp, now), occ, meta)
 
 
-def scan_input(msg: LaserScan) -> tuple[float, CleanScan]:
-    """(stamp s, cleaned scan); raises ScanValidationError for a malformed scan."""
-    return time_to_sec(msg.header.stamp), scan_to_clean(msg)
+def scan_input(msg: LaserScan | bytes) -> tuple[float, CleanScan | None, str]:
+    """(stamp s, cleaned scan or None, why not) of a LaserScan message or its serialized
+    bytes (the node's raw subscription)."""
+    scan = scan_of(msg)
+    try:
+        return scan.t, scan_to_clean(scan), ""
+    except ScanValidationError as exc:
+        return scan.t, None, str(exc)
 
 
 def pose_input(msg: PoseWithCovarianceStamped | bytes, now: float = 0.0) -> PoseInput:
@@ -185,12 +191,10 @@ class ExplorePort:
         except GridValidationError as exc:
             self.inputs.warn(f"global:{type(exc).__name__}", f"global map dropped: {exc}")
 
-    def on_scan(self, msg: LaserScan) -> list[ExploreStep]:
-        try:
-            stamp, clean = scan_input(msg)
-        except ScanValidationError as exc:
-            self.inputs.warn("scan", f"scan dropped: {exc}")
-            stamp, clean = time_to_sec(msg.header.stamp), None
+    def on_scan(self, msg: LaserScan | bytes) -> list[ExploreStep]:
+        stamp, clean, error = scan_input(msg)
+        if clean is None:
+            self.inputs.warn("scan", f"scan dropped: {error}")
         self.latest_t = max(self.latest_t, stamp)
         return self.inputs.on_scan(stamp, clean)
 

@@ -72,7 +72,8 @@ class ExploreNode(Node):
                       if self.lockstep else None)
         self.create_subscription(OccupancyGrid, "map", self.on_map, MAP_QOS)
         self.create_subscription(OccupancyGrid, "global_map", self.on_global_map, MAP_QOS)
-        self.create_subscription(LaserScan, "scan", self.on_scan, sensor_qos(self.lockstep))
+        self.create_subscription(LaserScan, "scan", self.on_scan, sensor_qos(self.lockstep),
+                                 raw=True)
         self.create_subscription(VictimDetection, "victim", self.on_victim, RELIABLE_QOS)
         self.create_subscription(TeamGoal, "team_goals", self.on_team_goal, RELIABLE_QOS)
         self.create_subscription(MapAlignmentArray, "alignments", self.on_alignments, MAP_QOS)
@@ -92,7 +93,7 @@ class ExploreNode(Node):
     def on_global_map(self, msg: OccupancyGrid) -> None:
         self.port.on_global_map(msg)
 
-    def on_scan(self, msg: LaserScan) -> None:
+    def on_scan(self, msg: LaserScan | bytes) -> None:
         self._publish(self.port.on_scan(msg))
 
     def on_victim(self, msg: VictimDetection) -> None:

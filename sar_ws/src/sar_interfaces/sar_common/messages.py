@@ -81,6 +81,64 @@ def header_stamp_ns(data: bytes) -> int | None:
     return int(sec) * 1_000_000_000 + int(nsec)
 
 
+class ScanFields(NamedTuple):
+    """The fields of a sensor_msgs/LaserScan its readers use (`scan_to_clean` takes these or
+    the message): t = sec + nanosec * 1e-9 (as `time_to_sec`), ranges float32."""
+
+    stamp_ns: int
+    t: float
+    frame_id: str
+    angle_min: float
+    angle_max: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+    ranges: np.ndarray
+
+
+def scan_from_cdr(data: bytes) -> ScanFields:
+    """A serialized LaserScan's header stamp, frame, geometry and ranges, read without
+    building the message (deserializing one of 360 beams costs ~40-140 us; the simulator
+    sends one per robot and step to its SLAM and its explorer); the same values as
+    deserializing. The ranges are a read-only view of `data`.
+
+    Raises:
+        ValueError: not plain CDR or too short for that layout.
+    """
+    order = _cdr_order(data)
+    try:
+        sec, nanosec, n = struct.unpack_from(order + "iII", data, 4)
+        frame_id = bytes(data[16:16 + n - 1]).decode()
+        off = 12 + n                        # offsets count from the payload, after 4 bytes
+        off += -off % 4
+        a_min, a_max, a_inc, _time_inc, _scan_time, r_min, r_max, count = struct.unpack_from(
+            order + "7fI", data, 4 + off)
+        off += 32
+        if 4 + off + 4 * count > len(data):
+            raise struct.error(f"{count} ranges do not fit in {len(data)} bytes")
+        ranges = np.frombuffer(data, dtype=order + "f4", count=count, offset=4 + off)
+    except (struct.error, UnicodeDecodeError) as e:
+        raise ValueError(f"truncated or malformed CDR payload: {e}") from None
+    return ScanFields(sec * 1_000_000_000 + nanosec, float(sec) + float(nanosec) * 1e-9,
+                      frame_id, a_min, a_max, a_inc, r_min, r_max, ranges)
+
+
+def scan_of(msg) -> ScanFields:
+    """`ScanFields` of a LaserScan given as its serialized bytes (a ``raw=True``
+    subscription) or as the message object: the same values either way. Bytes it cannot read
+    (another encoding) are deserialized first."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        try:
+            return scan_from_cdr(msg)
+        except ValueError:
+            from rclpy.serialization import deserialize_message
+
+            msg = deserialize_message(bytes(msg), LaserScan)
+    return ScanFields(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp),
+                      msg.header.frame_id, msg.angle_min, msg.angle_max, msg.angle_increment,
+                      msg.range_min, msg.range_max, np.asarray(msg.ranges, dtype=np.float32))
+
+
 def step_ack_from_cdr(data: bytes) -> tuple[str, int]:
     """(node, stamp in ns) of a serialized sar_interfaces/StepAck (string node, uint64 step,
     builtin_interfaces/Time stamp), read without building the message: the simulator takes
@@ -301,8 +359,9 @@ def msg_to_grid(msg: OccupancyGrid, max_dim: int = DEFAULT_MAX_GRID_DIM,
     return data, meta
 
 
-def scan_to_clean(msg: LaserScan) -> CleanScan:
-    """sensor_msgs/LaserScan -> CleanScan (geometry checked, bad beams classified).
+def scan_to_clean(msg: LaserScan | ScanFields) -> CleanScan:
+    """sensor_msgs/LaserScan (or its `ScanFields`) -> CleanScan (geometry checked, bad beams
+    classified).
 
     Raises:
         ScanValidationError: when the angle or range fields themselves are unusable.

@@ -156,3 +156,62 @@ def test_cdr_writer_marker_array_is_what_rclpy_serializes(frame, ns):
         assert len(w.getvalue()) == len(serialize_message(want))
         assert deserialize_message(w.getvalue(), MarkerArray) == deserialize_message(
             serialize_message(want), MarkerArray)   # float32 colours rounded alike
+
+
+@pytest.mark.parametrize("frame", ["", "r1/laser", "abc", "r12/laser_x"])
+def test_scan_from_cdr_reads_what_deserializing_reads(frame):
+    """Every frame length, 0 to 400 beams with NaN, inf and negative ranges, with and without
+    intensities: the same stamp, geometry and ranges (bit for bit), and the same clean scan."""
+    import array
+
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import LaserScan
+
+    from sar_common.messages import scan_from_cdr, scan_of, scan_to_clean, time_to_ns, time_to_sec
+
+    rng = np.random.default_rng(len(frame))
+    for k in range(20):
+        m = LaserScan()
+        m.header.frame_id = frame
+        m.header.stamp.sec, m.header.stamp.nanosec = int(rng.integers(0, 10**6)), int(
+            rng.integers(0, 10**9))
+        n = int(rng.integers(0, 400))
+        m.angle_min, m.angle_increment = float(rng.uniform(-3.2, 0)), 6.28 / max(n, 1)
+        m.angle_max = m.angle_min + m.angle_increment * max(n - 1, 0)
+        m.time_increment, m.scan_time = float(rng.uniform(0, 1e-3)), 0.1
+        m.range_min, m.range_max = 0.1, float(rng.uniform(3, 30))
+        r = rng.uniform(-1, 40, n).astype(np.float32)
+        r[rng.random(n) < 0.1] = np.nan
+        r[rng.random(n) < 0.1] = np.inf
+        m.ranges = array.array("f", r.tobytes())
+        if k % 2:
+            m.intensities = array.array("f", rng.random(n).astype(np.float32).tobytes())
+        m = deserialize_message(serialize_message(m), LaserScan)   # what a subscriber sees
+        got = scan_from_cdr(serialize_message(m))
+        assert (got.stamp_ns, got.t, got.frame_id) == (time_to_ns(m.header.stamp),
+                                                       time_to_sec(m.header.stamp), frame)
+        assert (got.angle_min, got.angle_max, got.angle_increment, got.range_min,
+                got.range_max) == (m.angle_min, m.angle_max, m.angle_increment, m.range_min,
+                                   m.range_max)
+        assert got.ranges.tobytes() == m.ranges.tobytes()
+        assert scan_of(m)[:8] == got[:8]
+        if n:
+            want, same = scan_to_clean(m), scan_to_clean(got)
+            for field in ("ranges", "angles", "valid", "max_range"):
+                assert getattr(same, field).tobytes() == getattr(want, field).tobytes()
+            assert same.n_invalid == want.n_invalid
+
+
+def test_scan_from_cdr_refuses_what_it_cannot_read():
+    import array
+
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import LaserScan
+
+    from sar_common.messages import scan_from_cdr
+
+    data = serialize_message(LaserScan(ranges=array.array("f", [1.0] * 10)))
+    with pytest.raises(ValueError, match="truncated"):
+        scan_from_cdr(data[:60])
+    with pytest.raises(ValueError, match="plain CDR"):
+        scan_from_cdr(b"\x00\x07" + data[2:])

@@ -12,10 +12,9 @@ from sensor_msgs.msg import LaserScan
 from sar_common.messages import (
     grid_to_msg,
     ns_to_time,
+    scan_of,
     scan_to_clean,
     stamped_pose_of,
-    time_to_ns,
-    time_to_sec,
     yaw_to_quaternion,
 )
 from sar_common.validation import ScanValidationError
@@ -25,12 +24,14 @@ from sar_slam.slam_inputs import ScanInput, SlamInputs, SlamStep
 OUTPUT_TOPICS = frozenset({"pose", "map", "slam/status"})
 
 
-def scan_input(msg: LaserScan) -> ScanInput:
+def scan_input(msg: LaserScan | bytes) -> ScanInput:
+    """A LaserScan message, or its serialized bytes (the node's raw subscription)."""
+    scan = scan_of(msg)
     try:
-        clean, error = scan_to_clean(msg), ""
+        clean, error = scan_to_clean(scan), ""
     except ScanValidationError as e:
         clean, error = None, str(e)
-    return ScanInput(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp), clean, error)
+    return ScanInput(scan.stamp_ns, scan.t, clean, error)
 
 
 _XY_YAW = np.ix_([0, 1, 5], [0, 1, 5])   # (x, y, yaw) rows/columns of the 6 x 6 covariance
@@ -71,7 +72,7 @@ class SlamPort:
         od = stamped_pose_of(msg, Odometry, strings_after_header=1)   # child_frame_id
         return self.inputs.on_odom(od.t, od.pose)
 
-    def on_scan(self, msg: LaserScan) -> list[SlamStep]:
+    def on_scan(self, msg: LaserScan | bytes) -> list[SlamStep]:
         return self.inputs.on_scan(scan_input(msg))
 
     def outputs(self, step: SlamStep, name: str = "slam",

@@ -162,9 +162,9 @@ class SlamNode(Node):
                         if self.lockstep else None)
         self.ready = (LockstepReady(self, self.ack_pub, ["scan", "odom"])
                       if self.lockstep else None)
-        # raw: 10 a second, read without building the message's Python objects
+        # raw, both: 10 a second, read without building the message's Python objects
         self.create_subscription(Odometry, "odom", self.on_odom, qos, raw=True)
-        self.create_subscription(LaserScan, "scan", self.on_scan, qos)
+        self.create_subscription(LaserScan, "scan", self.on_scan, qos, raw=True)
         log.info(
             f"SLAM with {self.config.particles} particles, proposal {self.config.proposal}, "
             f"resolution {self.config.resolution} m, frame {self.frame}, "
@@ -181,7 +181,7 @@ class SlamNode(Node):
     def on_odom(self, msg: Odometry | bytes) -> None:
         self._publish(self.port.on_odom(msg))
 
-    def on_scan(self, msg: LaserScan) -> None:
+    def on_scan(self, msg: LaserScan | bytes) -> None:
         self._publish(self.port.on_scan(msg))
 
     def _publish(self, steps: list[SlamStep]) -> None:
