@@ -115,15 +115,21 @@ def sanitize_scan(
 ) -> CleanScan:
     """Classify beams per REP 117 without raising on bad values: NaN, -inf, negative or
     too-short ranges become invalid (counted), +inf and >= range_max become no-return."""
-    r = np.asarray(ranges, dtype=np.float32).copy()
+    r = np.array(ranges, dtype=np.float32)
     angles = (angle_min + angle_increment * np.arange(r.size)).astype(np.float32)
     with np.errstate(invalid="ignore"):
-        no_return = np.isposinf(r) | (np.isfinite(r) & (r >= range_max))
-        invalid = np.isnan(r) | np.isneginf(r) | (np.isfinite(r) & (r < range_min))
+        if math.isfinite(range_min) and math.isfinite(range_max):
+            # NaN compares false, -inf lies below and +inf above finite limits: two
+            # comparisons give the classes of the tests below (it runs on every scan twice)
+            no_return = r >= range_max
+            invalid = ~(r >= range_min)
+        else:
+            no_return = np.isposinf(r) | (np.isfinite(r) & (r >= range_max))
+            invalid = np.isnan(r) | np.isneginf(r) | (np.isfinite(r) & (r < range_min))
     r[invalid] = np.nan
     r[no_return] = np.inf
     valid = ~(invalid | no_return)
-    return CleanScan(r, angles, valid, no_return, int(invalid.sum()))
+    return CleanScan(r, angles, valid, no_return, int(np.count_nonzero(invalid)))
 
 
 def validate_scan(

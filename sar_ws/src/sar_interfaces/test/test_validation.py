@@ -76,3 +76,33 @@ def test_sanitize_classifies_per_rep117():
     assert np.isnan(clean.ranges[[1, 2, 5, 6]]).all()
     assert np.isposinf(clean.ranges[[3, 4]]).all()
     np.testing.assert_allclose(clean.angles[:3], [0.0, 0.1, 0.2], atol=1e-6)
+
+
+@pytest.mark.parametrize("limits", [(0.05, 10.0), (0.0, 6.0), (5.0, 2.0), (0.1, np.inf),
+                                    (-np.inf, 3.0), (np.nan, 3.0), (0.1, np.nan)])
+def test_sanitize_equals_the_rep117_tests_beam_by_beam(limits):
+    """Random ranges with NaN, +-inf, negatives and values at the limits, finite limits (the
+    two-comparison path, also with range_min > range_max) and non-finite ones: the classes
+    of the per-class tests of REP 117 written out."""
+    rng = np.random.default_rng(7)
+    lo, hi = limits
+    for _ in range(30):
+        r = rng.uniform(-2, 12, 500).astype(np.float32)
+        pick = rng.random(500)
+        r[pick < 0.05] = np.nan
+        r[(pick >= 0.05) & (pick < 0.1)] = np.inf
+        r[(pick >= 0.1) & (pick < 0.15)] = -np.inf
+        for v in (lo, hi):
+            if np.isfinite(v):
+                r[(pick >= 0.15) & (pick < 0.2)] = v
+        clean = sanitize_scan(r, -3.0, 0.0125, lo, hi)
+        with np.errstate(invalid="ignore"):
+            no_return = np.isposinf(r) | (np.isfinite(r) & (r >= hi))
+            invalid = np.isnan(r) | np.isneginf(r) | (np.isfinite(r) & (r < lo))
+        want = r.copy()
+        want[invalid] = np.nan
+        want[no_return] = np.inf
+        assert clean.max_range.tolist() == no_return.tolist()
+        assert clean.valid.tolist() == (~(invalid | no_return)).tolist()
+        assert clean.n_invalid == int(invalid.sum())
+        assert clean.ranges.tobytes() == want.tobytes()
