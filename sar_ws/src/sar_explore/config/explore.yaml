@@ -161,6 +161,8 @@ explore:
     team_search: false
     # a spot a team mate stood at (within goal_keep_radius of its claim) and left is blacklisted here as if reached here
     share_dead_ends: false
+    # U_I counts only unknown cells reachable through unknown cells from known-free ones (not those behind mapped walls)
+    observable_gain: false
     # U_I of a free cell the victim sensor has not covered, with search_range > 0 (bits; an unknown cell counts 1)
     search_weight: 0.3
     # free cells known only from team mates' maps count as not covered by the victim sensor too

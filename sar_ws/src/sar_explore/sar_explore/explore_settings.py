@@ -127,6 +127,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                            "searched; goals are then announced every team_announce_period"),
     "share_dead_ends": (False, "a spot a team mate stood at (within goal_keep_radius of its "
                                "claim) and left is blacklisted here as if reached here"),
+    "observable_gain": (False, "U_I counts only unknown cells reachable through unknown "
+                               "cells from known-free ones (not those behind mapped walls)"),
     "search_weight": (0.3, "U_I of a free cell the victim sensor has not covered, with "
                            "search_range > 0 (bits; an unknown cell counts 1)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
@@ -224,6 +226,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         search_range=float(p["search_range"]), search_weight=float(p["search_weight"]),
         search_team_map=bool(p["search_team_map"]), team_search=bool(p["team_search"]),
         share_dead_ends=bool(p["share_dead_ends"]),
+        observable_gain=bool(p["observable_gain"]),
         trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),

@@ -124,6 +124,11 @@ class ExplorerConfig:
             own, so without it every robot in turn drives to a frontier that cannot be
             observed (issue 17: fig5_9_worlds seed 10, 54 of the team's 288 targets were a
             team mate's earlier ones, none of them reached before).
+        observable_gain: U_I (eq. 4.9) counts only unknown cells a sensor on the free side
+            could observe: within 2 x region_radius, stepping through unknown cells, of a
+            known-free cell (`information_gain.observable_unknown`). Eq. 4.9 sums every cell
+            of R, so a frontier beside a mapped wall or block scores the never-observable
+            unknown behind it (up to a third of R beside the field's outer wall).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
         coordination: how the team divides the work (`coordination`): "assignment" (greedy
             assignment of frontiers over path costs, Burgard et al. 2005) or
@@ -191,6 +196,7 @@ class ExplorerConfig:
     search_team_map: bool = False
     team_search: bool = False
     share_dead_ends: bool = False
+    observable_gain: bool = False
     free_below: int = 25
     occupied_from: int = 65
     coordination: str = "utility_reduction"

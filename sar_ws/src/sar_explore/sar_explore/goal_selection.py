@@ -21,7 +21,7 @@ from sar_explore.coordination import (
     team_path_costs,
 )
 from sar_explore.frontiers import Frontier, frontier_cells, frontier_mask, group_frontiers
-from sar_explore.information_gain import information_gain_map
+from sar_explore.information_gain import information_gain_map, observable_unknown
 from sar_explore.map_overlay import overlay_maps
 from sar_explore.path_cost import CostField, CostGrid, manhattan_cost, near_cost
 from sar_explore.percolation_cluster import (
@@ -80,7 +80,12 @@ class GoalSelection:
         cells the victim sensor has not covered marked unknown, and U_I plus search_weight
         bits per such cell in R."""
         k = int(round(self.cfg.region_radius / meta.resolution))
-        gain = information_gain_map(occ, k)
+        # observable_gain: unknown cells behind mapped obstacles (block interiors, the far
+        # side of the outer wall) count no bits -- near a wall they are a third of R and
+        # drew robots back to it all mission (issue 17, fig5_9_worlds seed 10)
+        seen = observable_unknown(occ, 2 * k, self.cfg.free_below) \
+            if self.cfg.observable_gain else None
+        gain = information_gain_map(occ, k, seen)
         goal_occ = self._search_grid(occ, meta)
         if goal_occ is not occ:
             unsearched = ((goal_occ < 0) & (occ >= 0)).astype(np.float32)

@@ -42,7 +42,30 @@ def entropy_map(occ: np.ndarray) -> np.ndarray:
     return cell_entropy(occupancy_to_probability(occ, unknown=0.5)).astype(np.float32)
 
 
-def information_gain_map(occ: np.ndarray, region_radius_cells: int) -> np.ndarray:
+def observable_unknown(occ: np.ndarray, reach_cells: int, free_below: int) -> np.ndarray:
+    """Unknown cells within `reach_cells` 8-connected steps, through unknown cells, of a
+    known-free cell: what a sensor on the free side could still observe. Unknown cells walled
+    off by mapped obstacles -- the inside of a block, the far side of the field's outer wall
+    -- are not, and stay unknown however the robot searches.
+
+    Returns:
+        bool mask of `occ`'s shape.
+    """
+    occ = np.asarray(occ)
+    unknown = occ < 0
+    reached = ((occ >= 0) & (occ < free_below)).astype(np.uint8)
+    passable = (unknown | (reached > 0)).astype(np.uint8)   # occupied cells block
+    kernel = np.ones((3, 3), dtype=np.uint8)
+    for _ in range(max(0, int(reach_cells))):
+        grown = cv2.dilate(reached, kernel) & passable
+        if np.array_equal(grown, reached):
+            break
+        reached = grown
+    return unknown & (reached > 0)
+
+
+def information_gain_map(occ: np.ndarray, region_radius_cells: int,
+                         observable: np.ndarray | None = None) -> np.ndarray:
     """U_I for every cell (eq. 4.9): entropy summed over the (2k+1) x (2k+1) square R around it.
 
     Cells of R outside the grid contribute 0 bits: the robot's grid is all it can map into.
@@ -50,6 +73,8 @@ def information_gain_map(occ: np.ndarray, region_radius_cells: int) -> np.ndarra
     Args:
         occ: int8 occupancy grid.
         region_radius_cells: k, half the side of R in cells (>= 0).
+        observable: optional bool mask; unknown cells outside it count 0 bits (eq. 4.9 sums
+            every cell of R; `observable_unknown` leaves out what cannot be observed).
 
     Returns:
         float32 array of the grid's shape, bits.
@@ -61,6 +86,11 @@ def information_gain_map(occ: np.ndarray, region_radius_cells: int) -> np.ndarra
     h = entropy_map(occ)
     if h.size == 0:
         return h
+    if observable is not None:
+        if observable.shape != h.shape:
+            raise InformationGainError(f"observable mask {observable.shape} differs from the "
+                                       f"grid {h.shape}")
+        h = np.where((np.asarray(occ) < 0) & ~observable, np.float32(0.0), h)
     side = 2 * k + 1
     return cv2.boxFilter(h, cv2.CV_32F, (side, side), normalize=False,
                          borderType=cv2.BORDER_CONSTANT)

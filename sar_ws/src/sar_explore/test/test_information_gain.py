@@ -60,3 +60,30 @@ def test_bad_input():
         information_gain_map(np.zeros((3, 3), dtype=np.int8), 1.5)
     with pytest.raises(InformationGainError):
         entropy_map(np.zeros(5, dtype=np.int8))
+
+
+def test_unknown_behind_a_mapped_wall_is_not_observable_and_counts_no_gain():
+    from sar_explore.information_gain import observable_unknown
+
+    # free left part, a mapped wall at column 10, unknown on both sides of a gap-free wall:
+    # the unknown strip next to the free cells is observable, the far side is not
+    occ = np.full((20, 30), -1, dtype=np.int8)
+    occ[:, :6] = 0
+    occ[:, 10] = 100
+    seen = observable_unknown(occ, 20, 25)
+    assert seen[:, 6:10].all() and not seen[:, 11:].any() and not seen[:, :6].any()
+    # reach limits the steps from the free side
+    assert observable_unknown(occ, 2, 25)[:, 6:8].all()
+    assert not observable_unknown(occ, 2, 25)[:, 8:10].any()
+    # a gap in the wall lets the far side be observed
+    occ[9, 10] = -1
+    assert observable_unknown(occ, 30, 25)[:, 11:].any()
+    occ[9, 10] = 100
+    # U_I beside the wall: the far side's unknown cells count with the plain sum, not here
+    plain = information_gain_map(occ, 3)
+    seen_gain = information_gain_map(occ, 3, observable_unknown(occ, 6, 25))
+    assert seen_gain[5, 7] == plain[5, 7]           # R = columns 4..10: this side only
+    assert seen_gain[5, 8] < plain[5, 8]            # R reaches column 11, behind the wall
+    assert np.all(seen_gain <= plain)
+    with pytest.raises(InformationGainError):
+        information_gain_map(occ, 3, np.ones((2, 2), dtype=bool))
