@@ -5,7 +5,9 @@ OUT/runs.jsonl in the runner's format (config, seed, result), resumable. Without
 missions are the committed ones of `docs/results/<spec>/runs.jsonl`.
 
     ./sar exec -- python docs/results/bench_team/team_repeats/figure_runs.py SPEC OUT \
-        FIRST LAST ROBOTS '{"share_dead_ends": true}'
+        SEEDS ROBOTS '{"share_dead_ends": true}' [STRATEGIES]
+
+SEEDS: a comma list run in that order (10,4,1); STRATEGIES: a comma list (default both).
 """
 
 import json
@@ -15,9 +17,11 @@ from pathlib import Path
 from sar_bringup.experiments.specs import EXPERIMENTS
 from sar_bringup.mission_core import run_core_mission
 
-spec, out, first, last = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-robots = sorted((int(v) for v in sys.argv[5].split(",")), reverse=True)
-explore = json.loads(sys.argv[6]) if len(sys.argv) > 6 else {}
+spec, out = sys.argv[1], Path(sys.argv[2])
+seeds = [int(v) for v in sys.argv[3].split(",")]
+robots = sorted((int(v) for v in sys.argv[4].split(",")), reverse=True)
+explore = json.loads(sys.argv[5]) if len(sys.argv) > 5 else {}
+strategies = sys.argv[6].split(",") if len(sys.argv) > 6 else ["percolator", "nearest_frontier"]
 out.mkdir(parents=True, exist_ok=True)
 log = out / "runs.jsonl"
 done = set()
@@ -26,9 +30,9 @@ if log.is_file():
         row = json.loads(line)
         done.add((json.dumps(row["config"], sort_keys=True), row["seed"]))
 fixed = EXPERIMENTS[spec].fixed
-for seed in range(first, last + 1):
+for seed in seeds:
     for n in robots:
-        for strategy in ("percolator", "nearest_frontier"):
+        for strategy in strategies:
             config = {**fixed, "robots": n, "strategy": strategy}
             if explore:
                 config["overrides"] = {"explore": explore}
