@@ -14,34 +14,33 @@ import json
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from runs_log import run_missions
+
 from sar_bringup.experiments.specs import EXPERIMENTS
-from sar_bringup.mission_core import run_core_mission
 
 spec, out = sys.argv[1], Path(sys.argv[2])
 seeds = [int(v) for v in sys.argv[3].split(",")]
 robots = sorted((int(v) for v in sys.argv[4].split(",")), reverse=True)
 explore = json.loads(sys.argv[5]) if len(sys.argv) > 5 else {}
 strategies = sys.argv[6].split(",") if len(sys.argv) > 6 else ["percolator", "nearest_frontier"]
-out.mkdir(parents=True, exist_ok=True)
-log = out / "runs.jsonl"
-done = set()
-if log.is_file():
-    for line in log.read_text().splitlines():
-        row = json.loads(line)
-        done.add((json.dumps(row["config"], sort_keys=True), row["seed"]))
 fixed = EXPERIMENTS[spec].fixed
-for seed in seeds:
-    for n in robots:
-        for strategy in strategies:
-            config = {**fixed, "robots": n, "strategy": strategy}
-            if explore:
-                config["overrides"] = {"explore": explore}
-            key = (json.dumps(config, sort_keys=True), seed)
-            if key in done:
-                continue
-            result = run_core_mission(config, seed)
-            with log.open("a") as f:
-                f.write(json.dumps({"config": config, "seed": seed, "result": result}) + "\n")
-            print(spec, n, strategy, seed, result["time_to_victim"],
-                  round(result["path_length_total"], 1), round(result["redundant_coverage"], 2),
-                  flush=True)
+
+
+def trials():
+    for seed in seeds:
+        for n in robots:
+            for strategy in strategies:
+                config = {**fixed, "robots": n, "strategy": strategy}
+                if explore:
+                    config["overrides"] = {"explore": explore}
+                yield config, seed
+
+
+def report(config: dict, seed: int, result: dict) -> None:
+    print(spec, config["robots"], config["strategy"], seed, result["time_to_victim"],
+          round(result["path_length_total"], 1), round(result["redundant_coverage"], 2),
+          flush=True)
+
+
+run_missions(out, trials(), report)

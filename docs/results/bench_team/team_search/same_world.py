@@ -11,29 +11,28 @@ import json
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from runs_log import run_missions
+
 from sar_bringup.experiments.specs import EXPERIMENTS
-from sar_bringup.mission_core import run_core_mission
 
 out, first, last = Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 explore = json.loads(sys.argv[4]) if len(sys.argv) > 4 else {}
-out.mkdir(parents=True, exist_ok=True)
-log = out / "runs.jsonl"
-done = set()
-if log.is_file():
-    for line in log.read_text().splitlines():
-        row = json.loads(line)
-        done.add((json.dumps(row["config"], sort_keys=True), row["seed"]))
 fixed = EXPERIMENTS["fig5_9_same_world"].fixed
-for seed in range(first, last + 1):
-    for strategy in ("percolator", "nearest_frontier"):
-        config = {**fixed, "robots": 3, "strategy": strategy}
-        if explore:
-            config["overrides"] = {"explore": explore}
-        key = (json.dumps(config, sort_keys=True), seed)
-        if key in done:
-            continue
-        result = run_core_mission(config, seed)
-        with log.open("a") as f:
-            f.write(json.dumps({"config": config, "seed": seed, "result": result}) + "\n")
-        print(strategy, seed, result["time_to_victim"], result["path_length_total"],
-              result["redundant_coverage"], flush=True)
+
+
+def trials():
+    for seed in range(first, last + 1):
+        for strategy in ("percolator", "nearest_frontier"):
+            config = {**fixed, "robots": 3, "strategy": strategy}
+            if explore:
+                config["overrides"] = {"explore": explore}
+            yield config, seed
+
+
+def report(config: dict, seed: int, result: dict) -> None:
+    print(config["strategy"], seed, result["time_to_victim"], result["path_length_total"],
+          result["redundant_coverage"], flush=True)
+
+
+run_missions(out, trials(), report)
