@@ -1,11 +1,9 @@
 """Mission traces of the results scripts of this folder: stepping an in-process mission
 (`sar_bringup.mission_core.CoreMission`) second by second, its poses in the world frame, its
-ground-truth paths, and reading a trace back (targets chosen).
+ground-truth paths. Reading a trace back: `trace_files`.
 
 Scripts one folder down import it after ``sys.path.insert(0, <this folder>)``."""
 
-import gzip
-import json
 from collections.abc import Iterator
 
 import numpy as np
@@ -42,25 +40,3 @@ def ground_paths(m) -> dict[str, list[list[float]]]:
     """Each robot's ground-truth path, to 1 cm."""
     return {r: [[round(float(p[0]), 2), round(float(p[1]), 2)]
                 for p in m.monitor.robots[r].trajectory] for r in m.robot_ids}
-
-
-def load_trace(fn: str) -> dict:
-    """A trace written by `team_search/trace.py` or `team_repeats/trace_row.py` (.json[.gz])."""
-    with gzip.open(fn, "rt") if fn.endswith(".gz") else open(fn) as f:
-        return json.load(f)
-
-
-def chosen_targets(trace: list[dict], robots, keep: float) -> Iterator[tuple[dict, str, list]]:
-    """(trace record, robot, goal) of every target chosen: a goal more than ``keep`` (the
-    explorer's goal_keep_radius) from the robot's previous one."""
-    prev: dict = {}
-    for rec in trace:
-        for r in robots:
-            g = rec[r]["goal"]
-            if g is None:
-                continue
-            p = prev.get(r)
-            prev[r] = g
-            if p is not None and np.hypot(g[0] - p[0], g[1] - p[1]) < keep:
-                continue
-            yield rec, r, g

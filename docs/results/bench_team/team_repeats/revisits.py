@@ -5,28 +5,20 @@ at least 20 s before (its own: `self`, a team mate's: `mate`), and the time betw
     python docs/results/bench_team/team_repeats/revisits.py TRACE.json[.gz] ...
 """
 
-import gzip
-import json
 import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from trace_files import chosen_targets, load_trace
 
 KEEP, NEAR, GAP = 1.5, 0.5, 20.0
 
 for fn in sys.argv[1:]:
-    d = json.load(gzip.open(fn, "rt") if fn.endswith(".gz") else open(fn))
-    robots = [r for r in d["paths"]]
-    prev, chosen = {}, []      # (t, robot, xy)
-    for rec in d["trace"]:
-        for r in robots:
-            g = rec[r]["goal"]
-            if g is None:
-                continue
-            p = prev.get(r)
-            prev[r] = g
-            if p is not None and np.hypot(g[0] - p[0], g[1] - p[1]) < KEEP:
-                continue
-            chosen.append((rec["t"], r, np.array(g)))
+    d = load_trace(fn)
+    chosen = [(rec["t"], r, np.array(g))      # (t, robot, xy)
+              for rec, r, g in chosen_targets(d["trace"], d["paths"], KEEP)]
     own = mate = 0
     for i, (t, r, g) in enumerate(chosen):
         earlier = [(t0, r0) for t0, r0, g0 in chosen[:i]

@@ -4,8 +4,6 @@ every goal held (crosses), starts (discs), victim (star). OpenCV only.
     ./sar exec -- python docs/results/bench_team/team_search/draw.py TRACE.json OUT.png
 """
 
-import gzip
-import json
 import sys
 import tempfile
 from pathlib import Path
@@ -14,10 +12,12 @@ import cv2
 import numpy as np
 from world import FIXED, same_world
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from trace_files import load_trace
+
 from sar_sim.scenario import load_scenario
 
-d = json.load(gzip.open(sys.argv[1], "rt") if sys.argv[1].endswith(".gz") else
-              open(sys.argv[1]))
+d = load_trace(sys.argv[1])
 fixed = FIXED
 with tempfile.TemporaryDirectory() as tmp:
     path = same_world(Path(tmp))

@@ -6,11 +6,13 @@ goal_keep_radius, from the previous one).
     python docs/results/bench_team/team_search/overlap.py TRACE.json ...
 """
 
-import gzip
-import json
 import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from trace_files import chosen_targets, load_trace
 
 RANGE, KEEP, PERIOD = 3.0, 1.5, 0.5   # search range, goal_keep_radius, path sampling (s)
 
@@ -24,23 +26,14 @@ def earlier_mate_near(paths: dict, r: str, i: int, xy) -> bool:
 
 
 for fn in sys.argv[1:]:
-    d = json.load(gzip.open(fn, "rt") if fn.endswith(".gz") else open(fn))
+    d = load_trace(fn)
     paths = {r: np.array(v) for r, v in d["paths"].items()}
     share = {r: np.mean([earlier_mate_near(paths, r, i, p) for i, p in enumerate(a)])
              for r, a in paths.items()}
-    prev, total, inside = {}, 0, 0
-    for rec in d["trace"]:
-        i = int(rec["t"] / PERIOD)
-        for r in paths:
-            g = rec[r]["goal"]
-            if g is None:
-                continue
-            p = prev.get(r)
-            prev[r] = g
-            if p is not None and np.hypot(g[0] - p[0], g[1] - p[1]) < KEEP:
-                continue
-            total += 1
-            inside += earlier_mate_near(paths, r, i, g)
+    total, inside = 0, 0
+    for rec, r, g in chosen_targets(d["trace"], paths, KEEP):
+        total += 1
+        inside += earlier_mate_near(paths, r, int(rec["t"] / PERIOD), g)
     res = d["result"]
     print(f"{fn}: {d['strategy']} seed {d['seed']} {d['explore'] or 'defaults'}: victim "
           f"{res['time_to_victim']} s, path {res['path_length_total']:.1f} m, redundant "
