@@ -5,13 +5,12 @@ seed; time to the victim censored at the limit; 'after/before' is the ratio per 
     ./sar exec -- python docs/results/bench_team/stuck_goal/compare.py first_rule  # first try
 """
 
-import json
-import math
 import statistics
 import sys
 from pathlib import Path
 
-from sar_bringup.experiments.paired import censored_times
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from runs_log import censored_time, read_rows
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE.parents[1]
@@ -20,17 +19,12 @@ RESULTS = HERE.parents[1]
 def rows(path: Path, world: str) -> dict:
     """(world, strategy, seed) -> (time censored at the limit, region timeouts or None)."""
     out = {}
-    if not path.is_file():
-        return out
-    for line in path.read_text().splitlines():
-        r = json.loads(line)
+    for r in read_rows(path):
         c, res = r["config"], r["result"]
         if c.get("robots") != 3 or c.get("family", world) != world:
             continue
-        t = res["time_to_victim"]
-        (t,) = censored_times([math.nan if t is None else t], [bool(res["success"])],
-                              float(c["time_limit"]))
-        out[(world, c["strategy"], r["seed"])] = (float(t), res.get("region_timeouts"))
+        out[(world, c["strategy"], r["seed"])] = (censored_time(c, res),
+                                                  res.get("region_timeouts"))
     return out
 
 

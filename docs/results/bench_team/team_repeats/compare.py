@@ -7,14 +7,16 @@ pairs by family, strategy, robots and seed; times censored at the limit
     ./sar exec -- python docs/results/bench_team/team_repeats/compare.py [LABEL:BEFORE:AFTER ...]
 """
 
-import json
 import statistics
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from sar_bringup.experiments.paired import censored_times, paired_ratio, paired_wilcoxon
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from runs_log import censored_time, read_rows
+
+from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE.parents[1]
@@ -28,18 +30,12 @@ SOURCES = sys.argv[1:] or [
 def load(path: Path, label: str) -> dict:
     """(family, strategy, robots, seed) -> (censored time, timed out, redundant, path)."""
     out = {}
-    if not path.is_file():
-        return out
-    for line in path.read_text().splitlines():
-        r = json.loads(line)
+    for r in read_rows(path):
         c, res = r["config"], r["result"]
         if res.get("error") or c["robots"] not in (1, 3):
             continue
-        (t,) = censored_times([res["time_to_victim"] if res["time_to_victim"] is not None
-                               else float("nan")], [bool(res["success"])],
-                              float(c["time_limit"]))
         out[(c.get("family", label), c["strategy"], c["robots"], r["seed"])] = (
-            float(t), not res["success"], float(res["redundant_coverage"]),
+            censored_time(c, res), not res["success"], float(res["redundant_coverage"]),
             float(res["path_length_total"]))
     return out
 
