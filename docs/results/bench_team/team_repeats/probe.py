@@ -13,8 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from runs_log import find_row
+from tracing import start_poses, to_world
+
 from sar_bringup.mission_core import core_mission_from_config
-from sar_common.motion import compose
 from sar_explore.path_cost import near_cost
 from sar_explore.utility import utility
 
@@ -22,10 +25,7 @@ runs, seed, robots, strategy, rid = (Path(sys.argv[1]), int(sys.argv[2]), int(sy
                                      sys.argv[4], sys.argv[5])
 times = [float(v) for v in sys.argv[6].split(",")]
 explore = json.loads(sys.argv[7]) if len(sys.argv) > 7 else {}
-row = next(d for d in map(json.loads, runs.read_text().splitlines())
-           if d["seed"] == seed and d["config"]["robots"] == robots
-           and d["config"]["strategy"] == strategy
-           and not d["config"].get("overrides", {}).get("explore"))
+row = find_row(runs, seed, robots, strategy)
 config = dict(row["config"])
 if explore:
     config["overrides"] = {"explore": explore}
@@ -55,12 +55,10 @@ def show(e, occ, meta, pose, label, world):
 
 with tempfile.TemporaryDirectory() as tmp:
     m = core_mission_from_config(config, seed, Path(tmp))
-    starts = {r: np.array([m.scenario.robot(r).x, m.scenario.robot(r).y,
-                           m.scenario.robot(r).yaw]) for r in m.robot_ids}
+    starts = start_poses(m)
 
     def world(xy):
-        p = compose(starts[rid], np.array([xy[0], xy[1], 0.0]))
-        return [round(float(p[0]), 2), round(float(p[1]), 2)]
+        return to_world(starts[rid], xy)
 
     for T in times:
         while m.t < T and m.step() == "running":

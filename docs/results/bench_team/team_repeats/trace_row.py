@@ -15,16 +15,17 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from runs_log import find_row
+from tracing import RESULT_KEYS, each_second, ground_paths, start_poses, to_world
+
 from sar_bringup.mission_core import core_mission_from_config
 from sar_common.motion import compose, inverse
 
 runs, seed, robots, strategy, out = (Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]),
                                      sys.argv[4], Path(sys.argv[5]))
 explore = json.loads(sys.argv[6]) if len(sys.argv) > 6 else {}
-row = next(d for d in map(json.loads, runs.read_text().splitlines())
-           if d["seed"] == seed and d["config"]["robots"] == robots
-           and d["config"]["strategy"] == strategy
-           and not d["config"].get("overrides", {}).get("explore"))
+row = find_row(runs, seed, robots, strategy)
 config = dict(row["config"])
 if explore:
     config["overrides"] = {**config.get("overrides", {}),
@@ -32,13 +33,11 @@ if explore:
                                        **explore}}
 with tempfile.TemporaryDirectory() as tmp:
     m = core_mission_from_config(config, seed, Path(tmp))
-    starts = {r: np.array([m.scenario.robot(r).x, m.scenario.robot(r).y,
-                           m.scenario.robot(r).yaw]) for r in m.robot_ids}
+    starts = start_poses(m)
     vic = np.array([m.scenario.victims[0].x, m.scenario.victims[0].y, 0.0])
 
     def world(r, xy):
-        p = compose(starts[r], np.array([xy[0], xy[1], 0.0]))
-        return [round(float(p[0]), 2), round(float(p[1]), 2)]
+        return to_world(starts[r], xy)
 
     def victim_view(r, e):
         """What robot r's decision map says of the victim's cell."""
@@ -56,32 +55,26 @@ with tempfile.TemporaryDirectory() as tmp:
         return {"occ": val, "unsearched": bool(goal_occ[row_, col] < 0 and val >= 0),
                 "covered_own": bool(covered[row_, col]) if covered is not None else None}
 
-    trace, last = [], -1.0
-    while m.step() == "running":
-        if m.t - last >= 1.0:
-            last = m.t
-            rec = {"t": round(m.t, 1)}
-            for r in m.robot_ids:
-                e = m.explore[r].inputs.explorer
-                gt = m.monitor.robots[r].trajectory
-                rec[r] = {"state": e.state,
-                          "pose": [round(float(gt[-1][0]), 2), round(float(gt[-1][1]), 2)]
-                          if len(gt) else None,
-                          "goal": world(r, e.goal) if e.goal is not None else None,
-                          "team": [world(r, g[:2]) + [round(float(g[2]), 1)]
-                                   for g in e._team_goals],
-                          "victim": victim_view(r, e)}
-            trace.append(rec)
+    trace = []
+    for t in each_second(m):
+        rec = {"t": t}
+        for r in m.robot_ids:
+            e = m.explore[r].inputs.explorer
+            gt = m.monitor.robots[r].trajectory
+            rec[r] = {"state": e.state,
+                      "pose": [round(float(gt[-1][0]), 2), round(float(gt[-1][1]), 2)]
+                      if len(gt) else None,
+                      "goal": world(r, e.goal) if e.goal is not None else None,
+                      "team": [world(r, g[:2]) + [round(float(g[2]), 1)]
+                               for g in e._team_goals],
+                      "victim": victim_view(r, e)}
+        trace.append(rec)
     res = m.result()
-    keys = ("success", "time_to_victim", "reached_by", "path_length_total",
-            "path_length_per_robot", "redundant_coverage", "leave_events", "sim_time")
     doc = {"config": config, "seed": seed, "explore": explore,
-           "row": {k: row["result"].get(k) for k in keys},
-           "result": {k: res[k] for k in keys},
+           "row": {k: row["result"].get(k) for k in RESULT_KEYS},
+           "result": {k: res[k] for k in RESULT_KEYS},
            "starts": {r: v.tolist() for r, v in starts.items()},
-           "victim": vic[:2].tolist(), "trace": trace,
-           "paths": {r: [[round(float(p[0]), 2), round(float(p[1]), 2)]
-                         for p in m.monitor.robots[r].trajectory] for r in m.robot_ids}}
+           "victim": vic[:2].tolist(), "trace": trace, "paths": ground_paths(m)}
 out.write_text(json.dumps(doc))
 print(seed, robots, strategy, explore, "time", res["time_to_victim"], "row",
       row["result"]["time_to_victim"], "path", round(res["path_length_total"], 1),
