@@ -23,20 +23,21 @@ def read_rows(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines()]
 
 
-def run_missions(out: Path, trials: Iterable[tuple[dict, int]],
-                 report: Callable[[dict, int, dict], None]) -> None:
-    """Run each (config, seed) of ``trials`` not yet in OUT/runs.jsonl with `run_core_mission`,
-    in order, appending its row as it ends (so an interrupted run resumes); ``report`` is called
-    with each new row's config, seed and result."""
-    out.mkdir(parents=True, exist_ok=True)
-    log = out / "runs.jsonl"
+def run_missions(log: Path, trials: Iterable[tuple[dict, int]],
+                 report: Callable[[dict, int, dict], None],
+                 run: Callable[[dict, int], dict] = run_core_mission) -> None:
+    """Run each (config, seed) of ``trials`` not yet in the runs.jsonl file ``log`` with ``run``
+    (default `run_core_mission`), in order, appending its row as it ends (so an interrupted run
+    resumes); ``report`` is called with each new row's config, seed and result."""
+    log.parent.mkdir(parents=True, exist_ok=True)
     done = {_key(row["config"], row["seed"]) for row in read_rows(log)}
     for config, seed in trials:
         if _key(config, seed) in done:
             continue
-        result = run_core_mission(config, seed)
+        result = run(config, seed)
         with log.open("a") as f:
-            f.write(json.dumps({"config": config, "seed": seed, "result": result}) + "\n")
+            f.write(json.dumps({"config": config, "seed": seed, "result": result},
+                               default=float) + "\n")
         report(config, seed, result)
 
 

@@ -13,6 +13,10 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
+from runs_log import run_missions
 
 from sar_bringup.experiments.bench_team import FAMILIES, run_team_trial, trial_grid
 
@@ -25,24 +29,13 @@ def main() -> int:
     grid = [(c, s) for c, s in trial_grid(families, [1, 2, 3], [1, 3], ["percolator"],
                                           ["utility_reduction"], common)
             if c["robots"] in robots]
-    done = set()
-    try:
-        with open(out) as f:
-            for line in f:
-                row = json.loads(line)
-                done.add((json.dumps(row["config"], sort_keys=True), row["seed"]))
-    except FileNotFoundError:
-        pass
-    for config, seed in grid:
-        config = {**config, "overrides": {"explore": overrides}}
-        if (json.dumps(config, sort_keys=True), seed) in done:
-            continue
-        result = run_team_trial(config, seed)
-        with open(out, "a") as f:
-            f.write(json.dumps({"config": config, "seed": seed, "result": result},
-                               default=float) + "\n")
+    trials = (({**config, "overrides": {"explore": overrides}}, seed) for config, seed in grid)
+
+    def report(config: dict, seed: int, result: dict) -> None:
         print(config["family"], config["robots"], seed, result["time_to_victim"],
               result["leave_events"], flush=True)
+
+    run_missions(Path(out), trials, report, run=run_team_trial)
     return 0
 
 

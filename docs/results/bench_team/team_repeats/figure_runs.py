@@ -43,4 +43,4 @@ def report(config: dict, seed: int, result: dict) -> None:
           flush=True)
 
 
-run_missions(out, trials(), report)
+run_missions(out / "runs.jsonl", trials(), report)

@@ -35,4 +35,4 @@ def report(config: dict, seed: int, result: dict) -> None:
           result["redundant_coverage"], flush=True)
 
 
-run_missions(out, trials(), report)
+run_missions(out / "runs.jsonl", trials(), report)
