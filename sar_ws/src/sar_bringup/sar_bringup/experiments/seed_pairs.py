@@ -124,6 +124,11 @@ def _f(x: float, digits: int = 2) -> str:
     return "n/a" if not math.isfinite(x) else f"{x:.{digits}f}"
 
 
+def _p(p: float, digits: int = 3) -> str:
+    """A p-value: fixed decimals, or two significant digits when they would show 0."""
+    return f"{p:.1e}" if math.isfinite(p) and 0 < p < 10 ** -digits else _f(p, digits)
+
+
 def markdown(summary: dict, group: str = "robots", arms: tuple[str, str] = (NF, P)) -> str:
     a, b = arms
     ka, kb = _KEY.get(a, a), _KEY.get(b, b)
@@ -136,10 +141,10 @@ def markdown(summary: dict, group: str = "robots", arms: tuple[str, str] = (NF, 
         lines.append(
             f"| {g} | {s['seeds']} | {s['success'][a]} / {s['success'][b]} | "
             f"{_f(s['path_median'][a], 1)} / {_f(s['path_median'][b], 1)} | "
-            f"{_f(s[f'path_{ka}_over_{kb}_median_of_pairs'])} ({_f(s['path_p'], 3)}, "
+            f"{_f(s[f'path_{ka}_over_{kb}_median_of_pairs'])} ({_p(s['path_p'])}, "
             f"{s['pairs_both_reached']} pairs) | {_f(s['path_ratio_of_means'])} | "
             f"{_f(s['time_median'][a], 0)} / {_f(s['time_median'][b], 0)} | "
-            f"{_f(s[f'time_{ka}_over_{kb}_median_of_pairs'])} ({_f(s['time_p'], 3)}) | "
+            f"{_f(s[f'time_{ka}_over_{kb}_median_of_pairs'])} ({_p(s['time_p'])}) | "
             f"{_f(100 * s['redundant_median'][a], 0)} % / "
             f"{_f(100 * s['redundant_median'][b], 0)} % |")
     if not summary["speedup"]:
@@ -148,7 +153,7 @@ def markdown(summary: dict, group: str = "robots", arms: tuple[str, str] = (NF, 
               "median ratio | Wilcoxon p | seeds where the team was slower |",
               "|---|---|---|---|---|"]
     for name, s in summary["speedup"].items():
-        lines.append(f"| {name} | {s['pairs']} | {_f(s['median_ratio'])} | {_f(s['p'], 4)} | "
+        lines.append(f"| {name} | {s['pairs']} | {_f(s['median_ratio'])} | {_p(s['p'], 4)} | "
                      f"{', '.join(map(str, s['team_slower_seeds'])) or 'none'} |")
     return "\n".join(lines)
 
