@@ -271,14 +271,26 @@ class ParticleFilterSlam:
         self.poor_updates = 0      # updates found poor (counted, also in warnings)
         self.last_gain = math.nan  # best particle's per-beam match gain at the last update
         self._gains: list[float] = []
+        # The last update's map part (_finish_update's arguments) while it waits for settle().
+        self._unsettled: tuple[np.ndarray, ScanRays, np.ndarray | None] | None = None
 
     # -- public --------------------------------------------------------------------------
-    def process(self, stamp: float, odom_pose: np.ndarray, scan: CleanScan) -> ScanEstimate:
+    def process(self, stamp: float, odom_pose: np.ndarray, scan: CleanScan,
+                defer_map: bool = False) -> ScanEstimate:
         """Handle one scan with the odometry pose (x, y, theta) at its stamp.
 
         Out-of-order or repeated stamps are skipped (counted); an odometry jump larger than
         max_odom_jump is ignored by re-anchoring the odometry (counted).
+
+        With `defer_map` an update returns its estimate before integrating the scan into the
+        particles' maps (eqs. 3.14/3.15), which nothing in the estimate needs (the pose and
+        weights come from the matches; resampling draws before it, as always): the rest of
+        the update waits for `settle()`, which every call that reads or changes the maps
+        (this one included) makes first, so the results are the same either way. A node uses
+        it to send the pose before the integration's third of the update; `update_ms` of the
+        estimate is then the part before, `update_times_ms` the whole update once settled.
         """
+        self.settle()
         odom_pose = np.asarray(odom_pose, dtype=float)
         if not np.all(np.isfinite(odom_pose)) or not math.isfinite(stamp):
             return self._skip("non_finite_input")
@@ -316,6 +328,9 @@ class ParticleFilterSlam:
                 self._first_update(scan, odom, stamp)
             else:
                 resampled = self._update(scan, odom, delta, stamp)
+                if not defer_map:
+                    pending, self._unsettled = self._unsettled, None
+                    self._finish_update(*pending)
             updated, t_ms = True, (time.perf_counter() - t0) * 1e3
             self.update_times_ms.append(t_ms)
             self.update_cpu_ms.append((time.process_time() - c0) * 1e3)
@@ -340,12 +355,23 @@ class ParticleFilterSlam:
         cov = (d * w[:, None]).T @ d + np.diag([1e-6, 1e-6, 1e-7])
         return pose, cov
 
+    def settle(self) -> None:
+        """Finish the last update's deferred map part (see `process`); no-op when none."""
+        if self._unsettled is None:
+            return
+        pending, self._unsettled = self._unsettled, None
+        t0, c0 = time.perf_counter(), time.process_time()
+        self._finish_update(*pending)
+        self.update_times_ms[-1] += (time.perf_counter() - t0) * 1e3
+        self.update_cpu_ms[-1] += (time.process_time() - c0) * 1e3
+
     def odometry_estimate(self, odom_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pose and covariance for raw odometry without a usable scan (nothing changes)."""
         return self.estimate(compose(self._odom_offset, np.asarray(odom_pose, float)))
 
     def map(self, frame_id: str = "") -> tuple[np.ndarray, GridMeta]:
         """Best particle's map as int8 occupancy and its GridMeta."""
+        self.settle()
         self._flush(self.best)
         return self.grids[self.best].to_occupancy(frame_id)
 
@@ -375,6 +401,7 @@ class ParticleFilterSlam:
         """Bytes held by all particles' map tiles (shared tiles counted once), including the
         tiles that pending window write-backs will copy (the windows themselves, one per
         particle, are working buffers and not counted)."""
+        self.settle()
         pending = [(int(self._wtile[i, 0]), int(self._wtile[i, 1]), self._wdirty[i])
                    if self._wvalid[i] else None for i in range(self.poses.shape[0])]
         return shared_memory_bytes(self.grids, pending)
@@ -387,6 +414,7 @@ class ParticleFilterSlam:
             release: also drop the windows: the next update reads them from the tiles again
                 (same results; for handing `grids` to code that changes them).
         """
+        self.settle()
         for i in range(self.poses.shape[0]):
             self._flush(i)
         if release:
@@ -714,8 +742,7 @@ class ParticleFilterSlam:
         lw = self.log_weights + c.likelihood_gain * ll
         self.log_weights = lw - lw.max()
         self.best = int(np.argmax(self.log_weights))
-        if c.update_map:
-            self._integrate_windows(self.poses, rays)
+        mapped = self.poses   # the poses the scan is integrated from (before resampling)
         self.nodes = self.tree.add(self.nodes, self.poses, len(self._update_odom))
         self._update_odom.append(odom.copy())
         self._last_update_stamp = float(stamp)
@@ -724,11 +751,29 @@ class ParticleFilterSlam:
                   if c.recovery else None)
         idx, self.n_eff = resample_if_needed(self.log_weights, c.resample_threshold, self.rng,
                                              count=target)
+        # The map part follows in _finish_update, now or at settle() (process).
+        self._unsettled = (mapped, rays, idx)
         if idx is None:
             return False
         best_old = self.best
         self.poses = self.poses[idx].copy()
         self.nodes = self.nodes[idx].copy()
+        # Shrinking back after a recovery may drop the best particle: then the best survivor.
+        kept = np.flatnonzero(idx == best_old)
+        best = int(kept[0]) if kept.size else int(np.argmax(self.log_weights[idx]))
+        self.log_weights = np.zeros(idx.size)
+        self.best = best
+        self.n_eff = float(idx.size)
+        return True
+
+    def _finish_update(self, poses: np.ndarray, rays: ScanRays,
+                       idx: np.ndarray | None) -> None:
+        """An update's map part: the scan into every particle's window from its pose before
+        resampling (eqs. 3.14/3.15), then the maps and windows follow the resampling index."""
+        if self.config.update_map:
+            self._integrate_windows(poses, rays)
+        if idx is None:
+            return
         counts: dict[int, int] = {}
         grids = []
         for j in idx:
@@ -743,10 +788,3 @@ class ParticleFilterSlam:
         self._wdirty = self._wdirty[idx]
         self._wvalid = self._wvalid[idx]
         self._wtok = self._wtok[idx]
-        # Shrinking back after a recovery may drop the best particle: then the best survivor.
-        kept = np.flatnonzero(idx == best_old)
-        best = int(kept[0]) if kept.size else int(np.argmax(self.log_weights[idx]))
-        self.log_weights = np.zeros(idx.size)
-        self.best = best
-        self.n_eff = float(idx.size)
-        return True

@@ -102,12 +102,15 @@ class SlamInputs:
         frame: the map frame.
         start_at_odometry, map_period, max_odom_wait, odom_buffer: as the node's parameters.
         warn, info: log sinks; a warning kind is passed on once, then counted.
+        defer_map: an update's map integration waits for `settle()` (or the next call that
+            needs the maps), so its pose can be sent first; the same results either way
+            (`ParticleFilterSlam.process`).
     """
 
     def __init__(self, config: SlamConfig, seed: int, frame: str, start_at_odometry: bool = True,
                  map_period: float = 1.0, max_odom_wait: float = 0.3, odom_buffer: float = 5.0,
                  warn: Callable[[str], None] = _no_log,
-                 info: Callable[[str], None] = _no_log) -> None:
+                 info: Callable[[str], None] = _no_log, defer_map: bool = False) -> None:
         if seed < 0:
             raise ValueError(f"seed must be >= 0, got {seed}")
         self.config = config
@@ -115,6 +118,7 @@ class SlamInputs:
         self.start_at_odometry = bool(start_at_odometry)
         self.map_period = float(map_period)
         self.max_odom_wait = float(max_odom_wait)
+        self.defer_map = bool(defer_map)
         self._rng = np.random.default_rng(int(seed))
         self.filter: ParticleFilterSlam | None = None   # built at the first usable scan
         self.odom = OdometryBuffer(float(odom_buffer))
@@ -189,7 +193,7 @@ class SlamInputs:
             self.filter = ParticleFilterSlam(self.config, self._rng, initial_pose=start)
         if scan is not None:
             try:
-                est = self.filter.process(t, odom, scan)
+                est = self.filter.process(t, odom, scan, defer_map=self.defer_map)
             except (ValueError, FloatingPointError) as e:  # never let one scan stop the node
                 self._warn("filter_error", f"scan stamped {t:.3f} s could not be used: {e}")
                 scan, warned = None, True
@@ -211,12 +215,18 @@ class SlamInputs:
                         bool(map_due), bool(updated or warned))
 
     # ----- outputs --------------------------------------------------------------------------
+    def settle(self) -> None:
+        """Finish a deferred map integration now (see `defer_map`)."""
+        if self.filter is not None:
+            self.filter.settle()
+
     def map(self) -> tuple[np.ndarray, GridMeta]:
         """The best particle's occupancy grid in the map frame (after the first scan)."""
         return self.filter.map(self.frame)
 
     def status(self) -> tuple[bool, str, dict[str, str]]:
         """(warning level?, message, key values) for the node's diagnostic status."""
+        self.settle()   # the update's time and the map memory include its integration
         f = self.filter
         if f is None:  # no usable scan yet: only the node's own counters
             return True, "waiting for a usable scan", {

@@ -77,10 +77,12 @@ class SlamPort:
 
     def outputs(self, step: SlamStep, name: str = "slam",
                 topics: frozenset[str] = OUTPUT_TOPICS) -> list[tuple[str, object]]:
-        """(relative topic, message) for one handled scan, in publication order (the
-        lockstep ack follows the last); `name` is the status's node name."""
+        """(relative topic, message) for one handled scan, in publication order; only
+        `topics` are built; `name` is the status's node name. (The node publishes the pose,
+        acks, then the rest: `slam_node.SlamNode._publish`.)"""
         frame = self.inputs.frame
-        out: list[tuple[str, object]] = [("pose", pose_msg(step, frame))]
+        out: list[tuple[str, object]] = ([("pose", pose_msg(step, frame))]
+                                         if "pose" in topics else [])
         if step.map_due and "map" in topics:
             occ, meta = self.inputs.map()
             out.append(("map", map_msg_of(occ, meta, step)))

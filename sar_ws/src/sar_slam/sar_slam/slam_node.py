@@ -8,7 +8,8 @@ at most every ``map_publish_period`` s of scan time), ``pose`` (PoseWithCovarian
 "<ns>/map", after EVERY scan, stamped with that scan's stamp -- also for scans that were
 dropped as malformed, from odometry), ``slam/status`` (DiagnosticStatus: n_eff, update_ms,
 warnings and one counter per warning kind) and, in lockstep, a StepAck on /sim/step_ack once
-a scan has been handled and its pose published.
+a scan has been handled and its pose published; an update's map integration, the map and the
+status follow the ack (nothing in the step waits for them).
 
 Malformed input is logged once per kind, counted in the status and dropped; it never stops
 the node or the lockstep handshake. The rules live in `slam_inputs.SlamInputs` (the
@@ -37,7 +38,7 @@ from sar_slam.measurement_model import LikelihoodFieldModel
 from sar_slam.particle_filter import SlamConfig
 from sar_slam.scan_matcher import ScanMatcherConfig
 from sar_slam.slam_inputs import OdometryBuffer, SlamInputs, SlamStep
-from sar_slam.slam_messages import SlamPort
+from sar_slam.slam_messages import OUTPUT_TOPICS, SlamPort
 
 __all__ = ["PARAMETERS", "OdometryBuffer", "SlamNode", "config_from_parameters",
            "inputs_from_parameters", "main"]
@@ -133,6 +134,11 @@ def config_from_parameters(p: dict) -> SlamConfig:
     )
 
 
+# Published before the lockstep ack / after the update's deferred map integration.
+_CHAIN_OUTPUTS = frozenset({"pose"})
+_LATER_OUTPUTS = OUTPUT_TOPICS - _CHAIN_OUTPUTS
+
+
 class SlamNode(Node):
     """Particle-filter SLAM for one robot; runs as "slam" in the robot's namespace."""
 
@@ -148,7 +154,7 @@ class SlamNode(Node):
         ns = self.get_namespace().strip("/")
         log = self.get_logger()
         self.inputs = inputs_from_parameters(values, f"{ns}/map" if ns else "map",
-                                             warn=log.warning, info=log.info)
+                                             warn=log.warning, info=log.info, defer_map=True)
         self.port = SlamPort(self.inputs)
         self.frame = self.inputs.frame
 
@@ -185,21 +191,28 @@ class SlamNode(Node):
         self._publish(self.port.on_scan(msg))
 
     def _publish(self, steps: list[SlamStep]) -> None:
+        name = self.get_fully_qualified_name()
         for step in steps:
             if self.ready is not None:
                 self.ready.stop()
-            for topic, msg in self.port.outputs(step, self.get_fully_qualified_name()):
+            for topic, msg in self.port.outputs(step, name, _CHAIN_OUTPUTS):
                 self.pubs[topic].publish(msg)
             if self.ack_pub is not None:
-                self.ack_pub.publish(StepAck(node=self.get_fully_qualified_name(), step=0,
-                                              stamp=ns_to_time(step.stamp_ns)))
+                self.ack_pub.publish(StepAck(node=name, step=0, stamp=ns_to_time(step.stamp_ns)))
+        # The explorer's decision and the next step wait for the pose and ack only; the map
+        # integration of the update (about a third of it) runs while they do.
+        self.inputs.settle()
+        for step in steps:
+            for topic, msg in self.port.outputs(step, name, _LATER_OUTPUTS):
+                self.pubs[topic].publish(msg)
 
 
-def inputs_from_parameters(p: dict, frame: str, warn=None, info=None) -> SlamInputs:
+def inputs_from_parameters(p: dict, frame: str, warn=None, info=None,
+                           defer_map: bool = False) -> SlamInputs:
     """The SLAM component from the node's parameter values (raises ValueError if bad)."""
     extra = {k: f for k, f in (("warn", warn), ("info", info)) if f is not None}
     return SlamInputs(config_from_parameters(p), int(p["seed"]), frame,
-                      start_at_odometry=bool(p["start_at_odometry"]),
+                      start_at_odometry=bool(p["start_at_odometry"]), defer_map=defer_map,
                       map_period=float(p["map_publish_period"]),
                       max_odom_wait=float(p["max_odom_wait"]),
                       odom_buffer=float(p["odom_buffer"]), **extra)

@@ -105,3 +105,41 @@ def test_memory_count_includes_pending_write_backs():
     after = shared_memory_bytes(pf.grids)
     assert before_flush < after  # write-backs were pending ...
     assert counted == after  # ... and memory_bytes already counted them
+
+
+def test_deferred_map_integration_gives_the_same_filter():
+    # The node sends each update's pose before integrating its scan (defer_map): every
+    # estimate, the maps read in between (as the node's map period does) and the final state
+    # equal the filter's that integrates at once, with frequent resampling and a recovery
+    # (particle count changing) in the run.
+    sim = ts.simulate(seed=4, density=0.4, duration=18.0)
+    for cfg in (SlamConfig(particles=8, resample_threshold=0.95),
+                SlamConfig(particles=6, recovery=True, collapse_fraction=0.99,
+                           resample_threshold=0.95, recovery_updates=2)):
+        at_once = ParticleFilterSlam(cfg, np.random.default_rng(3))
+        deferred = ParticleFilterSlam(cfg, np.random.default_rng(3))
+        updates, counts = 0, set()
+        for k in range(len(sim.stamps)):
+            args = (float(sim.stamps[k]), sim.odom[k], sim.clean(k))
+            a = at_once.process(*args)
+            b = deferred.process(*args, defer_map=True)
+            assert (a.updated, a.resampled, a.n_eff) == (b.updated, b.resampled, b.n_eff)
+            assert np.array_equal(a.pose, b.pose) and np.array_equal(a.covariance,
+                                                                     b.covariance)
+            updates += a.updated
+            counts.add(deferred.poses.shape[0])
+            if k % 7 == 0:
+                occ_a, meta_a = at_once.map()
+                occ_b, meta_b = deferred.map()
+                assert meta_a == meta_b and np.array_equal(occ_a, occ_b)
+        assert updates >= 10 and len(deferred.update_times_ms) == updates
+        assert len(counts) == (2 if cfg.recovery else 1)
+        assert at_once.memory_bytes() == deferred.memory_bytes()
+        assert np.array_equal(at_once.trajectory()[1], deferred.trajectory()[1])
+        at_once.flush()
+        deferred.flush()
+        assert len(at_once.grids) == len(deferred.grids)
+        for ga, gb in zip(at_once.grids, deferred.grids, strict=True):
+            da, ma = ga.to_dense()
+            db, mb = gb.to_dense()
+            assert ma == mb and np.array_equal(da, db)
