@@ -215,10 +215,12 @@ class ExplorePort:
 
     def outputs(self, step: ExploreStep, topics: frozenset[str] = OUTPUT_TOPICS
                 ) -> list[tuple[str, object]]:
-        """(relative topic, message) to publish for one step, in publication order (the
-        lockstep ack follows "cmd_vel"); only `topics` are built."""
+        """(relative topic, message) to publish for one step, in publication order; only
+        `topics` are built. (The node publishes "cmd_vel", acks, then builds the rest:
+        `explore_node.ExploreNode._publish`.)"""
         rid, frame = self.inputs.robot_id, self.inputs.map_frame
-        out: list[tuple[str, object]] = [("cmd_vel", cmd_msg(step))]
+        out: list[tuple[str, object]] = ([("cmd_vel", cmd_msg(step))]
+                                         if "cmd_vel" in topics else [])
         dec = step.decision
         if dec is None:
             return out

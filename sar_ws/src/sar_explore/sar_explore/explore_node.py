@@ -32,7 +32,7 @@ from sar_common.messages import ns_to_time
 from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS, sensor_qos
 from sar_common.ros_utils import LockstepReady, declare_parameters_from, run_node
 from sar_explore.explore_inputs import ExploreStep
-from sar_explore.explore_messages import ExplorePort
+from sar_explore.explore_messages import OUTPUT_TOPICS, ExplorePort
 from sar_explore.explore_settings import PARAMETERS, config_from_parameters, inputs_from_parameters
 from sar_interfaces.msg import (
     ExplorerStatus,
@@ -43,6 +43,11 @@ from sar_interfaces.msg import (
 )
 
 __all__ = ["PARAMETERS", "ExploreNode", "config_from_parameters", "main"]
+
+
+# Published before the lockstep ack / after it.
+_CHAIN_OUTPUTS = frozenset({"cmd_vel"})
+_LATER_OUTPUTS = OUTPUT_TOPICS - _CHAIN_OUTPUTS
 
 
 class ExploreNode(Node):
@@ -113,10 +118,13 @@ class ExploreNode(Node):
         if steps and self.ready is not None:
             self.ready.stop()
         for step in steps:
-            for topic, msg in self.port.outputs(step):
+            # The simulator waits for the command and the ack only: the status, goals and
+            # markers are built after them.
+            for topic, msg in self.port.outputs(step, _CHAIN_OUTPUTS):
                 self.pubs[topic].publish(msg)
-                if topic == "cmd_vel":
-                    self._ack(step)
+            self._ack(step)
+            for topic, msg in self.port.outputs(step, _LATER_OUTPUTS):
+                self.pubs[topic].publish(msg)
 
     def _ack(self, step: ExploreStep) -> None:
         """Lockstep: the step stamped `stamp` is fully handled (cmd_vel already sent)."""
