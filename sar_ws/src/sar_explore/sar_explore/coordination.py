@@ -28,6 +28,11 @@ Two modes (explorer parameter ``coordination``):
   `claim_weight` (1 when fresh, falling linearly to 0 at ``claim_memory``), so a robot that
   lost its link does not at once go where its mate said it would go.
 
+With ``mate_wake_radius`` > 0 (either mode) the ground a team mate has driven through is
+covered by it too (`wake_coverage`): rubble leaves small unknown pockets all along a robot's
+path, and without this rule the frontiers of those pockets draw its team mates after it
+(issue 17, `docs/results/bench_team/team_spread/`).
+
 Regions team mates' percolators found crowded (eq. 4.12) travel with the team goals and scale
 the gain inside them like the robot's own crowded regions (`crowded_factor`).
 
@@ -39,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from sar_explore.path_cost import CostGrid, PathCostError, near_cost, wavefront
 
@@ -107,6 +113,41 @@ def stale_claim_coverage(points_xy: np.ndarray, mates: list[Teammate], contact_a
         if w > 0:
             cov = np.maximum(cov, w * disc_coverage(pts, m.goal[:2], m.goal[2]))
     return cov
+
+
+def segment_points(prev: tuple[float, float] | None, xy: tuple[float, float],
+                   max_gap: float, step: float = 0.5) -> list[tuple[float, float]]:
+    """Where a team mate was between two announced positions: the points every `step` along
+    the segment from `prev` (excluded) to `xy` (included) when it is at most `max_gap` long,
+    else `xy` alone (a gap: where it drove in between is not known); none when it moved less
+    than 5 cm."""
+    x, y = float(xy[0]), float(xy[1])
+    if prev is None:
+        return [(x, y)]
+    d = float(np.hypot(x - prev[0], y - prev[1]))
+    if d < 0.05:
+        return []
+    out: list[tuple[float, float]] = []
+    if d <= max_gap:
+        n = int(np.ceil(d / step))
+        out = [(prev[0] + (x - prev[0]) * k / n, prev[1] + (y - prev[1]) * k / n)
+               for k in range(1, n)]
+    out.append((x, y))
+    return out
+
+
+def wake_coverage(points_xy: np.ndarray, wake_xy: np.ndarray, radius: float) -> np.ndarray:
+    """Coverage (0..1) per point by the ground team mates have driven through: 1 - d / radius
+    with d the distance to the nearest point of their wakes, (K, 2) positions (the falloff of
+    `disc_coverage`, around a path instead of a goal)."""
+    pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    wake = np.asarray(wake_xy, dtype=float).reshape(-1, 2)
+    if not (radius > 0) or len(wake) == 0 or len(pts) == 0:
+        return np.zeros(len(pts))
+    if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(wake))):
+        raise CoordinationError("points and wake must be finite")
+    d, _ = cKDTree(wake).query(pts, k=1)
+    return np.clip(1.0 - d / radius, 0.0, 1.0)
 
 
 def team_path_costs(grid: CostGrid, occupied: np.ndarray, cell_of, positions: list,

@@ -526,10 +526,12 @@ class ExploreInputs:
         changed, or a victim claim is due again) and, with coordination "assignment", at
         least every team_announce_period s (with radius 0 while there is no goal), so team
         mates keep this robot's position and crowded regions current; with team_search too
-        (team mates count what this robot's victim sensor saw from its positions)."""
+        (team mates count what this robot's victim sensor saw from its positions), and with
+        mate_wake_radius (team mates know where this robot has driven)."""
         cfg = self.explorer.cfg
         due = dec.announce and dec.status.goal is not None
-        if (cfg.coordination == "assignment" or cfg.team_search) and (
+        if (cfg.coordination == "assignment" or cfg.team_search or
+                cfg.mate_wake_radius > 0) and (
                 t - self._last_announce_t >= cfg.team_announce_period or
                 t < self._last_announce_t):
             due = True

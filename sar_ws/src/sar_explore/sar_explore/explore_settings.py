@@ -127,6 +127,10 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                            "searched; goals are then announced every team_announce_period"),
     "share_dead_ends": (False, "a spot a team mate stood at (within goal_keep_radius of its "
                                "claim) and left is blacklisted here as if reached here"),
+    "mate_wake_radius": (0.0, "frontiers within this of where a team mate has driven (its "
+                              "announced positions) count as covered by it, linearly less "
+                              "with distance; goals are then announced every "
+                              "team_announce_period; 0 = off (m)"),
     "observable_gain": (False, "U_I counts only unknown cells reachable through unknown "
                                "cells from known-free ones (not those behind mapped walls)"),
     "search_weight": (0.3, "U_I of a free cell the victim sensor has not covered, with "
@@ -227,6 +231,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         search_team_map=bool(p["search_team_map"]), team_search=bool(p["team_search"]),
         share_dead_ends=bool(p["share_dead_ends"]),
         observable_gain=bool(p["observable_gain"]),
+        mate_wake_radius=float(p["mate_wake_radius"]),
         trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),
         global_map_timeout=float(p["global_map_timeout"]),

@@ -36,7 +36,7 @@ import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.validation import CleanScan
-from sar_explore.coordination import Teammate, left_claims
+from sar_explore.coordination import Teammate, left_claims, segment_points
 from sar_explore.explorer_config import (  # re-exported: the explorer's public types
     COST_MODELS,
     EXPLORED,
@@ -141,6 +141,10 @@ class Explorer(GoalSelection, VictimApproach):
         # coverage, and the positions still to add (views need the decision map of a step)
         self._mate_at: dict[str, tuple[float, float]] = {}
         self._mate_views: list[tuple[float, float]] = []
+        # mate_wake_radius: where team mates have been (their announced positions, filled in
+        # along segments up to the radius), and each one's last such point
+        self._mate_wake: list[tuple[float, float]] = []
+        self._wake_at: dict[str, tuple[float, float]] = {}
         # share_dead_ends: each team mate's last claim seen, and the spots team mates left
         # still to blacklist (at the next step's time)
         self._mate_claims: dict[str, tuple[float, float]] = {}
@@ -215,24 +219,24 @@ class Explorer(GoalSelection, VictimApproach):
             for m in mates:
                 if m.position is not None:
                     self._queue_mate_views(m.robot_id, m.position)
+        if self.cfg.mate_wake_radius > 0:
+            for m in mates:
+                if m.position is not None:
+                    pts = segment_points(self._wake_at.get(m.robot_id), m.position,
+                                         self.cfg.mate_wake_radius)
+                    if pts:
+                        self._mate_wake += pts
+                        self._wake_at[m.robot_id] = pts[-1]
 
     def _queue_mate_views(self, robot_id: str, xy: tuple[float, float]) -> None:
         """Queue the victim-sensor views a team mate had on its way from its previous
         announced position to `xy`: every half metre along the segment when it is at most
         search_range long (announcements come every team_announce_period), else `xy` only
         (a gap: where it drove in between is not known)."""
-        x, y = float(xy[0]), float(xy[1])
-        prev = self._mate_at.get(robot_id)
-        if prev is not None:
-            d = float(np.hypot(x - prev[0], y - prev[1]))
-            if d < 0.05:
-                return
-            if d <= self.cfg.search_range:
-                n = int(np.ceil(d / 0.5))
-                self._mate_views += [(prev[0] + (x - prev[0]) * k / n,
-                                      prev[1] + (y - prev[1]) * k / n) for k in range(1, n)]
-        self._mate_views.append((x, y))
-        self._mate_at[robot_id] = (x, y)
+        pts = segment_points(self._mate_at.get(robot_id), xy, self.cfg.search_range)
+        if pts:
+            self._mate_views += pts
+            self._mate_at[robot_id] = pts[-1]
 
     def crowded_region(self) -> tuple[float, float, float] | None:
         """The latest region this robot's percolator found crowded and still remembers,

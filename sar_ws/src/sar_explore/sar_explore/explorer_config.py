@@ -129,6 +129,16 @@ class ExplorerConfig:
             known-free cell (`information_gain.observable_unknown`). Eq. 4.9 sums every cell
             of R, so a frontier beside a mapped wall or block scores the never-observable
             unknown behind it (up to a third of R beside the field's outer wall).
+        mate_wake_radius [m]: frontiers near where a team mate has driven count as covered by
+            it (`coordination.wake_coverage`: 1 on its path, falling linearly to 0 at this
+            distance; its gain is cut by team_reduction x that share, eq. 4.8), its path
+            known from its announced positions, filled in every 0.5 m between two at most
+            this far apart; every robot then announces its goal (or position) at least every
+            team_announce_period. Rubble leaves unknown pockets all along a robot's path,
+            and their frontiers drew team mates after it: in `fig5_9_same_world` seed 20,
+            59 % of the team's goals lay within 3 m of a team mate's path. 0 = off (the rule
+            before issue 17). Acts through the team coverage, so not on nearest frontier
+            under "utility_reduction" (which has no team rule).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
         coordination: how the team divides the work (`coordination`): "assignment" (greedy
             assignment of frontiers over path costs, Burgard et al. 2005) or
@@ -197,6 +207,7 @@ class ExplorerConfig:
     team_search: bool = False
     share_dead_ends: bool = False
     observable_gain: bool = False
+    mate_wake_radius: float = 0.0
     free_below: int = 25
     occupied_from: int = 65
     coordination: str = "utility_reduction"
@@ -224,7 +235,7 @@ class ExplorerConfig:
                      "progress_min", "progress_region_radius", "leave_hysteresis",
                      "crowded_memory", "search_range",
                      "stand_down_timeout", "search_weight", "contact_age", "claim_memory",
-                     "team_announce_period"):
+                     "team_announce_period", "mate_wake_radius"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")

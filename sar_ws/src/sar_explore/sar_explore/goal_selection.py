@@ -19,6 +19,7 @@ from sar_explore.coordination import (
     greedy_assignment,
     stale_claim_coverage,
     team_path_costs,
+    wake_coverage,
 )
 from sar_explore.frontiers import Frontier, frontier_cells, frontier_mask, group_frontiers
 from sar_explore.information_gain import information_gain_map, observable_unknown
@@ -291,6 +292,12 @@ class GoalSelection:
             return
         if cfg.coordination == "assignment":
             cand = replace(cand, coverage=self._assigned_coverage(occ, meta, grid, cand))
+        if cfg.mate_wake_radius > 0 and self._mate_wake:
+            # ground a team mate drove through is its: the pockets rubble leaves along its
+            # path are no reason for this robot to follow it
+            wake = wake_coverage(cand.xy, np.asarray(self._mate_wake), cfg.mate_wake_radius)
+            cand = replace(cand, coverage=wake if cand.coverage is None
+                           else np.maximum(cand.coverage, wake))
         gain_eff = cand.gain
         if cand.coverage is not None:
             gain_eff = gain_eff * (1.0 - cfg.weights.team_reduction * cand.coverage)

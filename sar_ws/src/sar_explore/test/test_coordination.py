@@ -14,8 +14,10 @@ from sar_explore.coordination import (
     crowded_factor,
     greedy_assignment,
     left_claims,
+    segment_points,
     stale_claim_coverage,
     team_path_costs,
+    wake_coverage,
 )
 from sar_explore.path_cost import CostConfig, build_cost_grid
 
@@ -133,3 +135,22 @@ def test_left_claims_are_the_spots_a_team_mate_stood_at_and_left():
     # the first claim seen is only remembered
     left, after = left_claims({}, [Teammate("r3", (0.0, 0.0), (1.0, 1.0, 3.0), age=0.0)], 1.5)
     assert left == [] and after == {"r3": (1.0, 1.0)}
+
+
+def test_wake_coverage_falls_off_linearly_with_the_distance_to_a_team_mates_path():
+    wake = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    pts = np.array([[1.0, 0.0], [1.0, 1.5], [2.0, -3.0], [5.0, 0.0], [-1.0, 0.0]])
+    cov = wake_coverage(pts, wake, 3.0)
+    assert np.allclose(cov, [1.0, 0.5, 0.0, 0.0, 2.0 / 3.0])
+    assert not wake_coverage(pts, wake, 0.0).any()           # off
+    assert not wake_coverage(pts, np.zeros((0, 2)), 3.0).any()   # no wake yet
+    with pytest.raises(CoordinationError):
+        wake_coverage(pts, np.array([[np.nan, 0.0]]), 3.0)
+
+
+def test_segment_points_fill_a_short_segment_and_only_mark_the_end_of_a_long_one():
+    assert segment_points(None, (1.0, 2.0), 3.0) == [(1.0, 2.0)]
+    assert segment_points((1.0, 2.0), (1.02, 2.0), 3.0) == []     # did not move
+    pts = segment_points((0.0, 0.0), (2.0, 0.0), 3.0)
+    assert np.allclose(pts, [(0.5, 0.0), (1.0, 0.0), (1.5, 0.0), (2.0, 0.0)])
+    assert segment_points((0.0, 0.0), (8.0, 0.0), 3.0) == [(8.0, 0.0)]   # a gap

@@ -210,6 +210,18 @@ def test_team_search_announces_periodically_under_utility_reduction():
     assert counts[False] == 1 and counts[True] >= 3
 
 
+def test_mate_wake_radius_announces_periodically_under_utility_reduction():
+    """Team mates know where this robot drove from its announced positions."""
+    counts = {}
+    for radius in (0.0, 3.0):
+        ex = ExploreInputs(ExplorerConfig(mate_wake_radius=radius), "r1", "r1/map",
+                           lockstep=True, input_lag=0.0, local_input_lag=0.0, scan_lag=0.0)
+        ex.on_map(GridInput(0.0, 0.0, corridor(), META))
+        counts[radius] = sum(s.team_goal is not None for k in range(60)
+                             for s in ex.on_pose(pose(0.1 * (k + 1))))
+    assert counts[0.0] == 1 and counts[3.0] >= 3
+
+
 def test_free_running_applies_inputs_on_arrival():
     ex = ExploreInputs(ExplorerConfig(), "r1", "r1/map", lockstep=False)
     ex.on_map(GridInput(5.0, 5.0, corridor(), META))

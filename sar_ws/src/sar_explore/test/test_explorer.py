@@ -545,3 +545,27 @@ def test_kept_narrow_field_equals_the_recomputed_one():
         fresh.trail.lines = [list(line) for line in ex.trail.lines]
         assert _same_field(got, fresh._narrow_field(occ, META, pose, tight=tight))
     assert hits > 5   # the kept field was used
+
+
+@pytest.mark.parametrize("radius", [0.0, 3.0])
+def test_with_mate_wake_radius_a_robot_does_not_follow_a_team_mate_down_its_path(radius):
+    """A team mate drove from the middle of the corridor towards the end this robot would
+    choose alone and now has no goal: with the rule, the ground along its path is its, and
+    this robot takes the other end; without it the same choice as alone."""
+    pose = np.array([5.05, 2.05, 0.0])
+    cfg = ExplorerConfig(strategy="utility", coordination="utility_reduction",
+                         mate_wake_radius=radius)
+    alone = Explorer(cfg)
+    alone.set_map(corridor_map(), META)
+    gx = alone.step(0.0, pose, no_scan()).status.goal[0]
+    side = np.sign(gx - 5.05)
+    exp = Explorer(cfg)
+    exp.set_map(corridor_map(), META)
+    for k in range(5):      # announced every 0.5 m, no goal (radius 0: no claim)
+        x = 5.05 + side * 0.5 * k
+        exp.set_team([Teammate("r2", (x, 2.05), (x, 2.05, 0.0), age=0.0)], own_id="r1")
+    got = exp.step(0.0, pose, no_scan()).status.goal[0]
+    if radius > 0:
+        assert (got - 5.05) * side < 0
+    else:
+        assert got == gx
