@@ -82,7 +82,8 @@ with tempfile.TemporaryDirectory() as tmp:
         steps.append(rec_t)
         prev = known
     res = m.result()
-doc = {"seed": seed, "robots": robots, "strategy": strategy, "explore": explore,
+    stats = {r: m.explore[r].inputs.explorer.stats for r in m.robot_ids}
+doc = {"stats": stats, "seed": seed, "robots": robots, "strategy": strategy, "explore": explore,
        "row": {k: row["result"].get(k) for k in RESULT_KEYS},
        "result": {k: res[k] for k in RESULT_KEYS}, "steps": steps}
 out.write_text(json.dumps(doc))

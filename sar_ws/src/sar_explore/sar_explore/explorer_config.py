@@ -136,7 +136,9 @@ class ExplorerConfig:
             this far apart; every robot then announces its goal (or position) at least every
             team_announce_period. Rubble leaves unknown pockets all along a robot's path,
             and their frontiers drew team mates after it: in `fig5_9_same_world` seed 20,
-            59 % of the team's goals lay within 3 m of a team mate's path. 0 = off (the rule
+            59 % of the team's goals lay within 3 m of a team mate's path. The robot's own
+            target (within goal_keep_radius of where it was chosen) is exempt: it is not
+            dropped because a wake grew past it after it was chosen. 0 = off (the rule
             before issue 17). Acts through the team coverage, so not on nearest frontier
             under "utility_reduction" (which has no team rule).
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).

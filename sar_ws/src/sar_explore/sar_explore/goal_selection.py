@@ -296,6 +296,13 @@ class GoalSelection:
             # ground a team mate drove through is its: the pockets rubble leaves along its
             # path are no reason for this robot to follow it
             wake = wake_coverage(cand.xy, np.asarray(self._mate_wake), cfg.mate_wake_radius)
+            anchor = mem.anchor or mem.goal
+            if anchor is not None:
+                # ...but a target already chosen is not dropped because a wake grew past it
+                # (the wakes grow every announcement; measured: goal switches nearly doubled,
+                # 72 -> 133 targets in fig5_9_same_world seed 6): the map shows when it is seen
+                wake[np.hypot(cand.xy[:, 0] - anchor[0], cand.xy[:, 1] - anchor[1])
+                     <= cfg.goal_keep_radius] = 0.0
             cand = replace(cand, coverage=wake if cand.coverage is None
                            else np.maximum(cand.coverage, wake))
         gain_eff = cand.gain

@@ -569,3 +569,17 @@ def test_with_mate_wake_radius_a_robot_does_not_follow_a_team_mate_down_its_path
         assert (got - 5.05) * side < 0
     else:
         assert got == gx
+
+
+def test_a_target_already_chosen_is_kept_when_a_team_mates_wake_grows_past_it():
+    """The wake covers the frontiers a robot would choose next, not the one it is heading
+    for: a team mate that later drives by it does not make it switch."""
+    pose = np.array([5.05, 2.05, 0.0])
+    exp = Explorer(ExplorerConfig(strategy="utility", coordination="utility_reduction",
+                                  mate_wake_radius=3.0))
+    exp.set_map(corridor_map(), META)
+    gx, gy = exp.step(0.0, pose, no_scan()).status.goal
+    for k in range(5):
+        x = gx + 0.5 * (k - 2)
+        exp.set_team([Teammate("r2", (x, gy), (x, gy, 0.0), age=0.0)], own_id="r1")
+    assert exp.step(exp.cfg.replan_period + 0.1, pose, no_scan()).status.goal[0] == gx
