@@ -5,7 +5,9 @@ committed rows of the figures. Times censored at the limit (`experiments.paired`
 robot has no team mate, so the rule cannot change it: the speed-up 1 -> 3 robots "after" uses
 the BEFORE file's lone robot of the same seed.
 
-    ./sar exec -- python docs/results/bench_team/team_spread/compare.py [LABEL:BEFORE:AFTER ...]
+    ./sar exec -- python docs/results/bench_team/team_spread/compare.py [v2 | L:BEFORE:AFTER ...]
+
+"v2": the default sources with the after-rows of the second version (own target exempt).
 """
 
 import statistics
@@ -19,10 +21,12 @@ from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE.parents[1]
-SOURCES = sys.argv[1:] or [
-    f"same_world:{RESULTS / 'fig5_9_same_world/runs.jsonl'}:{HERE / 'same_world/runs.jsonl'}",
-    f"worlds:{RESULTS / 'fig5_9_worlds/runs.jsonl'}:{HERE / 'worlds/runs.jsonl'}",
-    f"willow_garage:{HERE / 'willow_before/runs.jsonl'}:{HERE / 'willow_after/runs.jsonl'}"]
+V = "" if len(sys.argv) < 2 or sys.argv[1] != "v2" else "v2_"
+SOURCES = [a for a in sys.argv[1:] if a != "v2"] or [
+    f"same_world:{RESULTS / 'fig5_9_same_world/runs.jsonl'}:{HERE / f'{V}same_world/runs.jsonl'}",
+    f"worlds:{RESULTS / 'fig5_9_worlds/runs.jsonl'}:{HERE / f'{V}worlds/runs.jsonl'}",
+    f"willow_garage:{HERE / 'willow_before/runs.jsonl'}:{HERE / 'willow_after/runs.jsonl'}",
+    f"fetch_office:{HERE / 'fetch_before/runs.jsonl'}:{HERE / f'{V}fetch_after/runs.jsonl'}"]
 STRATEGY = "percolator"
 
 
@@ -48,10 +52,10 @@ for source in SOURCES:
 
 
 def paired(ka, kb, sa, sb):
-    ka, kb = zip(*[(x, y) for x, y in zip(ka, kb, strict=True) if x in sa and y in sb]) \
-        if any(x in sa and y in sb for x, y in zip(ka, kb, strict=True)) else ((), ())
-    if not ka:
+    both = [(x, y) for x, y in zip(ka, kb, strict=True) if x in sa and y in sb]
+    if not both:
         return "-"
+    ka, kb = [x for x, _ in both], [y for _, y in both]
     args = ([sa[k][0] for k in ka], [sb[k][0] for k in kb], [sa[k][1] for k in ka],
             [sb[k][1] for k in kb])
     r, w = paired_ratio(*args), paired_wilcoxon(*args)
