@@ -77,7 +77,7 @@ class ReplayResult:
     """What a replay did: messages published, loops done, where the (last) read stopped."""
 
     published: int = 0
-    wall_s: float = 0.0          # wall time from the first to the last message published (s)
+    wall_s: float = 0.0     # wall time from the first message's release to the last publish (s)
     loops: int = 0
     stopped: bool = False
     skipped_topics: list[str] = field(default_factory=list)
@@ -169,6 +169,10 @@ def replay(node: ReplayerNode, path, topics: Iterable[str] | None = None, rate: 
                 break
             if t0 is None:
                 wall0, t0 = time.monotonic(), m.log_time
+                # measured from the first message's release, not from after its publish call
+                # (which can take milliseconds on a new publisher): then no replay at rate r
+                # can report less than its log span / r
+                first_wall = wall0 if first_wall is None else first_wall
             target = wall0 + max(0, m.log_time - t0) / 1e9 / rate
             while not stop.is_set() and (wait := target - time.monotonic()) > 0:
                 stop.wait(min(wait, 0.05))
@@ -176,7 +180,6 @@ def replay(node: ReplayerNode, path, topics: Iterable[str] | None = None, rate: 
                 node.publish_clock(m.log_time)
             node.pubs[m.topic].publish(m.data)
             result.published += 1
-            first_wall = time.monotonic() if first_wall is None else first_wall
             result.wall_s = time.monotonic() - first_wall
         result.status = reader.status
         result.loops += 1
