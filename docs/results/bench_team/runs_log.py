@@ -1,5 +1,6 @@
 """runs.jsonl rows in the experiment runner's format (config, seed, result), for the results
-scripts of this folder: running missions resumably, finding a row, a row's censored time.
+scripts of this folder: running missions resumably, finding a row, replaying it with explorer
+parameters, a row's censored time and figures.
 
 Scripts one folder down import it after ``sys.path.insert(0, <this folder>)``."""
 
@@ -60,3 +61,25 @@ def censored_time(config: dict, result: dict) -> float:
     (t,) = censored_times([math.nan if t is None else t], [bool(result["success"])],
                           float(config["time_limit"]))
     return float(t)
+
+
+def replay_args(argv: list[str]) -> tuple[int, int, str, Path, dict, dict, dict]:
+    """The arguments ``RUNS.jsonl SEED ROBOTS STRATEGY OUT ['{"explorer_param": value}']`` of a
+    script that replays a committed row: (seed, robots, strategy, OUT, the explorer
+    parameters, the row, the row's config with those parameters laid over its own)."""
+    runs, seed, robots, strategy, out = (Path(argv[0]), int(argv[1]), int(argv[2]), argv[3],
+                                         Path(argv[4]))
+    explore = json.loads(argv[5]) if len(argv) > 5 else {}
+    row = find_row(runs, seed, robots, strategy)
+    config = dict(row["config"])
+    if explore:
+        over = config.get("overrides", {})
+        config["overrides"] = {**over, "explore": {**over.get("explore", {}), **explore}}
+    return seed, robots, strategy, out, explore, row, config
+
+
+def mission_figures(row: dict) -> tuple[float, bool, float, float]:
+    """(censored time, timed out, redundant coverage, summed path) of a mission row."""
+    c, res = row["config"], row["result"]
+    return (censored_time(c, res), not res["success"], float(res["redundant_coverage"]),
+            float(res["path_length_total"]))

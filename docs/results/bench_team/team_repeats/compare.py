@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
-from runs_log import censored_time, read_rows
+from runs_log import mission_figures, read_rows
 
 from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
 
@@ -34,9 +34,7 @@ def load(path: Path, label: str) -> dict:
         c, res = r["config"], r["result"]
         if res.get("error") or c["robots"] not in (1, 3):
             continue
-        out[(c.get("family", label), c["strategy"], c["robots"], r["seed"])] = (
-            censored_time(c, res), not res["success"], float(res["redundant_coverage"]),
-            float(res["path_length_total"]))
+        out[(c.get("family", label), c["strategy"], c["robots"], r["seed"])] = mission_figures(r)
     return out
 
 

@@ -16,21 +16,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
-from runs_log import find_row
+from runs_log import replay_args
 from tracing import RESULT_KEYS, each_second, ground_paths, start_poses, to_world
 
 from sar_bringup.mission_core import core_mission_from_config
 from sar_common.motion import compose, inverse
 
-runs, seed, robots, strategy, out = (Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]),
-                                     sys.argv[4], Path(sys.argv[5]))
-explore = json.loads(sys.argv[6]) if len(sys.argv) > 6 else {}
-row = find_row(runs, seed, robots, strategy)
-config = dict(row["config"])
-if explore:
-    config["overrides"] = {**config.get("overrides", {}),
-                           "explore": {**config.get("overrides", {}).get("explore", {}),
-                                       **explore}}
+seed, robots, strategy, out, explore, row, config = replay_args(sys.argv[1:])
 with tempfile.TemporaryDirectory() as tmp:
     m = core_mission_from_config(config, seed, Path(tmp))
     starts = start_poses(m)

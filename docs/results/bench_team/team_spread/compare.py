@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
-from runs_log import censored_time, read_rows
+from runs_log import mission_figures, read_rows
 
 from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
 
@@ -37,9 +37,7 @@ def load(path: Path, label: str) -> dict:
         c, res = r["config"], r["result"]
         if res.get("error") or c["strategy"] != STRATEGY:
             continue
-        out[(c.get("family", label), c["robots"], r["seed"])] = (
-            censored_time(c, res), not res["success"], float(res["redundant_coverage"]),
-            float(res["path_length_total"]))
+        out[(c.get("family", label), c["robots"], r["seed"])] = mission_figures(r)
     return out
 
 
