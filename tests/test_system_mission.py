@@ -137,6 +137,8 @@ def assert_replay_reproduces_map(bag: Path, rid: str, seed: int, work: Path) -> 
         steps = np.diff(ts)
         missing = int((steps > 1.5 * np.median(steps)).sum())
         assert missing == 0, f"{topic}: the bag misses messages after {missing} stamps"
+        # and from the first step on (the simulator waits for the recorder: ready_consumers)
+        assert ts[0] <= 1.5 * np.median(steps), f"{topic}: the bag starts at {ts[0]} s"
     parser = argparse.ArgumentParser()
     offline.add_arguments(parser)
     args = parser.parse_args([str(trimmed), "--out", str(work / "out"), "--scan-topic",

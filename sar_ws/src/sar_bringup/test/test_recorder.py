@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 from bag_tool_helpers import T, scan
-from nav_msgs.msg import OccupancyGrid
+from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -25,9 +25,9 @@ from sar_bringup.bag.recorder import RecorderNode
 from sar_common.bag import BagError, BagReader, type_hash
 from sar_common.grid import GridMeta
 from sar_common.messages import grid_to_msg
-from sar_common.qos import MAP_QOS, RELIABLE_QOS
+from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import spin_until
-from sar_interfaces.msg import TeamGoal
+from sar_interfaces.msg import StepAck, TeamGoal
 
 
 def grid(marker: int) -> OccupancyGrid:
@@ -120,6 +120,36 @@ def test_all_picks_up_topics_that_appear_later(graph, rclpy_context, tmp_path):
     assert "/r3/skipped" not in BagReader(out).topics
 
 
+def test_ready_topics_announce_the_recorder_until_their_first_message(graph, rclpy_context,
+                                                                     tmp_path):
+    """A lockstep simulator listing /recorder in ready_consumers starts only on its ready ack:
+    sent once every ready topic is recorded, stopped by the first message of one."""
+    ex, add = graph
+    src = add(Node("source", context=rclpy_context))
+    acks: list[StepAck] = []
+    src.create_subscription(StepAck, "/sim/step_ack", acks.append, ACK_QOS)
+    rec = add(RecorderNode(context=rclpy_context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "ready.mcap")), Parameter("all", value=True),
+        Parameter("exclude", value=["/sim/step_ack"]),
+        Parameter("ready_topics", value=["/r1/scan", "/r1/odom"]),
+        Parameter("poll_period", value=0.1)]))
+    scan_pub = src.create_publisher(LaserScan, "/r1/scan", RELIABLE_QOS)
+    # /r1/odom has no publisher yet: not ready, whatever else it records
+    assert spin_until(ex, lambda: "/r1/scan" in rec.counts, T)
+    assert not spin_until(ex, lambda: acks, 0.6)
+    src.create_publisher(Odometry, "/r1/odom", RELIABLE_QOS)
+    assert spin_until(ex, lambda: len(acks) >= 2, T)
+    assert {(a.node, a.stamp.sec, a.stamp.nanosec) for a in acks} == {("/recorder", 0, 0)}
+    assert "/r1/odom" in rec.counts
+    assert spin_until(ex, lambda: scan_pub.get_subscription_count() >= 1, T)
+    scan_pub.publish(scan(0))
+    assert spin_until(ex, lambda: rec.counts["/r1/scan"] == 1, T)
+    assert rec._ready is None   # the simulator has started: no more ready acks
+    rec.close()
+    got = BagReader(tmp_path / "ready.mcap").messages(["/r1/scan", "/r1/odom"])
+    assert [m.topic for m in got] == ["/r1/scan"]
+
+
 def test_bad_parameters_and_arguments(rclpy_context, tmp_path, capsys):
     with pytest.raises(ValueError, match="nothing to record"):
         RecorderNode(context=rclpy_context,
@@ -128,9 +158,14 @@ def test_bad_parameters_and_arguments(rclpy_context, tmp_path, capsys):
     with pytest.raises(BagError, match="exists"):
         RecorderNode(context=rclpy_context, parameter_overrides=[
             Parameter("output", value=str(tmp_path / "old.mcap")), Parameter("all", value=True)])
+    with pytest.raises(ValueError, match="ready_topics must be recorded"):
+        RecorderNode(context=rclpy_context, parameter_overrides=[
+            Parameter("output", value=str(tmp_path / "y.mcap")),
+            Parameter("topics", value=["/r1/odom"]), Parameter("ready_topics", value=["/r1/scan"])])
     parser = argparse.ArgumentParser()
     recorder.add_arguments(parser)
     for argv, text in [([], "--topics"), (["--topics", "scan"], "absolute"),
+                       (["--all", "--ready-topics", "scan"], "absolute"),
                        (["--topics", "/a", "--exclude", "/b"], "needs --all"),
                        (["--all", "--duration", "0"], "duration"),
                        (["--all", "-o", str(tmp_path / "old.mcap")], "exists"),

@@ -109,19 +109,23 @@ class LockstepReady:
     `inputs` has a publisher, so the simulator does not start before this node can hear its
     first step (a missed first step would cost a lockstep timeout)."""
 
-    def __init__(self, node, ack_pub, inputs: list[str], period: float = 0.2):
+    def __init__(self, node, ack_pub, inputs: list[str], period: float = 0.2,
+                 condition: Callable[[], bool] | None = None):
+        """`condition`, when given, must hold too (e.g. the recorder: subscribed to each)."""
         from rclpy.clock import Clock, ClockType
 
         self._node = node
         self._pub = ack_pub
         self._inputs = list(inputs)
+        self._condition = condition
         self._timer = node.create_timer(period, self._tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _tick(self) -> None:
         from sar_interfaces.msg import StepAck
 
-        if all(self._node.count_publishers(t) > 0 for t in self._inputs):
+        if all(self._node.count_publishers(t) > 0 for t in self._inputs) and (
+                self._condition is None or self._condition()):
             self._pub.publish(StepAck(node=self._node.get_fully_qualified_name(), step=0))
 
     def stop(self) -> None:

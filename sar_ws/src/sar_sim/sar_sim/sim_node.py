@@ -70,6 +70,10 @@ DESCRIPTIONS = {
     "step_dt": "simulation step (s), > 0; stamps are exact multiples of it",
     "lockstep_consumers": "fully qualified node names that must ack each step, e.g. "
                           "['/r1/slam', '/r1/explore', '/merge']",
+    "ready_consumers": "lockstep: fully qualified node names whose 'ready' ack (StepAck stamped "
+                       "0) step 1 also waits for (within startup_timeout), but which ack no "
+                       "step, e.g. ['/recorder'] so that the bag holds the mission from its "
+                       "first step",
     "lockstep_radio_consumers": "fully qualified node names that ack only the steps that "
                                 "carry a /sim/radio graph (the radio relay), e.g. "
                                 "['/radio_relay']",
@@ -102,6 +106,7 @@ class SimNode(Node):
         p = declare_parameters_from(self, DEFAULTS, DESCRIPTIONS)
         consumers = self._node_names("lockstep_consumers")
         radio_consumers = self._node_names("lockstep_radio_consumers")
+        self.ready_consumers = self._node_names("ready_consumers")
         self.lockstep = bool(p["lockstep"])
         self.step_dt = float(p["step_dt"])
         self.rtf = float(p["real_time_factor"])
@@ -239,6 +244,8 @@ class SimNode(Node):
         node, stamp_ns = step_ack_of(msg)
         name = node if node.startswith("/") else "/" + node
         if name not in self.alive:
+            if self.last_result is None and stamp_ns == 0 and name in self.ready_consumers:
+                self.ready.add(name)  # a ready-only consumer (the recorder) before step 1
             return
         if self.last_result is None:
             if stamp_ns == 0:
@@ -295,6 +302,7 @@ class SimNode(Node):
             missing = self._consumers_discovered()
             if self.require_ready:
                 missing += [c for c in self.consumers if c not in self.ready and c not in missing]
+            missing += [c for c in self.ready_consumers if c not in self.ready and c not in missing]
             if missing and now - self.created_at < self.startup_timeout:
                 return
             if missing:

@@ -262,3 +262,22 @@ def test_a_consumer_without_a_clock_subscription_is_discovered(rclpy_context,
         ex.shutdown()
         sim.destroy_node()
         node.destroy_node()
+
+
+def test_step_one_waits_for_a_ready_only_consumer(graph, scenario_path) -> None:
+    """`ready_consumers` (the recorder of a mission): step 1 waits for its 'ready' ack; it acks
+    no step, and the steps after the first do not wait for it."""
+    ex, consumer, sim = graph(_params(scenario_path, ready_consumers=["/recorder"]))
+    assert spin_until(ex, lambda: sim._consumers_discovered() == [], 5.0)
+    # the consumer is there and would be stepped: without the recorder's ack nothing starts
+    assert not spin_until(ex, lambda: sim.sim.step_index > 0, 1.0)
+    recorder = Node("recorder", context=consumer.context)
+    ready = recorder.create_publisher(StepAck, "/sim/step_ack", ACK_QOS)
+    ex.add_node(recorder)
+    try:
+        assert spin_until(ex, lambda: (ready.publish(StepAck(node="/recorder", step=0)),
+                                       sim.sim.step_index >= 1)[1], 5.0)
+        assert spin_until(ex, lambda: sim.sim.step_index >= 20, 5.0)   # no acks from it
+    finally:
+        ex.remove_node(recorder)
+        recorder.destroy_node()

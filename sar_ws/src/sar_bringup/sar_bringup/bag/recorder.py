@@ -7,6 +7,12 @@ if all of them are, transient local only if all of them are, so latched maps rec
 still received) and stores those offers with each topic. ``log_time`` is the recorder's clock
 at reception (sim time under ``use_sim_time``), ``publish_time`` the middleware source stamp.
 
+With ``--ready-topics`` (lockstep missions) it tells the simulator when it records each of them:
+a "ready" StepAck stamped 0 on /sim/step_ack until their first message arrives, which a
+simulator listing ``/recorder`` in its ``ready_consumers`` waits for before step 1, so the bag
+holds the mission from its first step (the graph is polled every ``poll_period`` wall seconds:
+under load the simulator could otherwise start before the recorder subscribes).
+
 Chunks are written as soon as they fill and at least every ``flush_period`` wall seconds, so a
 recorder that is killed leaves a bag readable up to the last chunk on disk. SIGINT / SIGTERM
 stop it cleanly: the bag is finalised (summary, footer, rosbag2 metadata).
@@ -38,7 +44,8 @@ from sar_common.bag import (
     import_message_type,
     normalize_type,
 )
-from sar_common.ros_utils import make_executor
+from sar_common.qos import ACK_QOS
+from sar_common.ros_utils import LockstepReady, make_executor
 
 
 def request_qos(offers: list[QosOffer], depth: int) -> QoSProfile:
@@ -74,6 +81,10 @@ class RecorderNode(Node):
                                                            "discovered, re-polling the graph"))
         self.declare_parameter("exclude", [""], d(
             description="with 'all': absolute topic names never recorded"))
+        self.declare_parameter("ready_topics", [""], d(
+            description="lockstep: send the simulator 'ready' acks once each of these topics "
+                        "is recorded, until the first message of one arrives (the simulator's "
+                        "ready_consumers)"))
         self.declare_parameter("queue_depth", 100, d(
             description="subscription depth per topic (messages), >= 1"))
         self.declare_parameter("poll_period", 0.5, d(
@@ -98,9 +109,14 @@ class RecorderNode(Node):
             raise ValueError("parameter 'output' (bag file) is required")
         if not self.wanted and not self.record_all:
             raise ValueError("nothing to record: give 'topics' or set 'all'")
-        bad = [t for t in self.wanted if not t.startswith("/")]
+        ready = [t for t in self.get_parameter("ready_topics").value if t]
+        bad = [t for t in self.wanted | set(ready) if not t.startswith("/")]
         if bad:
             raise ValueError(f"topics must be absolute names, got {bad}")
+        unrecorded = sorted(t for t in ready if t in self.excluded or not (
+            self.record_all or t in self.wanted))
+        if unrecorded:
+            raise ValueError(f"ready_topics must be recorded, not {unrecorded}")
         if self.depth < 1 or not poll > 0 or not flush > 0:
             raise ValueError("queue_depth must be >= 1, poll_period and flush_period > 0")
         self.bag = BagWriter(output, chunk_size=chunk, compression=compression)
@@ -109,6 +125,14 @@ class RecorderNode(Node):
         self._skipped: set[str] = set()
         self._lock = threading.Lock()
         self.failed: str | None = None
+        self.ready_topics = frozenset(ready)
+        self._ready = None
+        if ready:
+            from sar_interfaces.msg import StepAck
+
+            self._ready = LockstepReady(
+                self, self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS), ready,
+                condition=lambda: self.ready_topics <= self._subs.keys())
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(poll, self.poll_graph, clock=wall)
         self.create_timer(flush, self.flush, clock=wall)
@@ -162,6 +186,9 @@ class RecorderNode(Node):
         self.get_logger().warning(f"not recording {topic}: {why}")
 
     def on_message(self, topic: str, data: bytes, info) -> None:
+        if self._ready is not None and topic in self.ready_topics:
+            self._ready.stop()   # the simulator has started
+            self._ready = None
         log_ns = self.get_clock().now().nanoseconds
         pub_ns = info.get("source_timestamp", log_ns) if isinstance(info, dict) else log_ns
         with self._lock:
@@ -212,6 +239,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="record every topic discovered (re-polling the graph)")
     parser.add_argument("--exclude", nargs="+", default=[], metavar="TOPIC",
                         help="with --all: absolute topic names not to record")
+    parser.add_argument("--ready-topics", nargs="+", default=[], metavar="TOPIC",
+                        help="lockstep: tell the simulator (its ready_consumers) once these "
+                             "are recorded, so it starts only then")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after S wall seconds (default: until Ctrl-C / SIGTERM)")
     parser.add_argument("--use-sim-time", action="store_true",
@@ -233,7 +263,7 @@ def main(args: argparse.Namespace | None = None) -> int:
     args, ros_args = tool_args(args, add_arguments, "recorder")
     if not args.topics and not args.all:
         return _bad("give --topics TOPIC ... or --all")
-    bad = [t for t in args.topics + args.exclude if not t.startswith("/")]
+    bad = [t for t in args.topics + args.exclude + args.ready_topics if not t.startswith("/")]
     if bad:
         return _bad(f"topics must be absolute names (start with '/'): {' '.join(bad)}")
     if args.exclude and not args.all:
@@ -260,6 +290,7 @@ def _record(args: argparse.Namespace, out: Path, stop: threading.Event) -> int:
         overrides = [Parameter("output", value=str(out)), Parameter("all", value=args.all),
                      Parameter("topics", value=list(args.topics) or [""]),
                      Parameter("exclude", value=list(args.exclude) or [""]),
+                     Parameter("ready_topics", value=list(args.ready_topics) or [""]),
                      Parameter("flush_period", value=float(args.flush_period)),
                      Parameter("chunk_size", value=int(args.chunk_size)),
                      Parameter("compression", value=str(args.compression))]

@@ -88,6 +88,13 @@ def single_threaded_libraries() -> dict[str, str]:
     return {k: "1" for k in THREAD_LIMITS if k not in os.environ}
 
 
+def recorder_ready_topics(cfg: MissionConfig) -> list[str]:
+    """What the recorder must be recording before the lockstep simulator takes step 1 (its
+    ``ready_consumers``): every robot's scan and odometry, which a replay needs from the
+    first step on (`sar_slam.offline`)."""
+    return [f"/{rid}/{topic}" for rid in cfg.robot_ids for topic in ("scan", "odom")]
+
+
 def lockstep_consumers(cfg: MissionConfig) -> list[str]:
     names = []
     for rid in cfg.robot_ids:
@@ -119,6 +126,8 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
                     "lockstep_consumers": lockstep_consumers(cfg) if cfg.lockstep else [""],
                     "lockstep_radio_consumers": ["/radio_relay"] if cfg.lockstep else [""],
                     "require_ready": cfg.lockstep,
+                    # the bag holds the mission from step 1 (the recorder's ready_topics)
+                    "ready_consumers": ["/recorder"] if cfg.lockstep and cfg.record else [""],
                     "seed": cfg.seed, **extra("sim")},
         restart="never", env=logs)]
     specs.append(NodeSpec(

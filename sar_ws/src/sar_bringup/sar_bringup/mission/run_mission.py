@@ -270,7 +270,7 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
 
     import rclpy
 
-    from sar_bringup.mission.graph import mission_specs
+    from sar_bringup.mission.graph import mission_specs, recorder_ready_topics
     from sar_bringup.mission.launcher import Launcher, NodeSpec
     from sar_bringup.mission.live_view import LiveView, summary_table
     from sar_common.qos import RELIABLE_QOS
@@ -284,7 +284,9 @@ def run(cfg, single_process: bool = False, quiet: bool = False,
         specs.append(NodeSpec("recorder", "sar_bringup.bag.recorder",
                               # every topic but the lockstep acks (70 a second, no data)
                               arguments=["-o", str(out_dir / "run.mcap"), "--all",
-                                         "--exclude", "/sim/step_ack"],
+                                         "--exclude", "/sim/step_ack",
+                                         *(["--ready-topics", *recorder_ready_topics(cfg)]
+                                           if cfg.lockstep else [])],
                               parameters={"use_sim_time": True}, restart="never",
                               # SIGTERM, not SIGKILL, if `sar run` dies: the bag is closed
                               death_signal=signal.SIGTERM, stop_grace=30.0))
