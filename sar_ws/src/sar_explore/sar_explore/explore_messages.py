@@ -18,14 +18,13 @@ from visualization_msgs.msg import Marker
 
 from sar_common.messages import (
     CdrWriter,
+    checked_scan,
     msg_to_grid,
     ns_to_time,
-    scan_of,
-    scan_to_clean,
     stamped_pose_of,
     time_to_sec,
 )
-from sar_common.validation import CleanScan, GridValidationError, ScanValidationError
+from sar_common.validation import CleanScan, GridValidationError
 from sar_explore.explore_inputs import (
     ExploreInputs,
     ExploreStep,
@@ -57,11 +56,8 @@ def grid_input(msg: OccupancyGrid, now: float = 0.0) -> GridInput:
 def scan_input(msg: LaserScan | bytes) -> tuple[float, CleanScan | None, str]:
     """(stamp s, cleaned scan or None, why not) of a LaserScan message or its serialized
     bytes (the node's raw subscription)."""
-    scan = scan_of(msg)
-    try:
-        return scan.t, scan_to_clean(scan), ""
-    except ScanValidationError as exc:
-        return scan.t, None, str(exc)
+    scan, clean, error = checked_scan(msg)
+    return scan.t, clean, error
 
 
 def pose_input(msg: PoseWithCovarianceStamped | bytes, now: float = 0.0) -> PoseInput:

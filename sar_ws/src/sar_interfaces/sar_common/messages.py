@@ -18,6 +18,7 @@ from sar_common.validation import (
     DEFAULT_MAX_GRID_CELLS,
     DEFAULT_MAX_GRID_DIM,
     CleanScan,
+    ScanValidationError,
     sanitize_scan,
     validate_grid_fields,
     validate_scan_fields,
@@ -357,6 +358,16 @@ def msg_to_grid(msg: OccupancyGrid, max_dim: int = DEFAULT_MAX_GRID_DIM,
     meta = GridMeta(float(info.resolution), float(origin[0]), float(origin[1]),
                     quaternion_to_yaw(info.origin.orientation), msg.header.frame_id)
     return data, meta
+
+
+def checked_scan(msg) -> tuple[ScanFields, CleanScan | None, str]:
+    """A LaserScan, as the message or its serialized bytes, read and checked once for every
+    node that takes scans: its fields, the cleaned scan (None when malformed) and why not."""
+    scan = scan_of(msg)
+    try:
+        return scan, scan_to_clean(scan), ""
+    except ScanValidationError as e:
+        return scan, None, str(e)
 
 
 def scan_to_clean(msg: LaserScan | ScanFields) -> CleanScan:

@@ -215,3 +215,24 @@ def test_scan_from_cdr_refuses_what_it_cannot_read():
         scan_from_cdr(data[:60])
     with pytest.raises(ValueError, match="plain CDR"):
         scan_from_cdr(b"\x00\x07" + data[2:])
+
+
+def test_checked_scan_reads_bytes_or_message_and_reports_a_malformed_scan():
+    import array
+
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import LaserScan
+
+    from sar_common.messages import checked_scan
+
+    good = LaserScan(angle_min=-1.0, angle_max=1.0, angle_increment=0.5, range_min=0.1,
+                     range_max=5.0, ranges=array.array("f", [1.0, 2.0, float("nan"), 3.0, 9.0]))
+    good.header.stamp.sec = 7
+    for msg in (good, serialize_message(good)):
+        scan, clean, error = checked_scan(msg)
+        assert scan.t == 7.0 and error == "" and clean.n_invalid == 1
+        assert clean.ranges.size == 5
+    bad = LaserScan(angle_min=0.0, angle_max=1.0, angle_increment=0.0, range_min=0.1,
+                    range_max=5.0, ranges=array.array("f", [1.0, 2.0]))
+    scan, clean, error = checked_scan(serialize_message(bad))
+    assert clean is None and error and scan.ranges.size == 2

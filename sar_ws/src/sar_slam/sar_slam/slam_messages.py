@@ -10,14 +10,12 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from sensor_msgs.msg import LaserScan
 
 from sar_common.messages import (
+    checked_scan,
     grid_to_msg,
     ns_to_time,
-    scan_of,
-    scan_to_clean,
     stamped_pose_of,
     yaw_to_quaternion,
 )
-from sar_common.validation import ScanValidationError
 from sar_slam.slam_inputs import ScanInput, SlamInputs, SlamStep
 
 # what the SLAM node publishes (relative names)
@@ -26,11 +24,7 @@ OUTPUT_TOPICS = frozenset({"pose", "map", "slam/status"})
 
 def scan_input(msg: LaserScan | bytes) -> ScanInput:
     """A LaserScan message, or its serialized bytes (the node's raw subscription)."""
-    scan = scan_of(msg)
-    try:
-        clean, error = scan_to_clean(scan), ""
-    except ScanValidationError as e:
-        clean, error = None, str(e)
+    scan, clean, error = checked_scan(msg)
     return ScanInput(scan.stamp_ns, scan.t, clean, error)
 
 
