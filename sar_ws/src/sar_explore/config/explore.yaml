@@ -165,6 +165,8 @@ explore:
     mate_wake_radius: 0.0
     # U_I counts only unknown cells reachable through unknown cells from known-free ones (not those behind mapped walls)
     observable_gain: false
+    # U_I of a frontier cell is at most the size of the unknown region it opens onto (an enclosed pocket gives no more bits than its cells)
+    pocket_gain: false
     # U_I of a free cell the victim sensor has not covered, with search_range > 0 (bits; an unknown cell counts 1)
     search_weight: 0.3
     # free cells known only from team mates' maps count as not covered by the victim sensor too

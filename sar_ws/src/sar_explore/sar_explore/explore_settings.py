@@ -133,6 +133,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                               "team_announce_period; 0 = off (m)"),
     "observable_gain": (False, "U_I counts only unknown cells reachable through unknown "
                                "cells from known-free ones (not those behind mapped walls)"),
+    "pocket_gain": (False, "U_I of a frontier cell is at most the size of the unknown region "
+                           "it opens onto (an enclosed pocket gives no more bits than its "
+                           "cells)"),
     "search_weight": (0.3, "U_I of a free cell the victim sensor has not covered, with "
                            "search_range > 0 (bits; an unknown cell counts 1)"),
     "trail_traversable": (True, "cells the robot's centre has passed through stay traversable "
@@ -231,6 +234,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         search_team_map=bool(p["search_team_map"]), team_search=bool(p["team_search"]),
         share_dead_ends=bool(p["share_dead_ends"]),
         observable_gain=bool(p["observable_gain"]),
+        pocket_gain=bool(p["pocket_gain"]),
         mate_wake_radius=float(p["mate_wake_radius"]),
         trail_traversable=bool(p["trail_traversable"]),
         percolator_period=float(p["percolator_period"]),

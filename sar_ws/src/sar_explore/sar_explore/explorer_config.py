@@ -129,6 +129,12 @@ class ExplorerConfig:
             known-free cell (`information_gain.observable_unknown`). Eq. 4.9 sums every cell
             of R, so a frontier beside a mapped wall or block scores the never-observable
             unknown behind it (up to a third of R beside the field's outer wall).
+        pocket_gain: U_I (eq. 4.9) of a frontier cell is at most the size of the unknown
+            region it opens onto (`information_gain.opening_area`): a pocket enclosed by
+            mapped cells, such as the shadow behind a rubble block, holds no more bits than
+            its cells, while eq. 4.9's square R also counts the unknown around it. Pocket
+            frontiers all along a robot's path drew its team mates after it (issue 17,
+            `docs/results/bench_team/team_spread/`).
         mate_wake_radius [m]: frontiers near where a team mate has driven count as covered by
             it (`coordination.wake_coverage`: 1 on its path, falling linearly to 0 at this
             distance; its gain is cut by team_reduction x that share, eq. 4.8), its path
@@ -209,6 +215,7 @@ class ExplorerConfig:
     team_search: bool = False
     share_dead_ends: bool = False
     observable_gain: bool = False
+    pocket_gain: bool = False
     mate_wake_radius: float = 0.0
     free_below: int = 25
     occupied_from: int = 65

@@ -22,7 +22,11 @@ from sar_explore.coordination import (
     wake_coverage,
 )
 from sar_explore.frontiers import Frontier, frontier_cells, frontier_mask, group_frontiers
-from sar_explore.information_gain import information_gain_map, observable_unknown
+from sar_explore.information_gain import (
+    information_gain_map,
+    observable_unknown,
+    opening_area,
+)
 from sar_explore.map_overlay import overlay_maps
 from sar_explore.path_cost import CostField, CostGrid, manhattan_cost, near_cost
 from sar_explore.percolation_cluster import (
@@ -87,6 +91,8 @@ class GoalSelection:
         seen = observable_unknown(occ, 2 * k, self.cfg.free_below) \
             if self.cfg.observable_gain else None
         gain = information_gain_map(occ, k, seen)
+        if self.cfg.pocket_gain:
+            gain = np.minimum(gain, opening_area(occ, seen))
         goal_occ = self._search_grid(occ, meta)
         if goal_occ is not occ:
             unsearched = ((goal_occ < 0) & (occ >= 0)).astype(np.float32)

@@ -64,6 +64,42 @@ def observable_unknown(occ: np.ndarray, reach_cells: int, free_below: int) -> np
     return unknown & (reached > 0)
 
 
+def opening_area(occ: np.ndarray, observable: np.ndarray | None = None) -> np.ndarray:
+    """Per cell, the size (cells) of the largest unknown region among its 8 neighbours: what a
+    frontier there opens onto. An unknown region is an 8-connected set of unknown cells (of
+    those in `observable`, if given); one that touches the grid's edge may go on beyond it and
+    counts as unbounded (+inf), as does a cell with no unknown neighbour.
+
+    A pocket that mapped obstacles and free cells enclose -- the shadow behind a rubble block
+    -- cannot give more bits than it has cells, whatever else lies in the square R of eq. 4.9
+    (`pocket_gain` caps U_I by it; issue 17: pocket frontiers along a team mate's path drew
+    robots after it).
+
+    Returns:
+        float32 array of the grid's shape.
+    """
+    occ = np.asarray(occ)
+    if occ.ndim != 2:
+        raise InformationGainError(f"grid must be 2-D, got shape {occ.shape}")
+    unknown = occ < 0
+    if observable is not None:
+        if observable.shape != occ.shape:
+            raise InformationGainError(f"observable mask {observable.shape} differs from the "
+                                       f"grid {occ.shape}")
+        unknown &= observable
+    if not unknown.any():
+        return np.full(occ.shape, np.inf, dtype=np.float32)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(unknown.astype(np.uint8),
+                                                           connectivity=8)
+    area = stats[:, cv2.CC_STAT_AREA].astype(np.float32)
+    area[0] = 0.0                       # label 0: the known cells
+    edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    area[edge[edge > 0]] = np.inf
+    around = cv2.dilate(area[labels], np.ones((3, 3), np.uint8))
+    around[around == 0] = np.inf
+    return around
+
+
 def information_gain_map(occ: np.ndarray, region_radius_cells: int,
                          observable: np.ndarray | None = None) -> np.ndarray:
     """U_I for every cell (eq. 4.9): entropy summed over the (2k+1) x (2k+1) square R around it.

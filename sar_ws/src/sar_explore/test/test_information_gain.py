@@ -87,3 +87,38 @@ def test_unknown_behind_a_mapped_wall_is_not_observable_and_counts_no_gain():
     assert np.all(seen_gain <= plain)
     with pytest.raises(InformationGainError):
         information_gain_map(occ, 3, np.ones((2, 2), dtype=bool))
+
+
+def test_opening_area_caps_a_pocket_by_its_size_and_leaves_open_unknown_unbounded():
+    from sar_explore.information_gain import opening_area
+
+    # mapped free field (rows 0-29) with a 3 x 4 unknown pocket behind a block (enclosed by
+    # the block and free cells), and the unexplored rest (rows 30-39) reaching the grid edge
+    occ = np.zeros((40, 40), dtype=np.int8)
+    occ[30:, :] = -1
+    occ[10:13, 20:24] = -1
+    occ[9, 19:25] = 100
+    occ[10:13, 27:30] = -1                     # a second pocket, 9 cells, 3 columns away
+    area = opening_area(occ)
+    assert area.dtype == np.float32 and area.shape == occ.shape
+    assert area[13, 21] == 12                  # the free cell below the pocket opens onto 12
+    assert area[11, 19] == 12 and area[11, 24] == 12
+    assert np.isinf(area[29, 5])               # the frontier of the open unknown
+    assert np.isinf(area[5, 5])                # no unknown neighbour: no cap
+    assert area[13, 28] == 9
+    # U_I capped by it: the pocket's frontier drops to the pocket's 12 bits (its R also
+    # holds the other pocket), the open frontier keeps eq. 4.9's sum
+    gain = information_gain_map(occ, 6)
+    capped = np.minimum(gain, area)
+    assert gain[13, 21] > 12 and capped[13, 21] == 12
+    assert capped[29, 5] == gain[29, 5]
+    # an enclosed region that is not touching the edge but big keeps its area
+    occ2 = np.zeros((40, 40), dtype=np.int8)
+    occ2[5:35, 5:35] = -1
+    assert opening_area(occ2)[4, 10] == 900
+    # nothing unknown: no cap anywhere; malformed input is refused
+    assert np.isinf(opening_area(np.zeros((5, 5), np.int8))).all()
+    with pytest.raises(InformationGainError):
+        opening_area(np.zeros(5, dtype=np.int8))
+    with pytest.raises(InformationGainError):
+        opening_area(occ, np.ones((2, 2), dtype=bool))
