@@ -583,3 +583,32 @@ def test_a_target_already_chosen_is_kept_when_a_team_mates_wake_grows_past_it():
         x = gx + 0.5 * (k - 2)
         exp.set_team([Teammate("r2", (x, gy), (x, gy, 0.0), age=0.0)], own_id="r1")
     assert exp.step(exp.cfg.replan_period + 0.1, pose, no_scan()).status.goal[0] == gx
+
+
+def pocket_corridor_map():
+    """4 m x 20 m, known free x in [1, 19] m, unknown at both ends; above the middle a
+    mapped block whose interior was never seen and, in front of it, a 2 x 11-cell unknown
+    pocket between the block and two wall stubs, open to the corridor."""
+    occ = np.full((40, 200), -1, dtype=np.int8)
+    occ[:, 10:190] = 0
+    occ[17:30, 90:111] = 100
+    occ[18:29, 91:110] = -1
+    occ[15:17, 94:107] = 100
+    occ[15:17, 95:106] = -1
+    return occ
+
+
+@pytest.mark.parametrize("strategy", ["utility", "percolator"])
+def test_with_pocket_gain_a_small_enclosed_pocket_does_not_outweigh_an_open_frontier(strategy):
+    """Eq. 4.9's square R around the pocket's frontier also counts the block's interior, so
+    the pocket 0.4 m away scores nearly a full R and wins over the open ends 9 m away; with
+    pocket_gain it scores its 22 cells and the robot heads for an open end."""
+    pose = np.array([10.05, 1.05, 0.0])
+    goals = {}
+    for pocket_gain in (False, True):
+        exp = Explorer(ExplorerConfig(strategy=strategy, pocket_gain=pocket_gain,
+                                      search_range=0.0))
+        exp.set_map(pocket_corridor_map(), META)
+        goals[pocket_gain] = exp.step(0.0, pose, no_scan()).status.goal
+    assert abs(goals[False][0] - 10.05) < 1.0 and goals[False][1] > 1.3     # the pocket
+    assert abs(goals[True][0] - 10.05) > 8.0                                 # an open end
