@@ -144,11 +144,10 @@ def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
     return grid
 
 
-def run_team_trial(config: dict, seed: int) -> dict:
-    """One mission of the bench: ``run_core_mission`` with the bench's keys translated
-    (``family`` is a label; ``coordination`` becomes the explorer parameter)."""
-    from sar_bringup.mission_core import run_core_mission
-
+def mission_config(config: dict) -> dict:
+    """A bench row's config as ``run_core_mission`` / ``core_mission_from_config`` take it
+    (``family`` is a label; ``coordination`` and ``explore`` become explorer parameters; a
+    map family's map is found in its maps folder), so a recorded row can be replayed."""
     mission = {k: v for k, v in config.items()
                if k not in ("family", "coordination", "map_yaml", "maps_dir", "explore")}
     if config.get("map_yaml"):
@@ -163,6 +162,14 @@ def run_team_trial(config: dict, seed: int) -> dict:
         overrides = dict(mission.get("overrides") or {})
         overrides["explore"] = {**overrides.get("explore", {}), **explore}
         mission["overrides"] = overrides
+    return mission
+
+
+def run_team_trial(config: dict, seed: int) -> dict:
+    """One mission of the bench: ``run_core_mission`` of the row's `mission_config`."""
+    from sar_bringup.mission_core import run_core_mission
+
+    mission = mission_config(config)
     commit = _worker_commit()     # before the mission: the code this worker imports
     out = run_core_mission(mission, seed)
     out["commit"] = commit
