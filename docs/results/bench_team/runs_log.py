@@ -9,7 +9,7 @@ import math
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from sar_bringup.experiments.paired import censored_times
+from sar_bringup.experiments.paired import censored_times, paired_ratio, paired_wilcoxon
 from sar_bringup.mission_core import run_core_mission
 
 
@@ -83,3 +83,16 @@ def mission_figures(row: dict) -> tuple[float, bool, float, float]:
     c, res = row["config"], row["result"]
     return (censored_time(c, res), not res["success"], float(res["redundant_coverage"]),
             float(res["path_length_total"]))
+
+
+def paired_cell(ka: list, kb: list, sa: dict, sb: dict) -> str:
+    """"median of pairs (pairs, Wilcoxon p)" of the censored times sa[ka_i] / sb[kb_i], over
+    the pairs both dicts hold (values as `mission_figures` gives them); "-" when none."""
+    both = [(x, y) for x, y in zip(ka, kb, strict=True) if x in sa and y in sb]
+    if not both:
+        return "-"
+    ka, kb = [x for x, _ in both], [y for _, y in both]
+    args = ([sa[k][0] for k in ka], [sb[k][0] for k in kb], [sa[k][1] for k in ka],
+            [sb[k][1] for k in kb])
+    r, w = paired_ratio(*args), paired_wilcoxon(*args)
+    return f"{r['median_ratio']:.2f} ({len(ka)}, p {w['p']:.3f})"

@@ -15,9 +15,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
-from runs_log import mission_figures, read_rows
+from runs_log import mission_figures, paired_cell, read_rows
 
-from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
+from sar_bringup.experiments.paired import paired_wilcoxon
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE.parents[1]
@@ -49,17 +49,6 @@ for source in SOURCES:
     A.update({k: v for k, v in a.items() if k in b and k[1] == 3})
 
 
-def paired(ka, kb, sa, sb):
-    both = [(x, y) for x, y in zip(ka, kb, strict=True) if x in sa and y in sb]
-    if not both:
-        return "-"
-    ka, kb = [x for x, _ in both], [y for _, y in both]
-    args = ([sa[k][0] for k in ka], [sb[k][0] for k in kb], [sa[k][1] for k in ka],
-            [sb[k][1] for k in kb])
-    r, w = paired_ratio(*args), paired_wilcoxon(*args)
-    return f"{r['median_ratio']:.2f} ({len(ka)}, p {w['p']:.3f})"
-
-
 def redundancy_test(keys):
     args = ([B[k][2] for k in keys], [A[k][2] for k in keys], [False] * len(keys),
             [False] * len(keys))
@@ -79,12 +68,12 @@ for name, fams in groups.items():
         continue
     lone = [(k[0], 1, k[2]) for k in keys]
     print(f"| {name} | {len(keys)} | {statistics.median(B[k][0] for k in keys):.1f} -> "
-          f"{statistics.median(A[k][0] for k in keys):.1f} | {paired(keys, keys, B, A)} | "
+          f"{statistics.median(A[k][0] for k in keys):.1f} | {paired_cell(keys, keys, B, A)} | "
           f"{statistics.median(B[k][2] for k in keys):.2f} -> "
           f"{statistics.median(A[k][2] for k in keys):.2f} (p {redundancy_test(keys):.3f}) | "
           f"{statistics.median(B[k][3] for k in keys):.0f} -> "
-          f"{statistics.median(A[k][3] for k in keys):.0f} | {paired(lone, keys, B, B)} | "
-          f"{paired(lone, keys, B, A)} |")
+          f"{statistics.median(A[k][3] for k in keys):.0f} | {paired_cell(lone, keys, B, B)} | "
+          f"{paired_cell(lone, keys, B, A)} |")
 print()
 print("| family | seed | time 3 robots before / after (s) | redundant before / after | "
       "summed path before / after (m) | 1 robot (s) |")
