@@ -209,3 +209,32 @@ def test_pairs_per_family_and_pooled_over_families():
     assert any(v.startswith("met: 3 robots") and "willow_garage, percolator" in v
                for v in verdicts)
     assert any(v.startswith("NOT met: redundant coverage") for v in verdicts)
+
+
+def test_pairs_with_the_victim_in_sight_from_the_start_are_left_out():
+    """A map too small to put the victim out of sight of every start (the TurtleBot3
+    sandbox) finds it at the first step whatever the team or strategy: such pairs are not
+    counted, a family of only such pairs gives no verdict, and its redundancy is not judged."""
+    rows = []
+    for seed in (1, 2, 3):
+        for strategy in ("percolator", "nearest_frontier"):
+            rows.append(_row("nav2_tb3_sandbox", 1, strategy, seed, 0.1))
+            rows.append(_row("nav2_tb3_sandbox", 3, strategy, seed, 0.1))
+            rows.append(_row("rubble_0.5", 1, strategy, seed, 300.0 * seed))
+            rows.append(_row("rubble_0.5", 3, strategy, seed,
+                             0.1 if seed == 1 else 100.0 * seed, red=0.3))
+    pairs = bench_team.pair_table(rows, 600.0, [1, 3])
+    team = {(p["family"], p["strategy"]): p for p in pairs if p["comparison"] == "1 vs 3 robots"}
+    tb3 = team[("nav2_tb3_sandbox", "percolator")]
+    assert tb3["n_used"] == 0 and tb3["both_at_start"] == 3
+    # one side at the start is a real result: seed 1's team found it at once, r1 alone not
+    rubble = team[("rubble_0.5", "percolator")]
+    assert rubble["n_used"] == 3 and rubble["both_at_start"] == 0
+    pooled = team[(bench_team.POOLED, "percolator")]
+    assert pooled["n_used"] == 3 and pooled["both_at_start"] == 3
+    cells = bench_team.cell_table(rows, 600.0)
+    assert {c["found_at_start"] for c in cells if c["family"] == "nav2_tb3_sandbox"} == {3}
+    verdicts = bench_team.target_verdicts(cells, pairs, [1, 3])
+    tb3_lines = [v for v in verdicts if "nav2_tb3_sandbox" in v]
+    assert tb3_lines and all(v.startswith("n/a:") for v in tb3_lines)
+    assert not any("redundant" in v for v in tb3_lines)

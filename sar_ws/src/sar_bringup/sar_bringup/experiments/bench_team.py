@@ -55,6 +55,10 @@ REDUNDANT_TARGET = 0.20
 PERCOLATOR_TARGET = 1.5
 PERCOLATOR_TARGET_DENSITIES = (0.5, 0.7)
 ALPHA = 0.05
+# A mission that found the victim within this (s) had it in sight from its start: no robot or
+# strategy could have been faster, so a pair of two such missions says nothing (a map too
+# small to put the victim out of sight of every start, e.g. the 5 m TurtleBot3 sandbox).
+FOUND_AT_START_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -198,6 +202,13 @@ def _row_time(row: dict, limit: float) -> tuple[float, bool]:
     return float(t), not ok
 
 
+def _found_at_start(row: dict) -> bool:
+    """Did the mission find the victim within FOUND_AT_START_S (in sight from its start)?"""
+    r = row["result"]
+    t = float(r.get("time_to_victim", math.nan))
+    return bool(r.get("success")) and not r.get("error") and t <= FOUND_AT_START_S
+
+
 def _cell_key(config: dict) -> tuple:
     return (config["family"], int(config["robots"]), config["strategy"],
             config.get("coordination") or "")
@@ -226,6 +237,7 @@ def cell_table(rows: list[dict], limit: float) -> list[dict]:
             "family": key[0], "robots": key[1], "strategy": key[2], "coordination": key[3],
             "n": len(rs), "errors": len(rs) - len(done),
             "timeouts_victim_seen": seen_not_reached,
+            "found_at_start": sum(1 for r in done if _found_at_start(r)),
             "success_share": (len(reached) / len(done)) if done else math.nan,
             "median_time_censored": float(np.median([t for t, _ in times])) if times
             else math.nan,
@@ -253,14 +265,17 @@ def _by_seed(rows: list[dict], families: list[str], robots: int, strategy: str,
 def _compare(a_rows: dict[int, dict], b_rows: dict[int, dict], limit: float) -> dict:
     from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
 
-    seeds = sorted(set(a_rows) & set(b_rows))   # (family, seed) keys
+    common = sorted(set(a_rows) & set(b_rows))   # (family, seed) keys
+    seeds = [s for s in common
+             if not (_found_at_start(a_rows[s]) and _found_at_start(b_rows[s]))]
     a = [_row_time(a_rows[s], limit) for s in seeds]
     b = [_row_time(b_rows[s], limit) for s in seeds]
     args = ([t for t, _ in a], [t for t, _ in b], [c for _, c in a], [c for _, c in b])
     ratio = paired_ratio(*args)
     test = paired_wilcoxon(*args)
     ratio.pop("ratios")
-    return {**ratio, "wilcoxon_p": test["p"], "wilcoxon_n": test["n_used"], "seeds": seeds}
+    return {**ratio, "wilcoxon_p": test["p"], "wilcoxon_n": test["n_used"], "seeds": seeds,
+            "both_at_start": len(common) - len(seeds)}
 
 
 def pair_table(rows: list[dict], limit: float, robots: list[int]) -> list[dict]:
@@ -319,6 +334,11 @@ def target_verdicts(cells: list[dict], pairs: list[dict], robots: list[int]) -> 
         who = p["strategy"] or f"{p['robots']} robot(s)"
         tag = f"{p['family']}, {who}" + (f", {p['coordination']}" if p["coordination"] else "")
         stats = f"median ratio {_f(r)} (n = {p['n_used']}, p = {_f(pv, 3)})"
+        if p["n_used"] == 0:
+            lines.append(f"n/a: {p['ratio_meaning']} — {tag}: no informative pair "
+                         f"({p['both_at_start']} with the victim in sight from the start in "
+                         f"both, {p['both_censored']} timed out in both)")
+            continue
         if p["comparison"].endswith(f"vs {hi} robots") and min(robots) == 1:
             ok = math.isfinite(r) and r >= TEAM_SPEEDUP_TARGET
             lines.append(f"{_verdict(ok, r)}: {hi} robots >= "
@@ -333,7 +353,8 @@ def target_verdicts(cells: list[dict], pairs: list[dict], robots: list[int]) -> 
             lines.append(f"{_verdict(ok, r)}: percolator >= {need}x nearest "
                          f"frontier{f' with p < {ALPHA}' if strict else ''} — {tag}: {stats}")
     for c in cells:
-        if c["robots"] == hi and hi > 1 and math.isfinite(c["median_redundant_coverage"]):
+        if c["robots"] == hi and hi > 1 and math.isfinite(c["median_redundant_coverage"]) \
+                and c["found_at_start"] < c["n"] - c["errors"]:
             ok = c["median_redundant_coverage"] <= REDUNDANT_TARGET
             lines.append(f"{'met' if ok else 'NOT met'}: redundant coverage <= "
                          f"{REDUNDANT_TARGET:.0%} at {hi} robots — {c['family']}, "
@@ -427,27 +448,30 @@ def write_summary(out: Path, info: dict, cells: list[dict], pairs: list[dict],
              "Times to the victim that timed out are censored at the time limit "
              f"({info['time_limit']:g} s): medians count them at the limit; a pair in which "
              "both timed out is left out of the ratios and the Wilcoxon test (two-sided, "
-             "paired by seed: the same world, start poses and victim).", "",
+             "paired by seed: the same world, start poses and victim), and so is a pair in "
+             f"which both found the victim within {FOUND_AT_START_S:g} s (in sight from the "
+             "start: nothing to compare).", "",
              "## Cells", "",
              "| family | robots | strategy | coordination | n | success | median t (s) | "
              "mean t reached (s) | median path (m) | median redundant | timeouts with the "
-             "victim in sight |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "victim in sight | found at the start |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in cells:
         lines.append(f"| {c['family']} | {c['robots']} | {c['strategy']} | "
                      f"{c['coordination'] or '-'} | {c['n']} | {c['success_share']:.0%} | "
                      f"{_f(c['median_time_censored'], 1)} | {_f(c['mean_time_reached'], 1)} | "
                      f"{_f(c['median_path_total'], 1)} | "
                      f"{_f(100 * c['median_redundant_coverage'], 0)} % | "
-                     f"{c['timeouts_victim_seen']} |")
+                     f"{c['timeouts_victim_seen']} | {c['found_at_start']} |")
     lines += ["", "## Paired ratios", "",
               "| family | comparison | strategy | coordination | robots | pairs used | "
-              "both timed out | median ratio | ratio of medians | Wilcoxon p |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "both timed out | both found at the start | median ratio | ratio of medians | "
+              "Wilcoxon p |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in pairs:
         lines.append(f"| {p['family']} | {p['ratio_meaning']} | {p['strategy'] or '-'} | "
                      f"{p['coordination'] or '-'} | {p['robots']} | {p['n_used']} | "
-                     f"{p['both_censored']} | {_f(p['median_ratio'])} | "
+                     f"{p['both_censored']} | {p['both_at_start']} | {_f(p['median_ratio'])} | "
                      f"{_f(p['ratio_of_medians'])} | {_f(p['wilcoxon_p'], 3)} |")
     lines += ["", "## Issue 17's targets, as measured", ""] + [f"- {v}" for v in verdicts]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
