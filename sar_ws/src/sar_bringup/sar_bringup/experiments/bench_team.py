@@ -84,7 +84,8 @@ FAMILIES: dict[str, Family] = {f.name: f for f in (
     *(_generated(d, False) for d in (0.3, 0.5, 0.7)),
     *(_generated(d, True) for d in (0.3, 0.5, 0.7)),
     Family("nav2_depot", "Nav2 depot (simulated, 30 x 15 m)", map_yaml="nav2_depot/depot.yaml"),
-    Family("nav2_tb3_sandbox", "Nav2 TurtleBot3 sandbox (simulated, 19 x 19 m)",
+    Family("nav2_tb3_sandbox", "Nav2 TurtleBot3 sandbox (simulated; a 19 x 19 m map "
+           "around 5 x 5 m of free space, too small to keep the victim out of sight)",
            map_yaml="nav2_tb3_sandbox/tb3_sandbox.yaml"),
     Family("nav2_warehouse", "Nav2 warehouse (simulated, 30 x 50 m)",
            map_yaml="nav2_warehouse/warehouse.yaml"),
