@@ -18,14 +18,17 @@ from sar_bringup.experiments.paired import paired_wilcoxon
 
 
 def load(path: Path, with_option: bool) -> dict:
-    """(family, robots, strategy, seed) -> `mission_figures`, rows with (or without) explorer
-    overrides only."""
+    """(family, robots, strategy, seed, scenario_robots) -> `mission_figures`, rows with (or
+    without) explorer overrides only."""
     out = {}
     for r in read_rows(path):
         c, res = r["config"], r["result"]
         if res.get("error") or bool(c.get("explore")) != with_option:
             continue
-        out[(c["family"], c["robots"], c["strategy"], r["seed"])] = mission_figures(r)
+        # the scenario is made for the run's largest team: rows of runs with other team
+        # sizes have other worlds or victims and must not pair
+        out[(c["family"], c["robots"], c["strategy"], r["seed"],
+             c.get("scenario_robots"))] = mission_figures(r)
     return out
 
 
@@ -67,7 +70,7 @@ def main(before: Path, after: Path) -> None:
             team = [k for k in keys if k[0] in fams and k[1] == 3 and k[2] == strategy]
             if not team:
                 continue
-            lone = [(k[0], 1, k[2], k[3]) for k in team]
+            lone = [(k[0], 1, k[2], k[3], k[4]) for k in team]
             lone_after = A if all(k in A for k in lone) else B
             print(f"| {fam} | {strategy} | {paired_cell(lone, team, B, B)} | "
                   f"{paired_cell(lone, team, lone_after, A)} |")
