@@ -197,6 +197,7 @@ class MultiRobotSimulator:
                 rng_odom=np.random.default_rng(odom_ss), rng_scan=np.random.default_rng(scan_ss)))
         self._radii = np.array([r.spec.radius for r in self._robots])
         self._victim_xy = np.array([[v.x, v.y] for v in vics]).reshape(-1, 2)
+        self._scan_layouts: dict[tuple[int, ...], tuple] = {}
         self.step_index = 0
         self.time_ns = 0
 
@@ -289,25 +290,41 @@ class MultiRobotSimulator:
                 r.pose = new
         return blocked
 
+    def _scan_layout(self, due: tuple[int, ...]) -> tuple:
+        """Per-beam constants of a set of due robots (their specs never change): block
+        bounds, range limits, Gaussian noise and minimum ranges."""
+        layout = self._scan_layouts.get(due)
+        if layout is None:
+            lasers = [self._robots[i].spec.laser for i in due]
+            sizes = [self._robots[i].angles.size for i in due]
+            layout = (sizes, np.cumsum([0] + sizes),
+                      np.repeat([las.max_range for las in lasers], sizes),
+                      np.repeat([las.noise_gaussian_sd for las in lasers], sizes),
+                      np.repeat([las.range_min for las in lasers], sizes))
+            self._scan_layouts[due] = layout
+        return layout
+
     def _scan(self, due: list[int]) -> dict[int, np.ndarray]:
         if not due:
             return {}
         robots = [self._robots[i] for i in due]
-        sizes = [r.angles.size for r in robots]
+        sizes, bounds, limits, gaussian_sd, range_min = self._scan_layout(tuple(due))
         origins = np.repeat(np.array([r.pose[:2] for r in robots]), sizes, axis=0)
         angles = np.concatenate([r.pose[2] + r.angles for r in robots])
-        limits = np.repeat([r.spec.laser.max_range for r in robots], sizes)
         ranges = self.caster.cast(origins, angles, limits)
         if self.robots_block_lasers and len(self._robots) > 1:
-            # Discs each due robot's laser can reach (not its own), all due robots at once.
+            # Discs each due robot's laser can reach (not its own); each robot's beams are
+            # tested against its reachable discs only.
             centres = np.array([r.pose[:2] for r in self._robots])
             rel = centres[None, :, :] - centres[due][:, None, :]
-            reach = np.array([r.spec.laser.max_range for r in robots])
-            near = np.hypot(rel[..., 0], rel[..., 1]) <= reach[:, None] + self._radii[None, :]
+            near = np.hypot(rel[..., 0], rel[..., 1]) <= limits[bounds[:-1], None] + \
+                self._radii[None, :]
             near[np.arange(len(due)), due] = False
-            if near.any():
-                ranges = np.minimum(ranges, cast_discs(origins, angles, centres, self._radii,
-                                                       candidates=np.repeat(near, sizes, axis=0)))
+            for k in np.flatnonzero(near.any(axis=1)):
+                js = np.flatnonzero(near[k])
+                b = slice(bounds[k], bounds[k + 1])
+                np.minimum(ranges[b], cast_discs(origins[b], angles[b], centres[js],
+                                                 self._radii[js]), out=ranges[b])
         # Noise: each robot draws from its own stream (all three draws always, so the stream
         # does not depend on the values); the arithmetic runs once over all due robots.
         u, g, drop = [], [], []
@@ -316,15 +333,12 @@ class MultiRobotSimulator:
             u.append(r.rng_scan.uniform(-las.noise_uniform_pct, las.noise_uniform_pct, n))
             g.append(r.rng_scan.normal(0.0, 1.0, n))
             drop.append(r.rng_scan.random(n) < las.dropout_prob)
-        lasers = [r.spec.laser for r in robots]
-        noisy = ranges * (1.0 + np.concatenate(u) / 100.0) + np.concatenate(g) * np.repeat(
-            [las.noise_gaussian_sd for las in lasers], sizes)
+        noisy = ranges * (1.0 + np.concatenate(u) / 100.0) + np.concatenate(g) * gaussian_sd
         with np.errstate(invalid="ignore"):
-            noisy = np.where(np.isfinite(ranges), np.maximum(
-                noisy, np.repeat([las.range_min for las in lasers], sizes)), np.inf)
+            noisy = np.where(np.isfinite(ranges), np.maximum(noisy, range_min), np.inf)
             noisy[(noisy > limits) | np.concatenate(drop)] = np.inf
-        scans = np.split(noisy.astype(np.float32), np.cumsum(sizes)[:-1])
-        return dict(zip(due, scans, strict=True))
+        noisy = noisy.astype(np.float32)
+        return {i: noisy[bounds[k]:bounds[k + 1]] for k, i in enumerate(due)}
 
     def _victims(self) -> list[tuple[VictimObservation, ...]]:
         n_r, n_v = len(self._robots), len(self.victims)
