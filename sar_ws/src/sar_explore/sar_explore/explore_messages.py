@@ -53,11 +53,11 @@ def grid_input(msg: OccupancyGrid, now: float = 0.0) -> GridInput:
     return GridInput(time_to_sec(msg.header.stamp), _stamp_or(msg.header.stamp, now), occ, meta)
 
 
-def scan_input(msg: LaserScan | bytes) -> tuple[float, CleanScan | None, str]:
+def scan_input(msg: LaserScan | bytes) -> tuple[float | None, CleanScan | None, str]:
     """(stamp s, cleaned scan or None, why not) of a LaserScan message or its serialized
-    bytes (the node's raw subscription)."""
+    bytes (the node's raw subscription); the stamp is None when the bytes cannot be read."""
     scan, clean, error = checked_scan(msg)
-    return scan.t, clean, error
+    return (None if scan is None else scan.t), clean, error
 
 
 def pose_input(msg: PoseWithCovarianceStamped | bytes, now: float = 0.0) -> PoseInput:
@@ -165,8 +165,9 @@ class ExplorePort:
     message in -> conversion -> component -> messages out. The node maps its topics onto
     these calls; the experiments' in-process runner calls the same on its bus.
 
-    Malformed grids and scans are dropped with a warning (a scan that cannot be read still
-    counts as the laser's step: a pose waiting for it goes on without it)."""
+    Malformed grids and scans are dropped with a warning (a malformed scan still counts as
+    the laser's step: a pose waiting for it goes on without it; bytes that are no LaserScan
+    at all have no stamp and are only warned about)."""
 
     def __init__(self, inputs: ExploreInputs) -> None:
         self.inputs = inputs
@@ -191,6 +192,8 @@ class ExplorePort:
         stamp, clean, error = scan_input(msg)
         if clean is None:
             self.inputs.warn("scan", f"scan dropped: {error}")
+        if stamp is None:
+            return []
         self.latest_t = max(self.latest_t, stamp)
         return self.inputs.on_scan(stamp, clean)
 

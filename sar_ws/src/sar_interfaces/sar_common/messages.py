@@ -360,10 +360,14 @@ def msg_to_grid(msg: OccupancyGrid, max_dim: int = DEFAULT_MAX_GRID_DIM,
     return data, meta
 
 
-def checked_scan(msg) -> tuple[ScanFields, CleanScan | None, str]:
+def checked_scan(msg) -> tuple[ScanFields | None, CleanScan | None, str]:
     """A LaserScan, as the message or its serialized bytes, read and checked once for every
-    node that takes scans: its fields, the cleaned scan (None when malformed) and why not."""
-    scan = scan_of(msg)
+    node that takes scans: its fields (None when the bytes cannot be read at all, so there is
+    no stamp either), the cleaned scan (None when malformed) and why not."""
+    try:
+        scan = scan_of(msg)
+    except RuntimeError as e:      # rclpy's RMWError: bytes that are no LaserScan
+        return None, None, f"unreadable LaserScan bytes ({e})"
     try:
         return scan, scan_to_clean(scan), ""
     except ScanValidationError as e:

@@ -236,3 +236,12 @@ def test_checked_scan_reads_bytes_or_message_and_reports_a_malformed_scan():
                     range_max=5.0, ranges=array.array("f", [1.0, 2.0]))
     scan, clean, error = checked_scan(serialize_message(bad))
     assert clean is None and error and scan.ranges.size == 2
+
+
+
+def test_checked_scan_says_why_when_the_bytes_are_no_laser_scan():
+    """rclpy raises on such bytes; there is no stamp to report either."""
+    from sar_common.messages import checked_scan
+
+    scan, clean, error = checked_scan(b"\x00\x01\x00\x00" + b"\xff" * 9)
+    assert scan is None and clean is None and "unreadable LaserScan" in error

@@ -146,6 +146,11 @@ class SlamInputs:
             return []
         return self._drain()
 
+    def drop_unreadable_scan(self, error: str) -> None:
+        """A scan message that could not be read (no stamp to queue it by): counted as a
+        bad scan."""
+        self._warn("bad_scan", f"dropped a scan: {error}")
+
     def on_scan(self, s: ScanInput) -> list[SlamStep]:
         """A scan; returns the steps of the scans handled now (this one once its odometry is
         there)."""

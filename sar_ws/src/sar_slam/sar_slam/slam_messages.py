@@ -22,12 +22,6 @@ from sar_slam.slam_inputs import ScanInput, SlamInputs, SlamStep
 OUTPUT_TOPICS = frozenset({"pose", "map", "slam/status"})
 
 
-def scan_input(msg: LaserScan | bytes) -> ScanInput:
-    """A LaserScan message, or its serialized bytes (the node's raw subscription)."""
-    scan, clean, error = checked_scan(msg)
-    return ScanInput(scan.stamp_ns, scan.t, clean, error)
-
-
 _XY_YAW = np.ix_([0, 1, 5], [0, 1, 5])   # (x, y, yaw) rows/columns of the 6 x 6 covariance
 
 
@@ -67,7 +61,12 @@ class SlamPort:
         return self.inputs.on_odom(od.t, od.pose)
 
     def on_scan(self, msg: LaserScan | bytes) -> list[SlamStep]:
-        return self.inputs.on_scan(scan_input(msg))
+        """A LaserScan message, or its serialized bytes (the node's raw subscription)."""
+        scan, clean, error = checked_scan(msg)
+        if scan is None:
+            self.inputs.drop_unreadable_scan(error)
+            return []
+        return self.inputs.on_scan(ScanInput(scan.stamp_ns, scan.t, clean, error))
 
     def outputs(self, step: SlamStep, name: str = "slam",
                 topics: frozenset[str] = OUTPUT_TOPICS) -> list[tuple[str, object]]:
