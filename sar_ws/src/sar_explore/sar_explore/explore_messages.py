@@ -18,6 +18,7 @@ from visualization_msgs.msg import Marker
 
 from sar_common.messages import (
     CdrWriter,
+    MessageReadError,
     checked_scan,
     msg_to_grid,
     ns_to_time,
@@ -208,7 +209,11 @@ class ExplorePort:
 
     def on_pose(self, msg: PoseWithCovarianceStamped | bytes, now: float | None = None
                 ) -> list[ExploreStep]:
-        pose = pose_input(msg, self._now(now))
+        try:
+            pose = pose_input(msg, self._now(now))
+        except MessageReadError as e:
+            self.inputs.warn("pose", f"pose dropped: {e}")
+            return []
         self.latest_t = max(self.latest_t, pose.t)
         return self.inputs.on_pose(pose)
 

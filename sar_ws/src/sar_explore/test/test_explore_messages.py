@@ -59,8 +59,9 @@ def test_frontier_markers_are_the_message_objects_serialized():
             serialize_message(want), MarkerArray)   # float32 colours rounded alike
 
 
-def test_unreadable_scan_bytes_are_dropped_with_a_warning():
-    """Bytes that are no LaserScan have no stamp: warned about, no step, the clock stays."""
+def test_unreadable_scan_and_pose_bytes_are_dropped_with_a_warning():
+    """Bytes that are no LaserScan / pose have no stamp: warned about, no step, the clock
+    stays."""
     from sar_explore.explore_inputs import ExploreInputs
     from sar_explore.explore_messages import ExplorePort
     from sar_explore.explorer import ExplorerConfig
@@ -69,4 +70,6 @@ def test_unreadable_scan_bytes_are_dropped_with_a_warning():
     port = ExplorePort(ExploreInputs(ExplorerConfig(), "r1", "r1/map", lockstep=True,
                                      warn=warnings.append))
     assert port.on_scan(b"\x00\x01\x00\x00" + b"\xff" * 9) == []
+    assert port.on_pose(b"\x00\x01\x00\x00" + b"\xff" * 9) == []
     assert port.latest_t == 0.0 and "unreadable LaserScan" in warnings[0]
+    assert "unreadable PoseWithCovarianceStamped" in warnings[1]

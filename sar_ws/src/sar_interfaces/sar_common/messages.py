@@ -124,17 +124,33 @@ def scan_from_cdr(data: bytes) -> ScanFields:
                       frame_id, a_min, a_max, a_inc, r_min, r_max, ranges)
 
 
+class MessageReadError(ValueError):
+    """Serialized bytes that are not the message they were received as."""
+
+
+def deserialize_bytes(data: bytes | bytearray | memoryview, msg_type: type):
+    """rclpy's ``deserialize_message`` with its failure as a MessageReadError (rclpy raises
+    an RMWError, a RuntimeError, for bytes that are no `msg_type`)."""
+    from rclpy.serialization import deserialize_message
+
+    try:
+        return deserialize_message(bytes(data), msg_type)
+    except RuntimeError as e:
+        raise MessageReadError(f"unreadable {msg_type.__name__} bytes ({e})") from None
+
+
 def scan_of(msg) -> ScanFields:
     """`ScanFields` of a LaserScan given as its serialized bytes (a ``raw=True``
     subscription) or as the message object: the same values either way. Bytes it cannot read
-    (another encoding) are deserialized first."""
+    (another encoding) are deserialized first.
+
+    Raises:
+        MessageReadError: bytes that are no LaserScan either."""
     if isinstance(msg, (bytes, bytearray, memoryview)):
         try:
             return scan_from_cdr(msg)
         except ValueError:
-            from rclpy.serialization import deserialize_message
-
-            msg = deserialize_message(bytes(msg), LaserScan)
+            msg = deserialize_bytes(msg, LaserScan)
     return ScanFields(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp),
                       msg.header.frame_id, msg.angle_min, msg.angle_max, msg.angle_increment,
                       msg.range_min, msg.range_max, np.asarray(msg.ranges, dtype=np.float32))
@@ -214,14 +230,15 @@ def stamped_pose_of(msg, msg_type: type, strings_after_header: int = 0) -> Stamp
     """The header stamp and planar pose of a message laid out as `stamped_pose_from_cdr`
     describes, given as its serialized bytes (a ``raw=True`` subscription) or as the message
     object: the same values either way. Bytes it cannot read (another encoding) are
-    deserialized as `msg_type` first."""
+    deserialized as `msg_type` first.
+
+    Raises:
+        MessageReadError: bytes that are no `msg_type` either."""
     if isinstance(msg, (bytes, bytearray, memoryview)):
         try:
             return stamped_pose_from_cdr(msg, strings_after_header)
         except ValueError:
-            from rclpy.serialization import deserialize_message
-
-            msg = deserialize_message(bytes(msg), msg_type)
+            msg = deserialize_bytes(msg, msg_type)
     p = msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose
     return StampedPose2D(time_to_ns(msg.header.stamp), time_to_sec(msg.header.stamp),
                          msg.header.frame_id, np.array([p.position.x, p.position.y,
@@ -230,16 +247,17 @@ def stamped_pose_of(msg, msg_type: type, strings_after_header: int = 0) -> Stamp
 def step_ack_of(msg) -> tuple[str, int]:
     """(node, stamp in ns) of a StepAck given as its serialized bytes (a ``raw=True``
     subscription) or as the message object: the same values either way. Bytes it cannot
-    read (another encoding) are deserialized first."""
+    read (another encoding) are deserialized first.
+
+    Raises:
+        MessageReadError: bytes that are no StepAck either."""
     if isinstance(msg, (bytes, bytearray, memoryview)):
         try:
             return step_ack_from_cdr(msg)
         except ValueError:
-            from rclpy.serialization import deserialize_message
-
             from sar_interfaces.msg import StepAck
 
-            msg = deserialize_message(bytes(msg), StepAck)
+            msg = deserialize_bytes(msg, StepAck)
     return msg.node, time_to_ns(msg.stamp)
 
 
@@ -366,8 +384,8 @@ def checked_scan(msg) -> tuple[ScanFields | None, CleanScan | None, str]:
     no stamp either), the cleaned scan (None when malformed) and why not."""
     try:
         scan = scan_of(msg)
-    except RuntimeError as e:      # rclpy's RMWError: bytes that are no LaserScan
-        return None, None, f"unreadable LaserScan bytes ({e})"
+    except MessageReadError as e:
+        return None, None, str(e)
     try:
         return scan, scan_to_clean(scan), ""
     except ScanValidationError as e:

@@ -36,7 +36,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 
-from sar_common.messages import grid_to_msg, ns_to_time, step_ack_of
+from sar_common.messages import MessageReadError, grid_to_msg, ns_to_time, step_ack_of
 from sar_common.qos import ACK_QOS, CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS, sensor_qos
 from sar_common.ros_utils import declare_parameters_from, run_node
 from sar_interfaces.msg import RadioGraph, StepAck, VictimDetection
@@ -241,7 +241,11 @@ class SimNode(Node):
 
     def _on_ack(self, msg: StepAck | bytes) -> None:
         """A StepAck, or its serialized bytes (the node's raw subscription)."""
-        node, stamp_ns = step_ack_of(msg)
+        try:
+            node, stamp_ns = step_ack_of(msg)
+        except MessageReadError as e:
+            self.get_logger().warning(f"step ack dropped: {e}", throttle_duration_sec=5.0)
+            return
         name = node if node.startswith("/") else "/" + node
         if name not in self.alive:
             if self.last_result is None and stamp_ns == 0 and name in self.ready_consumers:

@@ -166,6 +166,26 @@ class FakeRelay(Node):
                                          stamp=msg.header.stamp))
 
 
+def test_unreadable_ack_bytes_are_dropped_and_stepping_goes_on(graph, scenario_path) -> None:
+    """Bytes on /sim/step_ack that are no StepAck (published serialized) are warned about and
+    dropped; the handshake with the real consumer goes on."""
+    from rclpy.node import Node
+
+    ex, consumer, sim = graph(_params(scenario_path))
+    noise = Node("noise", context=consumer.context)
+    pub = noise.create_publisher(StepAck, "/sim/step_ack", ACK_QOS)
+    ex.add_node(noise)
+    try:
+        assert spin_until(ex, lambda: sim.sim.step_index >= 3, 20.0)
+        for _ in range(5):
+            pub.publish(b"\x00\x01\x00\x00" + b"\xff" * 9)
+        start = sim.sim.step_index
+        assert spin_until(ex, lambda: sim.sim.step_index >= start + 10, 10.0)
+    finally:
+        ex.remove_node(noise)
+        noise.destroy_node()
+
+
 def test_lockstep_radio_consumer_holds_only_graph_steps(graph, scenario_path,
                                                         rclpy_context) -> None:
     """A radio consumer is waited for on the steps that publish a graph (every radio_period

@@ -128,7 +128,8 @@ class SlamInputs:
         self._pending: list[ScanInput] = []
         self._last_map_t = -math.inf
 
-    def _warn(self, kind: str, detail: str) -> None:
+    def warn(self, kind: str, detail: str) -> None:
+        """Count a warning of `kind` (in slam/status) and pass the first one on."""
         self.counts[kind] = self.counts.get(kind, 0) + 1
         if kind not in self._logged:
             self._logged.add(kind)
@@ -138,18 +139,13 @@ class SlamInputs:
     def on_odom(self, t: float, pose: np.ndarray) -> list[SlamStep]:
         """Odometry pose (x, y, yaw) at t; returns the steps of scans it unblocks."""
         if not (np.all(np.isfinite(pose)) and math.isfinite(t)):
-            self._warn("bad_odometry", "dropped odometry with non-finite values")
+            self.warn("bad_odometry", "dropped odometry with non-finite values")
             return []
         if not self.odom.add(t, pose):
-            self._warn("out_of_order_odometry", f"dropped odometry stamped {t:.3f} s, not after "
+            self.warn("out_of_order_odometry", f"dropped odometry stamped {t:.3f} s, not after "
                                                 f"the latest {self.odom.latest:.3f} s")
             return []
         return self._drain()
-
-    def drop_unreadable_scan(self, error: str) -> None:
-        """A scan message that could not be read (no stamp to queue it by): counted as a
-        bad scan."""
-        self._warn("bad_scan", f"dropped a scan: {error}")
 
     def on_scan(self, s: ScanInput) -> list[SlamStep]:
         """A scan; returns the steps of the scans handled now (this one once its odometry is
@@ -168,7 +164,7 @@ class SlamInputs:
             if latest is None or latest < s.t:
                 if newest_scan - s.t < self.max_odom_wait:
                     break  # odometry for this stamp is probably on its way
-                self._warn("odometry_late", f"no odometry at scan stamp {s.t:.3f} s; using the "
+                self.warn("odometry_late", f"no odometry at scan stamp {s.t:.3f} s; using the "
                                             "latest available")
             self._pending.pop(0)
             out.append(self._handle(s))
@@ -181,7 +177,7 @@ class SlamInputs:
             odom = np.zeros(3)
         scan = s.scan
         if scan is None:
-            self._warn("bad_scan", f"dropped scan stamped {t:.3f} s: {s.error}")
+            self.warn("bad_scan", f"dropped scan stamped {t:.3f} s: {s.error}")
         elif scan.n_invalid:
             self.counts["invalid_beams"] = self.counts.get("invalid_beams", 0) + scan.n_invalid
             if "invalid_beams" not in self._logged:
@@ -200,11 +196,11 @@ class SlamInputs:
             try:
                 est = self.filter.process(t, odom, scan, defer_map=self.defer_map)
             except (ValueError, FloatingPointError) as e:  # never let one scan stop the node
-                self._warn("filter_error", f"scan stamped {t:.3f} s could not be used: {e}")
+                self.warn("filter_error", f"scan stamped {t:.3f} s could not be used: {e}")
                 scan, warned = None, True
             else:
                 if est.warning:
-                    self._warn(est.warning, f"scan stamped {t:.3f} s: {est.warning}")
+                    self.warn(est.warning, f"scan stamped {t:.3f} s: {est.warning}")
                     warned = True
                 pose, cov, updated = est.pose, est.covariance, est.updated
         if scan is None:

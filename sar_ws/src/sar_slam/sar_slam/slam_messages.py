@@ -10,6 +10,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from sensor_msgs.msg import LaserScan
 
 from sar_common.messages import (
+    MessageReadError,
     checked_scan,
     grid_to_msg,
     ns_to_time,
@@ -57,14 +58,18 @@ class SlamPort:
 
     def on_odom(self, msg: Odometry | bytes) -> list[SlamStep]:
         """An Odometry message, or its serialized bytes (the node's raw subscription)."""
-        od = stamped_pose_of(msg, Odometry, strings_after_header=1)   # child_frame_id
+        try:
+            od = stamped_pose_of(msg, Odometry, strings_after_header=1)   # child_frame_id
+        except MessageReadError as e:
+            self.inputs.warn("bad_odom", f"dropped an odometry message: {e}")
+            return []
         return self.inputs.on_odom(od.t, od.pose)
 
     def on_scan(self, msg: LaserScan | bytes) -> list[SlamStep]:
         """A LaserScan message, or its serialized bytes (the node's raw subscription)."""
         scan, clean, error = checked_scan(msg)
         if scan is None:
-            self.inputs.drop_unreadable_scan(error)
+            self.inputs.warn("bad_scan", f"dropped a scan: {error}")
             return []
         return self.inputs.on_scan(ScanInput(scan.stamp_ns, scan.t, clean, error))
 

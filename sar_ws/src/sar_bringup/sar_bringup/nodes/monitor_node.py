@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 
 from sar_bringup.mission.monitor import ABORTED, RUNNING, Alignment, MissionMonitor
 from sar_bringup.mission.report import render_report, write_report_json
-from sar_common.messages import msg_to_grid, stamped_pose_of, time_to_sec
+from sar_common.messages import MessageReadError, msg_to_grid, stamped_pose_of, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS
 from sar_common.ros_utils import (
     declare_parameters_from,
@@ -166,13 +166,22 @@ class MonitorNode(Node):
                     pass
 
     def on_ground_truth(self, rid: str, data: bytes) -> None:
-        gt = stamped_pose_of(data, Odometry, strings_after_header=1)   # child_frame_id
+        try:
+            gt = stamped_pose_of(data, Odometry, strings_after_header=1)   # child_frame_id
+        except MessageReadError as e:
+            self.get_logger().warning(f"{rid} ground truth dropped: {e}",
+                                      throttle_duration_sec=5.0)
+            return
         self.monitor.on_ground_truth(rid, gt.t, gt.stamp_ns, gt.pose)
         if self._finish_deadline is not None:
             self._try_finish()
 
     def on_pose(self, rid: str, data: bytes) -> None:
-        est = stamped_pose_of(data, PoseWithCovarianceStamped)
+        try:
+            est = stamped_pose_of(data, PoseWithCovarianceStamped)
+        except MessageReadError as e:
+            self.get_logger().warning(f"{rid} pose dropped: {e}", throttle_duration_sec=5.0)
+            return
         self.monitor.on_pose(rid, est.stamp_ns, est.pose)
 
     def on_victim(self, rid: str, msg: VictimDetection) -> None:
