@@ -73,6 +73,19 @@ def _wire(msg):
     return deserialize_message(serialize_message(msg), type(msg))
 
 
+def _raw(msg) -> bytes:
+    """A message as a ``raw=True`` subscriber gets it: its serialized bytes (the nodes read
+    scans, odometry and poses that way, so the ports here take the same bytes)."""
+    from rclpy.serialization import serialize_message
+
+    return serialize_message(msg)
+
+
+def _raw_topic(topic: str) -> bool:
+    """The simulator topics the SLAM and explore nodes subscribe to raw."""
+    return topic.endswith("/scan") or topic.endswith("/odom")
+
+
 def ns_to_time(time_ns: int):
     """sar_common.messages.ns_to_time, imported when a mission runs."""
     from sar_common.messages import ns_to_time as convert
@@ -304,7 +317,7 @@ class CoreMission:
         self.steps = result.step
         msgs: dict[str, list] = {}   # the sim node's messages of this step, by topic
         for topic, m in self.step_messages.messages(step):
-            msgs.setdefault(topic, []).append(_wire(m))
+            msgs.setdefault(topic, []).append(_raw(m) if _raw_topic(topic) else _wire(m))
         now = time_to_sec(msgs["/clock"][0].clock)  # as every node reads its clock and stamps
         self.t = now
         if self.monitor.on_clock(now).ended:  # the clock comes before the step's data
@@ -351,7 +364,7 @@ class CoreMission:
                 continue  # waits for its odometry (never here: odometry comes first)
             outs = dict(self.slam[rid].outputs(slammed[-1], topics=_SLAM_OUTPUTS))
             pose_msg, map_msg = outs["pose"], outs.get("map")
-            team = self._decided(rid, waited + ex.on_pose(_wire(pose_msg), now))
+            team = self._decided(rid, waited + ex.on_pose(_raw(pose_msg), now))
             if self.trace is not None:
                 p = pose_msg.pose.pose.position
                 self.trace.append((result.time_ns, rid, o.true_pose.tolist(), (p.x, p.y),
