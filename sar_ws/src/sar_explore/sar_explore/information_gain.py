@@ -34,12 +34,23 @@ def cell_entropy(p: np.ndarray | float) -> np.ndarray:
     return h
 
 
+def _entropy_of(occ: np.ndarray) -> np.ndarray:
+    return cell_entropy(occupancy_to_probability(occ, unknown=0.5)).astype(np.float32)
+
+
+# Every int8 value's entropy, indexed by its uint8 bit pattern: an int8 grid has at most 256
+# values, so a lookup gives the same floats as computing each cell (and costs a gather).
+_INT8_ENTROPY = _entropy_of(np.arange(256, dtype=np.uint8).view(np.int8))
+
+
 def entropy_map(occ: np.ndarray) -> np.ndarray:
     """Per-cell entropy (bits, float32) of an int8 occupancy grid; unknown (-1) -> p = 0.5."""
     occ = np.asarray(occ)
     if occ.ndim != 2:
         raise InformationGainError(f"grid must be 2-D, got shape {occ.shape}")
-    return cell_entropy(occupancy_to_probability(occ, unknown=0.5)).astype(np.float32)
+    if occ.dtype == np.int8:
+        return _INT8_ENTROPY[occ.view(np.uint8)]
+    return _entropy_of(occ)
 
 
 def observable_unknown(occ: np.ndarray, reach_cells: int, free_below: int) -> np.ndarray:

@@ -26,6 +26,22 @@ def test_cell_entropy_values():
     np.testing.assert_allclose(cell_entropy(np.array([0.1, 0.9])), [h(0.1), h(0.9)])
 
 
+def test_entropy_map_is_eq_4_10_of_each_cell_bit_for_bit():
+    """The int8 lookup gives the floats that computing each cell gives, for every int8
+    value (unknown -1 -> 1 bit; values above 100 are clipped to p = 1); other integer
+    grids are computed cell by cell."""
+    from sar_common.grid import occupancy_to_probability
+
+    rng = np.random.default_rng(4)
+    occ = rng.integers(-128, 128, (40, 37)).astype(np.int8)
+    want = cell_entropy(occupancy_to_probability(occ, unknown=0.5)).astype(np.float32)
+    got = entropy_map(occ)
+    assert got.dtype == np.float32 and np.array_equal(got.view(np.uint32), want.view(np.uint32))
+    assert got[occ == -1].tolist() == [1.0] * int((occ == -1).sum())
+    wide = entropy_map(occ.astype(np.int16))
+    assert np.array_equal(wide.view(np.uint32), want.view(np.uint32))
+
+
 def test_region_sum_equals_hand_computation():
     occ = np.array([[-1, 0, 100],
                     [50, 25, -1],
