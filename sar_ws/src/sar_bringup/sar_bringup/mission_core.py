@@ -477,6 +477,25 @@ def _sensing(scenario_path: Path, sensing: dict) -> None:
         raise CoreMissionError(f"sensing {sensing}: {e}") from None
 
 
+def _swap_start(scenario_path: Path, k: int) -> None:
+    """Exchange the start poses of the scenario's first robot and its k-th (1-based)."""
+    from dataclasses import replace
+
+    from sar_sim.scenario import load_scenario, save_scenario
+
+    sc = load_scenario(scenario_path)
+    if not 1 <= k <= len(sc.robots):
+        raise CoreMissionError(f"swap_start must be in 1..{len(sc.robots)} (the scenario's "
+                               f"robots), got {k}")
+    if k == 1:
+        return
+    robots = list(sc.robots)
+    a, b = robots[0], robots[k - 1]
+    robots[0] = replace(a, x=b.x, y=b.y, yaw=b.yaw)
+    robots[k - 1] = replace(b, x=a.x, y=a.y, yaw=a.yaw)
+    save_scenario(scenario_path, replace(sc, robots=tuple(robots)))
+
+
 def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMission:
     """The mission `run_core_mission` runs for ``config`` and ``seed`` (an experiment's
     runs.jsonl row), its world generated into ``folder`` as `./sar world` does; not started.
@@ -486,7 +505,9 @@ def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMissi
     used as the world instead of a generated one], world_seed [None: the seed; fixed, every
     run shares one world, start poses and victim and differs only by the noise seeds],
     scenario_robots [None: robots; the world is made for this many robots and the mission
-    runs the first ``robots`` of them, so team sizes share starts and victim], comm
+    runs the first ``robots`` of them, so team sizes share starts and victim], swap_start
+    [1: robot r1 and robot r<swap_start> exchange start poses, so a lone mission can start
+    from any of the team's starts], comm
     ["unlimited"], merge [True], radio_range [10.0 m], time_limit [600.0 s], particles [None:
     slam.yaml], noise_pct [0: one value, a list or "10,15"], sensing [{}: LaserSpec fields
     for every robot], overrides [{}] (node parameters), wall_limit [None s; used by
@@ -498,8 +519,8 @@ def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMissi
     from sar_bringup.mission.run_mission import MissionInputError, generate_world_files
 
     known = {"robots", "strategy", "density", "size", "buildings", "from_map", "world_seed",
-             "scenario_robots", "comm", "merge", "radio_range", "time_limit", "particles",
-             "noise_pct", "sensing", "overrides", "wall_limit"}
+             "scenario_robots", "swap_start", "comm", "merge", "radio_range", "time_limit",
+             "particles", "noise_pct", "sensing", "overrides", "wall_limit"}
     unknown = set(config) - known
     if unknown:
         raise CoreMissionError(f"unknown mission config keys {sorted(unknown)}")
@@ -524,6 +545,8 @@ def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMissi
         raise CoreMissionError(str(e)) from None
     if config.get("sensing"):
         _sensing(path, dict(config["sensing"]))
+    if "swap_start" in config:
+        _swap_start(path, int(config["swap_start"]))
     mission = CoreMission(path, robot_ids=[f"r{i + 1}" for i in range(n)],
                           strategy=str(config.get("strategy", "percolator")),
                           comm=str(config.get("comm", "unlimited")),

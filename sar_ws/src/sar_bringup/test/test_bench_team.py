@@ -84,6 +84,48 @@ def test_grid_pairs_team_sizes_on_one_scenario(tmp_path):
     assert all("maps_dir" not in c and "from_map" not in c for c, _ in grid)
 
 
+def test_lone_robot_takes_the_team_starts_in_turn():
+    """--lone-start rotate: seed s's lone robot starts from team start ((s - 1) mod 3) + 1,
+    recorded as swap_start only when that is not the first (so such a row is the same in
+    both modes); teams always keep their own starts; 'first' never swaps."""
+    fam = [bench_team.FAMILIES["rubble_0.5"]]
+    grid = bench_team.trial_grid(fam, [1, 2, 3, 4], [1, 3], ["percolator"], [], {})
+    lone = {s: c.get("swap_start", 1) for c, s in grid if c["robots"] == 1}
+    assert lone == {1: 1, 2: 2, 3: 3, 4: 1}
+    assert all("swap_start" not in c for c, _ in grid if c["robots"] == 3)
+    first = bench_team.trial_grid(fam, [1, 2, 3], [1, 3], ["percolator"], [], {},
+                                  lone="first")
+    assert all("swap_start" not in c for c, _ in first)
+    assert [c for c, s in first if s == 1] == [c for c, s in grid if s == 1]
+    # --report-only takes a recorded row only if its robots started so
+    row = {"config": {"robots": 1}, "seed": 2}
+    assert not bench_team.starts_as_grid(row, 3, "rotate")
+    assert bench_team.starts_as_grid(row, 3, "first")
+    row["config"]["swap_start"] = 2
+    assert bench_team.starts_as_grid(row, 3, "rotate")
+    assert not bench_team.starts_as_grid(row, 3, "first")
+    assert bench_team.starts_as_grid({"config": {"robots": 3}, "seed": 2}, 3, "rotate")
+
+
+def test_swap_start_puts_the_first_robot_on_another_start(tmp_path):
+    """A lone mission with swap_start k starts robot r1 where the scenario's r<k> starts;
+    nothing else of the world changes; a bad k is one clear error."""
+    from sar_bringup.mission_core import CoreMissionError, core_mission_from_config
+
+    base = {"robots": 1, "scenario_robots": 3, "size": 10.0, "density": 0.3,
+            "time_limit": 5.0, "particles": 2}
+    plain = core_mission_from_config(base, 4, tmp_path / "a")
+    swapped = core_mission_from_config({**base, "swap_start": 3}, 4, tmp_path / "b")
+    a, b = plain.scenario, swapped.scenario
+    assert (b.robot("r1").x, b.robot("r1").y, b.robot("r1").yaw) == (
+        a.robot("r3").x, a.robot("r3").y, a.robot("r3").yaw)
+    assert (b.robot("r3").x, b.robot("r3").y) == (a.robot("r1").x, a.robot("r1").y)
+    assert b.robot("r2") == a.robot("r2") and b.victims == a.victims
+    assert np.array_equal(b.world.occupied, a.world.occupied)
+    with pytest.raises(CoreMissionError, match="swap_start"):
+        core_mission_from_config({**base, "swap_start": 4}, 4, tmp_path / "c")
+
+
 def test_grid_takes_the_coordination_modes_the_explorer_declares(monkeypatch, tmp_path):
     from sar_explore import explorer_config
 

@@ -14,7 +14,13 @@ World families (``FAMILIES``; every world comes from the one generator, ``sar_si
 
 Seed s of a family fixes the world (generated families) or the start poses and the victim
 (map families) and every noise seed. The world is made for the largest team size; a team of n
-robots runs its first n, so 1 robot is the first robot of the 3-robot scenario. Each seed runs
+robots runs its first n. A lone robot starts from one of the team's starts: with
+``--lone-start rotate`` (the default) from start ((s - 1) mod team) + 1, so over seeds every
+start is the lone robot's equally often (the generators are not symmetric in their starts:
+on the map families the victim lies nearest the first start in about half of the seeds,
+`place_in_world` picks it at random and the others farthest from it; on generated fields the
+first start, on the west side, is nearest in about 40 %); with ``first`` always from the
+first robot's start (the protocol of the bench's results before 2026-12-23). Each seed runs
 every strategy and, for teams, every value of the explorer's ``coordination`` parameter that
 the explorer declares (none before it has one); a lone robot has no team mates to coordinate
 with and runs once per strategy.
@@ -121,14 +127,33 @@ def ideal_localisation_available() -> bool:
 
 # ----- the trial grid ------------------------------------------------------------------------
 
+LONE_STARTS = ("rotate", "first")
+
+
+def lone_start(seed: int, team: int, mode: str = "rotate") -> int:
+    """The team start (1-based) a lone robot of this seed starts from: ((seed - 1) mod team)
+    + 1 with "rotate", 1 with "first"."""
+    return (int(seed) - 1) % int(team) + 1 if mode == "rotate" else 1
+
+
+def starts_as_grid(row: dict, team: int, mode: str) -> bool:
+    """Whether a recorded row's robots start as `trial_grid` starts them in `mode` (a lone
+    robot from `lone_start`'s team start, a team from its own starts)."""
+    robots = int(row["config"].get("robots", 0))
+    want = lone_start(int(row["seed"]), team, mode) if robots == 1 else 1
+    return int(row["config"].get("swap_start", 1)) == want
+
+
 def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
                strategies: list[str], coordinations: list[str], common: dict,
-               maps_dir: Path | None = None) -> list[tuple[dict, int]]:
+               maps_dir: Path | None = None, lone: str = "rotate") -> list[tuple[dict, int]]:
     """(config, seed) trials, seed by seed (an interrupted run leaves complete pairs).
 
     A map family's config names its map relative to the maps folder (``map_yaml``), and
     the folder itself (``maps_dir``) only when it is not the vendored default, so recorded
-    rows carry no machine's paths."""
+    rows carry no machine's paths. A lone robot's config says which team start it takes
+    (``swap_start``, `lone_start`) only when that is not the first, so a lone mission from
+    the first start is the same row in either mode."""
     team_world = max(robots)
     grid = []
     for seed in seeds:
@@ -143,6 +168,9 @@ def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
                     modes = coordinations if (n > 1 and coordinations) else [None]
                     for mode in modes:
                         config = {**base, "robots": n, "strategy": strategy}
+                        start = lone_start(seed, team_world, lone) if n == 1 else 1
+                        if start != 1:
+                            config["swap_start"] = start
                         if mode is not None:
                             config["coordination"] = mode
                         grid.append((config, seed))
@@ -451,7 +479,11 @@ def write_summary(out: Path, info: dict, cells: list[dict], pairs: list[dict],
              "both timed out is left out of the ratios and the Wilcoxon test (two-sided, "
              "paired by seed: the same world, start poses and victim), and so is a pair in "
              f"which both found the victim within {FOUND_AT_START_S:g} s (in sight from the "
-             "start: nothing to compare).", "",
+             "start: nothing to compare). A lone robot starts from "
+             + ("one of the team's starts in turn (seed s: start ((s - 1) mod team) + 1)"
+                if info.get("lone_start", "rotate") == "rotate"
+                else "the team's first start") + " (`--lone-start "
+             + info.get("lone_start", "rotate") + "`).", "",
              "## Cells", "",
              "| family | robots | strategy | coordination | n | success | median t (s) | "
              "mean t reached (s) | median path (m) | median redundant | timeouts with the "
@@ -514,6 +546,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "team_search=true; recorded in each row's config")
     parser.add_argument("--maps", default=None,
                         help="folder of the vendored maps (default: tests/data/maps)")
+    parser.add_argument("--lone-start", choices=LONE_STARTS, default="rotate",
+                        help="the team start a lone robot takes: 'rotate' (default; seed s "
+                             "takes start ((s - 1) mod team) + 1) or 'first' (always r1's)")
 
 
 def _parse(args: argparse.Namespace) -> dict:
@@ -583,7 +618,8 @@ def _parse(args: argparse.Namespace) -> dict:
     return {"families": families, "seeds": list(range(args.first_seed,
                                                       args.first_seed + args.seeds)),
             "robots": robots, "strategies": strategies, "coordinations": coordinations,
-            "common": common, "maps_dir": maps_dir}
+            "common": common, "maps_dir": maps_dir,
+            "lone_start": getattr(args, "lone_start", "rotate")}
 
 
 def explore_overrides(items: list[str]) -> dict:
@@ -652,7 +688,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"sar bench team: {e}", file=sys.stderr)
         return 2
     grid = trial_grid(s["families"], s["seeds"], s["robots"], s["strategies"],
-                      s["coordinations"], s["common"], s["maps_dir"])
+                      s["coordinations"], s["common"], s["maps_dir"], s["lone_start"])
     spec = ExperimentSpec(name="bench_team", title="team bench", xlabel="", ylabel="",
                           runner="sar_bringup.experiments.bench_team:run_team_trial",
                           factors={}, x_factor="robots", series_factor=None,
@@ -675,7 +711,8 @@ def main(args: argparse.Namespace) -> int:
                 if row["config"].get("family") in {f.name for f in s["families"]}
                 and int(row["seed"]) in s["seeds"]
                 and int(row["config"].get("robots", 0)) in s["robots"]
-                and row["config"].get("strategy") in s["strategies"]]
+                and row["config"].get("strategy") in s["strategies"]
+                and starts_as_grid(row, max(s["robots"]), s["lone_start"])]
     else:
         rows = run_trials(spec, out, False, args.jobs, grid=grid)
     limit = float(s["common"]["time_limit"])
@@ -693,7 +730,7 @@ def main(args: argparse.Namespace) -> int:
             "load_end": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(), "slam": slam,
             "time_limit": limit, "families": [f.name for f in s["families"]],
             "seeds": s["seeds"], "robots": s["robots"], "strategies": s["strategies"],
-            "coordinations": s["coordinations"]}
+            "coordinations": s["coordinations"], "lone_start": s["lone_start"]}
     _write_csv(out / "missions.csv", mission_rows(rows))
     _write_csv(out / "cells.csv", cells)
     _write_csv(out / "pairs.csv", pairs)
