@@ -102,8 +102,12 @@ def group_frontiers(mask: np.ndarray, resolution: float, min_extent_m: float) ->
     keep = [lab for lab in range(1, n) if extents[lab] >= min_extent_m]
     if not keep:
         return []
+    # Frontier cells by label, each label's in raster order (sorting only the labelled
+    # cells: the background is most of the grid).
     flat = labels.ravel()
-    order = np.argsort(flat, kind="stable")
+    cells = np.flatnonzero(flat)
+    by_label = np.argsort(flat[cells], kind="stable")
+    order = cells[by_label]
     bounds = np.searchsorted(flat[order], np.arange(n + 1))
     width = labels.shape[1]
     groups = []

@@ -70,6 +70,20 @@ def test_eight_connected_grouping_and_order():
     assert rows.size == 9 and np.all(gidx[:6] == 0) and np.all(gidx[6:] == 1)
 
 
+def test_groups_hold_their_label_image_cells_in_raster_order():
+    """Each kept group is exactly the cells of its 8-connected component, row-major."""
+    import cv2
+
+    rng = np.random.default_rng(7)
+    mask = rng.random((60, 70)) < 0.15
+    _, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    groups = group_frontiers(mask, 0.1, 0.0)
+    assert sum(g.size for g in groups) == int(mask.sum())
+    for g in groups:
+        rows, cols = np.nonzero(labels == g.label)
+        assert np.array_equal(g.rows, rows) and np.array_equal(g.cols, cols)
+
+
 def test_no_frontier_in_fully_known_map():
     occ = np.zeros((10, 10), dtype=np.int8)
     occ[4:6, 4:6] = 100
