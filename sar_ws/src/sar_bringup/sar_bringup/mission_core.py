@@ -546,7 +546,10 @@ def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMissi
     if config.get("sensing"):
         _sensing(path, dict(config["sensing"]))
     if "swap_start" in config:
-        _swap_start(path, int(config["swap_start"]))
+        k = config["swap_start"]
+        if isinstance(k, bool) or not isinstance(k, int):
+            raise CoreMissionError(f"swap_start must be a whole robot number, got {k!r}")
+        _swap_start(path, k)
     mission = CoreMission(path, robot_ids=[f"r{i + 1}" for i in range(n)],
                           strategy=str(config.get("strategy", "percolator")),
                           comm=str(config.get("comm", "unlimited")),

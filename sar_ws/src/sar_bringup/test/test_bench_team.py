@@ -122,8 +122,9 @@ def test_swap_start_puts_the_first_robot_on_another_start(tmp_path):
     assert (b.robot("r3").x, b.robot("r3").y) == (a.robot("r1").x, a.robot("r1").y)
     assert b.robot("r2") == a.robot("r2") and b.victims == a.victims
     assert np.array_equal(b.world.occupied, a.world.occupied)
-    with pytest.raises(CoreMissionError, match="swap_start"):
-        core_mission_from_config({**base, "swap_start": 4}, 4, tmp_path / "c")
+    for bad in (4, 0, "2", 1.5):
+        with pytest.raises(CoreMissionError, match="swap_start"):
+            core_mission_from_config({**base, "swap_start": bad}, 4, tmp_path / "c")
 
 
 def test_grid_takes_the_coordination_modes_the_explorer_declares(monkeypatch, tmp_path):
