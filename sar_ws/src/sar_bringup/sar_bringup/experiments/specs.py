@@ -261,6 +261,10 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         "fig5_9_same_world_ir_15m", "Fig. 5.9, 5.2 protocol at 15 m, 16 IR sensors, Manhattan "
         "cost", same_world=True, dissertation_sensing=True,
         scale={"size": 15.0, "time_limit": 600.0}),
+    "fig5_9_worlds_ir_15m": _fig5_9_full(
+        "fig5_9_worlds_ir_15m", "Fig. 5.9 over 20 worlds of 15 m, 16 IR sensors, Manhattan "
+        "cost", same_world=False, dissertation_sensing=True,
+        scale={"size": 15.0, "time_limit": 600.0}),
     "fig5_9_worlds_ir": _fig5_9_full(
         "fig5_9_worlds_ir", "Fig. 5.9 over 20 worlds, 16 IR sensors (unlimited range), "
         "Manhattan cost", same_world=False, dissertation_sensing=True),
