@@ -189,6 +189,9 @@ _DISSERTATION_SENSING = {
     "sensing": {"beams": 16, "max_range": IR_RANGE},
     "overrides": {"explore": {"cost_model": "manhattan", "sensing_range": IR_RANGE},
                   "slam": {"max_range_used": IR_RANGE - 0.1}}}
+# With 16 beams a lone robot maps slowly: at 900 s it had mapped 31 % of the section 5.2
+# world and not found the victim (fig5_9_same_world_ir), so these runs get 1800 s.
+_IR_LIMIT = {"time_limit": 1800.0}
 _FIG5_9_REPORTED = ("5.2 / fig. 5.9: one, two and three robots, 20 runs each; more robots "
                     "give shorter paths to the victim, and with three robots the percolator's "
                     "path is about half the nearest-frontier strategy's.")
@@ -254,20 +257,16 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         dissertation_sensing=False),
     "fig5_9_same_world_ir": _fig5_9_full(
         "fig5_9_same_world_ir", "Fig. 5.9, 5.2 protocol, 16 IR sensors (unlimited range), "
-        "Manhattan cost", same_world=True, dissertation_sensing=True),
-    # The same at 15 m (150 x 150 cells), 600 s: a 25 m mission with 16 beams takes ~6 min of
-    # wall time and a lone robot timed out at 900 s; 15 m missions take 10-60 s.
+        "Manhattan cost", same_world=True, dissertation_sensing=True, scale=_IR_LIMIT),
+    # The same at 15 m (150 x 150 cells), 600 s, run when a 25 m mission with 16 beams took
+    # ~6 min of wall time (session 8, under load; 33-52 s on the code of session 13).
     "fig5_9_same_world_ir_15m": _fig5_9_full(
         "fig5_9_same_world_ir_15m", "Fig. 5.9, 5.2 protocol at 15 m, 16 IR sensors, Manhattan "
         "cost", same_world=True, dissertation_sensing=True,
         scale={"size": 15.0, "time_limit": 600.0}),
-    "fig5_9_worlds_ir_15m": _fig5_9_full(
-        "fig5_9_worlds_ir_15m", "Fig. 5.9 over 20 worlds of 15 m, 16 IR sensors, Manhattan "
-        "cost", same_world=False, dissertation_sensing=True,
-        scale={"size": 15.0, "time_limit": 600.0}),
     "fig5_9_worlds_ir": _fig5_9_full(
         "fig5_9_worlds_ir", "Fig. 5.9 over 20 worlds, 16 IR sensors (unlimited range), "
-        "Manhattan cost", same_world=False, dissertation_sensing=True),
+        "Manhattan cost", same_world=False, dissertation_sensing=True, scale=_IR_LIMIT),
     "fig5_9": ExperimentSpec(
         name="fig5_9", title="Path length until the victim is found (fig. 5.9)",
         xlabel="robots", ylabel="total path length (m)", runner=MISSION,
