@@ -17,6 +17,7 @@ import pytest
 
 from sar_bringup.mission import domain as domain_mod
 from sar_common.bag import BagReader, BagWriter, bag_is_complete, repair_bag
+from sar_common.messages import header_stamp_ns
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -273,3 +274,16 @@ def test_two_missions_at_once_give_the_reports_each_gives_alone(tmp_path, ros_do
     for name in ("both3", "both4"):
         maps = [m for m in BagReader(tmp_path / name / "run.mcap").messages(["/sim/world_map"])]
         assert len(maps) == 1, (name, len(maps))
+
+    def handed_over(name: str) -> list[tuple[int, int]]:
+        """(stamp, sim time the relay handed it over) of the robot's merged-frame maps
+        during the mission (the bag goes on until the nodes are stopped)."""
+        bag = BagReader(tmp_path / name / "run.mcap")
+        return [(header_stamp_ns(m.data), m.log_time) for m in bag.messages(["/r1/global_map"])
+                if m.log_time <= 25e9]
+
+    # The ground station's maps reach the robot at the same sim time alone and together (a
+    # global map publisher created at the first merge was matched after discovery: one
+    # robot got its first global map 2.2 s later than alone, and the mission parted).
+    for alone, together in (("alone3", "both3"), ("alone4", "both4")):
+        assert handed_over(alone) and handed_over(together) == handed_over(alone)

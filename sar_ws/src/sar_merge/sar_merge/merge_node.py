@@ -169,8 +169,14 @@ class MergeNode(Node):
             # Ready once the relay's map publishers are matched too: a map handed over at
             # the first steps must not wait for discovery (a mission once merged 4.4 s
             # later when two ran at once, and the whole mission parted from its repeat).
-            self.ready = LockstepReady(self, self.ack_pub,
-                                       ["/clock"] + [f"/ground/{r}/map" for r in ids])
+            # ... and once the relay has subscribed to the outputs: a publisher created or
+            # matched only when the first merge is handed out reached the relay after
+            # discovery, 0.4-2.6 s of sim time later depending on load (two missions at once
+            # parted from their repeats).
+            outputs = ["/ground/alignments"] + [global_map_topic(r) for r in ids]
+            self.ready = LockstepReady(
+                self, self.ack_pub, ["/clock"] + [f"/ground/{r}/map" for r in ids],
+                condition=lambda: all(self.count_subscribers(t) > 0 for t in outputs))
             self.clock_sub = self.create_subscription(ClockMsg, "/clock", self.on_clock,
                                                       CLOCK_QOS)
         else:
@@ -191,6 +197,14 @@ class MergeNode(Node):
         self.map_subs[rid] = self.create_subscription(
             OccupancyGrid, f"/ground/{rid}/map", lambda msg, r=rid: self.on_map(r, msg),
             MAP_QOS)
+        # its global map's publisher now, not at the first merge that places it, so that the
+        # relay is matched to it before the mission starts
+        self._global_pub(global_map_topic(rid))
+
+    def _global_pub(self, topic: str):
+        if topic not in self.global_pubs:
+            self.global_pubs[topic] = self.create_publisher(OccupancyGrid, topic, MAP_QOS)
+        return self.global_pubs[topic]
 
     def _log_once(self, key: str, text: str) -> None:
         if key not in self._logged:
@@ -259,10 +273,7 @@ class MergeNode(Node):
             elif topic == "/ground/merged_map":
                 self.merged_pub.publish(msg)
             else:
-                if topic not in self.global_pubs:
-                    self.global_pubs[topic] = self.create_publisher(OccupancyGrid, topic,
-                                                                    MAP_QOS)
-                self.global_pubs[topic].publish(msg)
+                self._global_pub(topic).publish(msg)
         placed = sorted(out.per_robot) or sorted(
             k for k, a in out.alignments.items() if a.accepted)
         self.get_logger().info(
@@ -293,8 +304,13 @@ def output_messages(out: MergeOutput, global_frame: str) -> list[tuple[str, obje
     if out.merged is not None:
         msgs.append(("/ground/merged_map", grid_to_msg(*out.merged, stamp)))
     for rid, (occ_k, meta_k) in out.per_robot.items():
-        msgs.append((f"/ground/{rid}/global_map", grid_to_msg(occ_k, meta_k, stamp)))
+        msgs.append((global_map_topic(rid), grid_to_msg(occ_k, meta_k, stamp)))
     return msgs
+
+
+def global_map_topic(rid: str) -> str:
+    """The ground station's map of robot `rid` in the global frame (the relay hands it on)."""
+    return f"/ground/{rid}/global_map"
 
 
 def alignments_msg(alignments: dict, stamp, global_frame: str, accepted: int,

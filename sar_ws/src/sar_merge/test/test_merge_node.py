@@ -136,3 +136,41 @@ def test_lockstep_acks_every_clock_tick(rclpy_context):
         ex.shutdown()
         io.destroy_node()
         node.destroy_node()
+
+
+def test_lockstep_ready_waits_for_the_relay_to_subscribe_to_every_output(rclpy_context):
+    """The global map publishers exist from the start, and the "ready" ack (stamped 0) comes
+    only once something subscribes to each output: a publisher matched only at the first
+    merge reached the relay after discovery, at a sim time that depended on load."""
+    ctx = rclpy_context
+    node = _node(ctx, robot_ids=["r1", "r2"], lockstep=True, discover_robots=False)
+    io = __import__("rclpy").create_node("io4", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    ex.add_node(io)
+    ready = []
+    io.create_subscription(StepAck, "/sim/step_ack",
+                           lambda m: ready.append(m) if m.stamp.sec == 0 else None,
+                           RELIABLE_QOS)
+    try:
+        # the inputs LockstepReady already waited for: /clock and the relay's map publishers
+        io.create_publisher(Clock, "/clock", CLOCK_QOS)
+        for r in ("r1", "r2"):
+            io.create_publisher(OccupancyGrid, f"/ground/{r}/map", MAP_QOS)
+        for r in ("r1", "r2"):
+            assert spin_until(ex, lambda r=r: io.count_publishers(f"/ground/{r}/global_map")
+                              > 0, timeout=10.0)
+        subs = [io.create_subscription(OccupancyGrid, "/ground/r1/global_map", lambda m: None,
+                                       MAP_QOS),
+                io.create_subscription(MapAlignmentArray, "/ground/alignments",
+                                       lambda m: None, MAP_QOS)]
+        # r2's global map has no subscriber yet: not ready (the timer ticks every 0.2 s)
+        assert not spin_until(ex, lambda: len(ready) > 0, timeout=1.5)
+        subs.append(io.create_subscription(OccupancyGrid, "/ground/r2/global_map",
+                                           lambda m: None, MAP_QOS))
+        assert spin_until(ex, lambda: len(ready) > 0, timeout=10.0)
+        assert ready[0].node == "/merge"
+    finally:
+        ex.shutdown()
+        io.destroy_node()
+        node.destroy_node()
