@@ -73,7 +73,11 @@ class ExploreNode(Node):
             ("team_goal", TeamGoal))}
         self.ack_pub = (self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS)
                         if self.lockstep else None)
-        self.ready = (LockstepReady(self, self.ack_pub, ["pose", "map"])
+        # Ready once the relay's latched state for this robot has publishers too: matched
+        # late, it would arrive at a load-dependent step (team_goals has none in a team of
+        # one; the relay's endpoints are discovered together).
+        self.ready = (LockstepReady(self, self.ack_pub,
+                                    ["pose", "map", "global_map", "alignments"])
                       if self.lockstep else None)
         self.create_subscription(OccupancyGrid, "map", self.on_map, MAP_QOS)
         self.create_subscription(OccupancyGrid, "global_map", self.on_global_map, MAP_QOS)

@@ -164,10 +164,11 @@ class RadioRelayNode(Node):
         self.ack_pub = self.create_publisher(StepAck, "/sim/step_ack", ACK_QOS) \
             if self.lockstep else None
         self.create_subscription(RadioGraph, "/sim/radio", self.on_radio_graph, RELIABLE_QOS)
-        # Ready once the robots' SLAM maps are matched too, so the first map is relayed at
-        # the step it was published, not after discovery (which varies with load).
-        self.ready = LockstepReady(self, self.ack_pub,
-                                   ["/sim/radio"] + [f"/{r}/map" for r in robots]) \
+        # Ready once the robots' SLAM maps and team goals are matched too, so the first map is
+        # relayed at the step it was published, not after discovery (which varies with load),
+        # and no early team goal is lost.
+        self.ready = LockstepReady(self, self.ack_pub, ["/sim/radio"] + [
+            t for r in robots for t in (f"/{r}/map", f"/{r}/team_goal")]) \
             if self.lockstep else None
         if status_period > 0:
             self.create_timer(status_period, self.publish_status)
