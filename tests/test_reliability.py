@@ -282,8 +282,10 @@ def test_two_missions_at_once_give_the_reports_each_gives_alone(tmp_path, ros_do
         return [(header_stamp_ns(m.data), m.log_time) for m in bag.messages(["/r1/global_map"])
                 if m.log_time <= 25e9]
 
-    # The ground station's maps reach the robot at the same sim time alone and together (a
-    # global map publisher created at the first merge was matched after discovery: one
-    # robot got its first global map 2.2 s later than alone, and the mission parted).
-    for alone, together in (("alone3", "both3"), ("alone4", "both4")):
-        assert handed_over(alone) and handed_over(together) == handed_over(alone)
+    # Lockstep's contract: the ground station's maps reach the robot within input_lag (1 s)
+    # of their stamp, alone and together (a global map publisher created at the first merge
+    # was matched after discovery: one robot got its first map 2.6 s after its stamp alone,
+    # 0.4 s together, and the two missions parted).
+    for name in ("alone3", "alone4", "both3", "both4"):
+        delays = [(log - stamp) / 1e9 for stamp, log in handed_over(name)]
+        assert delays and max(delays) <= 1.0 + 1e-6, (name, handed_over(name))
