@@ -90,7 +90,10 @@ def test_core_runner_matches_the_ros_graph(tmp_path, ros_domain, robots, merge, 
     why = _diagnose(core, cfg)
     summary = (f"core: {c['state']} t={c['time_to_victim']} path={c['path_length_per_robot']}; "
                f"graph: {g['state']} t={g['time_to_victim_s']} "
-               f"path={[g['robots'][r]['path_length_m'] for r in ids]}\n{why}")
+               f"path={[g['robots'][r]['path_length_m'] for r in ids]} "
+               f"late_inputs={g['late_inputs']} late_local_inputs={g['late_local_inputs']}"
+               f"\n{why}")
+    assert c["late_local_inputs"] == 0, summary   # the runner hands the own map over at once
     assert (c["state"] == "success") == (g["state"] == "success"), summary
     if c["success"]:
         assert abs(c["time_to_victim"] - g["time_to_victim_s"]) <= STEP + 1e-6, summary

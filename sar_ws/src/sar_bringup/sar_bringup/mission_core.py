@@ -438,6 +438,9 @@ class CoreMission:
             "leave_events": int(sum(leaves)),
             "leave_events_per_robot": leaves,
             "region_timeouts": int(sum(region_timeouts)),
+            "late_inputs": int(sum(self.explore[r].inputs.late_inputs for r in self.robot_ids)),
+            "late_local_inputs": int(sum(self.explore[r].inputs.late_local_inputs
+                                         for r in self.robot_ids)),
             "to_victim_time": float(sum(to_victim)),
             "merges_accepted": status.merges_accepted,
             "merges_rejected": status.merges_rejected,

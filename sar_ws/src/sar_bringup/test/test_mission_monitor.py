@@ -87,3 +87,15 @@ def test_report_of_a_mission_that_never_started():
     assert rep["state"] == ABORTED and math.isnan(rep["robots"]["r1"]["ate_rmse_m"])
     assert rep["robots"]["r1"]["explorer_state"] == "" and math.isnan(
         rep["robots"]["r1"]["p_find"])
+
+
+def test_report_counts_each_explorers_late_inputs():
+    mon = MissionMonitor(["r1", "r2"], "r1", time_limit=5.0)
+    mon.on_explorer_status("r1", "exploring", 0.5, leave_events=1, late_inputs=2,
+                           late_local_inputs=1, stale_maps=3)
+    mon.on_explorer_status("r2", "exploring", 0.5)
+    rep = mon.report()
+    assert rep["late_inputs"] == 2 and rep["late_local_inputs"] == 1
+    assert rep["leave_events"] == 1
+    assert rep["robots"]["r1"]["late_inputs"] == 2 and rep["robots"]["r1"]["stale_maps"] == 3
+    assert rep["robots"]["r2"]["late_inputs"] == 0

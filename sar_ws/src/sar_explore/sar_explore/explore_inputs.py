@@ -340,6 +340,7 @@ class ExploreInputs:
         self._pending: list[PendingInput] = []
         self._released_t: float | None = None   # stamp of the last pose inputs were released at
         self.late_inputs = 0   # lockstep inputs that arrived after the pose due to use them
+        self.late_local_inputs = 0   # of them own maps / victims: the run may not repeat
         self.scan_waits = 0    # poses that waited for their safety scan
         self._pose_waiting: PoseInput | None = None
         self._scan_period: float | None = None
@@ -413,6 +414,7 @@ class ExploreInputs:
         if late:
             self.late_inputs += 1
             if kind in LOCAL_INPUTS:   # used at the next pose: the run may not repeat
+                self.late_local_inputs += 1
                 self.warn(f"late:{int(kind)}", f"lockstep: an input of kind {kind.name} stamped "
                           f"{stamp:.2f} s arrived after the pose at {self._released_t:.2f} s "
                           f"that was due to use it (local_input_lag {self.local_input_lag} s)")
@@ -658,7 +660,8 @@ class ExploreInputs:
         repeat the last status, and its readers (the monitor, a user's view) keep the latest."""
         key = tuple(None if isinstance(v, float) and math.isnan(v) else v for v in (
             status.state, status.strategy, status.p_find, status.utility, status.goal,
-            status.frontier_count, status.using_global_map, status.leave_events))
+            status.frontier_count, status.using_global_map, status.leave_events,
+            self.late_inputs, self.late_local_inputs, self.stale_maps))
         due = (key != self._last_status or t - self._last_status_t >= self.status_period
                or t < self._last_status_t)
         if due:

@@ -120,7 +120,9 @@ def goal_msg(step: ExploreStep, map_frame: str) -> PoseStamped:
     return goal
 
 
-def status_msg(dec: Decision, stamp_ns: int, robot_id: str, map_frame: str) -> ExplorerStatus:
+def status_msg(dec: Decision, stamp_ns: int, robot_id: str, map_frame: str,
+               late_inputs: int = 0, late_local_inputs: int = 0,
+               stale_maps: int = 0) -> ExplorerStatus:
     s = dec.status
     out = ExplorerStatus()
     out.header.stamp = ns_to_time(stamp_ns)
@@ -136,6 +138,9 @@ def status_msg(dec: Decision, stamp_ns: int, robot_id: str, map_frame: str) -> E
     out.distance_travelled = float(s.distance_travelled)
     out.using_global_map = bool(s.using_global_map)
     out.leave_events = int(s.leave_events)
+    out.late_inputs = int(late_inputs)
+    out.late_local_inputs = int(late_local_inputs)
+    out.stale_maps = int(stale_maps)
     return out
 
 
@@ -229,7 +234,10 @@ class ExplorePort:
         if dec is None:
             return out
         if step.status_due and "explore/status" in topics:
-            out.append(("explore/status", status_msg(dec, step.stamp_ns, rid, frame)))
+            out.append(("explore/status", status_msg(dec, step.stamp_ns, rid, frame,
+                                                     self.inputs.late_inputs,
+                                                     self.inputs.late_local_inputs,
+                                                     self.inputs.stale_maps)))
         if step.team_goal is not None:
             if "explore/goal" in topics and step.team_goal.radius > 0:
                 out.append(("explore/goal", goal_msg(step, frame)))

@@ -73,3 +73,38 @@ def test_unreadable_scan_and_pose_bytes_are_dropped_with_a_warning():
     assert port.on_pose(b"\x00\x01\x00\x00" + b"\xff" * 9) == []
     assert port.latest_t == 0.0 and "unreadable LaserScan" in warnings[0]
     assert "unreadable PoseWithCovarianceStamped" in warnings[1]
+
+
+def test_status_carries_the_late_inputs_and_stale_maps_counts():
+    """explore/status reports the lockstep inputs that came too late (the run may not repeat)
+    and the maps ignored as repeats, and goes out when either count changes."""
+    from sar_common.grid import GridMeta
+    from sar_explore.explore_inputs import ExploreInputs, GridInput, PoseInput
+    from sar_explore.explore_messages import ExplorePort
+    from sar_explore.explorer import ExplorerConfig
+
+    ex = ExploreInputs(ExplorerConfig(), "r1", "r1/map", lockstep=True, scan_lag=0.0,
+                       status_period=100.0)
+    port = ExplorePort(ex)
+    occ = np.full((40, 100), -1, np.int8)
+    occ[:, 30:71] = 0
+    meta = GridMeta(0.1, frame_id="r1/map")
+
+    def status_at(t):
+        [step] = ex.on_pose(PoseInput(int(round(t * 1e9)), t, "r1/map",
+                                      np.array([5.05, 2.05, 0.0])))
+        out = dict(port.outputs(step))
+        return out.get("explore/status")
+
+    first = status_at(0.1)
+    assert first.late_inputs == 0 and first.stale_maps == 0
+    assert status_at(0.2) is None                       # nothing changed: not repeated
+    ex.on_merged_map(GridInput(-1.0, -1.0, occ, meta))  # due at 0.0, the pose of 0.2 is past
+    late = status_at(0.3)
+    assert late is not None and late.late_inputs == 1 and late.late_local_inputs == 0
+    assert status_at(0.4) is None
+    ex.on_map(GridInput(0.05, 0.05, occ, meta))         # own map, due at 0.35: late too
+    assert ex.late_local_inputs == 1
+    ex.on_map(GridInput(0.05, 0.05, occ, meta))         # the same map again: a repeat
+    local = status_at(0.5)                               # both used here, the repeat ignored
+    assert (local.late_inputs, local.late_local_inputs, local.stale_maps) == (3, 2, 1)

@@ -12,3 +12,9 @@ uint32 frontier_count           # frontier groups after the width filter
 float32 distance_travelled      # path length driven so far, from the pose estimate (m)
 bool using_global_map           # true when deciding on the merged map from the ground station
 uint32 leave_events             # times the percolator's P_find fell below its threshold so far
+uint32 late_inputs              # lockstep inputs that arrived after the pose due to use them
+                                # so far: relayed state handed over when a link came back
+                                # (used at its hand-over step) and late own maps / victims
+uint32 late_local_inputs        # of them, own maps and victims: used at the next pose, so the
+                                # run may not repeat (0 while delivery keeps within the lags)
+uint32 stale_maps               # maps ignored as re-delivered or overtaken by a newer one so far

@@ -79,6 +79,9 @@ class RobotRecord:
     explorer_state: str | None = None
     p_find: float = math.nan
     leave_events: int = 0     # the explorer's P_find firings so far (ExplorerStatus)
+    late_inputs: int = 0      # lockstep inputs the explorer got after the pose due to use them
+    late_local_inputs: int = 0   # of them own maps / victims: the run may not repeat
+    stale_maps: int = 0       # maps the explorer ignored as re-delivered or overtaken
     linked_time: float = 0.0
     found: set[str] = field(default_factory=set)
     collisions: int = 0
@@ -205,10 +208,13 @@ class MissionMonitor:
         self.robots[rid].map = (occ, meta)
 
     def on_explorer_status(self, rid: str, state: str, p_find: float,
-                           leave_events: int = 0) -> None:
+                           leave_events: int = 0, late_inputs: int = 0,
+                           late_local_inputs: int = 0, stale_maps: int = 0) -> None:
         rec = self.robots[rid]
         rec.explorer_state, rec.p_find = state, float(p_find)
         rec.leave_events = int(leave_events)
+        rec.late_inputs, rec.late_local_inputs = int(late_inputs), int(late_local_inputs)
+        rec.stale_maps = int(stale_maps)
 
     # ----- the end --------------------------------------------------------------------------
     def finish(self, state: str, end_t: float | None = None) -> None:
@@ -298,6 +304,9 @@ class MissionMonitor:
                 "explorer_state": rec.explorer_state or "",
                 "p_find": rec.p_find if rec.explorer_state is not None else math.nan,
                 "leave_events": rec.leave_events,
+                "late_inputs": rec.late_inputs,
+                "late_local_inputs": rec.late_local_inputs,
+                "stale_maps": rec.stale_maps,
             }
         return {
             "state": self.state,
@@ -313,6 +322,11 @@ class MissionMonitor:
             "merges_rejected": self.merges[1],
             "merge_errors": self.merge_errors(),
             "leave_events": sum(r.leave_events for r in self.robots.values()),
+            # lockstep inputs that reached an explorer after their pose: relayed state a link
+            # handed over (used at its hand-over step), and own maps / victims, which make a
+            # run that may not repeat (late_local_inputs)
+            "late_inputs": sum(r.late_inputs for r in self.robots.values()),
+            "late_local_inputs": sum(r.late_local_inputs for r in self.robots.values()),
             "robots": robots,
         }
 

@@ -198,7 +198,9 @@ class MonitorNode(Node):
         self.monitor.on_map(rid, time_to_sec(msg.header.stamp), occ, meta)
 
     def on_status(self, rid: str, msg: ExplorerStatus) -> None:
-        self.monitor.on_explorer_status(rid, msg.state, msg.p_find, msg.leave_events)
+        self.monitor.on_explorer_status(rid, msg.state, msg.p_find, msg.leave_events,
+                                        msg.late_inputs, msg.late_local_inputs,
+                                        msg.stale_maps)
 
     # -- outputs --------------------------------------------------------------------------
     def publish_status(self) -> None:
