@@ -1,0 +1,51 @@
+"""Pair an option's 3-robot radio missions with the baseline's (same family, strategy, seed):
+time baseline / option (median of pairs, Wilcoxon), redundant coverage, timeouts.
+
+    ./sar exec -- python docs/results/bench_team/radio_25m/compare_arm.py BASELINE.jsonl ARM.jsonl
+"""
+
+import json
+import statistics as st
+import sys
+
+from scipy.stats import wilcoxon
+
+
+def rows(path: str) -> dict:
+    out = {}
+    for line in open(path):
+        r = json.loads(line)
+        c = r["config"]
+        if c["robots"] == 3 and c.get("coordination") == "utility_reduction":
+            out[(c["family"], c["strategy"], r["seed"])] = r["result"]
+    return out
+
+
+def time_of(res: dict, limit: float = 600.0) -> float:
+    return res["time_to_victim"] if res["success"] else limit
+
+
+base, arm = rows(sys.argv[1]), rows(sys.argv[2])
+groups = sorted({(f, s) for f, s, _ in arm}) + [("all", s) for s in
+                                                sorted({s for _, s, _ in arm})]
+print("| family | strategy | pairs | time base / option, median of pairs (p) | median t base / "
+      "option (s) | redundant base / option | path base / option (m) | timeouts base / option |")
+print("|---|---|---|---|---|---|---|---|")
+for fam, strat in groups:
+    keys = [k for k in arm if k in base and k[1] == strat and (fam == "all" or k[0] == fam)]
+    if not keys:
+        continue
+    tb = [time_of(base[k]) for k in keys]
+    ta = [time_of(arm[k]) for k in keys]
+    ratios = [b / a for b, a in zip(tb, ta)]
+    diff = [b - a for b, a in zip(tb, ta) if abs(b - a) > 1e-9]
+    p = wilcoxon(diff).pvalue if len(diff) >= 1 else float("nan")
+    rb = st.median(base[k]["redundant_coverage"] for k in keys)
+    ra = st.median(arm[k]["redundant_coverage"] for k in keys)
+    pb = st.median(base[k]["path_length_total"] for k in keys)
+    pa = st.median(arm[k]["path_length_total"] for k in keys)
+    to_b = sum(not base[k]["success"] for k in keys)
+    to_a = sum(not arm[k]["success"] for k in keys)
+    print(f"| {fam} | {strat} | {len(keys)} | {st.median(ratios):.2f} ({p:.3g}) | "
+          f"{st.median(tb):.0f} / {st.median(ta):.0f} | {rb:.0%} / {ra:.0%} | "
+          f"{pb:.0f} / {pa:.0f} | {to_b} / {to_a} |")
