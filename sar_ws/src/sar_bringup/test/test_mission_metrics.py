@@ -76,4 +76,6 @@ def test_summary_and_progress():
                                                   "rotation_error_deg": 1.0,
                                                   "method": "hybrid"}}})
     assert "victim reached by r2 at 42.0 s" in text and "r1" in text and "hybrid" in text
+    assert "may not repeat" not in text
+    assert "2 own map(s)" in summary_table({"state": "timeout", "late_local_inputs": 2})
     assert progress_bar(0.5, 10) == "[#####-----]"

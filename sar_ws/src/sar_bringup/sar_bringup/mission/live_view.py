@@ -88,4 +88,8 @@ def summary_table(report: dict) -> str:
     for rid, e in sorted(report.get("merge_errors", {}).items()):
         lines.append(f"merge {rid}: {e['translation_error_m']:.3f} m, "
                      f"{e['rotation_error_deg']:.2f} deg ({e['method']})")
+    if report.get("late_local_inputs"):
+        lines.append(f"lockstep: {report['late_local_inputs']} own map(s) / victim(s) reached an "
+                     "explorer after the pose due to use them: this run may not repeat "
+                     "(see nodes.log)")
     return "\n".join(lines)
