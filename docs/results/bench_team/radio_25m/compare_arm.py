@@ -37,8 +37,8 @@ for fam, strat in groups:
         continue
     tb = [time_of(base[k]) for k in keys]
     ta = [time_of(arm[k]) for k in keys]
-    ratios = [b / a for b, a in zip(tb, ta)]
-    diff = [b - a for b, a in zip(tb, ta) if abs(b - a) > 1e-9]
+    ratios = [b / a for b, a in zip(tb, ta, strict=True)]
+    diff = [b - a for b, a in zip(tb, ta, strict=True) if abs(b - a) > 1e-9]
     p = wilcoxon(diff).pvalue if len(diff) >= 1 else float("nan")
     rb = st.median(base[k]["redundant_coverage"] for k in keys)
     ra = st.median(arm[k]["redundant_coverage"] for k in keys)
