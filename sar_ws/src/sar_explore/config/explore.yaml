@@ -162,7 +162,7 @@ explore:
     # a spot a team mate stood at (within goal_keep_radius of its claim) and left is blacklisted here as if reached here
     share_dead_ends: false
     # frontiers within this of where a team mate has driven (its announced positions) count as covered by it, linearly less with distance; goals are then announced every team_announce_period; 0 = off (m)
-    mate_wake_radius: 0.0
+    mate_wake_radius: 3.0
     # U_I counts only unknown cells reachable through unknown cells from known-free ones (not those behind mapped walls)
     observable_gain: false
     # U_I of a frontier cell is at most the size of the unknown region it opens onto (an enclosed pocket gives no more bits than its cells)

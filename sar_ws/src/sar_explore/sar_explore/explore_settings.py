@@ -127,7 +127,7 @@ PARAMETERS: dict[str, tuple[object, str]] = {
                            "searched; goals are then announced every team_announce_period"),
     "share_dead_ends": (False, "a spot a team mate stood at (within goal_keep_radius of its "
                                "claim) and left is blacklisted here as if reached here"),
-    "mate_wake_radius": (0.0, "frontiers within this of where a team mate has driven (its "
+    "mate_wake_radius": (3.0, "frontiers within this of where a team mate has driven (its "
                               "announced positions) count as covered by it, linearly less "
                               "with distance; goals are then announced every "
                               "team_announce_period; 0 = off (m)"),

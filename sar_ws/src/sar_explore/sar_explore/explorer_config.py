@@ -145,8 +145,11 @@ class ExplorerConfig:
             59 % of the team's goals lay within 3 m of a team mate's path. The robot's own
             target (within goal_keep_radius of where it was chosen) is exempt: it is not
             dropped because a wake grew past it after it was chosen. 0 = off (the rule
-            before issue 17). Acts through the team coverage, so not on nearest frontier
-            under "utility_reduction" (which has no team rule).
+            before issue 17 and the default until session 14; 3 m since: over 140 paired
+            team missions of the bench it lowered redundant coverage 17 % -> 12 % at the
+            same time to the victim, `docs/results/bench_team/wake_default/`). Acts through
+            the team coverage, so on nearest frontier under "utility_reduction" (which has
+            no team rule) only through the periodic announcements it makes.
         free_below, occupied_from: occupancy thresholds (sar_common.grid.trinary).
         coordination: how the team divides the work (`coordination`): "assignment" (greedy
             assignment of frontiers over path costs, Burgard et al. 2005) or
@@ -216,7 +219,7 @@ class ExplorerConfig:
     share_dead_ends: bool = False
     observable_gain: bool = False
     pocket_gain: bool = False
-    mate_wake_radius: float = 0.0
+    mate_wake_radius: float = 3.0
     free_below: int = 25
     occupied_from: int = 65
     coordination: str = "utility_reduction"

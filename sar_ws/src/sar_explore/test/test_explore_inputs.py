@@ -200,8 +200,9 @@ def test_team_search_announces_periodically_under_utility_reduction():
     without it only when the goal changes."""
     counts = {}
     for team_search in (False, True):
-        ex = ExploreInputs(ExplorerConfig(team_search=team_search), "r1", "r1/map",
-                           lockstep=True, input_lag=0.0, local_input_lag=0.0, scan_lag=0.0)
+        ex = ExploreInputs(ExplorerConfig(team_search=team_search, mate_wake_radius=0.0),
+                           "r1", "r1/map", lockstep=True, input_lag=0.0, local_input_lag=0.0,
+                           scan_lag=0.0)
         ex.on_map(GridInput(0.0, 0.0, corridor(), META))
         sent = [s.team_goal for k in range(60) for s in ex.on_pose(pose(0.1 * (k + 1)))
                 if s.team_goal is not None]

@@ -138,21 +138,25 @@ def test_a_frontier_a_team_mate_reached_and_left_is_blacklisted_with_share_dead_
 
 @pytest.mark.parametrize("strategy", ["utility", "percolator", "nearest_frontier"])
 def test_assignment_leaves_the_team_mates_side_to_it(strategy):
+    # (the assignment alone: no mate's wake, which would cover where r2 stands)
     pose = np.array([5.05, 2.05, 0.0])
-    alone = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy))
+    alone = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy,
+                                    mate_wake_radius=0.0))
     alone.set_map(corridor_map(), META)
     gx = alone.step(0.0, pose, no_scan()).status.goal[0]
     # A team mate in contact stands 1 m nearer that end of the corridor, without a goal yet:
     # the assignment gives it that end, so this robot takes the other one.
     side = np.sign(gx - 5.05)
     mate = Teammate("r2", (5.05 + side, 2.05), None, age=1.0)
-    exp = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy))
+    exp = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy,
+                                  mate_wake_radius=0.0))
     exp.set_map(corridor_map(), META)
     exp.set_team([mate], own_id="r1")
     assert (exp.step(0.0, pose, no_scan()).status.goal[0] - 5.05) * side < 0
     # Standing where this robot stands, the team mate (r2) comes after r1 in the team's
     # order: r1 keeps its choice and leaves the other end to r2.
-    exp = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy))
+    exp = Explorer(ExplorerConfig(coordination="assignment", strategy=strategy,
+                                  mate_wake_radius=0.0))
     exp.set_map(corridor_map(), META)
     exp.set_team([Teammate("r2", (5.05, 2.05), None, age=1.0)], own_id="r1")
     assert exp.step(0.0, pose, no_scan()).status.goal[0] == gx

@@ -169,7 +169,12 @@ def check_fig5_23(xs: list, series: dict) -> tuple[bool, str]:
 # used 250 x 250 cells), 150 s of sim time, 5 SLAM particles (the filter dominates the cost;
 # with the scan-matching proposal 5 particles keep these short missions' maps consistent) so
 # that fig5_9's 120 missions finish on a 2-core machine in under two hours.
-_MISSION_FIXED = {"size": 15.0, "time_limit": 150.0, "particles": 5, "merge": True}
+# The dissertation's team rule is utility reduction alone: the project's addition against
+# following a team mate's wake (`mate_wake_radius`, on by default since session 14) is off in
+# the figures, so they run the dissertation's method (and repeat the runs made before).
+_DISSERTATION_EXPLORE = {"mate_wake_radius": 0.0}
+_MISSION_FIXED = {"size": 15.0, "time_limit": 150.0, "particles": 5, "merge": True,
+                  "overrides": {"explore": _DISSERTATION_EXPLORE}}
 _MISSION_EXTRA = ("path_to_victim_mean", "time_to_victim", "success", "coverage", "collisions")
 
 # Fig. 5.9 at the dissertation's own scale: 25 m x 25 m (250 x 250 cells of 0.1 m), SLAM on
@@ -178,7 +183,8 @@ _MISSION_EXTRA = ("path_to_victim_mean", "time_to_victim", "success", "coverage"
 # success tables show whether it did). Every team size runs the first robots of one 3-robot
 # scenario, so 1, 2 and 3 robots share start poses and victim.
 _FULL_FIXED = {"size": 25.0, "time_limit": 900.0, "particles": 5, "merge": True,
-               "comm": "unlimited", "density": 0.5, "scenario_robots": 3}
+               "comm": "unlimited", "density": 0.5, "scenario_robots": 3,
+               "overrides": {"explore": _DISSERTATION_EXPLORE}}
 _FULL_QUICK = {"size": 10.0, "time_limit": 30.0, "particles": 5}
 # The dissertation's sensing (5.2): 16 infrared distance sensors around the body with
 # "unlimited sensing range" -- a 16-beam full-circle scan reaching past the field's diagonal
@@ -187,11 +193,13 @@ _FULL_QUICK = {"size": 10.0, "time_limit": 30.0, "particles": 5}
 IR_RANGE = 40.0
 _DISSERTATION_SENSING = {
     "sensing": {"beams": 16, "max_range": IR_RANGE},
-    "overrides": {"explore": {"cost_model": "manhattan", "sensing_range": IR_RANGE},
+    "overrides": {"explore": {**_DISSERTATION_EXPLORE, "cost_model": "manhattan",
+                              "sensing_range": IR_RANGE},
                   "slam": {"max_range_used": IR_RANGE - 0.1}}}
 # With 16 beams a lone robot maps slowly: at 900 s it had mapped 31 % of the section 5.2
-# world and not found the victim (fig5_9_same_world_ir), so these runs get 1800 s.
-_IR_LIMIT = {"time_limit": 1800.0}
+# world and not found the victim (fig5_9_same_world_ir); at 1800 s 9 (same world) and 16
+# (20 worlds) of 120 missions had not, so these runs get 3600 s.
+_IR_LIMIT = {"time_limit": 3600.0}
 _FIG5_9_REPORTED = ("5.2 / fig. 5.9: one, two and three robots, 20 runs each; more robots "
                     "give shorter paths to the victim, and with three robots the percolator's "
                     "path is about half the nearest-frontier strategy's.")
