@@ -107,6 +107,36 @@ def test_lone_robot_takes_the_team_starts_in_turn():
     assert bench_team.starts_as_grid({"config": {"robots": 3}, "seed": 2}, 3, "rotate")
 
 
+
+def test_lone_start_all_runs_every_start_and_pairs_their_mean():
+    """--lone-start all: a lone mission from each team start per seed (the first start's row
+    the same as in the other modes); the seed's lone time in the pairs is the mean over its
+    starts, censored when one of them timed out (counted at the limit)."""
+    fam = [bench_team.FAMILIES["rubble_0.5"]]
+    grid = bench_team.trial_grid(fam, [1, 2], [1, 3], ["percolator"], [], {}, lone="all")
+    lone = sorted((s, c.get("swap_start", 1)) for c, s in grid if c["robots"] == 1)
+    assert lone == [(1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3)]
+    assert sum(c["robots"] == 3 for c, _ in grid) == 2
+    rotate = bench_team.trial_grid(fam, [1, 2], [1, 3], ["percolator"], [], {})
+    assert all(item in grid for item in rotate)
+    assert all(bench_team.starts_as_grid({"config": {"robots": 1, "swap_start": k},
+                                          "seed": 2}, 3, "all") for k in (1, 2, 3))
+    rows = []
+    for k, t in ((1, 100.0), (2, 200.0), (3, 600.0)):      # seed 1: mean 300 s
+        rows.append(_row("rubble_0.5", 1, "percolator", 1, t))
+        rows[-1]["config"]["swap_start"] = k
+    for k, (t, ok) in ((1, (90.0, True)), (2, (math.nan, False)), (3, (510.0, True))):
+        rows.append(_row("rubble_0.5", 1, "percolator", 2, t, ok=ok))  # (90 + 600 + 510) / 3
+        rows[-1]["config"]["swap_start"] = k
+    rows += [_row("rubble_0.5", 3, "percolator", 1, 100.0),
+             _row("rubble_0.5", 3, "percolator", 2, 100.0)]
+    pairs = bench_team.pair_table(rows, 600.0, [1, 3])
+    team = next(p for p in pairs if p["comparison"] == "1 vs 3 robots")
+    assert team["n_used"] == 2 and team["one_censored"] == 1
+    assert team["median_ratio"] == pytest.approx((3.0 + 4.0) / 2)
+    cell = next(c for c in bench_team.cell_table(rows, 600.0) if c["robots"] == 1)
+    assert cell["n"] == 6
+
 def test_swap_start_puts_the_first_robot_on_another_start(tmp_path):
     """A lone mission with swap_start k starts robot r1 where the scenario's r<k> starts;
     nothing else of the world changes; a bad k is one clear error."""

@@ -20,7 +20,10 @@ start is the lone robot's equally often (the generators are not symmetric in the
 on the map families the victim lies nearest the first start in about half of the seeds,
 `place_in_world` picks it at random and the others farthest from it; on generated fields the
 first start, on the west side, is nearest in about 40 %); with ``first`` always from the
-first robot's start (the protocol of the bench's results before 2026-12-23). Each seed runs
+first robot's start (the protocol of the bench's results before 2026-12-23); with ``all``
+once from each team start, the seed's lone time being the mean over the starts (the expected
+time of a robot entering at one of the team's entry points, free of which start a seed's
+rotation happened to draw). Each seed runs
 every strategy and, for teams, every value of the explorer's ``coordination`` parameter that
 the explorer declares (none before it has one); a lone robot has no team mates to coordinate
 with and runs once per strategy.
@@ -127,21 +130,27 @@ def ideal_localisation_available() -> bool:
 
 # ----- the trial grid ------------------------------------------------------------------------
 
-LONE_STARTS = ("rotate", "first")
+LONE_STARTS = ("rotate", "first", "all")
 
 
 def lone_start(seed: int, team: int, mode: str = "rotate") -> int:
     """The team start (1-based) a lone robot of this seed starts from: ((seed - 1) mod team)
-    + 1 with "rotate", 1 with "first"."""
+    + 1 with "rotate", 1 with "first" (with "all": the first of `lone_starts`)."""
     return (int(seed) - 1) % int(team) + 1 if mode == "rotate" else 1
+
+
+def lone_starts(seed: int, team: int, mode: str = "rotate") -> list[int]:
+    """Every team start (1-based) a lone robot of this seed starts from: each of the team's
+    with "all" (one lone mission per start), else [`lone_start`]."""
+    return list(range(1, int(team) + 1)) if mode == "all" else [lone_start(seed, team, mode)]
 
 
 def starts_as_grid(row: dict, team: int, mode: str) -> bool:
     """Whether a recorded row's robots start as `trial_grid` starts them in `mode` (a lone
-    robot from `lone_start`'s team start, a team from its own starts)."""
+    robot from one of `lone_starts`, a team from its own starts)."""
     robots = int(row["config"].get("robots", 0))
-    want = lone_start(int(row["seed"]), team, mode) if robots == 1 else 1
-    return int(row["config"].get("swap_start", 1)) == want
+    want = lone_starts(int(row["seed"]), team, mode) if robots == 1 else [1]
+    return int(row["config"].get("swap_start", 1)) in want
 
 
 def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
@@ -152,8 +161,9 @@ def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
     A map family's config names its map relative to the maps folder (``map_yaml``), and
     the folder itself (``maps_dir``) only when it is not the vendored default, so recorded
     rows carry no machine's paths. A lone robot's config says which team start it takes
-    (``swap_start``, `lone_start`) only when that is not the first, so a lone mission from
-    the first start is the same row in either mode."""
+    (``swap_start``, `lone_starts`) only when that is not the first, so a lone mission from
+    the first start is the same row in every mode; with "all" a lone robot runs once from
+    each team start."""
     team_world = max(robots)
     grid = []
     for seed in seeds:
@@ -166,14 +176,15 @@ def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
             for strategy in strategies:
                 for n in robots:
                     modes = coordinations if (n > 1 and coordinations) else [None]
+                    starts = lone_starts(seed, team_world, lone) if n == 1 else [1]
                     for mode in modes:
-                        config = {**base, "robots": n, "strategy": strategy}
-                        start = lone_start(seed, team_world, lone) if n == 1 else 1
-                        if start != 1:
-                            config["swap_start"] = start
-                        if mode is not None:
-                            config["coordination"] = mode
-                        grid.append((config, seed))
+                        for start in starts:
+                            config = {**base, "robots": n, "strategy": strategy}
+                            if start != 1:
+                                config["swap_start"] = start
+                            if mode is not None:
+                                config["coordination"] = mode
+                            grid.append((config, seed))
     return grid
 
 
@@ -283,22 +294,35 @@ POOLED = "all families"
 
 
 def _by_seed(rows: list[dict], families: list[str], robots: int, strategy: str,
-             coordination: str) -> dict[tuple[str, int], dict]:
-    """The cell's missions of these families by (family, seed): the pairing key."""
-    return {(r["config"]["family"], int(r["seed"])): r for r in rows
-            if r["config"]["family"] in families
-            and _cell_key(r["config"])[1:] == (robots, strategy, coordination)
-            and not r["result"].get("error")}
+             coordination: str) -> dict[tuple[str, int], list[dict]]:
+    """The cell's missions of these families by (family, seed), the pairing key: one
+    mission, or a lone robot's from each team start (``--lone-start all``)."""
+    out: dict[tuple[str, int], list[dict]] = {}
+    for r in rows:
+        if r["config"]["family"] in families and not r["result"].get("error") \
+                and _cell_key(r["config"])[1:] == (robots, strategy, coordination):
+            out.setdefault((r["config"]["family"], int(r["seed"])), []).append(r)
+    return out
 
 
-def _compare(a_rows: dict[int, dict], b_rows: dict[int, dict], limit: float) -> dict:
+def _seed_time(rows: list[dict], limit: float) -> tuple[float, bool]:
+    """A seed's time to the victim: its mission's, or with a lone robot from each team start
+    the mean over the starts (the expected time of a robot entering at one of the team's
+    entry points; timeouts counted at the limit, so the mean is censored if one is)."""
+    times = [_row_time(r, limit) for r in rows]
+    return float(np.mean([t for t, _ in times])), any(c for _, c in times)
+
+
+def _compare(a_rows: dict[tuple, list[dict]], b_rows: dict[tuple, list[dict]],
+             limit: float) -> dict:
     from sar_bringup.experiments.paired import paired_ratio, paired_wilcoxon
 
     common = sorted(set(a_rows) & set(b_rows))   # (family, seed) keys
     seeds = [s for s in common
-             if not (_found_at_start(a_rows[s]) and _found_at_start(b_rows[s]))]
-    a = [_row_time(a_rows[s], limit) for s in seeds]
-    b = [_row_time(b_rows[s], limit) for s in seeds]
+             if not (all(map(_found_at_start, a_rows[s]))
+                     and all(map(_found_at_start, b_rows[s])))]
+    a = [_seed_time(a_rows[s], limit) for s in seeds]
+    b = [_seed_time(b_rows[s], limit) for s in seeds]
     args = ([t for t, _ in a], [t for t, _ in b], [c for _, c in a], [c for _, c in b])
     ratio = paired_ratio(*args)
     test = paired_wilcoxon(*args)
@@ -480,9 +504,13 @@ def write_summary(out: Path, info: dict, cells: list[dict], pairs: list[dict],
              "paired by seed: the same world, start poses and victim), and so is a pair in "
              f"which both found the victim within {FOUND_AT_START_S:g} s (in sight from the "
              "start: nothing to compare). A lone robot starts from "
-             + ("one of the team's starts in turn (seed s: start ((s - 1) mod team) + 1)"
-                if info.get("lone_start", "rotate") == "rotate"
-                else "the team's first start") + " (`--lone-start "
+             + {"rotate": "one of the team's starts in turn (seed s: start ((s - 1) mod "
+                          "team) + 1)",
+                "all": "each of the team's starts in turn, one mission per start; a seed's "
+                       "lone time in the pairs is the mean over its starts (timeouts at the "
+                       "limit)",
+                }.get(info.get("lone_start", "rotate"), "the team's first start")
+             + " (`--lone-start "
              + info.get("lone_start", "rotate") + "`).", "",
              "## Cells", "",
              "| family | robots | strategy | coordination | n | success | median t (s) | "
@@ -548,7 +576,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="folder of the vendored maps (default: tests/data/maps)")
     parser.add_argument("--lone-start", choices=LONE_STARTS, default="rotate",
                         help="the team start a lone robot takes: 'rotate' (default; seed s "
-                             "takes start ((s - 1) mod team) + 1) or 'first' (always r1's)")
+                             "takes start ((s - 1) mod team) + 1), 'first' (always r1's) or "
+                             "'all' (one lone mission from each start; pairs use their mean)")
 
 
 def _parse(args: argparse.Namespace) -> dict:
