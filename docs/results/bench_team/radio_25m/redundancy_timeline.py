@@ -103,11 +103,12 @@ def main() -> None:
             d = done[key]
             print(f"{key}: time {d['time']} (row {d['row_time']}), redundant "
                   f"{d['redundant']:.0%}, first merged maps {d['first_global_map_s']}", flush=True)
-    print("| family | missions | same time as the row | median redundant | all three on a merged "
-          "map (missions) | first merged map, median s (r1 / r2 / r3) | share of the mission "
-          "on a merged map (median) | cells seen twice by the end: already when the last "
-          "robot got a merged map (median share) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| family | missions | same time as the row | median redundant | never linked to the "
+          "ground, r2 / r3 (missions) | ever on a merged map, r2 / r3 (missions) | all three "
+          "on a merged map (missions) | first merged map, median s (r1 / r2 / r3) | share of "
+          "the mission on a merged map (median) | cells seen twice by the end: already when "
+          "the last robot got a merged map (median share) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for fam in sorted({k[0] for k in done}) + ["all"]:
         ds = [d for k, d in done.items() if fam in ("all", k[0])]
         same = sum(d["time"] == d["row_time"] for d in ds)
@@ -118,7 +119,10 @@ def main() -> None:
             for r in ("r1", "r2", "r3")]
         share = st.median(np.mean(list(d["global_map_share"].values())) for d in ds)
         before = [d["twice_before_all_merged"] / max(d["twice_cells"], 1) for d in merged]
+        never = [sum(d["linked_time"][k] == 0 for d in ds) for k in (1, 2)]
+        ever = [sum(r in d["first_global_map_s"] for d in ds) for r in ("r2", "r3")]
         print(f"| {fam} | {len(ds)} | {same} | {st.median(d['redundant'] for d in ds):.0%} | "
+              f"{never[0]} / {never[1]} | {ever[0]} / {ever[1]} | "
               f"{len(merged)} | " + " / ".join(f"{v:.0f}" for v in firsts)
               + f" | {share:.0%} | " + (f"{st.median(before):.0%}" if before else "n/a")
               + " |")
