@@ -268,7 +268,8 @@ class CoreMission:
         self.reference = ref
         # The monitor node's judging and figures; coverage only at the end (no status topic).
         self.monitor = MissionMonitor(self.robot_ids, ref, self.time_limit,
-                                      coverage_period=math.inf)
+                                      coverage_period=math.inf,
+                                      search_range=max(r.victim_range for r in robots))
         self.monitor.on_world(occ_world, self.scenario.world.meta)
         self.trace: list | None = None  # set to [] to record (ns, rid, true pose, est xy, cmd)
         self.steps = 0
@@ -413,6 +414,7 @@ class CoreMission:
                           [Alignment(r, a.x, a.y, a.theta, a.method, a.confidence)
                            for r, a in self.station.alignments.items() if a.accepted])
         mon.update_coverage()
+        sweep = mon.search_coverage()
         per = mon.path_lengths()
         te, re_ = mon.mean_merge_errors()
         leaves = [int(self.explore[r].inputs.explorer.stats["leaves"]) for r in self.robot_ids]
@@ -435,6 +437,8 @@ class CoreMission:
             "collisions": status.collisions,
             "coverage": mon.cov.coverage,
             "redundant_coverage": mon.cov.redundant,
+            "search_coverage": sweep.coverage,
+            "search_redundant": sweep.redundant,
             "leave_events": int(sum(leaves)),
             "leave_events_per_robot": leaves,
             "region_timeouts": int(sum(region_timeouts)),

@@ -52,6 +52,30 @@ def test_map_known_in_world_places_cells_with_start_pose():
     assert seen.sum() == 1 and seen[20, 10]
 
 
+
+def test_search_sweep_follows_the_path_within_range_and_line_of_sight():
+    """The victim sensor's sweep: the disc of its range around each pose, cut by walls; two
+    robots on the same path search the same cells (all redundant), on opposite sides of a
+    wall none of the same."""
+    meta = GridMeta(0.1, 0.0, 0.0)
+    occ = np.zeros((100, 100), np.int8)
+    occ[:, 50] = 100                                   # a wall along x = 5.0 m
+    path = np.array([[2.0, y, 0.0] for y in np.arange(2.0, 8.01, 0.1)])
+    a = mm.search_sweep(occ, meta, path, radius=1.5)
+    rows, cols = np.nonzero(a)
+    xs, ys = (cols + 0.5) * 0.1, (rows + 0.5) * 0.1
+    assert xs.max() < 3.6 and xs.min() > 0.4 and ys.min() > 0.4 and ys.max() < 9.6
+    assert a[50, 20] and a[50, 34] and not a[50, 37]   # 1.5 m either side of the path
+    near_wall = mm.search_sweep(occ, meta, np.array([[4.5, 5.0, 0.0]]), radius=2.0)
+    assert near_wall[50, 45] and not near_wall[:, 50:].any()   # the wall blocks the view
+    same = mm.coverage(occ == 0, [a, mm.search_sweep(occ, meta, path, radius=1.5)])
+    assert same.redundant == pytest.approx(1.0)
+    other = mm.search_sweep(occ, meta, path + np.array([6.0, 0.0, 0.0]), radius=1.5)
+    apart = mm.coverage(occ == 0, [a, other])
+    assert apart.redundant == 0.0
+    assert apart.coverage == pytest.approx(2 * a.sum() / (occ == 0).sum())
+    assert not mm.search_sweep(occ, meta, np.zeros((0, 3)), radius=1.5).any()
+
 def test_report_files(tmp_path):
     occ = np.zeros((50, 60), np.int8)
     occ[20:30, 20:25] = 100

@@ -79,6 +79,26 @@ def test_linked_time_coverage_and_merge_errors():
     assert all(math.isnan(v) for v in MissionMonitor(["r1"], "r1", 1.0).mean_merge_errors())
 
 
+
+def test_report_gives_the_search_sweep_of_the_true_paths():
+    """search_coverage / search_redundant: the victim sensor's sweep (search_range) along
+    each robot's sampled true path, on the true world."""
+    mon = MissionMonitor(["r1", "r2"], "r1", time_limit=10.0, search_range=1.0)
+    meta = GridMeta(0.1)
+    mon.on_world(np.zeros((40, 40), np.int8), meta)
+    for k in range(11):
+        t = 0.5 * k
+        mon.on_ground_truth("r1", t, int(t * NS), np.array([1.0 + 0.1 * k, 1.0, 0.0]))
+        mon.on_ground_truth("r2", t, int(t * NS), np.array([3.0, 3.0, 0.0]))
+    rep = mon.report()
+    assert 0.0 < rep["search_coverage"] < 1.0
+    assert rep["search_redundant"] == 0.0               # 1 m discs 2 m apart at the closest
+    both = MissionMonitor(["r1", "r2"], "r1", time_limit=10.0, search_range=1.0)
+    both.on_world(np.zeros((40, 40), np.int8), meta)
+    for rid in ("r1", "r2"):
+        both.on_ground_truth(rid, 0.0, 0, np.array([2.0, 2.0, 0.0]))
+    assert both.report()["search_redundant"] == pytest.approx(1.0)
+
 def test_report_of_a_mission_that_never_started():
     mon = MissionMonitor(["r1"], "r1", time_limit=5.0)
     assert mon.state == RUNNING

@@ -29,7 +29,9 @@ the explorer declares (none before it has one); a lone robot has no team mates t
 with and runs once per strategy.
 
 Per cell: success share, median time to the victim (timeouts counted at the time limit: a
-censored time), mean time over successes, total path, redundant coverage. Paired over seeds:
+censored time), mean time over successes, total path, redundant coverage (laser-mapped
+cells seen by more than one robot: issue 17's target) and redundant search (cells the victim
+sensor swept from more than one robot's true path, `metrics.search_sweep`). Paired over seeds:
 the team's speed-up (time of 1 robot / time of the team), the percolator's speed-up over
 nearest frontier (time NF / time percolator) and, with several coordination modes, each mode
 against the baseline; each with the Wilcoxon signed-rank test (``experiments.paired``).
@@ -271,6 +273,8 @@ def cell_table(rows: list[dict], limit: float) -> list[dict]:
         reached = [t for t, c in times if not c]
         paths = _finite(r["result"].get("path_length_total") for r in done)
         red = _finite(r["result"].get("redundant_coverage") for r in done)
+        # rows recorded before the runner gave the search sweep have none: NaN
+        search = _finite(r["result"].get("search_redundant") for r in done)
         seen_not_reached = sum(1 for r in done if not r["result"].get("success")
                                and float(r["result"].get("to_victim_time") or 0.0) > 0.0)
         out.append({
@@ -286,6 +290,7 @@ def cell_table(rows: list[dict], limit: float) -> list[dict]:
             "mean_path_total": float(np.mean(paths)) if paths else math.nan,
             "median_redundant_coverage": float(np.median(red)) if red else math.nan,
             "mean_redundant_coverage": float(np.mean(red)) if red else math.nan,
+            "median_search_redundant": float(np.median(search)) if search else math.nan,
         })
     return out
 
@@ -480,6 +485,7 @@ def mission_rows(rows: list[dict]) -> list[dict]:
             **{k: res.get(k, "") for k in (
                 "state", "success", "time_to_victim", "reached_by", "sim_time",
                 "path_length_total", "path_length_mean", "redundant_coverage", "coverage",
+                "search_redundant", "search_coverage",
                 "collisions", "leave_events", "to_victim_time", "density_achieved",
                 "wall_seconds",
                 "commit", "error")}})
@@ -514,15 +520,16 @@ def write_summary(out: Path, info: dict, cells: list[dict], pairs: list[dict],
              + info.get("lone_start", "rotate") + "`).", "",
              "## Cells", "",
              "| family | robots | strategy | coordination | n | success | median t (s) | "
-             "mean t reached (s) | median path (m) | median redundant | timeouts with the "
-             "victim in sight | found at the start |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "mean t reached (s) | median path (m) | median redundant | median redundant "
+             "search | timeouts with the victim in sight | found at the start |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in cells:
         lines.append(f"| {c['family']} | {c['robots']} | {c['strategy']} | "
                      f"{c['coordination'] or '-'} | {c['n']} | {c['success_share']:.0%} | "
                      f"{_f(c['median_time_censored'], 1)} | {_f(c['mean_time_reached'], 1)} | "
                      f"{_f(c['median_path_total'], 1)} | "
                      f"{_f(100 * c['median_redundant_coverage'], 0)} % | "
+                     f"{_f(100 * c['median_search_redundant'], 0)} % | "
                      f"{c['timeouts_victim_seen']} | {c['found_at_start']} |")
     lines += ["", "## Paired ratios", "",
               "| family | comparison | strategy | coordination | robots | pairs used | "

@@ -76,6 +76,14 @@ def known_starts(cfg: MissionConfig) -> dict:
                              for v in (sc.robot(rid).x, sc.robot(rid).y, sc.robot(rid).yaw)]}
 
 
+def search_range(cfg: MissionConfig) -> float:
+    """The monitor's ``search_range``: the longest victim sensor range of the team."""
+    from sar_sim.scenario import load_scenario
+
+    sc = load_scenario(cfg.scenario)
+    return float(max(sc.robot(rid).victim_range for rid in cfg.robot_ids))
+
+
 # A mission is a dozen processes on a few cores: thread pools in OpenBLAS, OpenMP and OpenCV
 # only add contention (their workers spin while they wait), so each node gets one thread
 # unless the user's environment says otherwise.
@@ -160,7 +168,8 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
         parameters={"robot_ids": cfg.robot_ids, "time_limit": float(cfg.time_limit),
                     "lockstep": cfg.lockstep,
                     "report_dir": os.path.abspath(cfg.out_dir),
-                    "victims_xy": [float(v) for v in cfg.victims_xy] or [0.0]},
+                    "victims_xy": [float(v) for v in cfg.victims_xy] or [0.0],
+                    "search_range": search_range(cfg)},
         restart=cfg.restart, env=logs))
     if cfg.foxglove_port is not None:
         specs.append(NodeSpec("foxglove_bridge", "sar_bringup.nodes.foxglove_bridge",

@@ -6,8 +6,10 @@ arrays of (x, y, theta), grids in the project's convention (see ``sar_common.gri
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from sar_common.grid import GridMeta
@@ -90,3 +92,32 @@ def coverage(world_free: np.ndarray, seen_masks: list[np.ndarray]) -> Coverage:
     n_free = max(int(free.sum()), 1)
     n_seen = int(((count > 0) & free).sum())
     return Coverage(n_seen / n_free, float(((count > 1) & free).sum() / max(n_seen, 1)), count)
+
+
+def search_sweep(world_occ: np.ndarray, world_meta: GridMeta, path_xy: np.ndarray,
+                 radius: float, spacing: float = 0.25) -> np.ndarray:
+    """Boolean mask over the world grid of the free cells a victim sensor of `radius` (m)
+    swept along a robot's true path (N, >=2) in the world frame: around each pose the part of
+    the disc in line of sight on the true world (`search_coverage.visible_polygon`, the rule
+    the explorer applies to a team mate's position), with poses taken every `spacing` m of
+    travel (the first and the last always). What the laser maps, a sensor of shorter range
+    has not necessarily searched: this is the search the mission actually did."""
+    from sar_explore.search_coverage import visible_polygon
+
+    occ = np.asarray(world_occ)
+    swept = np.zeros(occ.shape, dtype=np.uint8)
+    pts = np.asarray(path_xy, dtype=float).reshape(len(path_xy), -1)[:, :2] \
+        if len(path_xy) else np.zeros((0, 2))
+    last = None
+    for k, (x, y) in enumerate(pts):
+        if last is not None and k < len(pts) - 1 and math.hypot(x - last[0],
+                                                                y - last[1]) < spacing:
+            continue
+        last = (x, y)
+        poly = visible_polygon(occ, world_meta, (x, y), radius, free_below=1)
+        if poly is None:
+            continue
+        rows, cols = world_meta.world_to_cell(poly[:, 0], poly[:, 1])
+        cv2.fillPoly(swept, [np.stack([cols, rows], axis=1).astype(np.int32).reshape(-1, 1, 2)],
+                     1)
+    return (swept > 0) & (occ == 0)

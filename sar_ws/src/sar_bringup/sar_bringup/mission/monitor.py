@@ -9,8 +9,10 @@ not counted, so the figures do not depend on how late the last messages arrive.
 
 Figures: path length per robot from ground truth, time linked to the ground station (from
 the radio graphs), coverage and redundant coverage of the world's free area by the robots'
-maps (`metrics.coverage`), trajectory error of the SLAM poses, merge errors of the accepted
-alignments against the true relative start poses, collisions, victims found.
+maps (`metrics.coverage`), the same for the victim sensor's sweep along the true paths
+(`metrics.search_sweep`: what was searched, not only mapped), trajectory error of the SLAM
+poses, merge errors of the accepted alignments against the true relative start poses,
+collisions, victims found.
 """
 
 from __future__ import annotations
@@ -97,15 +99,18 @@ class MissionMonitor:
         time_limit: s of sim time.
         coverage_period: how often coverage is recomputed on the clock (s).
         trajectory_period: sampling period of the report's ground-truth path (s).
+        search_range: the victim sensor's range (m), for the search sweep's figures.
     """
 
     def __init__(self, robot_ids: list[str], reference: str, time_limit: float,
-                 coverage_period: float = 2.0, trajectory_period: float = 0.5) -> None:
+                 coverage_period: float = 2.0, trajectory_period: float = 0.5,
+                 search_range: float = 3.0) -> None:
         self.robot_ids = list(robot_ids)
         self.reference = reference
         self.time_limit = float(time_limit)
         self.coverage_period = float(coverage_period)
         self.trajectory_period = float(trajectory_period)
+        self.search_range = float(search_range)
         self.robots = {rid: RobotRecord() for rid in self.robot_ids}
         self.world: tuple[np.ndarray, GridMeta] | None = None
         self.merged: np.ndarray | None = None
@@ -240,6 +245,18 @@ class MissionMonitor:
                                                    occ.shape))
         self.cov = mm.coverage(occ == 0, masks)
 
+    def search_coverage(self) -> mm.Coverage:
+        """The victim sensor's sweep along the robots' sampled true paths (`metrics.
+        search_sweep`): the share of the world's free area searched, and the share of the
+        searched cells more than one robot searched (redundant search). Computed on demand
+        (the report and the runner's result), from the report's trajectory samples."""
+        if self.world is None:
+            return mm.Coverage(0.0, 0.0, np.zeros((0, 0), np.int16))
+        occ, meta = self.world
+        masks = [mm.search_sweep(occ, meta, path, self.search_range)
+                 for path in self.trajectories().values()]
+        return mm.coverage(occ == 0, masks)
+
     def path_lengths(self) -> list[float]:
         """Ground-truth path length (m) per robot, in team order."""
         return [self.robots[r].path_length for r in self.robot_ids]
@@ -317,6 +334,7 @@ class MissionMonitor:
             "total_path_length_m": sum(r.path_length for r in self.robots.values()),
             "coverage": self.cov.coverage,
             "redundant_coverage": self.cov.redundant,
+            **self._search_figures(),
             "collisions": sum(r.collisions for r in self.robots.values()),
             "merges_accepted": self.merges[0],
             "merges_rejected": self.merges[1],
@@ -329,6 +347,10 @@ class MissionMonitor:
             "late_local_inputs": sum(r.late_local_inputs for r in self.robots.values()),
             "robots": robots,
         }
+
+    def _search_figures(self) -> dict:
+        sweep = self.search_coverage()
+        return {"search_coverage": sweep.coverage, "search_redundant": sweep.redundant}
 
     def trajectories(self) -> dict[str, np.ndarray]:
         """Sampled ground-truth path per robot (with its last pose), for the report image."""

@@ -58,6 +58,7 @@ DEFAULTS = {
     "victims_xy": [0.0],            # flat [x1, y1, x2, y2, ...] in world, for the report
     "coverage_period": 2.0,
     "trajectory_period": 0.5,
+    "search_range": 3.0,
     "lockstep": False,
 }
 DESCRIPTIONS = {
@@ -71,6 +72,8 @@ DESCRIPTIONS = {
     "victims_xy": "true victim positions in world, flattened x, y pairs (m); report only",
     "coverage_period": "how often coverage is recomputed (s of sim time)",
     "trajectory_period": "sampling period of the ground-truth path for the report (s)",
+    "search_range": "victim sensor range (m): the report's search coverage and redundant "
+                    "search along the true paths",
 }
 
 
@@ -89,7 +92,8 @@ class MonitorNode(Node):
         self.victims = [(xy[i], xy[i + 1]) for i in range(0, len(xy) - 1, 2)]
         self.monitor = MissionMonitor(self.robot_ids, p["reference_robot"],
                                       float(p["time_limit"]), float(p["coverage_period"]),
-                                      float(p["trajectory_period"]))
+                                      float(p["trajectory_period"]),
+                                      search_range=float(p["search_range"]))
         self.report_written = False
         self.lockstep = bool(p["lockstep"])
         self._finish_timer = None
