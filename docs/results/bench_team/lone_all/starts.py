@@ -1,7 +1,9 @@
 """1 -> 3 robots three ways, from a `--lone-start all` folder (a lone mission from each team
 start per seed): the lone robot from the rotated start only (``--lone-start rotate``'s
 pairs), the mean over the three starts (the bench's pairs with ``all``), and every (seed,
-start) pair. Also checks the folder's team rows against another folder's (same time?).
+start) pair; and the team against the best of its three lone robots (three robots that
+shared nothing would reach the victim when the first of them would alone: a ratio above 1
+is what sharing added). Also checks the folder's team rows against another folder's.
 
     ./sar exec -- python docs/results/bench_team/lone_all/starts.py RUNS.jsonl \
         [OTHER_TEAM_RUNS.jsonl | -] [STRATEGY]
@@ -65,8 +67,9 @@ def main() -> None:
         print(f"team rows against {sys.argv[2]}: {same} of {len(common)} give the same time\n")
     print("| family | seeds with all 3 starts | 1 -> 3, lone from the rotated start | "
           "1 -> 3, lone mean over the 3 starts | 1 -> 3, every (seed, start) pair | "
+          "best lone start / team (team slower than its best lone robot) | "
           "median lone time by start r1 / r2 / r3 (s) |")
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     fams = sorted({k[0] for k in team})
     for fam in fams + ["pooled"]:
         keys = sorted(k for k in team if (fam == "pooled" or k[0] == fam)
@@ -78,10 +81,12 @@ def main() -> None:
                  any(c for _, c in lone[k].values())) for k in keys]
         mean_pairs = [(m, team[k]) for m, k in zip(mean, keys, strict=True)]
         every = [(lone[k][s], team[k]) for k in keys for s in (1, 2, 3)]
+        best = [(min(lone[k].values()), team[k]) for k in keys]
+        slower = sum(1 for (b, _), (t, _) in best if t > 1.05 * b)
         by_start = " / ".join(f"{st.median(lone[k][s][0] for k in keys):.0f}"
                               for s in (1, 2, 3))
         print(f"| {fam} | {len(keys)} | {ratio_stats(rot)} | {ratio_stats(mean_pairs)} | "
-              f"{ratio_stats(every)} | {by_start} |")
+              f"{ratio_stats(every)} | {ratio_stats(best)} ({slower}) | {by_start} |")
 
 
 if __name__ == "__main__":
