@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sar_bringup.experiments.bench_core import _world
+from sar_bringup.experiments.bench_core import _Timed, _world
 from sar_bringup.mission_core import CoreMission
 
 SIM_SECONDS = 60.0
@@ -31,16 +31,8 @@ def main() -> None:
                     time_limit=SIM_SECONDS, particles=30)
     busy: dict[str, float] = {}
 
-    def timed(owner, name: str, lane: str) -> None:
-        fn = getattr(owner, name)
-
-        def wrapper(*args, **kwargs):
-            t0 = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                busy[lane] = busy.get(lane, 0.0) + time.perf_counter() - t0
-        setattr(owner, name, wrapper)
+    def timed(owner, name: str, lane: str) -> None:   # wall time: lanes wait in wall time
+        setattr(owner, name, _Timed(getattr(owner, name), busy, lane, time.perf_counter))
 
     for rid in m.robot_ids:
         for name in ("on_odom", "on_scan", "outputs"):

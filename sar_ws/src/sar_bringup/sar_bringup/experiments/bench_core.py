@@ -106,17 +106,18 @@ def _world(folder: Path, n: int, seed: int, size: float, density: float) -> Path
 
 
 class _Timed:
-    """Callable wrapper adding the thread CPU time of each call to `totals[name]`."""
+    """Callable wrapper adding the time of each call to `totals[name]`: thread CPU time, or
+    another `clock` (e.g. time.perf_counter for wall time)."""
 
-    def __init__(self, fn, totals: dict, name: str) -> None:
-        self.fn, self.totals, self.name = fn, totals, name
+    def __init__(self, fn, totals: dict, name: str, clock=time.thread_time) -> None:
+        self.fn, self.totals, self.name, self.clock = fn, totals, name, clock
 
     def __call__(self, *args, **kwargs):
-        t0 = time.thread_time()
+        t0 = self.clock()
         try:
             return self.fn(*args, **kwargs)
         finally:
-            self.totals[self.name] = self.totals.get(self.name, 0.0) + time.thread_time() - t0
+            self.totals[self.name] = self.totals.get(self.name, 0.0) + self.clock() - t0
 
 
 @contextlib.contextmanager
