@@ -1,5 +1,6 @@
-"""Pair an option's 3-robot radio missions with the baseline's (same family, strategy, seed):
-time baseline / option (median of pairs, Wilcoxon), redundant coverage, timeouts.
+"""Pair an option's 3-robot missions with the baseline's (same family, strategy, seed; any
+communication): time baseline / option (median of pairs, Wilcoxon), redundant coverage,
+redundant search (where both rows have it), timeouts.
 
     ./sar exec -- python docs/results/bench_team/radio_25m/compare_arm.py BASELINE.jsonl ARM.jsonl
 """
@@ -28,9 +29,12 @@ def time_of(res: dict, limit: float = 600.0) -> float:
 base, arm = rows(sys.argv[1]), rows(sys.argv[2])
 groups = sorted({(f, s) for f, s, _ in arm}) + [("all", s) for s in
                                                 sorted({s for _, s, _ in arm})]
+search = all("search_redundant" in r for r in list(base.values()) + list(arm.values()))
 print("| family | strategy | pairs | time base / option, median of pairs (p) | median t base / "
-      "option (s) | redundant base / option | path base / option (m) | timeouts base / option |")
-print("|---|---|---|---|---|---|---|---|")
+      "option (s) | redundant base / option | " + ("redundant search base / option | "
+                                                  if search else "")
+      + "path base / option (m) | timeouts base / option |")
+print("|---|---|---|---|---|---|---|" + ("---|" if search else "") + "---|")
 for fam, strat in groups:
     keys = [k for k in arm if k in base and k[1] == strat and (fam == "all" or k[0] == fam)]
     if not keys:
@@ -46,6 +50,8 @@ for fam, strat in groups:
     pa = st.median(arm[k]["path_length_total"] for k in keys)
     to_b = sum(not base[k]["success"] for k in keys)
     to_a = sum(not arm[k]["success"] for k in keys)
+    sr = (f"{st.median(base[k]['search_redundant'] for k in keys):.0%} / "
+          f"{st.median(arm[k]['search_redundant'] for k in keys):.0%} | ") if search else ""
     print(f"| {fam} | {strat} | {len(keys)} | {st.median(ratios):.2f} ({p:.3g}) | "
-          f"{st.median(tb):.0f} / {st.median(ta):.0f} | {rb:.0%} / {ra:.0%} | "
+          f"{st.median(tb):.0f} / {st.median(ta):.0f} | {rb:.0%} / {ra:.0%} | {sr}"
           f"{pb:.0f} / {pa:.0f} | {to_b} / {to_a} |")
