@@ -42,6 +42,17 @@ def run_missions(log: Path, trials: Iterable[tuple[dict, int]],
         report(config, seed, result)
 
 
+def team_rows(path: Path | str) -> dict[tuple[str, str, int], dict]:
+    """The results of a bench runs.jsonl's three-robot `utility_reduction` missions by
+    (family, strategy, seed)."""
+    out = {}
+    for row in read_rows(Path(path)):
+        c = row["config"]
+        if c["robots"] == 3 and c.get("coordination") == "utility_reduction":
+            out[(c["family"], c["strategy"], row["seed"])] = row["result"]
+    return out
+
+
 def find_row(runs: Path, seed: int, robots: int, strategy: str) -> dict:
     """The first row of ``runs`` with this seed, team size and strategy and no explorer
     overrides (a mission of the experiment as committed).

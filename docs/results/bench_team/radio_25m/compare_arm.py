@@ -5,21 +5,14 @@ redundant search (where both rows have it), timeouts.
     ./sar exec -- python docs/results/bench_team/radio_25m/compare_arm.py BASELINE.jsonl ARM.jsonl
 """
 
-import json
 import statistics as st
 import sys
+from pathlib import Path
 
 from scipy.stats import wilcoxon
 
-
-def rows(path: str) -> dict:
-    out = {}
-    for line in open(path):
-        r = json.loads(line)
-        c = r["config"]
-        if c["robots"] == 3 and c.get("coordination") == "utility_reduction":
-            out[(c["family"], c["strategy"], r["seed"])] = r["result"]
-    return out
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from runs_log import team_rows as rows  # noqa: E402
 
 
 def time_of(res: dict, limit: float = 600.0) -> float:

@@ -7,21 +7,18 @@ another folder's rows of the same missions (a timeout equals a timeout).
 
 from __future__ import annotations
 
-import json
 import math
 import statistics as st
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from runs_log import team_rows  # noqa: E402
 
 
 def load(path: str) -> dict:
-    out = {}
-    for line in open(path):
-        r = json.loads(line)
-        c = r["config"]
-        if c["robots"] == 3 and c["strategy"] == "percolator" \
-                and c.get("coordination") == "utility_reduction":
-            out[(c["family"], r["seed"])] = r["result"]
-    return out
+    """The three-robot percolator missions by (family, seed)."""
+    return {(f, seed): r for (f, s, seed), r in team_rows(path).items() if s == "percolator"}
 
 
 def same_time(a: dict, b: dict) -> bool:
