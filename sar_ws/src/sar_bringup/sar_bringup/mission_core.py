@@ -183,6 +183,7 @@ class CoreMission:
                  seed: int = 0, time_limit: float = 600.0, particles: int | None = None,
                  overrides: dict | None = None) -> None:
         from sar_bringup.mission.graph import MissionConfig, mission_specs
+        from sar_bringup.nodes.monitor_node import DEFAULTS as MONITOR_DEFAULTS
         from sar_explore.explore_messages import ExplorePort
         from sar_explore.explore_settings import PARAMETERS as EXPLORE_PARAMETERS
         from sar_explore.explore_settings import inputs_from_parameters
@@ -267,9 +268,10 @@ class CoreMission:
             else self.robot_ids[0]
         self.reference = ref
         # The monitor node's judging and figures; coverage only at the end (no status topic).
+        monitor_p = _node_parameters(specs[("", "monitor")], MONITOR_DEFAULTS)
         self.monitor = MissionMonitor(self.robot_ids, ref, self.time_limit,
                                       coverage_period=math.inf,
-                                      search_range=max(r.victim_range for r in robots))
+                                      search_range=float(monitor_p["search_range"]))
         self.monitor.on_world(occ_world, self.scenario.world.meta)
         self.trace: list | None = None  # set to [] to record (ns, rid, true pose, est xy, cmd)
         self.steps = 0
@@ -414,7 +416,6 @@ class CoreMission:
                           [Alignment(r, a.x, a.y, a.theta, a.method, a.confidence)
                            for r, a in self.station.alignments.items() if a.accepted])
         mon.update_coverage()
-        sweep = mon.search_coverage()
         per = mon.path_lengths()
         te, re_ = mon.mean_merge_errors()
         leaves = [int(self.explore[r].inputs.explorer.stats["leaves"]) for r in self.robot_ids]
@@ -437,8 +438,7 @@ class CoreMission:
             "collisions": status.collisions,
             "coverage": mon.cov.coverage,
             "redundant_coverage": mon.cov.redundant,
-            "search_coverage": sweep.coverage,
-            "search_redundant": sweep.redundant,
+            **mon.search_figures(),
             "leave_events": int(sum(leaves)),
             "leave_events_per_robot": leaves,
             "region_timeouts": int(sum(region_timeouts)),

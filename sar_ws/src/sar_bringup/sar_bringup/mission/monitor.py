@@ -334,7 +334,7 @@ class MissionMonitor:
             "total_path_length_m": sum(r.path_length for r in self.robots.values()),
             "coverage": self.cov.coverage,
             "redundant_coverage": self.cov.redundant,
-            **self._search_figures(),
+            **self.search_figures(),
             "collisions": sum(r.collisions for r in self.robots.values()),
             "merges_accepted": self.merges[0],
             "merges_rejected": self.merges[1],
@@ -348,7 +348,8 @@ class MissionMonitor:
             "robots": robots,
         }
 
-    def _search_figures(self) -> dict:
+    def search_figures(self) -> dict:
+        """`search_coverage`'s figures as the report (and the runner's result) give them."""
         sweep = self.search_coverage()
         return {"search_coverage": sweep.coverage, "search_redundant": sweep.redundant}
 
