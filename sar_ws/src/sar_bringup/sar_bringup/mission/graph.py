@@ -7,8 +7,12 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sar_bringup.mission.launcher import NodeSpec
+
+if TYPE_CHECKING:
+    from sar_sim.scenario import Scenario
 
 
 def package_config(package: str, name: str) -> str | None:
@@ -64,23 +68,17 @@ class MissionConfig:
     foxglove_port: int | None = None
 
 
-def known_starts(cfg: MissionConfig) -> dict:
+def known_starts(cfg: MissionConfig, sc: Scenario) -> dict:
     """Unlimited comm: the merge node's ``known_starts`` (x, y, yaw of every robot's start in
     the scenario's world frame), else nothing."""
     if cfg.comm != "unlimited":
         return {}
-    from sar_sim.scenario import load_scenario
-
-    sc = load_scenario(cfg.scenario)
     return {"known_starts": [float(v) for rid in cfg.robot_ids
                              for v in (sc.robot(rid).x, sc.robot(rid).y, sc.robot(rid).yaw)]}
 
 
-def search_range(cfg: MissionConfig) -> float:
+def search_range(cfg: MissionConfig, sc: Scenario) -> float:
     """The monitor's ``search_range``: the longest victim sensor range of the team."""
-    from sar_sim.scenario import load_scenario
-
-    sc = load_scenario(cfg.scenario)
     return float(max(sc.robot(rid).victim_range for rid in cfg.robot_ids))
 
 
@@ -114,6 +112,9 @@ def lockstep_consumers(cfg: MissionConfig) -> list[str]:
 
 def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
     """NodeSpecs of the whole mission graph, simulator first."""
+    from sar_sim.scenario import load_scenario
+
+    scenario = load_scenario(cfg.scenario)
     # Nodes that read the ROS clock run on sim time (a /clock subscription each); SLAM and the
     # explorer read no clock (every output is stamped with its input's stamp) and the monitor
     # has its own /clock subscription, so none of them pays for a copy of every tick.
@@ -161,7 +162,7 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
         specs.append(NodeSpec(
             "merge", "sar_merge.merge_node", parameter_files=files("sar_merge", "merge.yaml"),
             parameters={**sim_time, "robot_ids": cfg.robot_ids, "lockstep": cfg.lockstep,
-                        "seed": cfg.seed, **known_starts(cfg), **extra("merge")},
+                        "seed": cfg.seed, **known_starts(cfg, scenario), **extra("merge")},
             restart=cfg.restart, env=logs))
     specs.append(NodeSpec(
         "monitor", "sar_bringup.nodes.monitor_node",
@@ -169,7 +170,7 @@ def mission_specs(cfg: MissionConfig) -> list[NodeSpec]:
                     "lockstep": cfg.lockstep,
                     "report_dir": os.path.abspath(cfg.out_dir),
                     "victims_xy": [float(v) for v in cfg.victims_xy] or [0.0],
-                    "search_range": search_range(cfg)},
+                    "search_range": search_range(cfg, scenario)},
         restart=cfg.restart, env=logs))
     if cfg.foxglove_port is not None:
         specs.append(NodeSpec("foxglove_bridge", "sar_bringup.nodes.foxglove_bridge",
