@@ -226,7 +226,7 @@ class CoreMission:
         robots = tuple(self.scenario.robot(r) for r in self.robot_ids)
         self.sim = MultiRobotSimulator(self.scenario, seed=sim_seed, robots=robots,
                                        robots_block_lasers=bool(sim_p["robots_block_lasers"]))
-        radio_params = radio.RadioParams.from_dict(dict(self.scenario.radio))
+        self.radio_params = radio_params = radio.RadioParams.from_dict(dict(self.scenario.radio))
         occ_world = self.scenario.world.occupancy()
         self.stepper = SimStepper(
             self.sim, float(sim_p["step_dt"]), float(sim_p["cmd_timeout"]),
@@ -484,6 +484,25 @@ def _sensing(scenario_path: Path, sensing: dict) -> None:
         raise CoreMissionError(f"sensing {sensing}: {e}") from None
 
 
+def _radio(scenario_path: Path, radio: dict) -> None:
+    """Lay ``radio`` (RadioParams fields, e.g. {"multi_hop": True}) over a scenario file's
+    radio section."""
+    from dataclasses import replace
+
+    from sar_sim.radio import RadioParams
+    from sar_sim.scenario import load_scenario, save_scenario
+
+    if not isinstance(radio, dict):
+        raise CoreMissionError(f"radio must be a mapping of radio parameters, got {radio!r}")
+    sc = load_scenario(scenario_path)
+    merged = {**sc.radio, **radio}
+    try:
+        RadioParams.from_dict(merged)
+    except (TypeError, ValueError) as e:
+        raise CoreMissionError(f"radio {radio}: {e}") from None
+    save_scenario(scenario_path, replace(sc, radio=merged))
+
+
 def _swap_start(scenario_path: Path, k: int) -> None:
     """Exchange the start poses of the scenario's first robot and its k-th (1-based)."""
     from dataclasses import replace
@@ -515,7 +534,8 @@ def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMissi
     runs the first ``robots`` of them, so team sizes share starts and victim], swap_start
     [1: robot r1 and robot r<swap_start> exchange start poses, so a lone mission can start
     from any of the team's starts], comm
-    ["unlimited"], merge [True], radio_range [10.0 m], time_limit [600.0 s], particles [None:
+    ["unlimited"], merge [True], radio_range [10.0 m], radio [{}: RadioParams fields laid over
+    the scenario's radio, e.g. {"multi_hop": True}], time_limit [600.0 s], particles [None:
     slam.yaml], noise_pct [0: one value, a list or "10,15"], sensing [{}: LaserSpec fields
     for every robot], overrides [{}] (node parameters), wall_limit [None s; used by
     `run_core_mission`].
@@ -526,7 +546,7 @@ def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMissi
     from sar_bringup.mission.run_mission import MissionInputError, generate_world_files
 
     known = {"robots", "strategy", "density", "size", "buildings", "from_map", "world_seed",
-             "scenario_robots", "swap_start", "comm", "merge", "radio_range", "time_limit",
+             "scenario_robots", "swap_start", "comm", "merge", "radio_range", "radio", "time_limit",
              "particles", "noise_pct", "sensing", "overrides", "wall_limit"}
     unknown = set(config) - known
     if unknown:
@@ -552,6 +572,8 @@ def core_mission_from_config(config: dict, seed: int, folder: Path) -> CoreMissi
         raise CoreMissionError(str(e)) from None
     if config.get("sensing"):
         _sensing(path, dict(config["sensing"]))
+    if config.get("radio"):
+        _radio(path, config["radio"])
     if "swap_start" in config:
         k = config["swap_start"]
         if isinstance(k, bool) or not isinstance(k, int):

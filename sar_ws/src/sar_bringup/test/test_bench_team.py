@@ -157,6 +157,24 @@ def test_swap_start_puts_the_first_robot_on_another_start(tmp_path):
             core_mission_from_config({**base, "swap_start": bad}, 4, tmp_path / "c")
 
 
+def test_radio_config_lays_radio_parameters_over_the_scenario(tmp_path):
+    """A mission config's ``radio`` reaches the mission's link model (multi-hop relaying);
+    an unknown or bad radio parameter is one clear error."""
+    from sar_bringup.mission_core import CoreMissionError, core_mission_from_config
+
+    base = {"robots": 3, "size": 10.0, "density": 0.3, "time_limit": 5.0, "particles": 2,
+            "comm": "radio"}
+    plain = core_mission_from_config(base, 4, tmp_path / "a")
+    relayed = core_mission_from_config({**base, "radio": {"multi_hop": True}}, 4, tmp_path / "b")
+    assert not plain.scenario.radio.get("multi_hop")
+    assert relayed.scenario.radio["multi_hop"] is True
+    assert relayed.scenario.radio["range_m"] == plain.scenario.radio["range_m"]
+    assert relayed.radio_params.multi_hop and not plain.radio_params.multi_hop
+    for bad in ({"hops": 2}, {"range_m": -1.0}, "multi_hop"):
+        with pytest.raises(CoreMissionError, match="radio"):
+            core_mission_from_config({**base, "radio": bad}, 4, tmp_path / "c")
+
+
 def test_grid_takes_the_coordination_modes_the_explorer_declares(monkeypatch, tmp_path):
     from sar_explore import explorer_config
 
@@ -191,6 +209,20 @@ def test_explore_overrides_are_typed_checked_and_reach_the_mission(monkeypatch):
                                "assignment", "explore": {"team_search": True}}, 1)
     assert seen["overrides"]["explore"] == {"team_search": True, "coordination": "assignment"}
     assert "explore" not in seen and "family" not in seen
+
+
+def test_radio_overrides_are_typed_checked_and_need_the_radio(tmp_path):
+    assert bench_team.radio_overrides(["multi_hop=true", "range_m=12"]) == {
+        "multi_hop": True, "range_m": 12.0}
+    for bad in ("multi_hop", "hops=2", "multi_hop=maybe", "range_m=x", "range_m=-3"):
+        with pytest.raises(bench_team.BenchInputError, match="--radio"):
+            bench_team.radio_overrides([bad])
+    from sar_bringup.cli import main as sar
+
+    # with unlimited communication there is no radio to set: one line, nothing written
+    rc = sar(["bench", "team", "--families", "rubble_0.3", "--seeds", "1", "--radio",
+              "multi_hop=true", "--out", str(tmp_path / "b")])
+    assert rc == 2 and not (tmp_path / "b").exists()
 
 
 def test_vendored_maps_of_every_map_family_exist():

@@ -579,6 +579,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--explore", action="append", default=[], metavar="NAME=VALUE",
                         help="an explorer parameter for every mission (repeatable), e.g. "
                              "team_search=true; recorded in each row's config")
+    parser.add_argument("--radio", action="append", default=[], metavar="NAME=VALUE",
+                        help="a radio parameter for every mission (repeatable; with --comm "
+                             "radio), e.g. multi_hop=true; recorded in each row's config")
     parser.add_argument("--maps", default=None,
                         help="folder of the vendored maps (default: tests/data/maps)")
     parser.add_argument("--lone-start", choices=LONE_STARTS, default="rotate",
@@ -647,6 +650,11 @@ def _parse(args: argparse.Namespace) -> dict:
     explore = explore_overrides(getattr(args, "explore", None) or [])
     if explore:
         common["explore"] = explore
+    radio = radio_overrides(getattr(args, "radio", None) or [])
+    if radio:
+        if args.comm != "radio":
+            raise BenchInputError("--radio: radio parameters need --comm radio")
+        common["radio"] = radio
     if args.particles is not None:
         common["particles"] = int(args.particles)
     if args.slam == "off":
@@ -691,6 +699,38 @@ def explore_overrides(items: list[str]) -> dict:
         if name == "coordination":
             raise BenchInputError("--explore coordination: use --coordination")
         out[name] = value
+    return out
+
+
+def radio_overrides(items: list[str]) -> dict:
+    """``NAME=VALUE`` items -> radio parameters (`sar_sim.radio.RadioParams` fields), typed
+    like each field's default and checked by RadioParams; raises BenchInputError."""
+    from dataclasses import fields
+
+    from sar_sim.radio import RadioParams
+
+    defaults = {f.name: f.default for f in fields(RadioParams)}
+    out: dict = {}
+    for item in items:
+        name, sep, text = str(item).partition("=")
+        name, text = name.strip(), text.strip()
+        if not sep or name not in defaults:
+            raise BenchInputError(f"--radio {item!r}: expected NAME=VALUE with NAME one of "
+                                  f"{', '.join(sorted(defaults))}")
+        kind = type(defaults[name])
+        try:
+            if kind is bool:
+                if text.lower() not in ("true", "false"):
+                    raise ValueError(text)
+                out[name] = text.lower() == "true"
+            else:
+                out[name] = kind(text)
+        except ValueError:
+            raise BenchInputError(f"--radio {item!r}: {name} takes a {kind.__name__}") from None
+    try:
+        RadioParams.from_dict(out)
+    except (TypeError, ValueError) as e:
+        raise BenchInputError(f"--radio: {e}") from None
     return out
 
 
