@@ -196,3 +196,5 @@ explore:
     share_crowded: true
     # while leaving a crowded region (U_I alone), skip frontiers a team mate covers (near its goal, on its side, assigned to it) when any other remains
     leave_own_side: false
+    # while leaving a crowded region, score the frontiers at least leave_min_distance away by 'gain' (U_I alone, ignoring the cost: section 4.1.2) or 'utility' (U_I - U_C, eq. 4.8)
+    leave_score: "gain"

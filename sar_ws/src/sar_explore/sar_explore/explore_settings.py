@@ -161,6 +161,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "leave_own_side": (False, "while leaving a crowded region (U_I alone), skip frontiers a "
                               "team mate covers (near its goal, on its side, assigned to it) "
                               "when any other remains"),
+    "leave_score": ("gain", "while leaving a crowded region, score the frontiers at least "
+                            "leave_min_distance away by 'gain' (U_I alone, ignoring the cost: "
+                            "section 4.1.2) or 'utility' (U_I - U_C, eq. 4.8)"),
 }
 
 
@@ -247,7 +250,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         claim_memory=float(p["claim_memory"]),
         team_announce_period=float(p["team_announce_period"]),
         share_crowded=bool(p["share_crowded"]),
-        leave_own_side=bool(p["leave_own_side"]))
+        leave_own_side=bool(p["leave_own_side"]), leave_score=str(p["leave_score"]))
 
 
 def inputs_from_parameters(p: dict, namespace: str = "",

@@ -15,6 +15,7 @@ from sar_explore.utility import UtilityWeights
 
 STRATEGIES = ("percolator", "nearest_frontier", "utility")
 COST_MODELS = ("wavefront", "manhattan")
+LEAVE_SCORES = ("gain", "utility")  # leave_score: U_I alone (4.1.2) or U_I - U_C (eq. 4.8)
 
 # Explorer states (sar_interfaces/ExplorerStatus.state).
 IDLE, EXPLORING, LEAVING, TO_VICTIM, VICTIM_REACHED, EXPLORED, RECOVERING_STATE, STANDBY = (
@@ -169,6 +170,10 @@ class ExplorerConfig:
             mate's goal, on its side of the partition, or assigned to it) are skipped when
             any other remains: choosing by gain alone, a leaving robot otherwise crosses into
             its team mates' regions, which a share of 0.5-0.9 less gain does not prevent.
+        leave_score: how a leaving robot scores the frontiers at least leave_min_distance
+            away: "gain" (U_I alone, ignoring the cost, as section 4.1.2 says) or "utility"
+            (eq. 4.8's U_I - U_C, as when not leaving): choosing by gain alone sends the
+            robot to the best void anywhere on the map, however far.
     """
 
     strategy: str = "percolator"
@@ -228,10 +233,14 @@ class ExplorerConfig:
     team_announce_period: float = 2.0
     share_crowded: bool = True
     leave_own_side: bool = False
+    leave_score: str = "gain"
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
             raise ExplorerError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.leave_score not in LEAVE_SCORES:
+            raise ExplorerError(f"leave_score must be one of {LEAVE_SCORES}, got "
+                                f"{self.leave_score!r}")
         if self.coordination not in COORDINATION_MODES:
             raise ExplorerError(f"coordination must be one of {COORDINATION_MODES}, got "
                                 f"{self.coordination!r}")

@@ -319,7 +319,8 @@ class GoalSelection:
             if cfg.coordination == "assignment" and cand.coverage is not None:
                 score = score - NEAREST_CLAIM_COST * cfg.weights.team_reduction * cand.coverage
         elif self.leave.leaving:
-            score = gain_eff.copy()
+            score = (gain_eff.copy() if cfg.leave_score == "gain"
+                     else utility(cand.gain, cand.cost, cfg.weights, cand.coverage))
             far = np.hypot(cand.xy[:, 0] - pose[0],
                            cand.xy[:, 1] - pose[1]) >= cfg.leave_min_distance
             if far.any():

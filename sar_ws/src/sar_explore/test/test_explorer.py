@@ -224,6 +224,27 @@ def test_leaving_robot_keeps_off_its_team_mates_side_with_leave_own_side():
     assert goals[False] > 6.5 and goals[True] < 3.5
 
 
+def test_leave_score_gain_goes_for_the_best_void_utility_counts_the_way_there():
+    # A frontier 0.5 m to the left opens onto 0.2 m before a wall, one 23 m to the right onto
+    # 3 m of unknown: by U_I alone (section 4.1.2) a leaving robot drives to the far void;
+    # with leave_score "utility" the 23 m of travel count (eq. 4.8) and it takes the near one.
+    occ = np.full((40, 300), -1, dtype=np.int8)
+    occ[:, 30:271] = 0
+    occ[:, :28] = 100
+    pose = np.array([3.55, 2.05, 0.0])
+    goals = {}
+    for score in ("gain", "utility"):
+        cfg = ExplorerConfig(strategy="percolator", leave_min_distance=0.0, search_range=0.0,
+                             leave_score=score)
+        exp = Explorer(cfg)
+        exp.set_map(occ, META)
+        exp.leave.leaving = True
+        goals[score] = exp.step(0.0, pose, no_scan()).status.goal[0]
+    assert goals["gain"] > 20.0 and goals["utility"] < 3.5
+    with pytest.raises(ExplorerError, match="leave_score"):
+        ExplorerConfig(leave_score="cost")
+
+
 def test_path_partition_covers_frontiers_nearer_by_path_to_a_team_mate():
     from sar_explore.goal_selection import Candidates
     from sar_explore.path_cost import CostConfig, build_cost_grid
