@@ -60,6 +60,8 @@ explore:
     team_partition: true
     # coverage share (0..1) of frontiers on a team mate's side
     partition_share: 0.5
+    # utility_reduction: the Voronoi split's sites, 'goal' (team mates' announced goals, straight line) or 'position' (team mates' announced positions, path cost)
+    partition_by: "goal"
     # while a team mate heads for a victim it sees, stop for up to this long, then explore on (s); 0 = never stand down
     stand_down_timeout: 60.0
     # dt of eq. 4.12 (s)

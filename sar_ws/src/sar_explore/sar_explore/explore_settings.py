@@ -55,6 +55,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "team_partition": (True, "frontiers nearer to a team mate's goal than to this robot count "
                              "as covered by it to partition_share (Voronoi split)"),
     "partition_share": (0.5, "coverage share (0..1) of frontiers on a team mate's side"),
+    "partition_by": ("goal", "utility_reduction: the Voronoi split's sites, 'goal' (team mates' "
+                             "announced goals, straight line) or 'position' (team mates' "
+                             "announced positions, path cost)"),
     "stand_down_timeout": (60.0, "while a team mate heads for a victim it sees, stop for up "
                                  "to this long, then explore on (s); 0 = never stand down"),
     "percolator_window": (5.0, "dt of eq. 4.12 (s)"),
@@ -245,6 +248,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         team_goal_timeout=float(p["team_goal_timeout"]),
         stand_down_timeout=float(p["stand_down_timeout"]),
         team_partition=bool(p["team_partition"]), partition_share=float(p["partition_share"]),
+        partition_by=str(p["partition_by"]),
         free_below=int(p["free_below"]), occupied_from=int(p["occupied_from"]),
         coordination=str(p["coordination"]), contact_age=float(p["contact_age"]),
         claim_memory=float(p["claim_memory"]),

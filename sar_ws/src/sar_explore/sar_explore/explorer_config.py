@@ -16,6 +16,7 @@ from sar_explore.utility import UtilityWeights
 STRATEGIES = ("percolator", "nearest_frontier", "utility")
 COST_MODELS = ("wavefront", "manhattan")
 LEAVE_SCORES = ("gain", "utility")  # leave_score: U_I alone (4.1.2) or U_I - U_C (eq. 4.8)
+PARTITION_SITES = ("goal", "position")  # partition_by: mates' goals (line) or positions (path)
 
 # Explorer states (sar_interfaces/ExplorerStatus.state).
 IDLE, EXPLORING, LEAVING, TO_VICTIM, VICTIM_REACHED, EXPLORED, RECOVERING_STATE, STANDBY = (
@@ -95,6 +96,11 @@ class ExplorerConfig:
             team_reduction x share): the team splits the frontiers like a Voronoi partition
             instead of only around the goals' radius. With "assignment" the same share
             applies to frontiers a team mate is nearer to by path (`coordination`).
+        partition_by: with "utility_reduction", the Voronoi split's sites: "goal" (team
+            mates' announced goals, straight line) or "position" (where team mates in contact
+            announced they are, by path cost on this robot's decision map, one wavefront per
+            team mate): a frontier on the far side of a wall from a mate's goal is not its,
+            and a frontier beside a mate that has not chosen a goal yet is.
         stand_down_timeout [s]: while a team mate announces a victim it has in sight and is
             heading for, this robot stops ("standby") for up to this long -- the mission
             ends when the victim is reached, so driving on only adds path -- then resumes
@@ -216,6 +222,7 @@ class ExplorerConfig:
     stand_down_timeout: float = 60.0
     team_partition: bool = True
     partition_share: float = 0.5
+    partition_by: str = "goal"
     jump_distance: float = 1.0
     search_range: float = 3.0
     search_weight: float = 0.3
@@ -238,6 +245,9 @@ class ExplorerConfig:
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
             raise ExplorerError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.partition_by not in PARTITION_SITES:
+            raise ExplorerError(f"partition_by must be one of {PARTITION_SITES}, got "
+                                f"{self.partition_by!r}")
         if self.leave_score not in LEAVE_SCORES:
             raise ExplorerError(f"leave_score must be one of {LEAVE_SCORES}, got "
                                 f"{self.leave_score!r}")

@@ -172,7 +172,7 @@ class GoalSelection:
         if cfg.coordination == "utility_reduction" and \
                 t - self._team_t <= cfg.team_goal_timeout and len(self._team_goals):
             coverage = team_coverage(xy, self._team_goals)
-            if cfg.team_partition:
+            if cfg.team_partition and cfg.partition_by == "goal":
                 coverage = np.maximum(coverage, cfg.partition_share *
                                       team_partition(xy, pose[:2], self._team_goals))
         return Candidates(rows, cols, cost, gain, xy, coverage)
@@ -193,6 +193,19 @@ class GoalSelection:
                 costs[i] = manhattan_cost((int(r), int(c)), cand.rows, cand.cols,
                                           meta.resolution)
         return costs
+
+    def _position_partition(self, occ: np.ndarray, meta: GridMeta, grid: CostGrid,
+                            cand: Candidates) -> np.ndarray | None:
+        """1 for candidates a team mate in contact is nearer to by path cost from where it
+        announced it is than this robot, else 0 (the Voronoi split of the frontiers among the
+        team by travel cost); None with no such team mate."""
+        cfg = self.cfg
+        origins = [m.position for m in self._mates
+                   if m.position is not None and m.age <= cfg.contact_age]
+        if not origins:
+            return None
+        costs = self._path_costs_from(origins, occ, meta, grid, cand)
+        return (costs < cand.cost[None, :]).any(axis=0).astype(float)
 
     def _assigned_coverage(self, occ: np.ndarray, meta: GridMeta, grid: CostGrid,
                            cand: Candidates
@@ -298,6 +311,12 @@ class GoalSelection:
             return
         if cfg.coordination == "assignment":
             cand = replace(cand, coverage=self._assigned_coverage(occ, meta, grid, cand))
+        elif cfg.team_partition and cfg.partition_by == "position" and cfg.partition_share > 0:
+            theirs = self._position_partition(occ, meta, grid, cand)
+            if theirs is not None:
+                share = cfg.partition_share * theirs
+                cand = replace(cand, coverage=share if cand.coverage is None
+                               else np.maximum(cand.coverage, share))
         if cfg.mate_wake_radius > 0 and self._mate_wake:
             # ground a team mate drove through is its: the pockets rubble leaves along its
             # path are no reason for this robot to follow it

@@ -265,6 +265,34 @@ def test_path_partition_covers_frontiers_nearer_by_path_to_a_team_mate():
         np.testing.assert_allclose(cov, [0.0, share])
 
 
+def test_position_partition_gives_a_team_mate_the_frontiers_it_is_nearer_to_by_path():
+    # Standing in the middle of the corridor this robot picks one end; a team mate in
+    # contact standing near that end, with no goal announced yet, makes it take the other
+    # end with partition_by "position" (the goal split has no site without a goal).
+    pose = np.array([5.05, 2.05, 0.0])
+    alone = Explorer(ExplorerConfig(strategy="utility", mate_wake_radius=0.0))
+    alone.set_map(corridor_map(), META)
+    gx = alone.step(0.0, pose, no_scan()).status.goal[0]
+    mate = Teammate("r2", (gx - 0.5 * np.sign(gx - 5.05), 2.05), None, age=1.0)
+    goals = {}
+    for by in ("goal", "position"):
+        exp = Explorer(ExplorerConfig(strategy="utility", mate_wake_radius=0.0,
+                                      partition_by=by, partition_share=1.0, switch_margin=0.0))
+        exp.set_map(corridor_map(), META)
+        exp.set_team([mate], own_id="r1")
+        goals[by] = exp.step(0.0, pose, no_scan()).status.goal[0]
+    assert goals["goal"] == gx
+    assert (goals["position"] - 5.05) * (gx - 5.05) < 0
+    # a team mate out of contact is no site
+    exp = Explorer(ExplorerConfig(strategy="utility", mate_wake_radius=0.0,
+                                  partition_by="position", partition_share=1.0))
+    exp.set_map(corridor_map(), META)
+    exp.set_team([Teammate("r2", mate.position, None, age=60.0)], own_id="r1")
+    assert exp.step(0.0, pose, no_scan()).status.goal[0] == gx
+    with pytest.raises(ExplorerError, match="partition_by"):
+        ExplorerConfig(partition_by="voronoi")
+
+
 def test_crowded_regions_of_team_mates_reduce_the_gain_there():
     pose = np.array([5.05, 2.05, 0.0])
     alone = Explorer(ExplorerConfig(strategy="percolator"))
