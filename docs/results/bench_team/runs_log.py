@@ -53,6 +53,14 @@ def team_rows(path: Path | str) -> dict[tuple[str, str, int], dict]:
     return out
 
 
+def family_groups(keys: Iterable[tuple], pooled: str = "pooled") -> list[tuple[str, list]]:
+    """(family, its keys) for each family of ``keys`` ((family, ...) tuples) in name order,
+    then (``pooled``, all keys): the rows of a per-family table."""
+    keys = list(keys)
+    return [(fam, [k for k in keys if k[0] == fam]) for fam in sorted({k[0] for k in keys})] \
+        + [(pooled, keys)]
+
+
 def find_row(runs: Path, seed: int, robots: int, strategy: str) -> dict:
     """The first row of ``runs`` with this seed, team size and strategy and no explorer
     overrides (a mission of the experiment as committed).

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench_team/: shared helpers
-from runs_log import censored_time, paired_cell, read_rows
+from runs_log import censored_time, family_groups, paired_cell, read_rows
 
 
 def _figures(row: dict) -> tuple[float, bool, float]:
@@ -57,8 +57,7 @@ def main(base: Path, arm: Path) -> None:
           "default -> arm (median) | 1 -> 3 default | 1 -> 3 arm | best lone / default | "
           "best lone / arm | timeouts default / arm |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for fam in sorted({k[0] for k in keys}) + ["pooled"]:
-        ks = [k for k in keys if fam == "pooled" or k[0] == fam]
+    for fam, ks in family_groups(keys):
         print(f"| {fam} | {len(ks)} | {paired_cell(ks, ks, team, arm_team)} | "
               f"{statistics.median(team[k][2] for k in ks):.2f} -> "
               f"{statistics.median(arm_team[k][2] for k in ks):.2f} | "

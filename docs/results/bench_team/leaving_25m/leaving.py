@@ -6,7 +6,7 @@ without the percolator, so nothing ever leaves -- or explorer overrides of the l
 paired with the committed percolator row. Missions in which P_find never fired are the same
 under 'utility' (controls in the ARM file).
 
-    ./sar exec -- python docs/results/bench_team/leaving_25m/leaving.py BENCH_RUNS.jsonl ARM_RUNS.jsonl...
+    ./sar exec -- python docs/results/bench_team/leaving_25m/leaving.py BENCH.jsonl ARM.jsonl...
 """
 
 from __future__ import annotations

@@ -243,20 +243,13 @@ class ExplorerConfig:
     leave_score: str = "gain"
 
     def __post_init__(self) -> None:
-        if self.strategy not in STRATEGIES:
-            raise ExplorerError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
-        if self.partition_by not in PARTITION_SITES:
-            raise ExplorerError(f"partition_by must be one of {PARTITION_SITES}, got "
-                                f"{self.partition_by!r}")
-        if self.leave_score not in LEAVE_SCORES:
-            raise ExplorerError(f"leave_score must be one of {LEAVE_SCORES}, got "
-                                f"{self.leave_score!r}")
-        if self.coordination not in COORDINATION_MODES:
-            raise ExplorerError(f"coordination must be one of {COORDINATION_MODES}, got "
-                                f"{self.coordination!r}")
-        if self.cost_model not in COST_MODELS:
-            raise ExplorerError(f"cost_model must be one of {COST_MODELS}, got "
-                                f"{self.cost_model!r}")
+        for name, allowed in (("strategy", STRATEGIES), ("partition_by", PARTITION_SITES),
+                              ("leave_score", LEAVE_SCORES),
+                              ("coordination", COORDINATION_MODES),
+                              ("cost_model", COST_MODELS)):
+            if getattr(self, name) not in allowed:
+                raise ExplorerError(f"{name} must be one of {allowed}, got "
+                                    f"{getattr(self, name)!r}")
         for name in ("region_radius", "team_goal_radius", "goal_tolerance", "frontier_reach",
                      "replan_period", "idle_replan_period",
                      "progress_timeout", "blacklist_radius", "blacklist_timeout",

@@ -10,9 +10,10 @@ import statistics
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # bench_team/: shared helpers
+from runs_log import censored_time, family_groups, paired_cell, read_rows
+
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parents[1]))  # bench_team/: shared helpers
-from runs_log import censored_time, paired_cell, read_rows
 
 
 def load(folder: Path) -> dict:
@@ -32,8 +33,7 @@ def main() -> None:
           "redundant single -> multi (median) | linked to the ground, r1 / r2 / r3, median s: "
           "single -> multi |")
     print("|---|---|---|---|---|---|")
-    for fam in sorted({k[0] for k in keys}) + ["both"]:
-        ks = [k for k in keys if fam == "both" or k[0] == fam]
+    for fam, ks in family_groups(keys, "both"):
         same = sum(abs(single[k][0] - multi[k][0]) < 0.05 for k in ks)
         linked = [" / ".join(f"{statistics.median(d[k][3][i] for k in ks):.0f}"
                              for i in range(3)) for d in (single, multi)]
