@@ -275,17 +275,22 @@ def test_two_missions_at_once_give_the_reports_each_gives_alone(tmp_path, ros_do
         maps = [m for m in BagReader(tmp_path / name / "run.mcap").messages(["/sim/world_map"])]
         assert len(maps) == 1, (name, len(maps))
 
-    def handed_over(name: str) -> list[tuple[int, int]]:
-        """(stamp, sim time the relay handed it over) of the robot's merged-frame maps
-        during the mission (the bag goes on until the nodes are stopped)."""
+    def merged_stamps(name: str) -> list[int]:
+        """Stamps of the robot's merged-frame maps in the bag during the mission (the bag
+        goes on until the nodes are stopped)."""
         bag = BagReader(tmp_path / name / "run.mcap")
-        return [(header_stamp_ns(m.data), m.log_time) for m in bag.messages(["/r1/global_map"])
-                if m.log_time <= 25e9]
+        stamps = [header_stamp_ns(m.data) for m in bag.messages(["/r1/global_map"])]
+        return [t for t in stamps if t <= 25e9]
 
     # Lockstep's contract: the ground station's maps reach the robot within input_lag (1 s)
     # of their stamp, alone and together (a global map publisher created at the first merge
     # was matched after discovery: one robot got its first map 2.6 s after its stamp alone,
-    # 0.4 s together, and the two missions parted).
+    # 0.4 s together, and the two missions parted). The robot counts what it got later than
+    # due; the bag's log times cannot show it, as the recorder is no lockstep consumer and
+    # under load logs a burst of messages late (measured: scans stamped 3.6-4.0 s and the
+    # first merged map all logged at 4.3 s while the robot had them in time).
     for name in ("alone3", "alone4", "both3", "both4"):
-        delays = [(log - stamp) / 1e9 for stamp, log in handed_over(name)]
-        assert delays and max(delays) <= 1.0 + 1e-6, (name, handed_over(name))
+        report = json.loads((tmp_path / name / "report.json").read_text())
+        assert report["late_inputs"] == 0 and report["late_local_inputs"] == 0, name
+    for alone, together in (("alone3", "both3"), ("alone4", "both4")):
+        assert merged_stamps(alone) and merged_stamps(together) == merged_stamps(alone)

@@ -61,3 +61,19 @@ def test_declared_types_accept_what_rclpy_accepts():
     got = parse_param_overrides(["explore:input_lag=1", "slam:laser_pose=[0, 0.1, 0]",
                                  "sim:lockstep_consumers=[/r1/slam]", "radio_relay:seed=3"])
     assert got["explore"] == {"input_lag": 1} and got["radio_relay"] == {"seed": 3}
+
+
+def test_recorder_waits_for_the_relays_outputs_before_step_1():
+    """The bag holds from step 1 on what a replay needs and what the relay hands the robots,
+    and every one of those topics has a publisher from its node's start (the relay creates
+    its destination publishers with its routes)."""
+    from sar_bringup.mission.graph import MissionConfig, recorder_ready_topics
+    from sar_sim.relay import RadioRelay
+
+    cfg = MissionConfig(scenario="s.yaml", robot_ids=["r1", "r2"], out_dir="runs/x")
+    ready = recorder_ready_topics(cfg)
+    relay_outputs = {d for route in RadioRelay(["r1", "r2"]).routes.values() for d in route.dests}
+    assert relay_outputs <= set(ready)
+    assert {"/r1/global_map", "/r2/alignments", "/r1/team_goals", "/ground/r2/map"} <= set(ready)
+    assert {"/r1/scan", "/r1/odom", "/r2/scan", "/r2/odom"} <= set(ready)
+    assert len(ready) == len(set(ready))

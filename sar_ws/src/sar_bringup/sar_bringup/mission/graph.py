@@ -97,8 +97,16 @@ def single_threaded_libraries() -> dict[str, str]:
 def recorder_ready_topics(cfg: MissionConfig) -> list[str]:
     """What the recorder must be recording before the lockstep simulator takes step 1 (its
     ``ready_consumers``): every robot's scan and odometry, which a replay needs from the
-    first step on (`sar_slam.offline`)."""
-    return [f"/{rid}/{topic}" for rid in cfg.robot_ids for topic in ("scan", "odom")]
+    first step on (`sar_slam.offline`), and every topic the radio relay publishes (robots'
+    maps to the ground, merged maps, alignments, team goals; the relay creates those
+    publishers with its routes), so the bag holds what each robot was handed from step 1:
+    team goals are not latched, and one published before the recorder's poll found the topic
+    would be missing from the bag."""
+    from sar_sim.relay import RadioRelay
+
+    relayed = sorted({d for route in RadioRelay(list(cfg.robot_ids)).routes.values()
+                      for d in route.dests})
+    return [f"/{rid}/{topic}" for rid in cfg.robot_ids for topic in ("scan", "odom")] + relayed
 
 
 def lockstep_consumers(cfg: MissionConfig) -> list[str]:
