@@ -3,6 +3,10 @@ runner: lone robots from each of the three starts and three-robot teams, percola
 nearest frontier, per seed (its own starts and victim). Resumes from OUT.
 
     ./sar exec -- python docs/results/bench_team/unseen_house/run.py MAPS_DIR OUT.jsonl SEEDS
+    ./sar exec -- python docs/results/bench_team/unseen_house/run.py MAPS_DIR OUT.jsonl SEEDS \
+        '{"team_reduction": 0.0}'
+
+With explorer overrides (JSON, the last argument) only the percolator teams run, with them.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ def trial(item: tuple[dict, int]) -> dict:
     return {"config": config, "seed": seed, "result": run_team_trial(config, seed)}
 
 
-def main(maps_dir: str, out: Path, seeds: int) -> None:
+def main(maps_dir: str, out: Path, seeds: int, explore: dict | None = None) -> None:
     base = {"size": 25.0, "time_limit": 600.0, "comm": "unlimited", "particles": 5,
             "family": "aws_small_house", "scenario_robots": 3, "map_yaml": "map.yaml",
             "maps_dir": maps_dir}
@@ -30,6 +34,10 @@ def main(maps_dir: str, out: Path, seeds: int) -> None:
                 for r in map(json.loads, out.read_text().splitlines())}
     items = []
     for seed in range(1, seeds + 1):
+        if explore:
+            items.append(({**base, "robots": 3, "strategy": "percolator",
+                           "coordination": "utility_reduction", "explore": explore}, seed))
+            continue
         for strategy in ("percolator", "nearest_frontier"):
             items.append(({**base, "robots": 3, "strategy": strategy,
                            "coordination": "utility_reduction"}, seed))
@@ -49,4 +57,5 @@ def main(maps_dir: str, out: Path, seeds: int) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]))
+    main(sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]),
+         json.loads(sys.argv[4]) if len(sys.argv) > 4 else None)
