@@ -666,39 +666,42 @@ def _parse(args: argparse.Namespace) -> dict:
             "lone_start": getattr(args, "lone_start", "rotate")}
 
 
-def explore_overrides(items: list[str]) -> dict:
-    """``NAME=VALUE`` items -> explorer parameters, checked against the node's parameter
-    table and typed like each parameter's default; raises BenchInputError."""
-    from sar_explore.explore_settings import PARAMETERS
-
+def typed_overrides(items: list[str], defaults: dict, option: str, what: str) -> dict:
+    """``NAME=VALUE`` items -> {NAME: value}, NAME one of ``defaults`` and the value typed
+    like its default (bool: true / false; int, float, str); raises BenchInputError naming
+    ``option`` (e.g. "--explore") and the item."""
     out: dict = {}
     for item in items:
         name, sep, text = str(item).partition("=")
-        name = name.strip()
-        if not sep or name not in PARAMETERS:
-            raise BenchInputError(f"--explore {item!r}: expected NAME=VALUE with NAME an "
-                                  f"explorer parameter")
-        default = PARAMETERS[name][0]
-        text = text.strip()
+        name, text = name.strip(), text.strip()
+        if not sep or name not in defaults:
+            raise BenchInputError(f"{option} {item!r}: expected NAME=VALUE with NAME {what}")
+        default = defaults[name]
         try:
             if isinstance(default, bool):
                 if text.lower() not in ("true", "false"):
                     raise ValueError(text)
                 value = text.lower() == "true"
-            elif isinstance(default, int):
-                value = int(text)
-            elif isinstance(default, float):
-                value = float(text)
-            elif isinstance(default, str):
-                value = text
+            elif isinstance(default, int | float | str):
+                value = type(default)(text)
             else:
                 raise ValueError(text)
         except ValueError:
-            raise BenchInputError(f"--explore {item!r}: {name} takes a "
+            raise BenchInputError(f"{option} {item!r}: {name} takes a "
                                   f"{type(default).__name__}") from None
-        if name == "coordination":
-            raise BenchInputError("--explore coordination: use --coordination")
         out[name] = value
+    return out
+
+
+def explore_overrides(items: list[str]) -> dict:
+    """``NAME=VALUE`` items -> explorer parameters, checked against the node's parameter
+    table and typed like each parameter's default; raises BenchInputError."""
+    from sar_explore.explore_settings import PARAMETERS
+
+    out = typed_overrides(items, {k: v[0] for k, v in PARAMETERS.items()}, "--explore",
+                          "an explorer parameter")
+    if "coordination" in out:
+        raise BenchInputError("--explore coordination: use --coordination")
     return out
 
 
@@ -710,23 +713,7 @@ def radio_overrides(items: list[str]) -> dict:
     from sar_sim.radio import RadioParams
 
     defaults = {f.name: f.default for f in fields(RadioParams)}
-    out: dict = {}
-    for item in items:
-        name, sep, text = str(item).partition("=")
-        name, text = name.strip(), text.strip()
-        if not sep or name not in defaults:
-            raise BenchInputError(f"--radio {item!r}: expected NAME=VALUE with NAME one of "
-                                  f"{', '.join(sorted(defaults))}")
-        kind = type(defaults[name])
-        try:
-            if kind is bool:
-                if text.lower() not in ("true", "false"):
-                    raise ValueError(text)
-                out[name] = text.lower() == "true"
-            else:
-                out[name] = kind(text)
-        except ValueError:
-            raise BenchInputError(f"--radio {item!r}: {name} takes a {kind.__name__}") from None
+    out = typed_overrides(items, defaults, "--radio", "one of " + ", ".join(sorted(defaults)))
     try:
         RadioParams.from_dict(out)
     except (TypeError, ValueError) as e:

@@ -102,10 +102,9 @@ def recorder_ready_topics(cfg: MissionConfig) -> list[str]:
     publishers with its routes), so the bag holds what each robot was handed from step 1:
     team goals are not latched, and one published before the recorder's poll found the topic
     would be missing from the bag."""
-    from sar_sim.relay import RadioRelay
+    from sar_sim.relay import relay_routes
 
-    relayed = sorted({d for route in RadioRelay(list(cfg.robot_ids)).routes.values()
-                      for d in route.dests})
+    relayed = sorted({d for route in relay_routes(list(cfg.robot_ids)) for d in route.dests})
     return [f"/{rid}/{topic}" for rid in cfg.robot_ids for topic in ("scan", "odom")] + relayed
 
 
