@@ -5,15 +5,20 @@ nearest frontier, per seed (its own starts and victim). Resumes from OUT.
     ./sar exec -- python docs/results/bench_team/unseen_house/run.py MAPS_DIR OUT.jsonl SEEDS
     ./sar exec -- python docs/results/bench_team/unseen_house/run.py MAPS_DIR OUT.jsonl SEEDS \
         '{"team_reduction": 0.0}'
+    ./sar exec -- python docs/results/bench_team/unseen_house/run.py MAPS_DIR OUT.jsonl SEEDS \
+        --family aws_bookstore
+
+MAPS_DIR holds map.yaml and map.pgm; --family is the label the rows carry (default
+aws_small_house).
 
 With explorer overrides (JSON, the last argument) only the percolator teams run, with them.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import multiprocessing as mp
-import sys
 from pathlib import Path
 
 
@@ -24,9 +29,10 @@ def trial(item: tuple[dict, int]) -> dict:
     return {"config": config, "seed": seed, "result": run_team_trial(config, seed)}
 
 
-def main(maps_dir: str, out: Path, seeds: int, explore: dict | None = None) -> None:
+def main(maps_dir: str, out: Path, seeds: int, explore: dict | None = None,
+         family: str = "aws_small_house") -> None:
     base = {"size": 25.0, "time_limit": 600.0, "comm": "unlimited", "particles": 5,
-            "family": "aws_small_house", "scenario_robots": 3, "map_yaml": "map.yaml",
+            "family": family, "scenario_robots": 3, "map_yaml": "map.yaml",
             "maps_dir": maps_dir}
     done = set()
     if out.exists():
@@ -57,5 +63,11 @@ def main(maps_dir: str, out: Path, seeds: int, explore: dict | None = None) -> N
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]),
-         json.loads(sys.argv[4]) if len(sys.argv) > 4 else None)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("maps_dir")
+    parser.add_argument("out", type=Path)
+    parser.add_argument("seeds", type=int)
+    parser.add_argument("explore", nargs="?", type=json.loads, default=None)
+    parser.add_argument("--family", default="aws_small_house")
+    a = parser.parse_args()
+    main(a.maps_dir, a.out, a.seeds, a.explore, a.family)

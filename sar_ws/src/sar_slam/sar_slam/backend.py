@@ -379,6 +379,7 @@ def refine_trajectory(poses: np.ndarray, rays: list[ScanRays], odom: np.ndarray,
         else:
             x = np.where(good[:, None], matched, x)
         stats["rounds"].append({"keyframes": int(kf.size), "matched": round(float(good.mean()), 4),
+                                "mean_gain": round(float(np.mean(gain)), 4),
                                 "map_s": round(t1 - t0, 2), "match_s": round(t2 - t1, 2),
                                 "graph_s": round(time.perf_counter() - t2, 2)})
     return x, stats

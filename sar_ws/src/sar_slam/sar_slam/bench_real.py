@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="only these log names (e.g. intel mit-csail)")
     parser.add_argument("--out", default=None,
                         help="keep each log's output in OUT/NAME (default: a temporary dir)")
-    parser.add_argument("--backend", choices=("refine", "graph", "none"), default="refine",
+    parser.add_argument("--backend", choices=offline.BACKENDS, default="refine",
                         help="sar slam's back end (default refine)")
     parser.add_argument("--particles", type=int, default=15,
                         help="particles (default 15, as ./sar slam)")

@@ -39,6 +39,7 @@ from sar_common.messages import quaternion_to_yaw, time_to_ns, time_to_sec
 from sar_common.motion import OdometryNoise, wrap_angle
 from sar_common.validation import ScanValidationError, sanitize_scan, validate_scan_fields
 from sar_slam.backend import BackendConfig, refine_trajectory
+from sar_slam.loop_closure import close_loops
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 from sar_slam.slam_inputs import OdometryBuffer
 
@@ -48,6 +49,10 @@ ODOM_TYPES = {"nav_msgs/msg/Odometry", "nav_msgs/Odometry"}
 
 class OfflineInputError(Exception):
     """The bag or its topics cannot be used (exit code 2)."""
+
+
+# --backend: what runs after the filter (sar_slam.backend, sar_slam.loop_closure)
+BACKENDS = ("refine", "loops", "graph", "none")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -73,9 +78,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "range_max (the filter's cost grows with its square)")
     parser.add_argument("--alphas", nargs=4, type=float, default=None,
                         metavar=("A1", "A2", "A3", "A4"), help="odometry noise alphas")
-    parser.add_argument("--backend", choices=("refine", "graph", "none"), default="refine",
+    parser.add_argument("--backend", choices=BACKENDS, default="refine",
                         help="after the filter: 'refine' matches every scan against the map "
-                             "of the filter's path (sar_slam.backend), 'graph' also fuses "
+                             "of the filter's path (sar_slam.backend), 'loops' first closes "
+                             "loops by scan-to-submap matches in a keyframe pose graph "
+                             "(sar_slam.loop_closure), 'graph' also fuses "
                              "the calibrated odometry in a sparse pose graph (less accurate "
                              "on the benchmark logs), 'none' keeps the filter's path "
                              "(default refine)")
@@ -426,10 +433,27 @@ def run(args: argparse.Namespace) -> dict:
     backend_stats = None
     if keep_rays:
         c = pf.config
+        bcfg = BackendConfig(keyframe_distance=c.linear_update, keyframe_turn=c.angular_update,
+                             use_odometry=args.backend == "graph")
+        filter_poses = poses
         poses, backend_stats = refine_trajectory(
-            poses, scan_rays, pf.scan_odometry(), c.resolution, c.sensor,
-            BackendConfig(keyframe_distance=c.linear_update, keyframe_turn=c.angular_update,
-                          use_odometry=args.backend == "graph"))
+            filter_poses, scan_rays, pf.scan_odometry(), c.resolution, c.sensor, bcfg)
+        if args.backend == "loops":
+            closed, loop_stats = close_loops(filter_poses, scan_rays, c.resolution, c.sensor,
+                                             c.linear_update, c.angular_update,
+                                             match_config=bcfg)
+            if loop_stats["loops"]:
+                closed, closed_stats = refine_trajectory(
+                    closed, scan_rays, pf.scan_odometry(), c.resolution, c.sensor, bcfg)
+                # Kept only if its map explains the scans better than the filter's path's
+                # (the last round's mean per-beam gain): where the filter's loops were
+                # consistent, the matches' own small errors would only move the poses.
+                loop_stats["mean_gain"] = [backend_stats["rounds"][-1]["mean_gain"],
+                                           closed_stats["rounds"][-1]["mean_gain"]]
+                loop_stats["kept"] = loop_stats["mean_gain"][1] > loop_stats["mean_gain"][0]
+                if loop_stats["kept"]:
+                    poses, backend_stats = closed, closed_stats
+            backend_stats["loop_closure"] = loop_stats
     out.mkdir(parents=True, exist_ok=True)
     lines, dr_lines = [], []
     k = 0

@@ -99,6 +99,21 @@ def test_same_bag_and_seed_give_the_same_trajectory(sim_bag, tmp_path):
     assert texts[0] == texts[1]
 
 
+def test_loops_backend_keeps_the_refined_path_when_no_loop_is_closed(sim_bag, tmp_path):
+    # 40 s on one stretch of the loop: nothing is revisited, so `loops` must give exactly
+    # the `refine` trajectory and say that it closed nothing.
+    bag, _, _, lp = sim_bag
+    texts, summaries = [], []
+    for backend in ("refine", "loops"):
+        out = tmp_path / backend
+        summaries.append(offline.run(args_for(bag, out, laser_pose=list(lp), particles=6,
+                                              seed=4, backend=backend)))
+        texts.append((out / "trajectory.txt").read_text())
+    assert texts[0] == texts[1]
+    assert summaries[1]["backend_stats"]["loop_closure"]["loops"] == 0
+    assert "loop_closure" not in summaries[0]["backend_stats"]
+
+
 def test_bad_input_exits_2_with_one_line(sim_bag, tmp_path, capsys):
     bag, _, _, _ = sim_bag
     assert offline.main(args_for(tmp_path / "missing.mcap", tmp_path / "o")) == 2

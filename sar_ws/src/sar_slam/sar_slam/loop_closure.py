@@ -1,0 +1,245 @@
+"""Loop closure for the offline back end: keyframe pose graph with scan-to-submap matches.
+
+The particle filter closes a loop only as well as its particles cover the drift accumulated
+around it; with few particles and a long loop the map ends in doubled walls, and the
+back end's single map of the filter's path (`backend.refine_trajectory`) inherits them.
+This step runs before it:
+
+1. keyframes of the filter's path (moved / turned by the update thresholds);
+2. submaps: for an anchor keyframe, one log-odds map (eqs. 3.14/3.15) of the keyframes within
+   `submap_travel` m of path length around it, at their filter poses -- locally consistent
+   whatever the loop did;
+3. every `query_spacing` m of travel, the keyframe's scan is matched against the submaps of
+   the anchors it has travelled at least `min_travel` m away from and that lie within
+   `search_radius` m of it: a correlative search (a grid of +-`window` m, +-`window_turn`
+   rad on the likelihood field) and hill climbing. A match is kept if its mean per-beam gain
+   over the "far" score reaches `min_gain` and no pose farther than `peak_distance` from it
+   scores within `peak_ratio` of it (a corridor or a repeated room gives no loop edge);
+4. a sparse pose graph over the keyframes (`pose_graph.optimise`): the filter's relative
+   motion between consecutive keyframes, and the kept matches as relative edges weighted by
+   their empirical Fisher information (`backend.match_information`) with a robust (Cauchy)
+   kernel, so one wrong match cannot bend the graph;
+5. every scan keeps its offset from its keyframe: x'_s = x'_k (+) (x_k^-1 (+) x_s).
+
+Where the filter's loops were consistent, the matches agree with the path and the graph moves
+nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from sar_common.motion import wrap_angle
+from sar_slam.backend import (
+    BackendConfig,
+    build_map,
+    field_of,
+    keyframes,
+    match_information,
+    match_scans,
+    relative,
+    scan_points,
+    score_scans,
+    sqrt_information,
+)
+from sar_slam.inverse_sensor_model import InverseSensorModel, ScanRays
+from sar_slam.pose_graph import Edges, optimise
+
+
+@dataclass(frozen=True)
+class LoopClosureConfig:
+    """Loop-closure settings (m, rad).
+
+    Attributes:
+        min_travel: path length between a query and an anchor before their match is a loop.
+        search_radius: anchors within this distance (filter poses) of the query are tried.
+        anchors_per_query: at most this many anchors (the nearest) per query.
+        query_spacing: path length between two query keyframes.
+        submap_travel: a submap holds the keyframes within this path length of its anchor.
+        window, window_step: half-width and step of the correlative translation grid.
+        window_turn, turn_step: half-width and step of its rotations.
+        search_beams: end points per scan in the correlative search (the climb uses all).
+        min_gain: mean per-beam log-likelihood gain over "far" a match must reach.
+        peak_distance, peak_ratio: the best candidate farther than peak_distance (m, or
+            5 turn steps) from the match must gain less than peak_ratio of its gain.
+        info_gain: factor on the matches' Fisher information (beams' errors correlate).
+        max_info: cap of a match's information per axis (1 / m^2, 1 / rad^2).
+        step_sigma_xy, step_sigma_th: standard deviations of a consecutive-keyframe edge,
+            each a + b * (distance travelled) + c * |turn|, given as (a, b, c).
+        robust: Cauchy scale of the loop edges (whitened units).
+        iterations: Gauss-Newton steps.
+    """
+
+    min_travel: float = 10.0
+    search_radius: float = 4.0
+    anchors_per_query: int = 2
+    query_spacing: float = 1.0
+    submap_travel: float = 3.0
+    window: float = 1.0
+    window_step: float = 0.1
+    window_turn: float = 0.2
+    turn_step: float = 0.02
+    search_beams: int = 60
+    min_gain: float = 1.5
+    peak_distance: float = 0.5
+    peak_ratio: float = 0.9
+    info_gain: float = 0.1
+    max_info: float = 1e5
+    step_sigma_xy: tuple[float, float, float] = (0.01, 0.02, 0.02)
+    step_sigma_th: tuple[float, float, float] = (0.002, 0.005, 0.02)
+    robust: float = 3.0
+    iterations: int = 10
+
+
+def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(E, 3) a[k] (+) b[k]."""
+    c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
+    return np.column_stack([a[:, 0] + c * b[:, 0] - s * b[:, 1],
+                            a[:, 1] + s * b[:, 0] + c * b[:, 1],
+                            wrap_angle(a[:, 2] + b[:, 2])])
+
+
+def path_length(poses: np.ndarray) -> np.ndarray:
+    """(N,) cumulative distance along the poses."""
+    steps = np.hypot(np.diff(poses[:, 0]), np.diff(poses[:, 1]))
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def step_edges(x: np.ndarray, config: LoopClosureConfig) -> Edges:
+    """Edges between consecutive keyframes: the filter's relative motion."""
+    z = relative(x[:-1], x[1:])
+    d = np.hypot(z[:, 0], z[:, 1])
+    turn = np.abs(z[:, 2])
+    a, b, c = config.step_sigma_xy
+    s_xy = a + b * d + c * turn
+    a, b, c = config.step_sigma_th
+    s_th = a + b * d + c * turn
+    li = np.zeros((z.shape[0], 3, 3))
+    li[:, 0, 0] = li[:, 1, 1] = 1.0 / s_xy
+    li[:, 2, 2] = 1.0 / s_th
+    n = x.shape[0]
+    return Edges(np.arange(n - 1), np.arange(1, n), z, li)
+
+
+def _search(field: np.ndarray, origin: tuple[int, int], pose: np.ndarray, pts: np.ndarray,
+            ok: np.ndarray, resolution: float, far: float, config: LoopClosureConfig
+            ) -> tuple[np.ndarray, float, float]:
+    """Correlative search around `pose`: (best pose, its per-beam gain, the best gain away
+    from it)."""
+    k = max(1, int(np.ceil(pts.shape[0] / max(config.search_beams, 1))))
+    sp, so = pts[::k], ok[::k]
+    nb = max(int(so.sum()), 1)
+    ts = np.arange(-config.window, config.window + 1e-9, config.window_step)
+    rs = np.arange(-config.window_turn, config.window_turn + 1e-9, config.turn_step)
+    dx, dy, dth = np.meshgrid(ts, ts, rs, indexing="ij")
+    cand = np.stack([pose[0] + dx.ravel(), pose[1] + dy.ravel(),
+                     pose[2] + dth.ravel()], axis=1)
+    sc = score_scans(field, origin, cand[None], sp[None], so[None], resolution, far)[0]
+    gain = (sc - far * sp.shape[0]) / nb
+    b = int(np.argmax(gain))
+    away = (np.hypot(cand[:, 0] - cand[b, 0], cand[:, 1] - cand[b, 1]) > config.peak_distance
+            ) | (np.abs(wrap_angle(cand[:, 2] - cand[b, 2])) > 5 * config.turn_step)
+    second = float(gain[away].max()) if away.any() else -np.inf
+    return cand[b], float(gain[b]), second
+
+
+def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
+                sensor: InverseSensorModel, keyframe_distance: float, keyframe_turn: float,
+                config: LoopClosureConfig = LoopClosureConfig(),
+                match_config: BackendConfig | None = None) -> tuple[np.ndarray, dict]:
+    """The loop-closed poses of every scan (see the module docstring) and statistics.
+
+    Args:
+        poses: (S, 3) filter poses of the scans.
+        rays: the S scans in the body frame.
+        resolution: map cell (m).
+        sensor: inverse sensor model of the submaps.
+        keyframe_distance, keyframe_turn: keyframe thresholds (m, rad).
+        config: loop-closure settings.
+        match_config: `backend.BackendConfig` of the climb (its likelihood field, steps).
+    """
+    mc = match_config or BackendConfig()
+    climb_cfg = dataclasses.replace(mc, rotation_sweep=0.0, rotation_steps=1)
+    x = np.asarray(poses, float)
+    kf = keyframes(x, keyframe_distance, keyframe_turn)
+    xk = x[kf]
+    stats: dict = {"keyframes": int(kf.size), "queries": 0, "tried": 0, "loops": 0}
+    if kf.size < 3:
+        return x.copy(), stats
+    krays = [rays[k] for k in kf]
+    pts, ok = scan_points(krays, mc.max_beams)
+    far = mc.likelihood.far_value()
+    along = path_length(xk)
+    submaps: dict[int, tuple[np.ndarray, tuple[int, int]]] = {}
+
+    def submap(a: int) -> tuple[np.ndarray, tuple[int, int]]:
+        if a not in submaps:
+            near = np.flatnonzero(np.abs(along - along[a]) <= config.submap_travel)
+            grid, origin = build_map(xk[near], [krays[k] for k in near], resolution, sensor)
+            submaps[a] = field_of(grid, origin, resolution, mc.likelihood)
+        return submaps[a]
+
+    ei, ej, ez, einfo = [], [], [], []
+    next_query = 0.0
+    for j in range(kf.size):
+        if along[j] < next_query or not ok[j].any():
+            continue
+        next_query = along[j] + config.query_spacing
+        old = np.flatnonzero(along <= along[j] - config.min_travel)
+        if old.size == 0:
+            continue
+        d = np.hypot(xk[old, 0] - xk[j, 0], xk[old, 1] - xk[j, 1])
+        near = old[d <= config.search_radius]
+        if near.size == 0:
+            continue
+        stats["queries"] += 1
+        # The nearest anchors, one per stretch of path (not two neighbours of one pass).
+        chosen: list[int] = []
+        for a in near[np.argsort(d[d <= config.search_radius])]:
+            if all(abs(along[a] - along[c]) > 2 * config.submap_travel for c in chosen):
+                chosen.append(int(a))
+            if len(chosen) >= config.anchors_per_query:
+                break
+        for a in chosen:
+            stats["tried"] += 1
+            field, forigin = submap(a)
+            best, gain, second = _search(field, forigin, xk[j], pts[j], ok[j], resolution, far,
+                                         config)
+            if gain < config.min_gain or second >= config.peak_ratio * gain:
+                continue
+            m, g = match_scans(field, forigin, best[None], pts[j][None], ok[j][None],
+                               resolution, climb_cfg)
+            if g[0] < config.min_gain:
+                continue
+            info = match_information(field, forigin, m, pts[j][None], ok[j][None],
+                                     resolution)[0] * config.info_gain
+            scale = min(1.0, config.max_info / max(float(np.max(np.diag(info))), 1e-12))
+            ei.append(a)
+            ej.append(j)
+            ez.append(relative(xk[a][None], m)[0])
+            einfo.append(info * scale)
+    stats["loops"] = len(ei)
+    if not ei:
+        return x.copy(), stats
+    loops = Edges(np.asarray(ei), np.asarray(ej), np.asarray(ez),
+                  sqrt_information(np.asarray(einfo)), robust=config.robust)
+    xo = optimise(xk, [step_edges(xk, config), loops], iterations=config.iterations, fixed=0)
+
+    def residual(p: np.ndarray) -> list[float]:
+        e = relative(relative(p[loops.i], p[loops.j]), loops.z)
+        d = np.hypot(e[:, 0], e[:, 1])
+        return [round(float(np.median(d)), 3), round(float(np.quantile(d, 0.9)), 3),
+                round(float(np.degrees(np.median(np.abs(e[:, 2])))), 2)]
+
+    stats["loop_residual_before"] = residual(xk)    # m median, m p90, deg median
+    stats["loop_residual_after"] = residual(xo)
+    # Every scan keeps its offset from the keyframe at or before it.
+    owner = np.searchsorted(kf, np.arange(x.shape[0]), side="right") - 1
+    out = compose(xo[owner], relative(xk[owner], x))
+    moved = np.hypot(*(out[:, :2] - x[:, :2]).T)
+    stats["max_shift_m"] = round(float(moved.max()), 3)
+    stats["median_shift_m"] = round(float(np.median(moved)), 3)
+    return out, stats
