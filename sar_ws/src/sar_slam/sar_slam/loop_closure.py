@@ -12,7 +12,9 @@ This step runs before it:
 3. every `query_spacing` m of travel, the keyframe's scan is matched against the submaps of
    the anchors it has travelled at least `min_travel` m away from and that lie within
    `search_radius` m of it: a correlative search (a grid of +-`window` m, +-`window_turn`
-   rad on the likelihood field) and hill climbing. A match is kept if its mean per-beam gain
+   rad on the likelihood field; where it finds no clear match, again on a coarser grid
+   widened with the path length between the two, as the filter's drift grows with it) and
+   hill climbing. A match is kept if its mean per-beam gain
    over the "far" score reaches `min_gain` and no pose farther than `peak_distance` from it
    scores within `peak_ratio` of it (a corridor or a repeated room gives no loop edge);
 4. a sparse pose graph over the keyframes (`pose_graph.optimise`): the filter's relative
@@ -61,6 +63,10 @@ class LoopClosureConfig:
         submap_travel: a submap holds the keyframes within this path length of its anchor.
         window, window_step: half-width and step of the correlative translation grid.
         window_turn, turn_step: half-width and step of its rotations.
+        drift_per_m, turn_drift_per_m: the filter's drift the search allows per metre of
+            path between anchor and query: the window (and the search radius with it) and
+            the rotation window widen by these, up to max_window and max_window_turn, so a
+            long loop's larger error is still found.
         search_beams: end points per scan in the correlative search (the climb uses all).
         min_gain: mean per-beam log-likelihood gain over "far" a match must reach.
         peak_distance, peak_ratio: the best candidate farther than peak_distance (m, or
@@ -82,6 +88,10 @@ class LoopClosureConfig:
     window_step: float = 0.1
     window_turn: float = 0.2
     turn_step: float = 0.02
+    drift_per_m: float = 0.01
+    turn_drift_per_m: float = 0.001
+    max_window: float = 3.0
+    max_window_turn: float = 0.35
     search_beams: int = 60
     min_gain: float = 1.5
     peak_distance: float = 0.5
@@ -125,15 +135,17 @@ def step_edges(x: np.ndarray, config: LoopClosureConfig) -> Edges:
 
 
 def _search(field: np.ndarray, origin: tuple[int, int], pose: np.ndarray, pts: np.ndarray,
-            ok: np.ndarray, resolution: float, far: float, config: LoopClosureConfig
+            ok: np.ndarray, resolution: float, far: float, config: LoopClosureConfig,
+            window: float, turn: float, step: float, turn_step: float, beams: int
             ) -> tuple[np.ndarray, float, float]:
-    """Correlative search around `pose`: (best pose, its per-beam gain, the best gain away
-    from it)."""
-    k = max(1, int(np.ceil(pts.shape[0] / max(config.search_beams, 1))))
+    """Correlative search on a grid of +-window m (step) and +-turn rad (turn_step) around
+    `pose` with `beams` end points: (best pose, its per-beam gain, the best gain of a
+    candidate away from it)."""
+    k = max(1, int(np.ceil(pts.shape[0] / max(beams, 1))))
     sp, so = pts[::k], ok[::k]
     nb = max(int(so.sum()), 1)
-    ts = np.arange(-config.window, config.window + 1e-9, config.window_step)
-    rs = np.arange(-config.window_turn, config.window_turn + 1e-9, config.turn_step)
+    ts = np.arange(-window, window + 1e-9, step)
+    rs = np.arange(-turn, turn + 1e-9, turn_step)
     dx, dy, dth = np.meshgrid(ts, ts, rs, indexing="ij")
     cand = np.stack([pose[0] + dx.ravel(), pose[1] + dy.ravel(),
                      pose[2] + dth.ravel()], axis=1)
@@ -144,6 +156,35 @@ def _search(field: np.ndarray, origin: tuple[int, int], pose: np.ndarray, pts: n
             ) | (np.abs(wrap_angle(cand[:, 2] - cand[b, 2])) > 5 * config.turn_step)
     second = float(gain[away].max()) if away.any() else -np.inf
     return cand[b], float(gain[b]), second
+
+
+def _windows(config: LoopClosureConfig, travel: float) -> tuple[float, float]:
+    """(translation, rotation) half-widths of the search after `travel` m of path."""
+    return (min(config.window + config.drift_per_m * travel,
+                max(config.max_window, config.window)),
+            min(config.window_turn + config.turn_drift_per_m * travel,
+                max(config.max_window_turn, config.window_turn)))
+
+
+def _match(field: np.ndarray, origin: tuple[int, int], pose: np.ndarray, pts: np.ndarray,
+           ok: np.ndarray, resolution: float, far: float, config: LoopClosureConfig,
+           travel: float) -> tuple[np.ndarray, float] | None:
+    """The correlative search of one query against one submap: first +-window; where that
+    finds no clear match and the drift allowed after `travel` m is larger, the widened
+    window at twice the steps and half the beams (the climb then refines it). Returns the
+    best candidate and its gain, or None."""
+    levels = [(config.window, config.window_turn, config.window_step, config.turn_step,
+               config.search_beams)]
+    window, turn = _windows(config, travel)
+    if window > config.window + 1e-9 or turn > config.window_turn + 1e-9:
+        levels.append((window, turn, 1.5 * config.window_step, 1.5 * config.turn_step,
+                       max(config.search_beams // 2, 1)))
+    for level in levels:
+        best, gain, second = _search(field, origin, pose, pts, ok, resolution, far, config,
+                                     *level)
+        if gain >= config.min_gain and second < config.peak_ratio * gain:
+            return best, gain
+    return None
 
 
 def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
@@ -192,13 +233,16 @@ def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
         if old.size == 0:
             continue
         d = np.hypot(xk[old, 0] - xk[j, 0], xk[old, 1] - xk[j, 1])
-        near = old[d <= config.search_radius]
+        reach = config.search_radius + np.array(
+            [_windows(config, along[j] - along[a])[0] for a in old]) - config.window
+        inside = d <= reach
+        near = old[inside]
         if near.size == 0:
             continue
         stats["queries"] += 1
         # The nearest anchors, one per stretch of path (not two neighbours of one pass).
         chosen: list[int] = []
-        for a in near[np.argsort(d[d <= config.search_radius])]:
+        for a in near[np.argsort(d[inside])]:
             if all(abs(along[a] - along[c]) > 2 * config.submap_travel for c in chosen):
                 chosen.append(int(a))
             if len(chosen) >= config.anchors_per_query:
@@ -206,11 +250,11 @@ def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
         for a in chosen:
             stats["tried"] += 1
             field, forigin = submap(a)
-            best, gain, second = _search(field, forigin, xk[j], pts[j], ok[j], resolution, far,
-                                         config)
-            if gain < config.min_gain or second >= config.peak_ratio * gain:
+            found = _match(field, forigin, xk[j], pts[j], ok[j], resolution, far, config,
+                           along[j] - along[a])
+            if found is None:
                 continue
-            m, g = match_scans(field, forigin, best[None], pts[j][None], ok[j][None],
+            m, g = match_scans(field, forigin, found[0][None], pts[j][None], ok[j][None],
                                resolution, climb_cfg)
             if g[0] < config.min_gain:
                 continue

@@ -39,9 +39,12 @@ def _close(poses, rays, **kw):
                           lc.LoopClosureConfig(**kw))
 
 
-def test_a_drifted_loop_is_pulled_back_onto_the_truth(loop_run):
+@pytest.mark.parametrize("yaw_per_m", [0.003, 0.008])
+def test_a_drifted_loop_is_pulled_back_onto_the_truth(loop_run, yaw_per_m):
+    # 0.17 / 0.46 deg per metre: 0.76 / 2.0 m and 9 / 25 deg off after the 54 m (the second
+    # needs the search window widened with the path length since the anchor)
     truth, rays = loop_run
-    drifted = _drifted(truth, 0.003)    # 0.17 deg per metre: 0.76 m off after 54 m
+    drifted = _drifted(truth, yaw_per_m)
     closed, stats = _close(drifted, rays)
     assert stats["loops"] >= 5, stats
     before, after = ts.ate_rmse(drifted, truth), ts.ate_rmse(closed, truth)
