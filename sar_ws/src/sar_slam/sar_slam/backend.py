@@ -13,7 +13,7 @@ over all scans (pose_graph.optimise): calibrated odometry edges between consecut
 the scan-to-map matches. Steps 1-3 repeat `iterations` times, each on the map of the previous
 result. Measured (2026-12-18, filter at 10 m range): 'graph' gave Intel 0.036 m / 0.61 deg and
 MIT CSAIL 0.037 m / 0.69 deg against 0.030 m / 0.37 deg and 0.033 m / 0.52 deg for 'refine',
-so 'refine' is the default.
+so 'refine' is used (by `./sar slam`, after `loop_closure` unless --backend refine).
 """
 
 from __future__ import annotations

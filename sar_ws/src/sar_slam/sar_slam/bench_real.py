@@ -50,8 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="only these log names (e.g. intel mit-csail)")
     parser.add_argument("--out", default=None,
                         help="keep each log's output in OUT/NAME (default: a temporary dir)")
-    parser.add_argument("--backend", choices=offline.BACKENDS, default="refine",
-                        help="sar slam's back end (default refine)")
+    parser.add_argument("--backend", choices=offline.BACKENDS,
+                        default=offline.DEFAULT_BACKEND,
+                        help=f"sar slam's back end (default {offline.DEFAULT_BACKEND}, as "
+                             "./sar slam)")
     parser.add_argument("--particles", type=int, default=15,
                         help="particles (default 15, as ./sar slam)")
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")

@@ -52,7 +52,8 @@ class OfflineInputError(Exception):
 
 
 # --backend: what runs after the filter (sar_slam.backend, sar_slam.loop_closure)
-BACKENDS = ("refine", "loops", "graph", "none")
+BACKENDS = ("loops", "refine", "graph", "none")
+DEFAULT_BACKEND = "loops"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -78,14 +79,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "range_max (the filter's cost grows with its square)")
     parser.add_argument("--alphas", nargs=4, type=float, default=None,
                         metavar=("A1", "A2", "A3", "A4"), help="odometry noise alphas")
-    parser.add_argument("--backend", choices=BACKENDS, default="refine",
+    parser.add_argument("--backend", choices=BACKENDS, default=DEFAULT_BACKEND,
                         help="after the filter: 'refine' matches every scan against the map "
-                             "of the filter's path (sar_slam.backend), 'loops' first closes "
+                             "of the filter's path (sar_slam.backend); 'loops' also closes "
                              "loops by scan-to-submap matches in a keyframe pose graph "
-                             "(sar_slam.loop_closure), 'graph' also fuses "
-                             "the calibrated odometry in a sparse pose graph (less accurate "
-                             "on the benchmark logs), 'none' keeps the filter's path "
-                             "(default refine)")
+                             "(sar_slam.loop_closure), refines that path too and keeps the "
+                             "one whose map explains the scans better; 'graph' fuses the "
+                             "calibrated odometry in a sparse pose graph (less accurate on "
+                             "the benchmark logs); 'none' keeps the filter's path (default "
+                             f"{DEFAULT_BACKEND})")
     parser.add_argument("--max-scans", type=int, default=0,
                         help="use only the first N scans of the bag (0 = all)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")

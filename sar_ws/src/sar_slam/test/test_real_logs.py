@@ -22,7 +22,7 @@ DATASETS = bench_real.default_datasets_dir()
 EXCERPTS = [("intel", 1500, 0.032, 0.6), ("mit-csail", 400, 0.036, 1.2)]
 
 
-def _run(name: str, scans: int, out, backend: str = "refine") -> dict:
+def _run(name: str, scans: int, out, backend: str = offline.DEFAULT_BACKEND) -> dict:
     if DATASETS is None or not (DATASETS / f"{name}.mcap").is_file():
         pytest.skip(f"{name}.mcap not found (looked for ../shared/datasets/slam beside the "
                     "project root)")
