@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from sar_common.grid import GridMeta, logodds_to_occupancy
 from sar_common.motion import wrap_angle
 from sar_slam.inverse_sensor_model import (
     InverseSensorModel,
@@ -124,6 +125,17 @@ def build_map(poses: np.ndarray, rays: list[ScanRays], resolution: float,
                                      (1, h, w), resolution)
         update_logodds(view, free.reshape(h, w), occ.reshape(h, w), sensor)
     return grid, (lo_y, lo_x)
+
+
+def corrected_map(poses: np.ndarray, rays: list[ScanRays], resolution: float,
+                  sensor: InverseSensorModel, keyframe_distance: float, keyframe_turn: float,
+                  frame_id: str = "map") -> tuple[np.ndarray, GridMeta]:
+    """int8 occupancy (-1 unknown, 0..100) of the keyframe scans at the (back end's) poses,
+    as build_map, and its GridMeta: the map of the corrected trajectory."""
+    kf = keyframes(poses, keyframe_distance, keyframe_turn)
+    grid, (row0, col0) = build_map(poses[kf], [rays[k] for k in kf], resolution, sensor)
+    return logodds_to_occupancy(grid), GridMeta(resolution, col0 * resolution,
+                                                row0 * resolution, 0.0, frame_id)
 
 
 def score_scans(field: np.ndarray, origin: tuple[int, int], poses: np.ndarray,

@@ -13,6 +13,9 @@ ParticleFilterSlam the node uses, and writes
   the final path at their stamp);
 * ``odometry.txt``: the same for raw odometry (dead reckoning, for comparison);
 * ``map.yaml`` + ``map.pgm``: the best particle's map (map_server format, sar_common.map_io);
+* ``map_corrected.yaml`` + ``.pgm`` (with a back end): the keyframe scans mapped at the back
+  end's poses (`backend.corrected_map`) -- the map of ``trajectory.txt``, where a loop the
+  filter left doubled is closed;
 * ``summary.json``: counts, warnings, timings.
 
 Copes with real logs: 180 or 360 degree scanners at 0.25-1 degree steps, max-range and
@@ -38,7 +41,7 @@ from sar_common.map_io import save_map
 from sar_common.messages import quaternion_to_yaw, time_to_ns, time_to_sec
 from sar_common.motion import OdometryNoise, wrap_angle
 from sar_common.validation import ScanValidationError, sanitize_scan, validate_scan_fields
-from sar_slam.backend import BackendConfig, refine_trajectory
+from sar_slam.backend import BackendConfig, corrected_map, refine_trajectory
 from sar_slam.loop_closure import close_loops
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 from sar_slam.slam_inputs import OdometryBuffer
@@ -471,6 +474,11 @@ def run(args: argparse.Namespace) -> dict:
     (out / "odometry.txt").write_text("\n".join(dr_lines) + "\n")
     occ, meta = pf.map("map")
     save_map(out / "map.yaml", occ, meta)
+    if keep_rays:
+        c = pf.config
+        save_map(out / "map_corrected.yaml",
+                 *corrected_map(poses, scan_rays, c.resolution, c.sensor, c.linear_update,
+                                c.angular_update))
     for kk, v in pf.warnings.items():
         warnings[kk] = warnings.get(kk, 0) + v
     wall = time.monotonic() - wall0

@@ -65,6 +65,19 @@ def test_offline_run_writes_trajectory_and_map(sim_bag, tmp_path):
     occ, meta = load_map(out / "map.yaml")
     assert (occ == 100).sum() > 500 and (occ == 0).sum() > 5000
     assert meta.resolution == pytest.approx(0.05)
+    # the back end's map, of trajectory.txt: the same place within a few cells
+    occ2, meta2 = load_map(out / "map_corrected.yaml")
+    assert (occ2 == 100).sum() > 500 and meta2.resolution == pytest.approx(0.05)
+    assert np.abs(_known_box(occ2, meta2) - _known_box(occ, meta)).max() < 0.5
+    assert abs((occ2 >= 0).sum() / (occ >= 0).sum() - 1.0) < 0.2
+
+
+def _known_box(occ, meta) -> np.ndarray:
+    """(x0, y0, x1, y1) m of a map's known cells."""
+    rows, cols = np.nonzero(occ >= 0)
+    r = meta.resolution
+    return np.array([meta.origin_x + cols.min() * r, meta.origin_y + rows.min() * r,
+                     meta.origin_x + cols.max() * r, meta.origin_y + rows.max() * r])
 
 
 def test_laser_pose_and_range_come_from_the_bag(tmp_path):
