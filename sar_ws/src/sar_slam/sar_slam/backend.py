@@ -171,6 +171,9 @@ def score_scans(field: np.ndarray, origin: tuple[int, int], poses: np.ndarray,
     return out
 
 
+_MATCH_BLOCK = 2000   # scans matched at once (memory)
+
+
 def match_scans(field: np.ndarray, origin: tuple[int, int], poses: np.ndarray,
                 points: np.ndarray, valid: np.ndarray, resolution: float,
                 config: BackendConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -179,8 +182,16 @@ def match_scans(field: np.ndarray, origin: tuple[int, int], poses: np.ndarray,
     Returns:
         (matched poses (S, 3), mean per-beam gain over the far score (S,)).
     """
-    far = config.likelihood.far_value()
     n = poses.shape[0]
+    if n > _MATCH_BLOCK:
+        # Blocks of scans (each scan's match is its own): the candidates' arrays grow with
+        # scans x sweep x beams, ~0.5 GB at once for a 14 000-scan log.
+        parts = [match_scans(field, origin, poses[a:a + _MATCH_BLOCK],
+                             points[a:a + _MATCH_BLOCK], valid[a:a + _MATCH_BLOCK],
+                             resolution, config) for a in range(0, n, _MATCH_BLOCK)]
+        return (np.concatenate([p[0] for p in parts]),
+                np.concatenate([p[1] for p in parts]))
+    far = config.likelihood.far_value()
     offs = np.linspace(-config.rotation_sweep, config.rotation_sweep, config.rotation_steps)
     cand = np.repeat(poses[:, None, :], offs.size, axis=1)
     cand[..., 2] += offs[None, :]

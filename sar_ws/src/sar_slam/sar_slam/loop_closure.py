@@ -233,8 +233,10 @@ def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
         if old.size == 0:
             continue
         d = np.hypot(xk[old, 0] - xk[j, 0], xk[old, 1] - xk[j, 1])
-        reach = config.search_radius + np.array(
-            [_windows(config, along[j] - along[a])[0] for a in old]) - config.window
+        # the search radius widens with the window (_windows) after the path between them
+        reach = config.search_radius + np.minimum(
+            config.drift_per_m * (along[j] - along[old]),
+            max(config.max_window - config.window, 0.0))
         inside = d <= reach
         near = old[inside]
         if near.size == 0:
