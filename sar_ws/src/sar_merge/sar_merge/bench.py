@@ -73,6 +73,15 @@ def _estimators(params: MergeParams) -> dict:
     }
 
 
+REAL_OVERLAPS = (0.35, 0.6, 0.9)
+
+
+def map_conditions(names) -> list[Condition]:
+    """Windows of real maps, at each of REAL_OVERLAPS."""
+    return [Condition("real", f"{name} ov={ov:.2f}", kind="full", overlap=ov, real=name)
+            for name in names for ov in REAL_OVERLAPS]
+
+
 def conditions(quick: bool) -> list[Condition]:
     """The benchmark grid (``quick``: a handful of small conditions for tests)."""
     if quick:
@@ -95,10 +104,7 @@ def conditions(quick: bool) -> list[Condition]:
     for diff in NOISE_DIFFS:
         out.append(Condition("noise", f"slam d=0.50 ov=0.40 noise diff={diff:3d}",
                              overlap=0.4, noise_a=0.05, noise_b=0.05 + diff / 100.0))
-    for name in REAL_MAPS:
-        for ov in (0.35, 0.6, 0.9):
-            out.append(Condition("real", f"{name} ov={ov:.2f}", kind="full", overlap=ov,
-                                 real=name))
+    out += map_conditions(REAL_MAPS)
     for d in (0.2, 0.5, 0.75):
         out.append(Condition("no_overlap", f"slam d={d:.2f} ov=0", density=d, overlap=0.0,
                              world=320, window=150))
@@ -108,11 +114,19 @@ def conditions(quick: bool) -> list[Condition]:
     return out
 
 
-def _real_world(name: str, maps_dir: Path, cache: dict):
+def _real_world(name: str, path: Path, cache: dict, crop_known: bool = False):
+    """A real map, cropped to its known cells' bounding box with `crop_known` (a --map
+    file: a map_server map is often mostly unknown around the building)."""
     from sar_common.map_io import load_map
 
     if name not in cache:
-        occ, meta = load_map(maps_dir / REAL_MAPS[name][0])
+        occ, meta = load_map(path)
+        if crop_known and (occ >= 0).any():
+            rows, cols = np.nonzero(occ >= 0)
+            r0, c0 = int(rows.min()), int(cols.min())
+            occ = occ[r0:int(rows.max()) + 1, c0:int(cols.max()) + 1]
+            meta = GridMeta(meta.resolution, meta.origin_x + c0 * meta.resolution,
+                            meta.origin_y + r0 * meta.resolution)
         if name == "tb3_sandbox":  # the arena is the middle of a mostly unknown file
             occ = occ[110:280, 110:280]
             meta = GridMeta(meta.resolution, meta.origin_x + 110 * meta.resolution,
@@ -152,12 +166,39 @@ def _sim_world(c: Condition, seed: int, cache: dict):
     return cache[key]
 
 
+def parse_map_option(text: str) -> tuple[str, tuple[str, int]]:
+    """``NAME=FILE.yaml[:WINDOW]`` (--map) -> (NAME, (FILE, WINDOW cells; 0 = from the map)).
+
+    Raises:
+        ValueError: malformed text or window.
+    """
+    name, eq, rest = text.partition("=")
+    if not eq or not name or not rest or not name.replace("_", "").replace("-", "").isalnum():
+        raise ValueError(f"--map {text!r}: expected NAME=FILE.yaml[:WINDOW]")
+    path, _, window = rest.rpartition(":") if rest.rsplit(":", 1)[-1].isdigit() else \
+        (rest, "", "0")
+    if int(window) != 0 and int(window) < 20:
+        raise ValueError(f"--map {text!r}: WINDOW must be >= 20 cells")
+    return name, (path, int(window))
+
+
+def default_window(world: np.ndarray) -> int:
+    """Half the smaller side of the map's known cells' bounding box (cells), >= 20."""
+    rows, cols = np.nonzero(world >= 0)
+    if rows.size == 0:
+        return 20
+    return max(20, int(min(np.ptp(rows), np.ptp(cols)) // 2))
+
+
 def build_pair(c: Condition, trial: int, seed: int, maps_dir: Path, cache: dict,
-               sim_worlds: bool = False) -> MapPair:
+               sim_worlds: bool = False, real_maps: dict | None = None) -> MapPair:
     rng = np.random.default_rng([seed, zlib.crc32(c.label.encode()), trial])
     if c.real:
-        world, meta = _real_world(c.real, maps_dir, cache)
-        return make_pair(world, meta, REAL_MAPS[c.real][1], c.overlap, rng, kind="full")
+        path, window = (real_maps or REAL_MAPS)[c.real]
+        world, meta = _real_world(c.real, maps_dir / path, cache,
+                                  crop_known=c.real not in REAL_MAPS)
+        return make_pair(world, meta, window or default_window(world), c.overlap, rng,
+                         kind="full")
     sim = _sim_world(c, seed, cache) if sim_worlds else None
     if sim is not None:
         return make_pair(sim[0], sim[1], c.window, c.overlap, rng, kind=c.kind,
@@ -169,8 +210,11 @@ def build_pair(c: Condition, trial: int, seed: int, maps_dir: Path, cache: dict,
 
 def run(quick: bool = False, trials: int | None = None, seed: int = 0,
         methods: tuple[str, ...] = METHODS, maps_dir: Path | None = None,
-        out=None, sim_worlds: bool = False) -> dict:
-    """Run the benchmark; returns the summary dict that is also printed as JSON."""
+        out=None, sim_worlds: bool = False, extra_maps: dict | None = None) -> dict:
+    """Run the benchmark; returns the summary dict that is also printed as JSON.
+
+    ``extra_maps`` ({name: (map_server YAML, window cells or 0)}, --map): only windows of
+    those maps are benchmarked, at each of REAL_OVERLAPS."""
     out = out or sys.stdout
     maps_dir = (maps_dir or default_maps_dir()).resolve()
     trials = trials or (1 if quick else 4)
@@ -184,14 +228,15 @@ def run(quick: bool = False, trials: int | None = None, seed: int = 0,
     header = f"{'condition':40s} {'overlap':>7s} " + " ".join(f"{m:>19s}" for m in methods)
     print("success % / false-accept % / median CPU s per merge, per method", file=out)
     print(header, file=out)
-    for c in conditions(quick):
-        if c.real and not (maps_dir / REAL_MAPS[c.real][0]).is_file():
-            print(f"{c.label:40s} skipped: {maps_dir / REAL_MAPS[c.real][0]} missing", file=out)
+    real_maps = dict(extra_maps) if extra_maps else REAL_MAPS
+    for c in (map_conditions(real_maps) if extra_maps else conditions(quick)):
+        if c.real and not (maps_dir / real_maps[c.real][0]).is_file():
+            print(f"{c.label:40s} skipped: {maps_dir / real_maps[c.real][0]} missing", file=out)
             continue
         stats = {m: {"ok": 0, "false": 0, "times": [], "cpu": []} for m in methods}
         overlaps = []
         for t in range(trials):
-            pr = build_pair(c, t, seed, maps_dir, cache, sim_worlds)
+            pr = build_pair(c, t, seed, maps_dir, cache, sim_worlds, real_maps)
             overlaps.append(pr.overlap)
             for m in methods:
                 c0 = time.process_time()
@@ -281,6 +326,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--maps", default=None, help="folder of the real maps "
                         "(default: the vendored tests/data/maps)")
     parser.add_argument("--json", default=None, help="also write the JSON summary here")
+    parser.add_argument("--map", action="append", default=[], metavar="NAME=FILE.yaml[:WINDOW]",
+                        help="benchmark windows of this map_server map instead of the grid "
+                             "(repeatable; cropped to its known cells): pairs of WINDOW x "
+                             "WINDOW cells (default half the known extent's smaller side) at "
+                             "overlaps "
+                             f"{', '.join(str(o) for o in REAL_OVERLAPS)}")
     parser.add_argument("--sim-worlds", action="store_true",
                         help="cut the generated pairs from sar_sim.world rubble fields (one "
                              "per density, slow to generate) instead of this package's "
@@ -288,6 +339,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from sar_common.map_io import load_map
+
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     bad = [m for m in methods if m not in METHODS]
     if bad or not methods:
@@ -297,8 +350,22 @@ def main(args: argparse.Namespace) -> int:
     if args.trials is not None and args.trials < 1:
         print("sar bench merge: --trials must be >= 1", file=sys.stderr)
         return 2
+    extra = {}
+    for text in args.map:
+        try:
+            name, (path, window) = parse_map_option(text)
+        except ValueError as e:
+            print(f"sar bench merge: {e}", file=sys.stderr)
+            return 2
+        try:
+            load_map(path)
+        except (OSError, ValueError) as e:   # MapFileError is a ValueError
+            print(f"sar bench merge: --map {name}: {e}", file=sys.stderr)
+            return 2
+        extra[name] = (str(Path(path).resolve()), window)
     summary = run(args.quick, args.trials, args.seed, methods,
-                  Path(args.maps) if args.maps else None, sim_worlds=args.sim_worlds)
+                  Path(args.maps) if args.maps else None, sim_worlds=args.sim_worlds,
+                  extra_maps=extra or None)
     line = json.dumps({k: v for k, v in summary.items() if k != "rows"})
     if args.json:
         Path(args.json).write_text(json.dumps(summary, indent=1))
