@@ -30,6 +30,7 @@ nothing.
 from __future__ import annotations
 
 import dataclasses
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +50,8 @@ from sar_slam.backend import (
 )
 from sar_slam.inverse_sensor_model import InverseSensorModel, ScanRays
 from sar_slam.pose_graph import Edges, optimise
+
+_SUBMAP_CACHE = 64   # likelihood fields of submaps kept
 
 
 @dataclass(frozen=True)
@@ -214,13 +217,21 @@ def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
     pts, ok = scan_points(krays, mc.max_beams)
     far = mc.likelihood.far_value()
     along = path_length(xk)
-    submaps: dict[int, tuple[np.ndarray, tuple[int, int]]] = {}
+    # The fields of the anchors used last (~1 MB each with a 12 m laser; a long log
+    # revisits thousands of anchors, and queries near in time use anchors near in space).
+    submaps: OrderedDict[int, tuple[np.ndarray, tuple[int, int]]] = OrderedDict()
+    stats["submaps_built"] = 0
 
     def submap(a: int) -> tuple[np.ndarray, tuple[int, int]]:
-        if a not in submaps:
+        if a in submaps:
+            submaps.move_to_end(a)
+        else:
             near = np.flatnonzero(np.abs(along - along[a]) <= config.submap_travel)
             grid, origin = build_map(xk[near], [krays[k] for k in near], resolution, sensor)
             submaps[a] = field_of(grid, origin, resolution, mc.likelihood)
+            stats["submaps_built"] += 1
+            if len(submaps) > _SUBMAP_CACHE:
+                submaps.popitem(last=False)
         return submaps[a]
 
     ei, ej, ez, einfo = [], [], [], []
