@@ -273,6 +273,11 @@ def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
                 continue
             info = match_information(field, forigin, m, pts[j][None], ok[j][None],
                                      resolution)[0] * config.info_gain
+            # The match's information is about j's pose in the map frame; the edge's error
+            # is in the anchor's frame (e_map = R(theta_a) e_a): I_a = T^T I_map T.
+            ca, sa = np.cos(xk[a, 2]), np.sin(xk[a, 2])
+            rot = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
+            info = rot.T @ info @ rot
             scale = min(1.0, config.max_info / max(float(np.max(np.diag(info))), 1e-12))
             ei.append(a)
             ej.append(j)
