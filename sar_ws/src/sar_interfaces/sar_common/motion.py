@@ -115,7 +115,14 @@ def sample_odometry_motion(poses: np.ndarray, delta: tuple[float, float, float],
 
 
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pose composition a (+) b: b expressed in a's frame, returned in a's parent frame."""
+    """Pose composition a (+) b: b expressed in a's frame, returned in a's parent frame.
+    Also row-wise for (N, 3) stacks of poses (either may be one (3,) pose)."""
+    if np.ndim(a) > 1 or np.ndim(b) > 1:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+        return np.stack([a[..., 0] + c * b[..., 0] - s * b[..., 1],
+                         a[..., 1] + s * b[..., 0] + c * b[..., 1],
+                         wrap_angle(a[..., 2] + b[..., 2])], axis=-1)
     c, s = np.cos(a[2]), np.sin(a[2])
     return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1],
                      float(wrap_angle(a[2] + b[2]))])

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sar_common.motion import wrap_angle
+from sar_common.motion import compose, wrap_angle
 from sar_slam.backend import (
     BackendConfig,
     build_map,
@@ -105,14 +105,6 @@ class LoopClosureConfig:
     step_sigma_th: tuple[float, float, float] = (0.002, 0.005, 0.02)
     robust: float = 3.0
     iterations: int = 10
-
-
-def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(E, 3) a[k] (+) b[k]."""
-    c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
-    return np.column_stack([a[:, 0] + c * b[:, 0] - s * b[:, 1],
-                            a[:, 1] + s * b[:, 0] + c * b[:, 1],
-                            wrap_angle(a[:, 2] + b[:, 2])])
 
 
 def path_length(poses: np.ndarray) -> np.ndarray:

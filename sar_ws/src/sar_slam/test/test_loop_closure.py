@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import sar_slam.synthetic as ts
+from sar_common.motion import compose
 from sar_slam import loop_closure as lc
 from sar_slam.backend import relative
 from sar_slam.inverse_sensor_model import InverseSensorModel
@@ -30,7 +31,7 @@ def _drifted(truth: np.ndarray, yaw_per_m: float) -> np.ndarray:
     steps[:, 2] += yaw_per_m * np.hypot(steps[:, 0], steps[:, 1])
     out = [truth[0]]
     for s in steps:
-        out.append(lc.compose(out[-1][None], s[None])[0])
+        out.append(compose(out[-1], s))
     return np.array(out)
 
 

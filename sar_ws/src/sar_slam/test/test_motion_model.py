@@ -7,6 +7,7 @@ import pytest
 from sar_common.motion import (
     OdometryNoise,
     apply_odometry_motion,
+    compose,
     odometry_delta,
     odometry_spread,
     sample_odometry_motion,
@@ -95,3 +96,13 @@ def test_one_batched_step_equals_each_pose_sampled_on_its_own():
         spread = [odometry_spread(d, nz) for d, nz in zip(deltas, noises, strict=True)]
         both = apply_odometry_motion(poses, np.array(deltas).T, np.array(spread).T, z)
         assert both.tobytes() == alone.tobytes()
+
+
+def test_compose_of_pose_stacks_equals_each_row_composed_alone():
+    rng = np.random.default_rng(3)
+    a = rng.uniform(-4, 4, (20, 3))
+    b = rng.uniform(-4, 4, (20, 3))
+    rows = np.array([compose(x, y) for x, y in zip(a, b, strict=True)])
+    np.testing.assert_allclose(compose(a, b), rows, atol=1e-12)
+    np.testing.assert_allclose(compose(a[0], b), np.array([compose(a[0], y) for y in b]),
+                               atol=1e-12)
