@@ -23,8 +23,9 @@ This step runs before it:
    kernel, so one wrong match cannot bend the graph;
 5. every scan keeps its offset from its keyframe: x'_s = x'_k (+) (x_k^-1 (+) x_s).
 
-Where the filter's loops were consistent, the matches agree with the path and the graph moves
-nothing.
+`refine_with_loops` runs `backend.refine_trajectory` on both the filter's path and the
+loop-closed one and keeps the one whose map explains the scans better: where the filter's
+loops were consistent, the matches' own centimetres would only move the poses.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from sar_slam.backend import (
     keyframes,
     match_information,
     match_scans,
+    refine_trajectory,
     relative,
     scan_points,
     score_scans,
@@ -297,3 +299,25 @@ def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
     stats["max_shift_m"] = round(float(moved.max()), 3)
     stats["median_shift_m"] = round(float(np.median(moved)), 3)
     return out, stats
+
+
+def refine_with_loops(poses: np.ndarray, rays: list[ScanRays], odom: np.ndarray,
+                      resolution: float, sensor: InverseSensorModel, config: BackendConfig,
+                      loops: LoopClosureConfig = LoopClosureConfig()) -> tuple[np.ndarray, dict]:
+    """`backend.refine_trajectory` of the filter's path and of its loop-closed path
+    (`close_loops`, keyframes at config's thresholds); the one whose map explains the scans
+    better (the last round's mean per-beam gain) is returned with its statistics, which
+    hold `loop_closure` (close_loops's, with both gains and `kept`). Where the filter's loops
+    were consistent, the matches' own small errors would only move the poses."""
+    refined, stats = refine_trajectory(poses, rays, odom, resolution, sensor, config)
+    closed, loop_stats = close_loops(poses, rays, resolution, sensor, config.keyframe_distance,
+                                     config.keyframe_turn, loops, match_config=config)
+    if loop_stats["loops"]:
+        closed, closed_stats = refine_trajectory(closed, rays, odom, resolution, sensor, config)
+        loop_stats["mean_gain"] = [stats["rounds"][-1]["mean_gain"],
+                                   closed_stats["rounds"][-1]["mean_gain"]]
+        loop_stats["kept"] = loop_stats["mean_gain"][1] > loop_stats["mean_gain"][0]
+        if loop_stats["kept"]:
+            refined, stats = closed, closed_stats
+    stats["loop_closure"] = loop_stats
+    return refined, stats

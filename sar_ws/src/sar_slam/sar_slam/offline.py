@@ -42,7 +42,7 @@ from sar_common.messages import quaternion_to_yaw, time_to_ns, time_to_sec
 from sar_common.motion import OdometryNoise, wrap_angle
 from sar_common.validation import ScanValidationError, sanitize_scan, validate_scan_fields
 from sar_slam.backend import BackendConfig, corrected_map, refine_trajectory
-from sar_slam.loop_closure import close_loops
+from sar_slam.loop_closure import refine_with_loops
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 from sar_slam.slam_inputs import OdometryBuffer
 
@@ -440,25 +440,12 @@ def run(args: argparse.Namespace) -> dict:
         c = pf.config
         bcfg = BackendConfig(keyframe_distance=c.linear_update, keyframe_turn=c.angular_update,
                              use_odometry=args.backend == "graph")
-        filter_poses = poses
-        poses, backend_stats = refine_trajectory(
-            filter_poses, scan_rays, pf.scan_odometry(), c.resolution, c.sensor, bcfg)
         if args.backend == "loops":
-            closed, loop_stats = close_loops(filter_poses, scan_rays, c.resolution, c.sensor,
-                                             c.linear_update, c.angular_update,
-                                             match_config=bcfg)
-            if loop_stats["loops"]:
-                closed, closed_stats = refine_trajectory(
-                    closed, scan_rays, pf.scan_odometry(), c.resolution, c.sensor, bcfg)
-                # Kept only if its map explains the scans better than the filter's path's
-                # (the last round's mean per-beam gain): where the filter's loops were
-                # consistent, the matches' own small errors would only move the poses.
-                loop_stats["mean_gain"] = [backend_stats["rounds"][-1]["mean_gain"],
-                                           closed_stats["rounds"][-1]["mean_gain"]]
-                loop_stats["kept"] = loop_stats["mean_gain"][1] > loop_stats["mean_gain"][0]
-                if loop_stats["kept"]:
-                    poses, backend_stats = closed, closed_stats
-            backend_stats["loop_closure"] = loop_stats
+            poses, backend_stats = refine_with_loops(poses, scan_rays, pf.scan_odometry(),
+                                                     c.resolution, c.sensor, bcfg)
+        else:
+            poses, backend_stats = refine_trajectory(
+                poses, scan_rays, pf.scan_odometry(), c.resolution, c.sensor, bcfg)
     out.mkdir(parents=True, exist_ok=True)
     lines, dr_lines = [], []
     k = 0

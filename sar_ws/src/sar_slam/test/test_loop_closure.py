@@ -71,3 +71,16 @@ def test_no_loop_no_edge(loop_run):
     closed, stats = _close(truth[:part], rays[:part])
     assert stats["loops"] == 0
     np.testing.assert_array_equal(closed, truth[:part])
+
+
+def test_refine_with_loops_keeps_the_loop_closed_path_where_it_fits_better(loop_run):
+    from sar_slam.backend import BackendConfig, refine_trajectory
+
+    truth, rays = loop_run
+    drifted = _drifted(truth, 0.003)
+    cfg = BackendConfig(keyframe_distance=0.5, keyframe_turn=0.3)
+    sensor = InverseSensorModel()
+    refined, _ = refine_trajectory(drifted, rays, drifted, 0.05, sensor, cfg)
+    best, stats = lc.refine_with_loops(drifted, rays, drifted, 0.05, sensor, cfg)
+    assert stats["loop_closure"]["kept"], stats["loop_closure"]
+    assert ts.ate_rmse(best, truth) < 0.5 * ts.ate_rmse(refined, truth)
