@@ -127,7 +127,7 @@ def _real_world(name: str, path: Path, cache: dict, crop_known: bool = False):
             occ = occ[r0:int(rows.max()) + 1, c0:int(cols.max()) + 1]
             meta = GridMeta(meta.resolution, meta.origin_x + c0 * meta.resolution,
                             meta.origin_y + r0 * meta.resolution)
-        if name == "tb3_sandbox":  # the arena is the middle of a mostly unknown file
+        elif name == "tb3_sandbox":  # the arena is the middle of a mostly unknown file
             occ = occ[110:280, 110:280]
             meta = GridMeta(meta.resolution, meta.origin_x + 110 * meta.resolution,
                             meta.origin_y + 110 * meta.resolution)
@@ -194,9 +194,9 @@ def build_pair(c: Condition, trial: int, seed: int, maps_dir: Path, cache: dict,
                sim_worlds: bool = False, real_maps: dict | None = None) -> MapPair:
     rng = np.random.default_rng([seed, zlib.crc32(c.label.encode()), trial])
     if c.real:
-        path, window = (real_maps or REAL_MAPS)[c.real]
-        world, meta = _real_world(c.real, maps_dir / path, cache,
-                                  crop_known=c.real not in REAL_MAPS)
+        given = real_maps is not None and real_maps is not REAL_MAPS     # --map files
+        path, window = (real_maps if given else REAL_MAPS)[c.real]
+        world, meta = _real_world(c.real, maps_dir / path, cache, crop_known=given)
         return make_pair(world, meta, window or default_window(world), c.overlap, rng,
                          kind="full")
     sim = _sim_world(c, seed, cache) if sim_worlds else None
