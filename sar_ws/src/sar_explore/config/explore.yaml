@@ -157,6 +157,10 @@ explore:
     narrow_fallback: true
     # drive straight at a victim within this (m)
     victim_approach_distance: 0.6
+    # a victim approach that has not come progress_min nearer within this sets the victim aside for victim_retry_after and explores (s); 0 = never
+    victim_progress_timeout: 40.0
+    # how long a victim is set aside before the approach is tried again (s)
+    victim_retry_after: 60.0
     # victim sensor range: the edges of what it has covered from this close are goal candidates too, uncovered free cells add search_weight bits to U_I; 0 = plain occupancy frontiers (m)
     search_range: 3.0
     # cells team mates' victim sensors covered (estimated from their announced positions, in line of sight on the map) count as searched; goals are then announced every team_announce_period

@@ -120,6 +120,11 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "
                         "before reporting 'explored'"),
     "victim_approach_distance": (0.6, "drive straight at a victim within this (m)"),
+    "victim_progress_timeout": (40.0, "a victim approach that has not come progress_min "
+                                      "nearer within this sets the victim aside for "
+                                      "victim_retry_after and explores (s); 0 = never"),
+    "victim_retry_after": (60.0, "how long a victim is set aside before the approach is "
+                                 "tried again (s)"),
     "search_range": (3.0, "victim sensor range: the edges of what it has covered from this "
                           "close are goal candidates too, uncovered free cells add "
                           "search_weight bits to U_I; 0 = plain occupancy frontiers (m)"),
@@ -236,6 +241,8 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         use_cluster_estimate=bool(p["use_cluster_estimate"]),
         cluster_radius=float(p["cluster_radius"]), cluster_weight=float(p["cluster_weight"]),
         victim_approach_distance=float(p["victim_approach_distance"]),
+        victim_progress_timeout=float(p["victim_progress_timeout"]),
+        victim_retry_after=float(p["victim_retry_after"]),
         search_range=float(p["search_range"]), search_weight=float(p["search_weight"]),
         search_team_map=bool(p["search_team_map"]), team_search=bool(p["team_search"]),
         share_dead_ends=bool(p["share_dead_ends"]),

@@ -122,6 +122,12 @@ class Explorer(GoalSelection, VictimApproach):
         self._last_announce_t = -np.inf
         self._victim: tuple[float, float] | None = None
         self._victim_reached = False
+        # victim_progress_timeout: the approach's nearest distance so far and since when,
+        # and until when a victim that could not be reached is set aside
+        self._victim_best = np.inf
+        self._victim_best_t: float | None = None
+        self._victim_aside_until = -np.inf
+        self._victim_stalls: list[tuple[float, float]] = []   # where approaches stalled
         self._last_plan_t = -np.inf
         self._planned_version = -1
         self._team_version = 0      # bumped when a team mate's claim changes (assignment)
@@ -156,7 +162,7 @@ class Explorer(GoalSelection, VictimApproach):
         # mates left (share_dead_ends).
         self.stats: dict = {"time_by_state": {}, "distance_by_state": {}, "goal_switches": 0,
                             "blacklisted": 0, "leaves": 0, "region_timeouts": 0,
-                            "mate_dead_ends": 0}
+                            "mate_dead_ends": 0, "victim_set_aside": 0}
 
     # ----- inputs -------------------------------------------------------------------------
     def set_map(self, occ: np.ndarray, meta: GridMeta) -> None:
@@ -445,7 +451,13 @@ class Explorer(GoalSelection, VictimApproach):
             return self._stop(t, IDLE, (f"pose ({pose[0]:.2f}, {pose[1]:.2f}) is outside the "
                                         f"map",), using_global)
         warnings: list[str] = []
-        victim = self._victim is not None
+        victim = self._victim is not None and t >= self._victim_aside_until
+        if victim and self._victim_stalled(t, pose):
+            victim = False
+            warnings.append(f"no progress towards the victim in {cfg.victim_progress_timeout:g} "
+                            f"s: exploring for {cfg.victim_retry_after:g} s, then again")
+            self._clear_goal(t)
+            self._last_plan_t = -np.inf
         if not victim:
             self._update_leave_policy(t, occ, meta)
         need_plan = (self._planned_version != self._map_version or

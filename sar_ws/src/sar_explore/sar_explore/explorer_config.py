@@ -88,6 +88,12 @@ class ExplorerConfig:
         percolator_period [s]: P_find is re-evaluated at most this often.
         victim_approach_distance [m]: within this (estimated) distance of a victim drive
             straight at it; the simulator's "reached" flag ends the mission.
+        victim_progress_timeout [s]: a victim approach whose distance to the victim has not
+            fallen by progress_min within this long (a victim seen through a gap it cannot
+            be reached by from this side: plan, safety stop, recovery, again) sets the
+            victim aside: for victim_retry_after the robot explores (no victim claim, so
+            team mates do not stand down), which maps other ways in, then approaches again.
+            0 = never.
         global_map_timeout [s]: a merged map older than this is ignored.
         team_goal_timeout [s]: team mates' goals older than this are forgotten.
         team_partition, partition_share: with coordination "utility_reduction", frontiers
@@ -215,6 +221,8 @@ class ExplorerConfig:
     cluster_radius: float = 1.5
     cluster_weight: float = 0.5
     victim_approach_distance: float = 0.6
+    victim_progress_timeout: float = 40.0
+    victim_retry_after: float = 60.0
     trail_traversable: bool = True
     percolator_period: float = 0.5
     global_map_timeout: float = 30.0
@@ -259,7 +267,8 @@ class ExplorerConfig:
                      "progress_min", "progress_region_radius", "leave_hysteresis",
                      "crowded_memory", "search_range",
                      "stand_down_timeout", "search_weight", "contact_age", "claim_memory",
-                     "team_announce_period", "mate_wake_radius"):
+                     "team_announce_period", "mate_wake_radius",
+                     "victim_progress_timeout", "victim_retry_after"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")

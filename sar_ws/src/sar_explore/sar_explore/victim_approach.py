@@ -5,13 +5,15 @@ part of `explorer.Explorer` and works on its state."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from sar_common.grid import GridMeta
 from sar_common.motion import wrap_angle
 from sar_common.validation import CleanScan
 from sar_explore.explorer_config import TO_VICTIM, Decision
-from sar_explore.path_cost import CostField, CostGrid
+from sar_explore.path_cost import CostField, CostGrid, PathCostError, wavefront
 from sar_explore.path_follower import Command
 from sar_explore.planner import cells_to_points, lines_of_sight, plan_on_field
 
@@ -31,6 +33,63 @@ class VictimApproach:
         if self._claim_since is None:
             self._claim_since = t
         return t - self._claim_since <= self.cfg.stand_down_timeout
+
+    def _victim_stalled(self, t: float, pose: np.ndarray) -> bool:
+        """victim_progress_timeout: the approach has not come progress_min nearer the
+        victim (estimated distances) for that long. Then the victim is set aside until
+        t + victim_retry_after, and the watch starts afresh when the approach resumes."""
+        cfg = self.cfg
+        if cfg.victim_progress_timeout <= 0:
+            return False
+        dist = float(np.hypot(self._victim[0] - pose[0], self._victim[1] - pose[1]))
+        if self._victim_best_t is None or dist < self._victim_best - cfg.progress_min:
+            self._victim_best, self._victim_best_t = dist, t
+            return False
+        if t - self._victim_best_t <= cfg.victim_progress_timeout:
+            return False
+        self._victim_aside_until = t + cfg.victim_retry_after
+        self._victim_best_t = None
+        self._victim_stalls.append((float(pose[0]), float(pose[1])))
+        self.stats["victim_set_aside"] += 1
+        return True
+
+    def _plan_round_stalls(self, t: float, pose: np.ndarray, meta: GridMeta,
+                           victim_cell: tuple[int, int]) -> np.ndarray | None:
+        """After a stalled approach: a cell path to the victim that keeps off the spots where
+        approaches stalled (discs of victim_approach_distance + robot radius, unless the
+        robot stands in one), on the decision map's grid and else on the narrow grid -- the
+        way in from another side, once the exploration in between has mapped it. None if
+        there is none."""
+        decision_map = self._decision_map(t)
+        if decision_map is None or decision_map[1] != meta:
+            return None
+        occ = decision_map[0]
+        r, c = meta.world_to_cell(pose[0], pose[1])
+        start = (int(r), int(c))
+        rows, cols = np.indices(occ.shape)
+        keep_off = np.zeros(occ.shape, dtype=bool)
+        radius = self.cfg.victim_approach_distance + self.cfg.cost.robot_radius
+        for x, y in self._victim_stalls:
+            if np.hypot(pose[0] - x, pose[1] - y) <= radius:
+                continue
+            sr, sc = meta.world_to_cell(x, y)
+            keep_off |= np.hypot(rows - sr, cols - sc) * meta.resolution <= radius
+        if not keep_off.any():
+            return None
+        narrow = self._narrow_field(occ, meta, pose)
+        for base in (self._field(occ, meta, start)[0], narrow[0] if narrow else None):
+            if base is None:
+                continue
+            grid = replace(base, traversable=base.traversable & ~keep_off)
+            try:
+                fld = wavefront(grid, start, escape_radius_m=self.cfg.cost.lethal_radius + 0.3,
+                                occupied=occ >= self.cfg.occupied_from)
+            except PathCostError:
+                continue
+            cells = plan_on_field(grid, fld, victim_cell, self.cfg.victim_approach_distance)
+            if cells is not None:
+                return cells
+        return None
 
     def _victim_moved(self) -> bool:
         goal = self.memory.goal
@@ -80,9 +139,13 @@ class VictimApproach:
             self.follower.set_path(pts, t, keep_progress=True)
         elif grid is not None and fld is not None and (need_plan or new_goal):
             gr, gc = meta.world_to_cell(vx, vy)
-            cells = plan_on_field(grid, fld, (int(gr), int(gc)),
-                                  cfg.victim_approach_distance)
-            squeeze = False
+            cells = self._plan_round_stalls(t, pose, meta, (int(gr), int(gc))) \
+                if self._victim_stalls else None
+            squeeze = cells is not None
+            if cells is None:
+                cells = plan_on_field(grid, fld, (int(gr), int(gc)),
+                                      cfg.victim_approach_distance)
+                squeeze = False
             if cells is None:
                 cells = self._round_to_victim(t, pose, meta, (int(gr), int(gc)))
                 squeeze = cells is not None

@@ -414,6 +414,65 @@ def test_victim_seen_through_a_slit_is_approached_round_the_wall():
     assert dec.path[-1] == pytest.approx((4.5, 3.0))
 
 
+def test_a_stalled_victim_approach_is_set_aside_then_tried_again():
+    """An approach that comes no nearer for victim_progress_timeout (here the robot is held
+    where it is) gives the victim up for victim_retry_after: the robot explores, without
+    the victim claim that makes team mates stand down, then approaches again."""
+    cfg = ExplorerConfig(victim_progress_timeout=10.0, victim_retry_after=20.0)
+    exp = Explorer(cfg)
+    exp.set_map(corridor_map(), META)
+    pose = np.array([5.05, 2.05, 0.0])
+    exp.report_victim((6.5, 2.0), reached=False)
+    states = {}
+    for k in range(80):
+        t = 0.5 * k
+        dec = exp.step(t, pose, no_scan())
+        states[t] = (dec.status.state, dec.victim_goal, dec.status.warnings)
+    assert all(states[t][0] == TO_VICTIM and states[t][1] for t in (0.0, 5.0, 10.0))
+    aside = [t for t in states if states[t][0] != TO_VICTIM]
+    assert aside[0] == pytest.approx(10.5) and aside[-1] == pytest.approx(30.0), aside
+    assert states[10.5][0] == EXPLORING and not states[10.5][1]
+    assert any("no progress towards the victim" in w for w in states[10.5][2])
+    assert states[30.5][0] == TO_VICTIM          # tried again, and set aside once more later
+    assert exp.stats["victim_set_aside"] == 1
+    off = Explorer(ExplorerConfig(victim_progress_timeout=0.0))
+    off.set_map(corridor_map(), META)
+    off.report_victim((6.5, 2.0), reached=False)
+    assert all(off.step(0.5 * k, pose, no_scan()).status.state == TO_VICTIM for k in range(80))
+
+
+def test_a_tried_again_approach_keeps_off_where_it_stalled():
+    """Two doors to the victim: the approach stalled at the near one, so once set aside and
+    tried again it goes through the other."""
+    occ = np.zeros((60, 60), dtype=np.int8)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = 100
+    occ[:, 30] = 100                     # a wall at x = 3 m with doors at y 1.0-1.8 m and
+    occ[10:18, 30] = 0                   # 4.2-5.0 m
+    occ[42:50, 30] = 0
+    cfg = ExplorerConfig(victim_progress_timeout=5.0, victim_retry_after=5.0)
+    exp = Explorer(cfg)
+    exp.set_map(occ, META)
+    exp.report_victim((4.5, 3.0), reached=False)
+    stuck = np.array([2.5, 1.4, 0.0])    # held in front of the lower door
+    def door(path):
+        """Where the path crosses the wall (pruned: the segment over x = 3 m)."""
+        i = int(np.flatnonzero(path[:, 0] >= 3.0)[0])
+        (x0, y0), (x1, y1) = path[i - 1], path[i]
+        return y0 + (y1 - y0) * (3.0 - x0) / (x1 - x0)
+
+    for k in range(11):
+        dec = exp.step(0.5 * k, stuck, no_scan())
+        assert door(dec.path) < 1.8, dec.path            # through the lower door
+    assert exp.step(5.5, stuck, no_scan()).status.state != TO_VICTIM
+    assert exp.stats["victim_set_aside"] == 1
+    pose = np.array([1.2, 2.5, 0.0])     # where it went while the victim was set aside
+    for k in range(12, 24):
+        dec = exp.step(0.5 * k, pose, no_scan())
+    assert dec.status.state == TO_VICTIM
+    assert door(dec.path) > 4.2, dec.path                # the upper door
+    assert dec.path[-1] == pytest.approx((4.5, 3.0))
+
+
 def test_no_frontier_means_explored_until_new_frontiers_appear():
     exp = Explorer()
     occ = np.zeros((40, 40), dtype=np.int8)
