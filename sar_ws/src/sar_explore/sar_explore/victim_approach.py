@@ -53,11 +53,11 @@ class VictimApproach:
         self.stats["victim_set_aside"] += 1
         return True
 
-    def _plan_round_stalls(self, t: float, pose: np.ndarray, meta: GridMeta,
+    def _plan_round_stalls(self, t: float, pose: np.ndarray, meta: GridMeta, grid: CostGrid,
                            victim_cell: tuple[int, int]) -> np.ndarray | None:
         """After a stalled approach: a cell path to the victim that keeps off the spots where
         approaches stalled (discs of victim_approach_distance + robot radius, unless the
-        robot stands in one), on the decision map's grid and else on the narrow grid -- the
+        robot stands in one), on the decision map's `grid` and else on the narrow grid -- the
         way in from another side, once the exploration in between has mapped it. None if
         there is none."""
         decision_map = self._decision_map(t)
@@ -77,16 +77,16 @@ class VictimApproach:
         if not keep_off.any():
             return None
         narrow = self._narrow_field(occ, meta, pose)
-        for base in (self._field(occ, meta, start)[0], narrow[0] if narrow else None):
+        for base in (grid, narrow[0] if narrow else None):
             if base is None:
                 continue
-            grid = replace(base, traversable=base.traversable & ~keep_off)
+            kept = replace(base, traversable=base.traversable & ~keep_off)
             try:
-                fld = wavefront(grid, start, escape_radius_m=self.cfg.cost.lethal_radius + 0.3,
+                fld = wavefront(kept, start, escape_radius_m=self.cfg.cost.lethal_radius + 0.3,
                                 occupied=occ >= self.cfg.occupied_from)
             except PathCostError:
                 continue
-            cells = plan_on_field(grid, fld, victim_cell, self.cfg.victim_approach_distance)
+            cells = plan_on_field(kept, fld, victim_cell, self.cfg.victim_approach_distance)
             if cells is not None:
                 return cells
         return None
@@ -139,7 +139,7 @@ class VictimApproach:
             self.follower.set_path(pts, t, keep_progress=True)
         elif grid is not None and fld is not None and (need_plan or new_goal):
             gr, gc = meta.world_to_cell(vx, vy)
-            cells = self._plan_round_stalls(t, pose, meta, (int(gr), int(gc))) \
+            cells = self._plan_round_stalls(t, pose, meta, grid, (int(gr), int(gc))) \
                 if self._victim_stalls else None
             squeeze = cells is not None
             if cells is None:

@@ -77,7 +77,8 @@ class LoopClosureConfig:
         peak_distance, peak_ratio: the best candidate farther than peak_distance (m, or
             5 turn steps) from the match must gain less than peak_ratio of its gain.
         info_gain: factor on the matches' Fisher information (beams' errors correlate).
-        max_info: cap of a match's information per axis (1 / m^2, 1 / rad^2).
+        max_info: a match's information is scaled down so that its largest diagonal entry
+            is at most this (1 / m^2, 1 / rad^2).
         step_sigma_xy, step_sigma_th: standard deviations of a consecutive-keyframe edge,
             each a + b * (distance travelled) + c * |turn|, given as (a, b, c).
         robust: Cauchy scale of the loop edges (whitened units).
@@ -155,12 +156,14 @@ def _search(field: np.ndarray, origin: tuple[int, int], pose: np.ndarray, pts: n
     return cand[b], float(gain[b]), second
 
 
-def _windows(config: LoopClosureConfig, travel: float) -> tuple[float, float]:
-    """(translation, rotation) half-widths of the search after `travel` m of path."""
-    return (min(config.window + config.drift_per_m * travel,
-                max(config.max_window, config.window)),
-            min(config.window_turn + config.turn_drift_per_m * travel,
-                max(config.max_window_turn, config.window_turn)))
+def _windows(config: LoopClosureConfig, travel: float | np.ndarray
+             ) -> tuple[float | np.ndarray, float | np.ndarray]:
+    """(translation, rotation) half-widths of the search after `travel` m of path (either
+    a float or an array of them)."""
+    return (np.minimum(config.window + config.drift_per_m * travel,
+                       max(config.max_window, config.window)),
+            np.minimum(config.window_turn + config.turn_drift_per_m * travel,
+                       max(config.max_window_turn, config.window_turn)))
 
 
 def _match(field: np.ndarray, origin: tuple[int, int], pose: np.ndarray, pts: np.ndarray,
@@ -168,7 +171,7 @@ def _match(field: np.ndarray, origin: tuple[int, int], pose: np.ndarray, pts: np
            travel: float) -> tuple[np.ndarray, float] | None:
     """The correlative search of one query against one submap: first +-window; where that
     finds no clear match and the drift allowed after `travel` m is larger, the widened
-    window at twice the steps and half the beams (the climb then refines it). Returns the
+    window at 1.5 times the steps and half the beams (the climb then refines it). Returns the
     best candidate and its gain, or None."""
     levels = [(config.window, config.window_turn, config.window_step, config.turn_step,
                config.search_beams)]
@@ -185,8 +188,7 @@ def _match(field: np.ndarray, origin: tuple[int, int], pose: np.ndarray, pts: np
 
 
 def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
-                sensor: InverseSensorModel, keyframe_distance: float, keyframe_turn: float,
-                config: LoopClosureConfig = LoopClosureConfig(),
+                sensor: InverseSensorModel, config: LoopClosureConfig = LoopClosureConfig(),
                 match_config: BackendConfig | None = None) -> tuple[np.ndarray, dict]:
     """The loop-closed poses of every scan (see the module docstring) and statistics.
 
@@ -195,14 +197,14 @@ def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
         rays: the S scans in the body frame.
         resolution: map cell (m).
         sensor: inverse sensor model of the submaps.
-        keyframe_distance, keyframe_turn: keyframe thresholds (m, rad).
         config: loop-closure settings.
-        match_config: `backend.BackendConfig` of the climb (its likelihood field, steps).
+        match_config: `backend.BackendConfig`: the keyframe thresholds, and the climb's
+            likelihood field and steps.
     """
     mc = match_config or BackendConfig()
     climb_cfg = dataclasses.replace(mc, rotation_sweep=0.0, rotation_steps=1)
     x = np.asarray(poses, float)
-    kf = keyframes(x, keyframe_distance, keyframe_turn)
+    kf = keyframes(x, mc.keyframe_distance, mc.keyframe_turn)
     xk = x[kf]
     stats: dict = {"keyframes": int(kf.size), "queries": 0, "tried": 0, "loops": 0}
     if kf.size < 3:
@@ -238,10 +240,9 @@ def close_loops(poses: np.ndarray, rays: list[ScanRays], resolution: float,
         if old.size == 0:
             continue
         d = np.hypot(xk[old, 0] - xk[j, 0], xk[old, 1] - xk[j, 1])
-        # the search radius widens with the window (_windows) after the path between them
-        reach = config.search_radius + np.minimum(
-            config.drift_per_m * (along[j] - along[old]),
-            max(config.max_window - config.window, 0.0))
+        # the search radius widens with the window after the path between them
+        reach = config.search_radius + _windows(config, along[j] - along[old])[0] \
+            - config.window
         inside = d <= reach
         near = old[inside]
         if near.size == 0:
@@ -305,13 +306,13 @@ def refine_with_loops(poses: np.ndarray, rays: list[ScanRays], odom: np.ndarray,
                       resolution: float, sensor: InverseSensorModel, config: BackendConfig,
                       loops: LoopClosureConfig = LoopClosureConfig()) -> tuple[np.ndarray, dict]:
     """`backend.refine_trajectory` of the filter's path and of its loop-closed path
-    (`close_loops`, keyframes at config's thresholds); the one whose map explains the scans
+    (`close_loops`); the one whose map explains the scans
     better (the last round's mean per-beam gain) is returned with its statistics, which
     hold `loop_closure` (close_loops's, with both gains and `kept`). Where the filter's loops
     were consistent, the matches' own small errors would only move the poses."""
     refined, stats = refine_trajectory(poses, rays, odom, resolution, sensor, config)
-    closed, loop_stats = close_loops(poses, rays, resolution, sensor, config.keyframe_distance,
-                                     config.keyframe_turn, loops, match_config=config)
+    closed, loop_stats = close_loops(poses, rays, resolution, sensor, loops,
+                                     match_config=config)
     if loop_stats["loops"]:
         closed, closed_stats = refine_trajectory(closed, rays, odom, resolution, sensor, config)
         loop_stats["mean_gain"] = [stats["rounds"][-1]["mean_gain"],

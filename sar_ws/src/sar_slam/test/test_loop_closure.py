@@ -10,7 +10,7 @@ import pytest
 import sar_slam.synthetic as ts
 from sar_common.motion import compose
 from sar_slam import loop_closure as lc
-from sar_slam.backend import relative
+from sar_slam.backend import BackendConfig, relative
 from sar_slam.inverse_sensor_model import InverseSensorModel
 from sar_slam.particle_filter import ParticleFilterSlam, SlamConfig
 
@@ -36,8 +36,8 @@ def _drifted(truth: np.ndarray, yaw_per_m: float) -> np.ndarray:
 
 
 def _close(poses, rays, **kw):
-    return lc.close_loops(poses, rays, 0.05, InverseSensorModel(), 0.5, 0.3,
-                          lc.LoopClosureConfig(**kw))
+    return lc.close_loops(poses, rays, 0.05, InverseSensorModel(), lc.LoopClosureConfig(**kw),
+                          BackendConfig(keyframe_distance=0.5, keyframe_turn=0.3))
 
 
 @pytest.mark.parametrize("yaw_per_m", [0.003, 0.008])
@@ -74,7 +74,7 @@ def test_no_loop_no_edge(loop_run):
 
 
 def test_refine_with_loops_keeps_the_loop_closed_path_where_it_fits_better(loop_run):
-    from sar_slam.backend import BackendConfig, refine_trajectory
+    from sar_slam.backend import refine_trajectory
 
     truth, rays = loop_run
     drifted = _drifted(truth, 0.003)
