@@ -203,24 +203,37 @@ def test_claims_of_team_mates_in_contact_are_honoured_leaving_or_not():
         assert (goal - 5.05) * (gx - 5.05) < 0
 
 
+def _wall_and_void(cols: int) -> np.ndarray:
+    """4 m high: a wall at x < 2.8 m, 0.2 m unknown before it, known free from x = 3 m to
+    3 m before the right end, unknown beyond (cells of 0.1 m)."""
+    occ = np.full((40, cols), -1, dtype=np.int8)
+    occ[:, 30:cols - 29] = 0
+    occ[:, :28] = 100
+    return occ
+
+
+def _leaving_goal_x(occ, pose, cfg, team_goals=None) -> float:
+    """x of the goal a robot picks on `occ` at `pose` while it leaves a crowded region."""
+    exp = Explorer(cfg)
+    exp.set_map(occ, META)
+    exp.leave.leaving = True
+    if team_goals is not None:
+        exp.set_team_goals(team_goals, 0.0)
+    return exp.step(0.0, pose, no_scan()).status.goal[0]
+
+
 def test_leaving_robot_keeps_off_its_team_mates_side_with_leave_own_side():
     # The right frontier opens onto 3 m of unknown, the left one onto 0.2 m before a wall:
     # by U_I alone the right wins even with the team mate's goal 0.95 m beyond it reducing
     # its gain; with leave_own_side the leaving robot keeps to frontiers nobody covers.
-    occ = np.full((40, 100), -1, dtype=np.int8)
-    occ[:, 30:71] = 0
-    occ[:, :28] = 100
+    occ = _wall_and_void(100)
     pose = np.array([5.05, 2.05, 0.0])
     goals = {}
     for own_side in (False, True):
         cfg = ExplorerConfig(strategy="percolator", coordination="utility_reduction",
                              leave_min_distance=0.0, search_range=0.0,
                              leave_own_side=own_side)
-        exp = Explorer(cfg)
-        exp.set_map(occ, META)
-        exp.leave.leaving = True
-        exp.set_team_goals(np.array([[8.0, 2.0, 3.0]]), 0.0)
-        goals[own_side] = exp.step(0.0, pose, no_scan()).status.goal[0]
+        goals[own_side] = _leaving_goal_x(occ, pose, cfg, np.array([[8.0, 2.0, 3.0]]))
     assert goals[False] > 6.5 and goals[True] < 3.5
 
 
@@ -228,18 +241,13 @@ def test_leave_score_gain_goes_for_the_best_void_utility_counts_the_way_there():
     # A frontier 0.5 m to the left opens onto 0.2 m before a wall, one 23 m to the right onto
     # 3 m of unknown: by U_I alone (section 4.1.2) a leaving robot drives to the far void;
     # with leave_score "utility" the 23 m of travel count (eq. 4.8) and it takes the near one.
-    occ = np.full((40, 300), -1, dtype=np.int8)
-    occ[:, 30:271] = 0
-    occ[:, :28] = 100
+    occ = _wall_and_void(300)
     pose = np.array([3.55, 2.05, 0.0])
     goals = {}
     for score in ("gain", "utility"):
         cfg = ExplorerConfig(strategy="percolator", leave_min_distance=0.0, search_range=0.0,
                              leave_score=score)
-        exp = Explorer(cfg)
-        exp.set_map(occ, META)
-        exp.leave.leaving = True
-        goals[score] = exp.step(0.0, pose, no_scan()).status.goal[0]
+        goals[score] = _leaving_goal_x(occ, pose, cfg)
     assert goals["gain"] > 20.0 and goals["utility"] < 3.5
     with pytest.raises(ExplorerError, match="leave_score"):
         ExplorerConfig(leave_score="cost")
