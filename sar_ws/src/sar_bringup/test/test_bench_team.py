@@ -225,6 +225,28 @@ def test_radio_overrides_are_typed_checked_and_need_the_radio(tmp_path):
     assert rc == 2 and not (tmp_path / "b").exists()
 
 
+def test_relay_overrides_reach_the_relay_node_and_are_checked(tmp_path, monkeypatch):
+    assert bench_team.relay_overrides(["store_and_forward=true"]) == {"store_and_forward": True}
+    for bad in ("unlimited=true", "store_and_forward=yes", "latency=-1",
+                "store_and_forward=true"):
+        items = [bad] + (["latency=0.5"] if bad == "store_and_forward=true" else [])
+        with pytest.raises(bench_team.BenchInputError, match="--relay"):
+            bench_team.relay_overrides(items)
+    seen = {}
+    import sar_bringup.mission_core as core
+
+    monkeypatch.setattr(core, "run_core_mission", lambda m, s: seen.update(m) or {})
+    bench_team.run_team_trial({"family": "rubble_0.5", "robots": 3, "comm": "radio",
+                               "relay": {"store_and_forward": True}}, 1)
+    assert seen["overrides"]["radio_relay"] == {"store_and_forward": True}
+    assert "relay" not in seen
+    from sar_bringup.cli import main as sar
+
+    rc = sar(["bench", "team", "--families", "rubble_0.3", "--seeds", "1", "--relay",
+              "store_and_forward=true", "--out", str(tmp_path / "b")])
+    assert rc == 2 and not (tmp_path / "b").exists()
+
+
 def test_vendored_maps_of_every_map_family_exist():
     from sar_merge.bench import default_maps_dir
 

@@ -40,7 +40,7 @@ from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import LockstepReady, run_node
 from sar_interfaces.msg import MapAlignmentArray, RadioGraph, StepAck, TeamGoal
 from sar_sim.radio import GROUND, Link, LinkGraph
-from sar_sim.relay import Delivery, relay_from_parameters
+from sar_sim.relay import COMPONENT_PARAMETERS, Delivery, relay_from_parameters
 from sar_sim.sim_messages import link_graph_msg as link_graph_to_msg
 
 __all__ = ["RadioRelayNode", "header_stamp_ns", "link_graph_to_msg", "main",
@@ -121,6 +121,11 @@ PARAMETERS: dict[str, tuple[object, str, bool]] = {
                  "the relay", True),
     "unlimited": (False, "unlimited communication (dissertation 5.2, fig. 5.9): deliver every "
                   "message whatever the radio links (graphs still order them by stamp)", True),
+    "store_and_forward": (False, "robots carry latched state for each other: each radio node "
+                          "keeps the newest robot map, global map and alignments it has seen "
+                          "and hands them on over any live link (one hop per graph; the chain "
+                          "with multi_hop), so a map reaches the ground through a team mate "
+                          "that comes into range later (needs latency 0, bandwidth 0)", True),
     "status_period": (1.0, "period of the /radio/status diagnostics (s, node clock; 0 = only "
                       "after graph changes)", False),
 }
@@ -139,9 +144,7 @@ class RadioRelayNode(Node):
         discovery_period = float(self.get_parameter("discovery_period").value)
         self.lockstep = bool(self.get_parameter("lockstep").value)
         self.relay = relay_from_parameters(robots, {
-            name: self.get_parameter(name).value for name in (
-                "loss_probability", "seed", "redeliver_latched", "latency", "bandwidth",
-                "order_by_stamp", "unlimited")})
+            name: self.get_parameter(name).value for name in COMPONENT_PARAMETERS})
         if not discovery_period > 0:
             raise ValueError(f"discovery_period must be > 0, got {discovery_period}")
         self.robots = robots

@@ -19,6 +19,17 @@ whatever the links; the graphs still order messages by stamp.
 Optional delay: ``latency`` s per hop plus size / ``bandwidth``; a delivery whose link is gone
 when due is lost, and a newer latched message supersedes one still in flight.
 
+Store and forward (``store_and_forward``, off by default): robots carry latched state for
+each other. Every radio node keeps the newest copy of each latched message it has seen (a
+robot's map, a robot's global map, the alignments); on each graph, and when a message is
+routed, a node takes a newer copy from any node it reaches over the graph's links (one hop
+per graph, the whole chain with ``multi_hop``), each hand-over drawn against that hop's
+delivery probability. A destination is handed a copy newer than the last it got. So a map
+reaches the ground station through a team mate that later comes into range, and a merged map
+goes back the same way; this is the dissertation's "robots exchange their maps when they
+enter each other's communication range" (5.4) with the ground station doing the merging.
+Team goals stay events (direct links only).
+
 Payloads are opaque: the node relays serialized bytes, the in-process runner message objects;
 each caller passes the payload's header stamp and size. ``radio_relay_node`` is the adapter.
 """
@@ -65,6 +76,11 @@ class Route:
     last_size: int = 0
     fresh: set[str] = field(default_factory=set)   # destinations that already have `last`
     in_flight: dict[str, _InFlight] = field(default_factory=dict)
+    # store and forward: radio node -> (version, payload) it holds; destination topic -> the
+    # version it was handed
+    version: int = 0
+    copies: dict[str, tuple[int, object]] = field(default_factory=dict)
+    handed: dict[str, int] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -89,6 +105,11 @@ def relay_routes(robots: list[str]) -> list[Route]:
     return routes
 
 
+# the relay node's parameters that configure this component (`relay_from_parameters`)
+COMPONENT_PARAMETERS = ("loss_probability", "seed", "redeliver_latched", "latency", "bandwidth",
+                        "order_by_stamp", "unlimited", "store_and_forward")
+
+
 def relay_from_parameters(robots: list[str], p: dict) -> RadioRelay:
     """The relay from the node's parameter values (missing ones take the node's defaults).
 
@@ -101,7 +122,8 @@ def relay_from_parameters(robots: list[str], p: dict) -> RadioRelay:
                       latency=float(p.get("latency", 0.0)),
                       bandwidth=float(p.get("bandwidth", 0.0)),
                       order_by_stamp=bool(p.get("order_by_stamp", True)),
-                      unlimited=bool(p.get("unlimited", False)))
+                      unlimited=bool(p.get("unlimited", False)),
+                      store_and_forward=bool(p.get("store_and_forward", False)))
 
 
 def _topology(graph: LinkGraph) -> tuple:
@@ -112,12 +134,14 @@ class RadioRelay:
     """Routing, loss, latched re-delivery and delay of the radio relay (module docstring).
 
     Raises:
-        ValueError: bad robot ids, loss probability, latency or bandwidth.
+        ValueError: bad robot ids, loss probability, latency or bandwidth, or store and
+            forward with a delay or without latched re-delivery.
     """
 
     def __init__(self, robots: list[str], loss_probability: float = 0.0, seed: int = 0,
                  redeliver_latched: bool = True, latency: float = 0.0, bandwidth: float = 0.0,
-                 order_by_stamp: bool = True, unlimited: bool = False) -> None:
+                 order_by_stamp: bool = True, unlimited: bool = False,
+                 store_and_forward: bool = False) -> None:
         bad = [r for r in robots if not r or r == GROUND or "/" in r]
         if bad or len(set(robots)) != len(robots):
             raise ValueError(f"robot_ids must be distinct names without '/' and not "
@@ -128,12 +152,17 @@ class RadioRelay:
                 and bandwidth < float("inf")):
             raise ValueError(f"latency and bandwidth must be finite and >= 0, got "
                              f"{latency}, {bandwidth}")
+        if store_and_forward and (latency > 0 or bandwidth > 0 or not redeliver_latched):
+            raise ValueError("store_and_forward needs latency 0, bandwidth 0 and "
+                             "redeliver_latched (a carried copy has no delay model)")
         self.robots = list(robots)
         self.loss_probability = float(loss_probability)
         self.redeliver_latched = bool(redeliver_latched)
         self.latency, self.bandwidth = float(latency), float(bandwidth)
         self.order_by_stamp = bool(order_by_stamp)
         self.unlimited = bool(unlimited)
+        self.store_and_forward = bool(store_and_forward) and not self.unlimited
+        self._reach: tuple[object, dict] = (None, {})   # (graph, (src, dst) -> probability)
         self.loss = LossModel(int(seed))
         self.routes: dict[str, Route] = {r.source: r for r in relay_routes(self.robots)}
         self.counters = {f"{r.source}->{d}": {"relayed": 0, "dropped": 0, "blocked": 0}
@@ -221,16 +250,59 @@ class RadioRelay:
     def _route(self, route: Route, payload, size: int, graph: LinkGraph | None, now_ns: int,
                out: list) -> None:
         route.last, route.last_size = payload, size
+        if self.store_and_forward and route.latched:
+            route.version += 1
+            route.copies[route.src_node] = (route.version, payload)
+            self._carry(route, graph, out)
+            return
         route.fresh.clear()
         for dest in route.dests:
             self._deliver(route, dest, graph, now_ns, out)
 
     def _top_up(self, route: Route, graph: LinkGraph | None, now_ns: int, out: list) -> None:
+        if self.store_and_forward and route.latched:
+            self._carry(route, graph, out)
+            return
         if route.latched and route.last is not None:
             for dest in route.dests:
                 if (dest not in route.fresh and dest not in route.in_flight
                         and self._probability(route, dest, graph) > 0.0):
                     self._deliver(route, dest, graph, now_ns, out)
+
+    def _carry(self, route: Route, graph: LinkGraph | None, out: list) -> None:
+        """Store and forward on one graph: every node takes the newest copy it reaches (one
+        draw per hop taken, newest holder first), then destinations get what is new to them."""
+        g = graph if graph is not None else self.graph
+        if g is None or not route.copies:
+            return
+        held = sorted(route.copies.items(), key=lambda kv: (-kv[1][0], kv[0]))
+        for node in g.nodes:
+            mine = route.copies.get(node, (0, None))[0]
+            for holder, copy in held:
+                if copy[0] <= mine:
+                    break
+                if holder == node:
+                    continue
+                p = self._reach_probability(g, holder, node)
+                if p > 0.0 and self.loss.delivered(f"{route.source}:{holder}->{node}", p):
+                    route.copies[node] = copy
+                    break
+        for dest, node in route.dests.items():
+            version, payload = route.copies.get(node, (0, None))
+            if version > route.handed.get(dest, 0):
+                route.handed[dest] = version
+                self._hand_over(route, dest, payload, out)
+
+    def _reach_probability(self, g: LinkGraph, src: str, dst: str) -> float:
+        """g.delivery_probability, remembered for the graph at hand (carrying asks it for
+        every pair of nodes and latched route)."""
+        if self._reach[0] is not g:
+            self._reach = (g, {})
+        memo = self._reach[1]
+        p = memo.get((src, dst))
+        if p is None:
+            p = memo[(src, dst)] = g.delivery_probability(src, dst, self.loss_probability)
+        return p
 
     def _probability(self, route: Route, dest: str, graph: LinkGraph | None = None) -> float:
         g = graph if graph is not None else self.graph

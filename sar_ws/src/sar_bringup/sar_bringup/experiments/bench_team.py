@@ -192,10 +192,12 @@ def trial_grid(families: list[Family], seeds: list[int], robots: list[int],
 
 def mission_config(config: dict) -> dict:
     """A bench row's config as ``run_core_mission`` / ``core_mission_from_config`` take it
-    (``family`` is a label; ``coordination`` and ``explore`` become explorer parameters; a
-    map family's map is found in its maps folder), so a recorded row can be replayed."""
+    (``family`` is a label; ``coordination`` and ``explore`` become explorer parameters,
+    ``relay`` radio relay parameters; a map family's map is found in its maps folder), so a
+    recorded row can be replayed."""
     mission = {k: v for k, v in config.items()
-               if k not in ("family", "coordination", "map_yaml", "maps_dir", "explore")}
+               if k not in ("family", "coordination", "map_yaml", "maps_dir", "explore",
+                            "relay")}
     if config.get("map_yaml"):
         from sar_merge.bench import default_maps_dir
 
@@ -204,10 +206,11 @@ def mission_config(config: dict) -> dict:
     explore = {**(config.get("explore") or {}),
                **({"coordination": config["coordination"]} if "coordination" in config
                   else {})}
-    if explore:
-        overrides = dict(mission.get("overrides") or {})
-        overrides["explore"] = {**overrides.get("explore", {}), **explore}
-        mission["overrides"] = overrides
+    for node, values in (("explore", explore), ("radio_relay", config.get("relay") or {})):
+        if values:
+            overrides = dict(mission.get("overrides") or {})
+            overrides[node] = {**overrides.get(node, {}), **values}
+            mission["overrides"] = overrides
     return mission
 
 
@@ -480,8 +483,8 @@ def mission_rows(rows: list[dict]) -> list[dict]:
         out.append({**{k: r["config"].get(k, "") for k in (
             "family", "robots", "strategy", "coordination", "scenario_robots", "size",
             "time_limit", "particles")}, "seed": r["seed"],
-            "explore": json.dumps(r["config"]["explore"], sort_keys=True)
-            if r["config"].get("explore") else "",
+            **{k: json.dumps(r["config"][k], sort_keys=True) if r["config"].get(k) else ""
+               for k in ("explore", "radio", "relay")},
             **{k: res.get(k, "") for k in (
                 "state", "success", "time_to_victim", "reached_by", "sim_time",
                 "path_length_total", "path_length_mean", "redundant_coverage", "coverage",
@@ -582,6 +585,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--radio", action="append", default=[], metavar="NAME=VALUE",
                         help="a radio parameter for every mission (repeatable; with --comm "
                              "radio), e.g. multi_hop=true; recorded in each row's config")
+    parser.add_argument("--relay", action="append", default=[], metavar="NAME=VALUE",
+                        help="a radio relay parameter for every mission (repeatable; with "
+                             "--comm radio), e.g. store_and_forward=true; recorded in each "
+                             "row's config")
     parser.add_argument("--maps", default=None,
                         help="folder of the vendored maps (default: tests/data/maps)")
     parser.add_argument("--lone-start", choices=LONE_STARTS, default="rotate",
@@ -655,6 +662,11 @@ def _parse(args: argparse.Namespace) -> dict:
         if args.comm != "radio":
             raise BenchInputError("--radio: radio parameters need --comm radio")
         common["radio"] = radio
+    relay = relay_overrides(getattr(args, "relay", None) or [])
+    if relay:
+        if args.comm != "radio":
+            raise BenchInputError("--relay: relay parameters need --comm radio")
+        common["relay"] = relay
     if args.particles is not None:
         common["particles"] = int(args.particles)
     if args.slam == "off":
@@ -718,6 +730,22 @@ def radio_overrides(items: list[str]) -> dict:
         RadioParams.from_dict(out)
     except (TypeError, ValueError) as e:
         raise BenchInputError(f"--radio: {e}") from None
+    return out
+
+
+def relay_overrides(items: list[str]) -> dict:
+    """``NAME=VALUE`` items -> radio relay parameters (the relay component's, typed like the
+    node's defaults and checked by the component); raises BenchInputError."""
+    from sar_sim.radio_relay_node import PARAMETERS
+    from sar_sim.relay import COMPONENT_PARAMETERS, relay_from_parameters
+
+    names = [n for n in COMPONENT_PARAMETERS if n != "unlimited"]   # unlimited: --comm
+    out = typed_overrides(items, {n: PARAMETERS[n][0] for n in names}, "--relay",
+                          "one of " + ", ".join(sorted(names)))
+    try:
+        relay_from_parameters(["r1"], out)
+    except ValueError as e:
+        raise BenchInputError(f"--relay: {e}") from None
     return out
 
 
