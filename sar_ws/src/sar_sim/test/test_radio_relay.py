@@ -189,6 +189,19 @@ def test_multi_hop_relaying(team):
     assert probe.got["/r3/team_goals"][0].goal.x == 2.0
 
 
+def test_store_and_forward_carries_a_map_through_a_mate(team):
+    ex, relay, probe = team(store_and_forward=True)
+    assert relay.relay.store_and_forward
+    # r1 meets r2 far from the station: r2 takes a copy of r1's map
+    send_graph(ex, relay, probe, graph_msg([("r1", "r2", 1.0)]))
+    probe.pubs["/r1/map"].publish(map_msg(1))
+    assert spin_until(ex, lambda: relay.relay.routes["/r1/map"].copies.get("r2") is not None, T)
+    assert probe.got["/ground/r1/map"] == []
+    # r2 reaches the station without r1: it hands r1's map over
+    send_graph(ex, relay, probe, graph_msg([(GROUND, "r2", 1.0)]))
+    assert spin_until(ex, lambda: probe.markers("/ground/r1/map") == [1], T)
+
+
 def test_seeded_loss_follows_the_loss_model(team):
     ex, relay, probe = team(loss_probability=0.5, seed=3, redeliver_latched=False)
     send_graph(ex, relay, probe, graph_msg([("r1", "r2", 0.5)]))

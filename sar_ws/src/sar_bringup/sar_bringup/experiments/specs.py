@@ -298,6 +298,13 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
     "fig5_21_full": _fig5_21(
         "fig5_21_full", "Fig. 5.21 at the dissertation's scale (25 m, SLAM on)", seeds=20,
         fixed=_FULL_FIXED),
+    # 5.4's "robots share their maps when they enter their communication range": the same
+    # with maps, merged maps and alignments carried from robot to robot (the relay's
+    # store_and_forward), so a robot's map reaches the station through a mate in range later.
+    "fig5_21_carry": _fig5_21(
+        "fig5_21_carry", "Fig. 5.21 at 25 m, maps carried robot to robot (store and forward)",
+        seeds=20, fixed={**_FULL_FIXED, "overrides": {
+            **_FULL_FIXED["overrides"], "radio_relay": {"store_and_forward": True}}}),
     "fig5_19": ExperimentSpec(
         name="fig5_19", title="Map-merge success vs. obstacle density (figs. 5.19-5.20)",
         xlabel="obstacle density", ylabel="merge success rate", runner=MERGE,
