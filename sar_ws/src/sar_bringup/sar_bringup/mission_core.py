@@ -110,14 +110,12 @@ class _MergeStation:
     """The merge node's subscriptions and publications around the shared
     sar_merge.ground_station core (without discovery): the node's conversions in and out."""
 
-    def __init__(self, params: dict, noise: list[float], known_starts: list[float],
-                 worker: bool = False) -> None:
+    def __init__(self, params: dict, noise: list[float], known_starts: list[float]) -> None:
         from sar_merge.ground_station import GroundStation
 
-        # handed out merge_latency after the tick it starts at, as the node does; computed at
-        # that tick, or meanwhile in a worker process (`worker`), with the same result
-        self.core = GroundStation(params, noise, background="process" if worker else False,
-                                  global_map=False, known_starts=known_starts)
+        # computed at the tick it starts, handed out merge_latency later: the node's output
+        self.core = GroundStation(params, noise, background=False, global_map=False,
+                                  known_starts=known_starts)
         self.p = params
         self.reference = self.core.reference
         self.global_frame = self.core.global_frame
@@ -175,10 +173,6 @@ class CoreMission:
         particles: SLAM particles (None: the parameter file's).
         overrides: extra node parameters {"slam": {...}, "explore": {...}, "merge": {...},
             "sim": {...}, "radio_relay": {...}}, as ``MissionConfig.overrides``.
-        merge_worker: run the ground station's merges in a worker process beside the steps
-            (the same mission: a merge is handed out ``merge_latency`` after it starts
-            either way); worth its start-up (~1 s) for a single long mission, not for many
-            short ones on busy cores.
 
     Raises:
         CoreMissionError: bad comm, robots not in the scenario, or unsupported settings.
@@ -187,7 +181,7 @@ class CoreMission:
     def __init__(self, scenario_path: str | Path, robot_ids: list[str] | None = None,
                  strategy: str = "percolator", comm: str = "radio", merge: bool = True,
                  seed: int = 0, time_limit: float = 600.0, particles: int | None = None,
-                 overrides: dict | None = None, merge_worker: bool = False) -> None:
+                 overrides: dict | None = None) -> None:
         from sar_bringup.mission.graph import MissionConfig, mission_specs
         from sar_bringup.nodes.monitor_node import DEFAULTS as MONITOR_DEFAULTS
         from sar_explore.explore_messages import ExplorePort
@@ -266,8 +260,7 @@ class CoreMission:
         merge_p = _node_parameters(merge_spec, MERGE_DEFAULTS)
         try:
             self.station = _MergeStation(merge_p, [float(v) for v in merge_p.get(
-                "robot_noise", [0.0])], [float(v) for v in merge_p.get("known_starts", [])],
-                worker=merge_worker)
+                "robot_noise", [0.0])], [float(v) for v in merge_p.get("known_starts", [])])
         except ValueError as e:
             raise CoreMissionError(str(e)) from None
         self.merge_period = float(merge_p["merge_period"])
@@ -401,13 +394,10 @@ class CoreMission:
     def run(self, wall_limit: float | None = None) -> dict:
         """Step until success or the time limit; returns `result()`."""
         t0 = time.monotonic()
-        try:
-            while self.step() == "running":
-                if wall_limit is not None and time.monotonic() - t0 > wall_limit:
-                    self.monitor.state = ABORTED
-                    break
-        finally:
-            self.station.core.close()   # the merge worker, if any
+        while self.step() == "running":
+            if wall_limit is not None and time.monotonic() - t0 > wall_limit:
+                self.monitor.state = ABORTED
+                break
         self.wall_seconds = time.monotonic() - t0
         return self.result()
 

@@ -72,25 +72,6 @@ def test_unlimited_comm_gives_every_robot_the_joint_map(tmp_path):
     assert res["merge_translation_error"] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_merges_in_a_worker_process_give_the_same_mission(tmp_path):
-    path = _world(tmp_path, robots=2, radio_range=20.0)
-    runs = []
-    for worker in (False, True):
-        m = CoreMission(path, comm="radio", merge=True, seed=2, time_limit=12.0,
-                        overrides={**FAST, "merge": {"merge_period": 2.0}},
-                        merge_worker=worker)
-        m.trace = []
-        runs.append((m.run(), m.trace, m))
-    (a, ta, ma), (b, tb, mb) = runs
-    assert a["merges_accepted"] + a["merges_rejected"] >= 1, "no merge to compare"
-    for key in ("state", "steps", "path_length_total", "merges_accepted", "merges_rejected",
-                "merge_translation_error"):
-        va, vb = a[key], b[key]
-        assert va == vb or (isinstance(va, float) and math.isnan(va) and math.isnan(vb)), key
-    assert ta == tb, "the robots moved differently"
-    assert mb.station.core._pool is None, "the merge worker outlived the mission"
-
-
 def test_bad_configuration_is_refused(tmp_path):
     path = _world(tmp_path, robots=1, radio_range=5.0)
     with pytest.raises(CoreMissionError, match="comm"):

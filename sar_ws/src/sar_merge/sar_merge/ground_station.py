@@ -17,9 +17,7 @@ on a snapshot of the maps, and its result is handed out at the first tick >= t +
 merge_latency (waiting for the worker only if it is not done by then). The result is the
 same function of the same inputs, published at a fixed sim time, so lockstep runs stay
 deterministic; meanwhile the robots keep moving, as they would while a real ground station
-computes. No new merge starts while one is in flight. ``background="process"`` runs the merge
-in a worker process instead (the station's estimator state goes there and back with each
-merge): the same result, off the caller's interpreter lock, for the in-process mission runner.
+computes. No new merge starts while one is in flight.
 
 Known start poses (``known_starts``, dissertation 5.2 / 5.5, figs. 5.9 and 5.26: every robot
 knows the others' start poses): no keypoint merging; the alignments are the true relative
@@ -28,9 +26,8 @@ start poses, handed out at the first tick, and every merge fuses the maps with t
 
 from __future__ import annotations
 
-import multiprocessing
 import time
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -109,13 +106,13 @@ class GroundStation:
     Args:
         p: the merge node's parameter values (see merge_node.DEFAULTS).
         noise: per-robot range-noise levels in robot_ids order (eq. 4.49 weights).
-        background: compute merges in a worker thread when ``merge_latency`` > 0 (True, the
-            node) or in a worker process ("process", the in-process runner); False computes
-            at the start tick and holds the result until it is due (same output).
+        background: compute merges in a worker thread when ``merge_latency`` > 0 (the node);
+            False computes at the start tick and holds the result until it is due (same
+            output, for single-threaded runners).
         global_map: also fuse the map in the global frame (the node publishes it).
     """
 
-    def __init__(self, p: dict, noise: list[float] | None = None, background: bool | str = True,
+    def __init__(self, p: dict, noise: list[float] | None = None, background: bool = True,
                  global_map: bool = True, known_starts: list[float] | None = None) -> None:
         self.p = p
         self.reference = str(p["reference_robot"])
@@ -150,18 +147,12 @@ class GroundStation:
         self._pending: list[tuple[float, str, np.ndarray, GridMeta]] = []
         # known cells of each robot's map when its transforms were last estimated
         self._estimated_known: dict[str, int] = {}
-        if background not in (True, False, "process"):
-            raise ValueError(f"background must be True, False or 'process', got {background!r}")
-        self._background = background if self.latency > 0 else False
-        self._pool: Executor | None = None
+        self._background = bool(background) and self.latency > 0
+        self._pool: ThreadPoolExecutor | None = None
         self._job: Future | MergeOutput | None = None
         self._job_due = 0.0
         self.known_alignments = self._known_alignments(list(known_starts or []))
         self._announced = False
-        if self._background == "process":
-            # start the worker (and its imports) now, beside the first steps, not at the
-            # first merge
-            self._worker().submit(_warm_up)
 
     def _known_alignments(self, starts: list[float]) -> dict[str, Alignment]:
         """Alignments from known start poses (x, y, yaw per robot in robot_ids order, in one
@@ -230,8 +221,6 @@ class GroundStation:
         if self._job is not None and now >= self._job_due - 1e-9:
             job, self._job = self._job, None
             out = job.result() if isinstance(job, Future) else job
-            if isinstance(out, tuple):   # from a worker process: its estimator state too
-                out, self.aligner, self._estimated_known = out
             out.stamp = now
             self._handed_out(out)
         if self._job is not None or not self.changed:
@@ -247,10 +236,10 @@ class GroundStation:
             self._handed_out(result)
             return result   # (no latency: no job was in flight, out is None)
         self._job_due = now + self.latency
-        if self._background == "process":
-            self._job = self._worker().submit(_merge_in_worker, self, now, maps, changed, known)
-        elif self._background:
-            self._job = self._worker().submit(self._merge, now, maps, changed, known)
+        if self._background:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="merge")
+            self._job = self._pool.submit(self._merge, now, maps, changed, known)
         else:
             self._job = self._merge(now, maps, changed, known)
         return out
@@ -259,23 +248,6 @@ class GroundStation:
         self.merge_seconds += out.seconds
         self.alignments = out.alignments
         self.accepted_count, self.rejected_count = out.accepted_count, out.rejected_count
-
-    def _worker(self) -> Executor:
-        """The one merge worker (thread or process), started at the first merge."""
-        if self._pool is None:
-            if self._background == "process":
-                self._pool = ProcessPoolExecutor(
-                    max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-            else:
-                self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="merge")
-        return self._pool
-
-    def __getstate__(self) -> dict:
-        """What a worker process needs to merge: the estimator state and settings, not the
-        store (the merge takes a snapshot of the maps), the worker or the job in flight."""
-        state = dict(self.__dict__)
-        state.update(_pool=None, _job=None, maps={}, _pending=[])
-        return state
 
     def close(self) -> None:
         if self._pool is not None:
@@ -333,14 +305,3 @@ class GroundStation:
                 out.errors.append(str(e))
         out.seconds = time.perf_counter() - t0
         return out
-
-
-def _warm_up() -> None:
-    """A merge worker's first job: importing this module (done by unpickling it) is the work."""
-
-
-def _merge_in_worker(station: GroundStation, now: float, maps: dict, changed: set[str],
-                     known: set[str]) -> tuple[MergeOutput, MultiRobotAligner, dict]:
-    """A merge in a worker process: the output and the estimator state it leaves."""
-    out = station._merge(now, maps, changed, known)
-    return out, station.aligner, station._estimated_known

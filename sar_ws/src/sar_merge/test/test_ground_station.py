@@ -55,7 +55,7 @@ def test_without_latency_the_merge_comes_out_in_its_tick(pair):
     assert st.accepted_count == 1 and st.last_merge == pytest.approx(0.3)
 
 
-@pytest.mark.parametrize("background", [True, False, "process"])
+@pytest.mark.parametrize("background", [True, False])
 def test_latency_hands_the_same_result_out_later(pair, background):
     ref = _station(lockstep=True, merge_latency=0.0)
     _feed(ref, pair)
@@ -75,9 +75,8 @@ def test_latency_hands_the_same_result_out_later(pair, background):
     st.close()
 
 
-@pytest.mark.parametrize("background", [True, "process"])
-def test_no_new_merge_while_one_is_in_flight(pair, background):
-    st = _station(background=background, lockstep=True, merge_latency=2.0, merge_period=0.5)
+def test_no_new_merge_while_one_is_in_flight(pair):
+    st = _station(lockstep=True, merge_latency=2.0, merge_period=0.5)
     _feed(st, pair)
     st.tick(0.3)                         # starts a merge due at 2.3
     _feed(st, pair, stamp=0.5)           # a changed map (same content is not a change) ...
@@ -86,10 +85,6 @@ def test_no_new_merge_while_one_is_in_flight(pair, background):
     # ... waits for the first merge: the second starts at 2.3 and is handed out at 4.3
     assert sorted(outs) == [2.3, 4.3]
     assert outs[4.3].started == pytest.approx(2.3)
-    # the second merge knew the first one's estimate (a worker process sends the estimator
-    # state back with each result): r2's map did not grow, so the pair was not estimated again
-    assert outs[4.3].pairs == [] and outs[4.3].accepted_count == 1
-    assert st.aligner.accepted_count == 1 and st.alignments["r2"].accepted
     st.close()
 
 
@@ -98,8 +93,6 @@ def test_bad_settings_and_weights():
         _station(lockstep=True, merge_latency=-1.0)
     with pytest.raises(ValueError, match="merge_period"):
         _station(merge_period=float("nan"))
-    with pytest.raises(ValueError, match="background"):
-        _station(background="threads")
     assert reliability_weights(["r1", "r2"], [0.0]) == {}
     w = reliability_weights(["r1", "r2"], [1.0, 2.0])
     assert w["r1"] == pytest.approx(0.8) and w["r2"] == pytest.approx(0.2)

@@ -33,7 +33,6 @@ import contextlib
 import io
 import json
 import os
-import resource
 import statistics
 import sys
 import tempfile
@@ -91,9 +90,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs per team size (median)")
     parser.add_argument("--profile", action="store_true", help="cProfile the missions")
     parser.add_argument("--top", type=int, default=12, help="functions shown with --profile")
-    parser.add_argument("--merge-worker", action="store_true",
-                        help="run the ground station's merges in a worker process beside the "
-                             "steps (CoreMission merge_worker; the same mission)")
     parser.add_argument("--breakdown", action="store_true",
                         help="thread CPU of the SLAM, explorer and simulator parts (BREAKDOWN)")
     parser.add_argument("--fig5-9", dest="fig5_9", type=int, default=0, metavar="K",
@@ -184,10 +180,8 @@ def bench_one(n: int, args: argparse.Namespace, folder: Path) -> dict:
     path = _world(folder, n, args.seed, args.size, args.density)
     calibration = calibration_seconds()
     load0 = os.getloadavg()[0]
-    worker = bool(getattr(args, "merge_worker", False))
     mission = CoreMission(path, strategy=args.strategy, comm=args.comm, seed=args.seed,
-                          time_limit=args.sim_seconds, particles=args.particles,
-                          merge_worker=worker)
+                          time_limit=args.sim_seconds, particles=args.particles)
     totals: dict[str, float] = {}
     _time_components(mission, totals)
     wire = mission_core._wire
@@ -195,7 +189,6 @@ def bench_one(n: int, args: argparse.Namespace, folder: Path) -> dict:
     profiler = cProfile.Profile() if args.profile else None
     parts: dict[str, float] = {}
     t0, c0 = time.perf_counter(), time.process_time()
-    children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     try:
         with _breakdown(parts) if getattr(args, "breakdown", False) else contextlib.nullcontext():
             if profiler is not None:
@@ -206,10 +199,6 @@ def bench_one(n: int, args: argparse.Namespace, folder: Path) -> dict:
     finally:
         mission_core._wire = wire
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    children1 = resource.getrusage(resource.RUSAGE_CHILDREN)   # the merge worker, ended
-    worker_cpu = max(0.0, children1.ru_utime + children1.ru_stime
-                     - children0.ru_utime - children0.ru_stime)
-    cpu += worker_cpu
     out = {"state": result["state"], "sim_seconds": round(result["sim_time"], 2),
            "wall_seconds": round(wall, 3), "cpu_seconds": round(cpu, 3),
            "real_time_factor": round(result["sim_time"] / wall, 3),
@@ -218,8 +207,7 @@ def bench_one(n: int, args: argparse.Namespace, folder: Path) -> dict:
            "components_cpu_s": {k: round(v, 3) for k, v in
                                 sorted(totals.items(), key=lambda kv: -kv[1])},
            "load_average_start": round(load0, 2),
-           "load_average_end": round(os.getloadavg()[0], 2), "calibration_s": calibration,
-           "merge_worker": worker, "merge_worker_cpu_seconds": round(worker_cpu, 3)}
+           "load_average_end": round(os.getloadavg()[0], 2), "calibration_s": calibration}
     if parts:
         out["breakdown_cpu_s"] = {label: round(parts.get(label, 0.0), 3)
                                   for label, _, _ in BREAKDOWN}
