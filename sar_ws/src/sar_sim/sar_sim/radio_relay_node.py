@@ -179,7 +179,8 @@ class RadioRelayNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         if self.latency > 0 or self.bandwidth > 0:
             self.create_timer(0.02, self.release_due)
-        self.get_logger().info(f"relaying for {robots}, loss {self.relay.loss_probability}")
+        self.get_logger().info(f"relaying for {robots}, loss {self.relay.loss_probability}"
+                               + (", store and forward" if self.relay.store_and_forward else ""))
 
     # -- setup ------------------------------------------------------------------------------
     def _subscribe(self, src: _Source, qos: QoSProfile) -> None:
