@@ -9,7 +9,8 @@ nearest frontier, per seed (its own starts and victim). Resumes from OUT.
         --family aws_bookstore
 
 MAPS_DIR holds map.yaml and map.pgm; --family is the label the rows carry (default
-aws_small_house).
+aws_small_house); --comm radio runs the default mission's radio (10 m to the ground station
+at r1's start, keypoint merging) instead of unlimited communication.
 
 With explorer overrides (JSON, the last argument) only the percolator teams run, with them.
 """
@@ -30,8 +31,8 @@ def trial(item: tuple[dict, int]) -> dict:
 
 
 def main(maps_dir: str, out: Path, seeds: int, explore: dict | None = None,
-         family: str = "aws_small_house") -> None:
-    base = {"size": 25.0, "time_limit": 600.0, "comm": "unlimited", "particles": 5,
+         family: str = "aws_small_house", comm: str = "unlimited") -> None:
+    base = {"size": 25.0, "time_limit": 600.0, "comm": comm, "particles": 5,
             "family": family, "scenario_robots": 3, "map_yaml": "map.yaml",
             "maps_dir": maps_dir}
     done = set()
@@ -69,5 +70,6 @@ if __name__ == "__main__":
     parser.add_argument("seeds", type=int)
     parser.add_argument("explore", nargs="?", type=json.loads, default=None)
     parser.add_argument("--family", default="aws_small_house")
+    parser.add_argument("--comm", choices=("unlimited", "radio"), default="unlimited")
     a = parser.parse_args()
-    main(a.maps_dir, a.out, a.seeds, a.explore, a.family)
+    main(a.maps_dir, a.out, a.seeds, a.explore, a.family, a.comm)
