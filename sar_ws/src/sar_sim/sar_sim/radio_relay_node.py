@@ -40,7 +40,8 @@ from sar_common.qos import ACK_QOS, MAP_QOS, RELIABLE_QOS
 from sar_common.ros_utils import LockstepReady, run_node
 from sar_interfaces.msg import MapAlignmentArray, RadioGraph, StepAck, TeamGoal
 from sar_sim.radio import GROUND, Link, LinkGraph
-from sar_sim.relay import COMPONENT_PARAMETERS, Delivery, relay_from_parameters
+from sar_sim.relay import COMPONENT_DEFAULTS as _RELAY
+from sar_sim.relay import Delivery, relay_from_parameters
 from sar_sim.sim_messages import link_graph_msg as link_graph_to_msg
 
 __all__ = ["RadioRelayNode", "header_stamp_ns", "link_graph_to_msg", "main",
@@ -96,36 +97,41 @@ class _Source:
 
 
 # name -> (default, description, read-only). The one list of the relay's parameters (also read
-# by `./sar run --param` checking).
+# by `./sar run --param` checking); the relay component's own take its defaults from
+# `sar_sim.relay.COMPONENT_DEFAULTS`.
 PARAMETERS: dict[str, tuple[object, str, bool]] = {
     "robot_ids": (["r1", "r2", "r3"], "robot namespaces to relay for (string array, e.g. "
                   "[r1, r2])", True),
-    "loss_probability": (0.0, "base probability in [0, 1) that a message is lost on a perfect "
-                         "hop; per hop delivery = link quality * (1 - loss_probability)", False),
-    "seed": (0, "seed of the message-loss draws (>= 0)", True),
-    "redeliver_latched": (True, "hand the last map/global map/alignments to a destination that "
-                          "missed it (link down, or lost) as soon as the link is up again",
-                          False),
+    "loss_probability": (
+        _RELAY["loss_probability"], "base probability in [0, 1) that a message is lost on a "
+        "perfect hop; per hop delivery = link quality * (1 - loss_probability)", False),
+    "seed": (_RELAY["seed"], "seed of the message-loss draws (>= 0)", True),
+    "redeliver_latched": (
+        _RELAY["redeliver_latched"], "hand the last map/global map/alignments to a destination "
+        "that missed it (link down, or lost) as soon as the link is up again", False),
     "discovery_period": (0.5, "how often to check that source publishers' QoS match the "
                          "relay's subscriptions (wall s, > 0); mismatched ones are "
                          "resubscribed", False),
-    "latency": (0.0, "delivery delay per radio hop (s, node clock; 0 = immediate)", False),
-    "bandwidth": (0.0, "link throughput (bytes/s) adding size/bandwidth to the delay; 0 = "
-                  "unlimited", False),
-    "order_by_stamp": (True, "route a message by the newest /sim/radio graph stamped at or "
-                       "before its header stamp (held until that graph is known), so lockstep "
-                       "runs do not depend on whether a message or the step's graph arrives "
-                       "first", False),
+    "latency": (_RELAY["latency"], "delivery delay per radio hop (s, node clock; 0 = "
+                "immediate)", False),
+    "bandwidth": (_RELAY["bandwidth"], "link throughput (bytes/s) adding size/bandwidth to the "
+                  "delay; 0 = unlimited", False),
+    "order_by_stamp": (
+        _RELAY["order_by_stamp"], "route a message by the newest /sim/radio graph stamped at or "
+        "before its header stamp (held until that graph is known), so lockstep runs do not "
+        "depend on whether a message or the step's graph arrives first", False),
     "lockstep": (False, "acknowledge every /sim/radio graph on /sim/step_ack (StepAck, stamp = "
                  "the graph's stamp) once it is handled, so a lockstep simulator can wait for "
                  "the relay", True),
-    "unlimited": (False, "unlimited communication (dissertation 5.2, fig. 5.9): deliver every "
-                  "message whatever the radio links (graphs still order them by stamp)", True),
-    "store_and_forward": (False, "robots carry latched state for each other: each radio node "
-                          "keeps the newest robot map, global map and alignments it has seen "
-                          "and hands them on over any live link (one hop per graph; the chain "
-                          "with multi_hop), so a map reaches the ground through a team mate "
-                          "that comes into range later (needs latency 0, bandwidth 0)", True),
+    "unlimited": (_RELAY["unlimited"], "unlimited communication (dissertation 5.2, fig. 5.9): "
+                  "deliver every message whatever the radio links (graphs still order them by "
+                  "stamp)", True),
+    "store_and_forward": (
+        _RELAY["store_and_forward"], "robots carry latched state for each other: each radio "
+        "node keeps the newest robot map, global map and alignments it has seen and hands them "
+        "on over any live link (one hop per graph; the chain with multi_hop), so a map reaches "
+        "the ground through a team mate that comes into range later (needs latency 0, "
+        "bandwidth 0)", True),
     "status_period": (1.0, "period of the /radio/status diagnostics (s, node clock; 0 = only "
                       "after graph changes)", False),
 }
@@ -144,7 +150,7 @@ class RadioRelayNode(Node):
         discovery_period = float(self.get_parameter("discovery_period").value)
         self.lockstep = bool(self.get_parameter("lockstep").value)
         self.relay = relay_from_parameters(robots, {
-            name: self.get_parameter(name).value for name in COMPONENT_PARAMETERS})
+            name: self.get_parameter(name).value for name in _RELAY})
         if not discovery_period > 0:
             raise ValueError(f"discovery_period must be > 0, got {discovery_period}")
         self.robots = robots

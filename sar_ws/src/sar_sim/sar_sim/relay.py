@@ -105,25 +105,25 @@ def relay_routes(robots: list[str]) -> list[Route]:
     return routes
 
 
-# the relay node's parameters that configure this component (`relay_from_parameters`)
-COMPONENT_PARAMETERS = ("loss_probability", "seed", "redeliver_latched", "latency", "bandwidth",
-                        "order_by_stamp", "unlimited", "store_and_forward")
+# The relay node's parameters that configure this component, with their defaults (the node
+# declares them with these; `relay_from_parameters` fills in what a caller leaves out).
+COMPONENT_DEFAULTS: dict[str, object] = {
+    "loss_probability": 0.0, "seed": 0, "redeliver_latched": True, "latency": 0.0,
+    "bandwidth": 0.0, "order_by_stamp": True, "unlimited": False, "store_and_forward": False}
 
 
 def relay_from_parameters(robots: list[str], p: dict) -> RadioRelay:
-    """The relay from the node's parameter values (missing ones take the node's defaults).
+    """The relay from the node's parameter values (missing ones take COMPONENT_DEFAULTS).
 
     Raises:
         ValueError: a value out of range.
     """
-    return RadioRelay(robots, loss_probability=float(p.get("loss_probability", 0.0)),
-                      seed=int(p.get("seed", 0)),
-                      redeliver_latched=bool(p.get("redeliver_latched", True)),
-                      latency=float(p.get("latency", 0.0)),
-                      bandwidth=float(p.get("bandwidth", 0.0)),
-                      order_by_stamp=bool(p.get("order_by_stamp", True)),
-                      unlimited=bool(p.get("unlimited", False)),
-                      store_and_forward=bool(p.get("store_and_forward", False)))
+    v = {**COMPONENT_DEFAULTS, **{k: p[k] for k in COMPONENT_DEFAULTS if k in p}}
+    return RadioRelay(robots, loss_probability=float(v["loss_probability"]),
+                      seed=int(v["seed"]), redeliver_latched=bool(v["redeliver_latched"]),
+                      latency=float(v["latency"]), bandwidth=float(v["bandwidth"]),
+                      order_by_stamp=bool(v["order_by_stamp"]), unlimited=bool(v["unlimited"]),
+                      store_and_forward=bool(v["store_and_forward"]))
 
 
 def _topology(graph: LinkGraph) -> tuple:

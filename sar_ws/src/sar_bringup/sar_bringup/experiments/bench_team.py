@@ -736,12 +736,10 @@ def radio_overrides(items: list[str]) -> dict:
 def relay_overrides(items: list[str]) -> dict:
     """``NAME=VALUE`` items -> radio relay parameters (the relay component's, typed like the
     node's defaults and checked by the component); raises BenchInputError."""
-    from sar_sim.radio_relay_node import PARAMETERS
-    from sar_sim.relay import COMPONENT_PARAMETERS, relay_from_parameters
+    from sar_sim.relay import COMPONENT_DEFAULTS, relay_from_parameters
 
-    names = [n for n in COMPONENT_PARAMETERS if n != "unlimited"]   # unlimited: --comm
-    out = typed_overrides(items, {n: PARAMETERS[n][0] for n in names}, "--relay",
-                          "one of " + ", ".join(sorted(names)))
+    defaults = {k: v for k, v in COMPONENT_DEFAULTS.items() if k != "unlimited"}  # --comm
+    out = typed_overrides(items, defaults, "--relay", "one of " + ", ".join(sorted(defaults)))
     try:
         relay_from_parameters(["r1"], out)
     except ValueError as e:
