@@ -191,12 +191,14 @@ def default_window(world: np.ndarray) -> int:
 
 
 def build_pair(c: Condition, trial: int, seed: int, maps_dir: Path, cache: dict,
-               sim_worlds: bool = False, real_maps: dict | None = None) -> MapPair:
+               sim_worlds: bool = False, given_maps: dict | None = None) -> MapPair:
+    """One trial's pair of `c`; a real condition's map comes from ``given_maps`` (--map
+    files, cropped to their known cells) when given, else from the vendored REAL_MAPS."""
     rng = np.random.default_rng([seed, zlib.crc32(c.label.encode()), trial])
     if c.real:
-        given = real_maps is not None and real_maps is not REAL_MAPS     # --map files
-        path, window = (real_maps if given else REAL_MAPS)[c.real]
-        world, meta = _real_world(c.real, maps_dir / path, cache, crop_known=given)
+        path, window = (given_maps or REAL_MAPS)[c.real]
+        world, meta = _real_world(c.real, maps_dir / path, cache,
+                                  crop_known=given_maps is not None)
         return make_pair(world, meta, window or default_window(world), c.overlap, rng,
                          kind="full")
     sim = _sim_world(c, seed, cache) if sim_worlds else None
@@ -236,7 +238,8 @@ def run(quick: bool = False, trials: int | None = None, seed: int = 0,
         stats = {m: {"ok": 0, "false": 0, "times": [], "cpu": []} for m in methods}
         overlaps = []
         for t in range(trials):
-            pr = build_pair(c, t, seed, maps_dir, cache, sim_worlds, real_maps)
+            pr = build_pair(c, t, seed, maps_dir, cache, sim_worlds,
+                            real_maps if extra_maps else None)
             overlaps.append(pr.overlap)
             for m in methods:
                 c0 = time.process_time()
