@@ -306,10 +306,10 @@ def refine_with_loops(poses: np.ndarray, rays: list[ScanRays], odom: np.ndarray,
                       resolution: float, sensor: InverseSensorModel, config: BackendConfig,
                       loops: LoopClosureConfig = LoopClosureConfig()) -> tuple[np.ndarray, dict]:
     """`backend.refine_trajectory` of the filter's path and of its loop-closed path
-    (`close_loops`); the one whose map explains the scans
-    better (the last round's mean per-beam gain) is returned with its statistics, which
-    hold `loop_closure` (close_loops's, with both gains and `kept`). Where the filter's loops
-    were consistent, the matches' own small errors would only move the poses."""
+    (`close_loops`): the one whose map explains the scans better (the last round's mean
+    per-beam gain) is returned with its statistics, which hold `loop_closure` (close_loops's,
+    with both gains and `kept`). Where the filter's loops were consistent, the matches' own
+    small errors would only move the poses."""
     refined, stats = refine_trajectory(poses, rays, odom, resolution, sensor, config)
     closed, loop_stats = close_loops(poses, rays, resolution, sensor, loops,
                                      match_config=config)
