@@ -189,6 +189,11 @@ class PathFollower:
     def path(self) -> np.ndarray:
         return self._path
 
+    @property
+    def squeeze(self) -> bool:
+        """Whether the current path may be crept through a passage (set_path's squeeze)."""
+        return self._squeeze
+
     def set_path(self, path_xy: np.ndarray | None, t: float, keep_progress: bool = False,
                  squeeze: bool = False) -> None:
         """Follow `path_xy` ((K, 2) m) from time t; None or empty clears it (the robot stops).

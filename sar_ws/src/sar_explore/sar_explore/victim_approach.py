@@ -54,30 +54,39 @@ class VictimApproach:
         return True
 
     def _plan_round_stalls(self, t: float, pose: np.ndarray, meta: GridMeta, grid: CostGrid,
-                           victim_cell: tuple[int, int]) -> np.ndarray | None:
+                           victim_cell: tuple[int, int]) -> tuple[np.ndarray, bool] | None:
         """After a stalled approach: a cell path to the victim that keeps off the spots where
         approaches stalled (discs of victim_approach_distance + robot radius, unless the
         robot stands in one), on the decision map's `grid` and else on the narrow grid -- the
-        way in from another side, once the exploration in between has mapped it. None if
-        there is none."""
+        way in from another side, once the exploration in between has mapped it.
+
+        Returns (cells, narrow): narrow is True when the path was planned on the narrow grid
+        (the follower may then squeeze, as on `_round_to_victim`'s paths); None if there is
+        no such path."""
         decision_map = self._decision_map(t)
         if decision_map is None or decision_map[1] != meta:
             return None
         occ = decision_map[0]
         r, c = meta.world_to_cell(pose[0], pose[1])
         start = (int(r), int(c))
-        rows, cols = np.indices(occ.shape)
         keep_off = np.zeros(occ.shape, dtype=bool)
         radius = self.cfg.victim_approach_distance + self.cfg.cost.robot_radius
+        reach = int(radius / meta.resolution) + 1   # a disc's cells lie within its box
+        h, w = occ.shape
         for x, y in self._victim_stalls:
             if np.hypot(pose[0] - x, pose[1] - y) <= radius:
                 continue
-            sr, sc = meta.world_to_cell(x, y)
-            keep_off |= np.hypot(rows - sr, cols - sc) * meta.resolution <= radius
+            sr, sc = (int(v) for v in meta.world_to_cell(x, y))
+            r0, r1 = max(sr - reach, 0), min(sr + reach + 1, h)
+            c0, c1 = max(sc - reach, 0), min(sc + reach + 1, w)
+            if r0 >= r1 or c0 >= c1:
+                continue
+            rows, cols = np.ogrid[r0:r1, c0:c1]
+            keep_off[r0:r1, c0:c1] |= np.hypot(rows - sr, cols - sc) * meta.resolution <= radius
         if not keep_off.any():
             return None
         narrow = self._narrow_field(occ, meta, pose)
-        for base in (grid, narrow[0] if narrow else None):
+        for base, on_narrow in ((grid, False), (narrow[0] if narrow else None, True)):
             if base is None:
                 continue
             kept = replace(base, traversable=base.traversable & ~keep_off)
@@ -88,7 +97,7 @@ class VictimApproach:
                 continue
             cells = plan_on_field(kept, fld, victim_cell, self.cfg.victim_approach_distance)
             if cells is not None:
-                return cells
+                return cells, on_narrow
         return None
 
     def _victim_moved(self) -> bool:
@@ -139,9 +148,9 @@ class VictimApproach:
             self.follower.set_path(pts, t, keep_progress=True)
         elif grid is not None and fld is not None and (need_plan or new_goal):
             gr, gc = meta.world_to_cell(vx, vy)
-            cells = self._plan_round_stalls(t, pose, meta, grid, (int(gr), int(gc))) \
+            round_stalls = self._plan_round_stalls(t, pose, meta, grid, (int(gr), int(gc))) \
                 if self._victim_stalls else None
-            squeeze = cells is not None
+            cells, squeeze = round_stalls if round_stalls is not None else (None, False)
             if cells is None:
                 cells = plan_on_field(grid, fld, (int(gr), int(gc)),
                                       cfg.victim_approach_distance)

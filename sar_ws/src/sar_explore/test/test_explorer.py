@@ -479,6 +479,9 @@ def test_a_tried_again_approach_keeps_off_where_it_stalled():
     assert dec.status.state == TO_VICTIM
     assert door(dec.path) > 4.2, dec.path                # the upper door
     assert dec.path[-1] == pytest.approx((4.5, 3.0))
+    # Planned on the decision map's grid (the door is wide): no squeezing, as on an
+    # ordinary approach path.
+    assert not exp.follower.squeeze
 
 
 def test_no_frontier_means_explored_until_new_frontiers_appear():
