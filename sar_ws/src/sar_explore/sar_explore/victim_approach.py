@@ -54,15 +54,18 @@ class VictimApproach:
         return True
 
     def _plan_round_stalls(self, t: float, pose: np.ndarray, meta: GridMeta, grid: CostGrid,
-                           victim_cell: tuple[int, int]) -> tuple[np.ndarray, bool] | None:
+                           victim_cell: tuple[int, int]) -> np.ndarray | None:
         """After a stalled approach: a cell path to the victim that keeps off the spots where
         approaches stalled (discs of victim_approach_distance + robot radius, unless the
         robot stands in one), on the decision map's `grid` and else on the narrow grid -- the
-        way in from another side, once the exploration in between has mapped it.
+        way in from another side, once the exploration in between has mapped it. None if
+        there is none.
 
-        Returns (cells, narrow): narrow is True when the path was planned on the narrow grid
-        (the follower may then squeeze, as on `_round_to_victim`'s paths); None if there is
-        no such path."""
+        The follower may squeeze along such a path whichever grid it was planned on (unlike
+        an ordinary approach path): the approaches it replaces stalled in clutter. Measured
+        on the 18 bench missions with an approach over 40 s, squeezing only on narrow-grid
+        paths made 3 slower (416 -> 531 s, 289 -> 297 s, 459 -> 472 s) and none faster
+        (`docs/results/bench_team/victim_watchdog/`)."""
         decision_map = self._decision_map(t)
         if decision_map is None or decision_map[1] != meta:
             return None
@@ -86,7 +89,7 @@ class VictimApproach:
         if not keep_off.any():
             return None
         narrow = self._narrow_field(occ, meta, pose)
-        for base, on_narrow in ((grid, False), (narrow[0] if narrow else None, True)):
+        for base in (grid, narrow[0] if narrow else None):
             if base is None:
                 continue
             kept = replace(base, traversable=base.traversable & ~keep_off)
@@ -97,7 +100,7 @@ class VictimApproach:
                 continue
             cells = plan_on_field(kept, fld, victim_cell, self.cfg.victim_approach_distance)
             if cells is not None:
-                return cells, on_narrow
+                return cells
         return None
 
     def _victim_moved(self) -> bool:
@@ -148,9 +151,9 @@ class VictimApproach:
             self.follower.set_path(pts, t, keep_progress=True)
         elif grid is not None and fld is not None and (need_plan or new_goal):
             gr, gc = meta.world_to_cell(vx, vy)
-            round_stalls = self._plan_round_stalls(t, pose, meta, grid, (int(gr), int(gc))) \
+            cells = self._plan_round_stalls(t, pose, meta, grid, (int(gr), int(gc))) \
                 if self._victim_stalls else None
-            cells, squeeze = round_stalls if round_stalls is not None else (None, False)
+            squeeze = cells is not None
             if cells is None:
                 cells = plan_on_field(grid, fld, (int(gr), int(gc)),
                                       cfg.victim_approach_distance)

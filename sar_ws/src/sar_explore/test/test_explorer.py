@@ -479,9 +479,14 @@ def test_a_tried_again_approach_keeps_off_where_it_stalled():
     assert dec.status.state == TO_VICTIM
     assert door(dec.path) > 4.2, dec.path                # the upper door
     assert dec.path[-1] == pytest.approx((4.5, 3.0))
-    # Planned on the decision map's grid (the door is wide): no squeezing, as on an
-    # ordinary approach path.
-    assert not exp.follower.squeeze
+    # A path round stalled spots may be crept along, though planned on the decision map's
+    # grid (measured to help, see _plan_round_stalls); an ordinary approach path may not.
+    assert exp.follower.squeeze
+    fresh = Explorer(cfg)
+    fresh.set_map(occ, META)
+    fresh.report_victim((4.5, 3.0), reached=False)
+    fresh.step(0.0, pose, no_scan())
+    assert not fresh.follower.squeeze
 
 
 def test_no_frontier_means_explored_until_new_frontiers_appear():
