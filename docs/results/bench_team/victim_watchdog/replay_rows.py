@@ -12,7 +12,7 @@ import json
 import multiprocessing as mp
 import sys
 
-FIGURES = ("time_to_victim", "to_victim_time", "redundant_coverage", "state")
+FIGURES = ("time_to_victim", "to_victim_time", "redundant_coverage", "state", "collisions")
 
 
 def trial(row: dict) -> tuple[dict, dict]:
