@@ -22,6 +22,8 @@ SIDE = 500
 
 
 def main(src: Path, out: Path, factor: int, row0: int, col0: int) -> None:
+    if factor < 1:
+        raise SystemExit(f"--factor must be >= 1, got {factor}")
     meta = yaml.safe_load((src / "map.yaml").read_text())
     img = cv2.imread(str(src / meta["image"]), cv2.IMREAD_UNCHANGED)
     if img is None:
