@@ -203,6 +203,21 @@ def _wait(condition, timeout: float, period: float = 0.1) -> bool:
     return condition()
 
 
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+def _is_recorder(pid: int) -> bool:
+    return "sar_bringup.bag.recorder" in _cmdline(pid)
+
+
+def _describe(pids: list[int]) -> list[str]:
+    return [f"{p}: {_cmdline(p)[:120]}" for p in pids]
+
+
 def _domain_env(ros_domain: int, tmp_path: Path) -> dict:
     env = dict(os.environ)
     # The automatic choice stays inside the suite's range (SAR_TEST_DOMAINS), or else in a few
@@ -215,8 +230,9 @@ def _domain_env(ros_domain: int, tmp_path: Path) -> dict:
 @pytest.mark.ros
 @pytest.mark.system
 def test_sigkilled_launcher_leaves_no_node_alive(tmp_path, ros_domain):
-    """SIGKILL `./sar run` mid-mission: within 5 s no node of it is left, and the recorder
-    (told by the kernel with SIGTERM) has closed its bag."""
+    """SIGKILL `./sar run` mid-mission: within 5 s no node of it but the recorder is left,
+    and the recorder (told by the kernel with SIGTERM) exits within its stop grace, its bag
+    closed."""
     marker = f"SAR_TEST_MARKER={os.getpid()}-{time.monotonic_ns()}"
     env = _domain_env(ros_domain, tmp_path)
     env[marker.split("=")[0]] = marker.split("=")[1]
@@ -231,8 +247,12 @@ def test_sigkilled_launcher_leaves_no_node_alive(tmp_path, ros_domain):
         assert _wait(lambda: (out / "run.mcap").stat().st_size > 0, 60)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
-        assert _wait(lambda: not _marked_processes(marker), 5.0), \
-            f"still alive 5 s later: {_marked_processes(marker)}"
+        # The kernel SIGKILLs every node but the recorder at once; the recorder gets SIGTERM
+        # and has its stop grace (run_mission: 30 s) to close the bag, as on a clean stop.
+        assert _wait(lambda: all(_is_recorder(p) for p in _marked_processes(marker)), 5.0), \
+            f"still alive 5 s later: {_describe(_marked_processes(marker))}"
+        assert _wait(lambda: not _marked_processes(marker), 30.0), \
+            f"the recorder still alive 30 s later: {_describe(_marked_processes(marker))}"
     finally:
         for pid in _marked_processes(marker):
             os.kill(pid, signal.SIGKILL)
