@@ -117,6 +117,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "blacklist_growth": (1.0, "a spot blacklisted again stays blacklisted this many times as "
                               "long as the last time (>= 1; 1 = always blacklist_timeout)"),
     "max_recoveries": (2, "follower recoveries on one goal before it is blacklisted"),
+    "blocked_passage_memory": (120.0, "a second follower recovery where one began before "
+                                      "keeps plans off the spot ahead of the robot for this "
+                                      "long (s); 0 = off"),
     "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "
                         "before reporting 'explored'"),
     "victim_approach_distance": (0.6, "drive straight at a victim within this (m)"),
@@ -232,6 +235,7 @@ def config_from_parameters(p: dict) -> ExplorerConfig:
         blacklist_timeout=float(p["blacklist_timeout"]),
         blacklist_growth=float(p["blacklist_growth"]),
         max_recoveries=int(p["max_recoveries"]), narrow_fallback=bool(p["narrow_fallback"]),
+        blocked_passage_memory=float(p["blocked_passage_memory"]),
         leave_hysteresis=float(p["leave_hysteresis"]),
         leave_min_distance=float(p["leave_min_distance"]),
         crowded_radius=(float(p["crowded_radius"]) if float(p["crowded_radius"]) >= 0

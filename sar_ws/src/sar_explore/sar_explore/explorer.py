@@ -53,7 +53,7 @@ from sar_explore.explorer_config import (  # re-exported: the explorer's public 
     ExplorerError,
     ExplorerStatusData,
 )
-from sar_explore.goal_memory import GoalMemory, Trail
+from sar_explore.goal_memory import BlockedPassages, GoalMemory, Trail
 from sar_explore.goal_selection import GoalSelection
 from sar_explore.leave_policy import LEAVE, LeavePolicy
 from sar_explore.map_overlay import check_grid, overlay_maps
@@ -108,6 +108,8 @@ class Explorer(GoalSelection, VictimApproach):
         self.memory = GoalMemory(self.cfg.blacklist_radius, self.cfg.blacklist_timeout,
                                  self.cfg.progress_region_radius, self.cfg.blacklist_growth)
         self.trail = Trail()
+        fr = self.cfg.follower.robot_radius
+        self.blocked = BlockedPassages(self.cfg.blocked_passage_memory, fr, fr)
         self.leave = LeavePolicy(self.cfg, self.percolator)
         self._own: tuple[np.ndarray, GridMeta] | None = None
         self._global: tuple[np.ndarray, GridMeta, float] | None = None
@@ -162,7 +164,8 @@ class Explorer(GoalSelection, VictimApproach):
         # mates left (share_dead_ends).
         self.stats: dict = {"time_by_state": {}, "distance_by_state": {}, "goal_switches": 0,
                             "blacklisted": 0, "leaves": 0, "region_timeouts": 0,
-                            "mate_dead_ends": 0, "victim_set_aside": 0}
+                            "mate_dead_ends": 0, "victim_set_aside": 0,
+                            "blocked_passages": 0}
 
     # ----- inputs -------------------------------------------------------------------------
     def set_map(self, occ: np.ndarray, meta: GridMeta) -> None:
@@ -317,20 +320,46 @@ class Explorer(GoalSelection, VictimApproach):
 
     def _field(self, occ: np.ndarray, meta: GridMeta, cell: tuple[int, int]
                ) -> tuple[CostGrid, CostField]:
-        key = (self._map_version, cell, meta)
+        key = (self._map_version, cell, meta, self._blocked_now())
         if self._cache.get("key") != key:
-            grid = self._with_trail(build_cost_grid(occ, meta.resolution, self.cfg.cost),
-                                    occ, meta)
+            grid, occupied = self._planning_grid(
+                build_cost_grid(occ, meta.resolution, self.cfg.cost), occ, meta)
             fld = wavefront(grid, cell, escape_radius_m=self.cfg.cost.lethal_radius + 0.3,
-                            occupied=occ >= self.cfg.occupied_from)
+                            occupied=occupied)
             self._cache = {"key": key, "grid": grid, "field": fld}
         return self._cache["grid"], self._cache["field"]
 
-    def _with_trail(self, grid: CostGrid, occ: np.ndarray, meta: GridMeta) -> CostGrid:
-        if not self.cfg.trail_traversable:
-            return grid
-        return self.trail.traversable_on(grid, occ, meta, self.cfg.occupied_from,
-                                         self.cfg.cost.robot_radius)
+    def _planning_grid(self, grid: CostGrid, occ: np.ndarray, meta: GridMeta,
+                       keep_off_blocked: bool = True) -> tuple[CostGrid, np.ndarray]:
+        """The grid plans are made on, and the cells the wavefront's escape seeds are not
+        seen through: the trail traversable (trail_traversable), then, `keep_off_blocked`,
+        the blocked passages neither traversable nor seen through (blocked_passage_memory:
+        else a robot standing in a narrow gap seeds its wave beyond the spot in front of
+        it). The narrow fallback grids leave them out: where a blocked passage is the only
+        way on, it is tried again rather than the robot declaring "explored" in a pocket."""
+        if self.cfg.trail_traversable:
+            grid = self.trail.traversable_on(grid, occ, meta, self.cfg.occupied_from,
+                                             self.cfg.cost.robot_radius)
+        occupied = occ >= self.cfg.occupied_from
+        if not keep_off_blocked or self._last_pose is None or not self._blocked_now():
+            return grid, occupied
+        blocked = self.blocked.mask(grid.shape, meta, self._last_t or 0.0,
+                                    (float(self._last_pose[0]), float(self._last_pose[1])))
+        if not blocked.any():
+            return grid, occupied
+        return replace(grid, traversable=grid.traversable & ~blocked), occupied | blocked
+
+    def _blocked_now(self) -> tuple:
+        return self.blocked.active(self._last_t or 0.0) if self.blocked.spots else ()
+
+    def _on_recovery(self, t: float, pose: np.ndarray) -> None:
+        """A recovery the follower began on an exploration path: maybe a blocked passage,
+        then re-plan at once round it."""
+        mates = [m.position for m in self._mates
+                 if m.position is not None and m.age <= self.cfg.contact_age]
+        if self.blocked.on_recovery(t, pose, mates):
+            self.stats["blocked_passages"] += 1
+            self._last_plan_t = -np.inf
 
     def _narrow_field(self, occ: np.ndarray, meta: GridMeta, pose: np.ndarray,
                       tight: bool = False) -> tuple[CostGrid, CostField] | None:
@@ -361,10 +390,10 @@ class Explorer(GoalSelection, VictimApproach):
                        unknown_mode="cost" if self.cfg.cost.unknown_mode == "lethal"
                        else self.cfg.cost.unknown_mode)
         try:
-            grid = self._with_trail(build_cost_grid(occ, meta.resolution, cost), occ, meta)
+            grid, occupied = self._planning_grid(build_cost_grid(occ, meta.resolution, cost),
+                                                 occ, meta, keep_off_blocked=False)
             out = grid, wavefront(grid, (int(r), int(c)),
-                                  escape_radius_m=cost.lethal_radius + 0.3,
-                                  occupied=occ >= self.cfg.occupied_from)
+                                  escape_radius_m=cost.lethal_radius + 0.3, occupied=occupied)
         except PathCostError:
             out = None
         self._narrow_cache[tight] = (key, data, out)
@@ -485,6 +514,7 @@ class Explorer(GoalSelection, VictimApproach):
         if self.memory.goal is None:
             self._state = EXPLORED
             return self._decision(self.follower.stop(t), "", tuple(warnings), using_global)
+        recoveries_before = self.follower.recoveries
         cmd, fstate = self.follower.compute(t, pose, scan)
         if fstate == REACHED:
             # Goal reached: choose the next one right away. The reached spot is blacklisted:
@@ -505,6 +535,8 @@ class Explorer(GoalSelection, VictimApproach):
         if fstate == RECOVERING:
             self._state = RECOVERING_STATE
             self.memory.recoveries = self.follower.recoveries - self.memory.recoveries_base
+            if self.follower.recoveries > recoveries_before:
+                self._on_recovery(t, pose)
         else:
             self._state = LEAVING if self.leave.leaving else EXPLORING
         return self._decision(cmd, fstate, tuple(warnings), using_global)

@@ -67,6 +67,9 @@ class ExplorerConfig:
             up on again after its blacklist expired is not retried at a fixed period for the
             rest of the mission.
         max_recoveries: follower recoveries on one goal before it is blacklisted.
+        blocked_passage_memory [s]: a second follower recovery on an exploration path where
+            one began before marks the spot ahead of the robot as not traversable for this
+            long (`goal_memory.BlockedPassages`); 0 = off.
         narrow_fallback: with no reachable frontier, plan once more without the inflation
             margin and with unknown cells passable at a cost before reporting "explored".
         leave_hysteresis: P_find must exceed threshold + this to stop leaving.
@@ -211,6 +214,7 @@ class ExplorerConfig:
     blacklist_timeout: float = 60.0
     blacklist_growth: float = 1.0
     max_recoveries: int = 2
+    blocked_passage_memory: float = 120.0
     narrow_fallback: bool = True
     leave_hysteresis: float = 0.05
     leave_min_distance: float = 3.0
@@ -268,7 +272,8 @@ class ExplorerConfig:
                      "crowded_memory", "search_range",
                      "stand_down_timeout", "search_weight", "contact_age", "claim_memory",
                      "team_announce_period", "mate_wake_radius",
-                     "victim_progress_timeout", "victim_retry_after"):
+                     "victim_progress_timeout", "victim_retry_after",
+                     "blocked_passage_memory"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ExplorerError(f"{name} must be finite and >= 0, got {v}")

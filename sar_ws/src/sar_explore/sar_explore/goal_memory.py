@@ -217,3 +217,83 @@ class Trail:
         if not (ok & ~grid.traversable).any():
             return grid
         return replace(grid, traversable=grid.traversable | ok)
+
+
+class BlockedPassage(NamedTuple):
+    """A spot (map frame, m) the robot could not pass, and the time (s) it is forgotten."""
+
+    x: float
+    y: float
+    expiry: float
+
+
+class BlockedPassages:
+    """Where the path follower was stopped again and again: passages the plans keep off.
+
+    The planner lets paths through cells narrower than the robot plus its margin (at a cost)
+    and the follower squeezes through them with 2 cm to spare; where the map shows a gap up
+    to a cell wider than it is, the robot stops in front of it, recovers, turns back onto the
+    same path and stops again (measured: a lone robot in rubble of density 0.3, seed 10,
+    recovered 8 times in 35 s at one gap while four goals behind it were blacklisted in turn,
+    each re-planned through the gap; the goal blacklist keeps goals, not passages). The
+    second recovery within `same_spot` of an earlier one marks a disc of the robot's radius
+    just ahead of it (where its front was stopped) as not traversable for `memory` seconds;
+    a spot a team mate stands near is not marked (it blocks the way for a while only).
+    """
+
+    def __init__(self, memory: float, robot_radius: float, same_spot: float) -> None:
+        self.memory = float(memory)
+        self.robot_radius = float(robot_radius)
+        self.same_spot = float(same_spot)
+        self._recoveries: list[tuple[float, float, float]] = []   # (t, x, y)
+        self.spots: list[BlockedPassage] = []
+
+    def on_recovery(self, t: float, pose: np.ndarray,
+                    mates: list[tuple[float, float]] = ()) -> bool:
+        """A follower recovery began at `pose` (x, y, theta); True if it marked a spot."""
+        if self.memory <= 0:
+            return False
+        x, y, th = (float(v) for v in pose[:3])
+        self._recoveries = [r for r in self._recoveries if t - r[0] <= self.memory]
+        again = any(np.hypot(x - rx, y - ry) <= self.same_spot for _, rx, ry in self._recoveries)
+        self._recoveries.append((float(t), x, y))
+        if not again or any(np.hypot(x - mx, y - my) <= 1.0 for mx, my in mates):
+            return False
+        ahead = self.robot_radius + self.same_spot / 2.0
+        self.spots.append(BlockedPassage(x + ahead * np.cos(th), y + ahead * np.sin(th),
+                                         float(t) + self.memory))
+        return True
+
+    def active(self, t: float) -> tuple[BlockedPassage, ...]:
+        """The spots not yet forgotten at time t (also the planners' cache key)."""
+        self.spots = [s for s in self.spots if s.expiry > t]
+        return tuple(self.spots)
+
+    def mask(self, shape: tuple[int, int], meta: GridMeta, t: float,
+             position: tuple[float, float]) -> np.ndarray:
+        """Cells of a grid (`shape`, `meta`) in the discs of the spots active at time t, but
+        for a disc the robot's centre at `position` stands in (it must be able to leave)."""
+        return disc_cells(shape, meta, [(s.x, s.y) for s in self.active(t)], self.robot_radius,
+                          position)
+
+
+def disc_cells(shape: tuple[int, int], meta: GridMeta, centres, radius: float,
+               position: tuple[float, float] | None = None) -> np.ndarray:
+    """Cells of a grid (`shape`, `meta`) within `radius` (m) of any of `centres` ((x, y) in the
+    map frame, m), leaving out each disc `position` lies in (a robot standing in one must be
+    able to leave it)."""
+    h, w = shape
+    res = meta.resolution
+    reach = int(radius / res) + 1   # a disc's cells lie within its box
+    out = np.zeros((h, w), dtype=bool)
+    for x, y in centres:
+        if position is not None and np.hypot(position[0] - x, position[1] - y) <= radius:
+            continue
+        sr, sc = (int(v) for v in meta.world_to_cell(x, y))
+        r0, r1 = max(sr - reach, 0), min(sr + reach + 1, h)
+        c0, c1 = max(sc - reach, 0), min(sc + reach + 1, w)
+        if r0 >= r1 or c0 >= c1:
+            continue
+        rows, cols = np.ogrid[r0:r1, c0:c1]
+        out[r0:r1, c0:c1] |= np.hypot(rows - sr, cols - sc) * res <= radius
+    return out

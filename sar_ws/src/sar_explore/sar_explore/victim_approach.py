@@ -13,6 +13,7 @@ from sar_common.grid import GridMeta
 from sar_common.motion import wrap_angle
 from sar_common.validation import CleanScan
 from sar_explore.explorer_config import TO_VICTIM, Decision
+from sar_explore.goal_memory import disc_cells
 from sar_explore.path_cost import CostField, CostGrid, PathCostError, wavefront
 from sar_explore.path_follower import Command
 from sar_explore.planner import cells_to_points, lines_of_sight, plan_on_field
@@ -72,20 +73,9 @@ class VictimApproach:
         occ = decision_map[0]
         r, c = meta.world_to_cell(pose[0], pose[1])
         start = (int(r), int(c))
-        keep_off = np.zeros(occ.shape, dtype=bool)
         radius = self.cfg.victim_approach_distance + self.cfg.cost.robot_radius
-        reach = int(radius / meta.resolution) + 1   # a disc's cells lie within its box
-        h, w = occ.shape
-        for x, y in self._victim_stalls:
-            if np.hypot(pose[0] - x, pose[1] - y) <= radius:
-                continue
-            sr, sc = (int(v) for v in meta.world_to_cell(x, y))
-            r0, r1 = max(sr - reach, 0), min(sr + reach + 1, h)
-            c0, c1 = max(sc - reach, 0), min(sc + reach + 1, w)
-            if r0 >= r1 or c0 >= c1:
-                continue
-            rows, cols = np.ogrid[r0:r1, c0:c1]
-            keep_off[r0:r1, c0:c1] |= np.hypot(rows - sr, cols - sc) * meta.resolution <= radius
+        keep_off = disc_cells(occ.shape, meta, self._victim_stalls, radius,
+                              (float(pose[0]), float(pose[1])))
         if not keep_off.any():
             return None
         narrow = self._narrow_field(occ, meta, pose)
