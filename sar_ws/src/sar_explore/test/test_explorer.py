@@ -740,3 +740,68 @@ def test_with_pocket_gain_a_small_enclosed_pocket_does_not_outweigh_an_open_fron
         goals[pocket_gain] = exp.step(0.0, pose, no_scan()).status.goal
     assert abs(goals[False][0] - 10.05) < 1.0 and goals[False][1] > 1.3     # the pocket
     assert abs(goals[True][0] - 10.05) > 8.0                                 # an open end
+
+
+def _blocked_ahead_scan(distance: float = 0.23):
+    """A return straight ahead at `distance` (m): something the map does not show stops the
+    robot in front of a gap (beams within 3 degrees of the heading)."""
+    ranges = np.full(360, np.inf, dtype=np.float32)
+    ranges[177:184] = distance
+    return sanitize_scan(ranges, -np.pi, 2 * np.pi / 360, 0.05, 6.0)
+
+
+def _two_door_map():
+    """6 m x 6 m: a wall at x = 3 m with a narrow door at y 1.1-1.7 m and a wide one at
+    4.2-5.0 m; from x = 3.6 m on unknown (the frontier)."""
+    occ = np.zeros((60, 60), dtype=np.int8)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = 100
+    occ[:, 30] = 100
+    occ[11:17, 30] = 0
+    occ[42:50, 30] = 0
+    occ[1:-1, 36:-1] = -1
+    return occ
+
+
+def _door(path):
+    """Where the path crosses x = 3 m."""
+    i = int(np.flatnonzero(path[:, 0] >= 3.0)[0])
+    (x0, y0), (x1, y1) = path[i - 1], path[i]
+    return y0 + (y1 - y0) * (3.0 - x0) / (x1 - x0)
+
+
+@pytest.mark.parametrize("memory", [120.0, 0.0])
+def test_a_passage_the_robot_was_stopped_at_twice_is_kept_off(memory):
+    """Held in front of the near door by something the map does not show, the robot
+    recovers twice there; with blocked_passage_memory the next plan goes through the other
+    door (and, the disc in sight of the robot, is not seeded beyond it), without it the
+    plans keep going through the near door."""
+    cfg = ExplorerConfig(strategy="nearest_frontier", blocked_passage_memory=memory,
+                         search_range=0.0)
+    exp = Explorer(cfg)
+    exp.set_map(_two_door_map(), META)
+    pose = np.array([2.7, 1.4, 0.0])
+    dec = exp.step(0.0, pose, no_scan())
+    assert _door(dec.path) < 1.7, dec.path
+    recoveries = []
+    for k in range(1, 200):
+        t = 0.1 * k
+        dec = exp.step(t, pose, _blocked_ahead_scan())
+        if dec.status.follower_state == "recovering" and (
+                not recoveries or recoveries[-1] != exp.follower.recoveries):
+            recoveries.append(exp.follower.recoveries)
+        if len(recoveries) == 2:
+            break
+    assert len(recoveries) == 2
+    dec = exp.step(t + 0.1, pose, _blocked_ahead_scan())
+    if memory:
+        assert exp.stats["blocked_passages"] == 1
+        spot = exp.blocked.spots[0]
+        assert (spot.x, spot.y) == pytest.approx((3.0, 1.4), abs=0.02)
+        assert _door(dec.path) > 4.2, dec.path
+        # forgotten after blocked_passage_memory: the near door again
+        dec = exp.step(t + memory + 1.0, pose, no_scan())
+        assert not exp.blocked.active(t + memory + 1.0)
+        assert _door(dec.path) < 1.7, dec.path
+    else:
+        assert exp.stats["blocked_passages"] == 0
+        assert _door(dec.path) < 1.7, dec.path

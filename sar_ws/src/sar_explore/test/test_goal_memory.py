@@ -116,3 +116,43 @@ def test_a_spot_blacklisted_again_stays_blacklisted_longer_with_growth():
         assert plain.blacklisted(pt, t + 59.0)[0] and not plain.blacklisted(pt, t + 61.0)[0]
     with pytest.raises(ValueError):
         GoalMemory(0.5, 60.0, growth=0.5)
+
+
+def test_blocked_passages_mark_a_spot_at_the_second_recovery_near_the_first():
+    from sar_explore.goal_memory import BlockedPassages
+
+    bp = BlockedPassages(memory=120.0, robot_radius=0.2, same_spot=0.2)
+    assert not bp.on_recovery(10.0, np.array([1.0, 1.0, 0.0]))
+    assert not bp.on_recovery(12.0, np.array([3.0, 1.0, 0.0]))       # elsewhere
+    assert bp.on_recovery(14.0, np.array([1.1, 1.0, np.pi / 2]))     # again near the first
+    (spot,) = bp.active(14.0)
+    assert (spot.x, spot.y) == pytest.approx((1.1, 1.3))              # 0.3 m ahead
+    assert spot.expiry == pytest.approx(134.0)
+    assert bp.active(134.1) == ()
+    # a team mate near the spot: it may be what blocks the way, nothing is marked
+    bp2 = BlockedPassages(memory=120.0, robot_radius=0.2, same_spot=0.2)
+    bp2.on_recovery(0.0, np.array([1.0, 1.0, 0.0]))
+    assert not bp2.on_recovery(2.0, np.array([1.0, 1.0, 0.0]), mates=[(1.5, 1.2)])
+    # a recovery older than the memory does not count
+    bp3 = BlockedPassages(memory=5.0, robot_radius=0.2, same_spot=0.2)
+    bp3.on_recovery(0.0, np.array([1.0, 1.0, 0.0]))
+    assert not bp3.on_recovery(6.0, np.array([1.0, 1.0, 0.0]))
+    # off
+    bp4 = BlockedPassages(memory=0.0, robot_radius=0.2, same_spot=0.2)
+    bp4.on_recovery(0.0, np.array([1.0, 1.0, 0.0]))
+    assert not bp4.on_recovery(1.0, np.array([1.0, 1.0, 0.0]))
+
+
+def test_blocked_passage_mask_is_its_disc_but_where_the_robot_stands():
+    from sar_common.grid import GridMeta
+    from sar_explore.goal_memory import BlockedPassages
+
+    meta = GridMeta(0.1)
+    bp = BlockedPassages(memory=120.0, robot_radius=0.2, same_spot=0.2)
+    bp.on_recovery(0.0, np.array([1.0, 1.0, 0.0]))
+    bp.on_recovery(1.0, np.array([1.0, 1.0, 0.0]))
+    m = bp.mask((40, 40), meta, 1.0, (0.0, 0.0))
+    rows, cols = np.nonzero(m)
+    # cells whose index lies within 2 cells of the spot's cell (13, 10)
+    assert ((rows - 10) ** 2 + (cols - 13) ** 2 <= 4).all() and m.sum() == 13
+    assert not bp.mask((40, 40), meta, 1.0, (1.3, 1.05)).any()       # standing in it
