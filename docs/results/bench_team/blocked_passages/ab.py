@@ -16,7 +16,7 @@ import multiprocessing as mp
 import sys
 
 FIGURES = ("state", "time_to_victim", "path_length_total", "redundant_coverage", "collisions")
-ARMS = {"off": {"blocked_passage_memory": 0.0}, "on": {}}
+ARMS = {"off": {"blocked_passage_memory": 0.0}, "on": {"blocked_passage_memory": 120.0}}
 
 
 def trial(job: tuple[dict, int, str]) -> dict:

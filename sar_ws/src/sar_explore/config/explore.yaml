@@ -154,7 +154,7 @@ explore:
     # follower recoveries on one goal before it is blacklisted
     max_recoveries: 2
     # a second follower recovery where one began before keeps plans off the spot ahead of the robot for this long (s); 0 = off
-    blocked_passage_memory: 120.0
+    blocked_passage_memory: 0.0
     # with no reachable frontier, retry without the inflation margin before reporting 'explored'
     narrow_fallback: true
     # drive straight at a victim within this (m)

@@ -117,7 +117,7 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "blacklist_growth": (1.0, "a spot blacklisted again stays blacklisted this many times as "
                               "long as the last time (>= 1; 1 = always blacklist_timeout)"),
     "max_recoveries": (2, "follower recoveries on one goal before it is blacklisted"),
-    "blocked_passage_memory": (120.0, "a second follower recovery where one began before "
+    "blocked_passage_memory": (0.0, "a second follower recovery where one began before "
                                       "keeps plans off the spot ahead of the robot for this "
                                       "long (s); 0 = off"),
     "narrow_fallback": (True, "with no reachable frontier, retry without the inflation margin "

@@ -68,8 +68,10 @@ class ExplorerConfig:
             rest of the mission.
         max_recoveries: follower recoveries on one goal before it is blacklisted.
         blocked_passage_memory [s]: a second follower recovery on an exploration path where
-            one began before marks the spot ahead of the robot as not traversable for this
-            long (`goal_memory.BlockedPassages`); 0 = off.
+            one began before marks the spot ahead of the robot as not traversable on the
+            decision grid for this long (`goal_memory.BlockedPassages`); 0 = off (default:
+            at 120 s, 120 paired bench missions were not significantly faster, median 1.015,
+            p 0.53; `docs/results/bench_team/blocked_passages/`).
         narrow_fallback: with no reachable frontier, plan once more without the inflation
             margin and with unknown cells passable at a cost before reporting "explored".
         leave_hysteresis: P_find must exceed threshold + this to stop leaving.
@@ -214,7 +216,7 @@ class ExplorerConfig:
     blacklist_timeout: float = 60.0
     blacklist_growth: float = 1.0
     max_recoveries: int = 2
-    blocked_passage_memory: float = 120.0
+    blocked_passage_memory: float = 0.0
     narrow_fallback: bool = True
     leave_hysteresis: float = 0.05
     leave_min_distance: float = 3.0
