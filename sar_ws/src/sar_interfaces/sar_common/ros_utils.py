@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 from rclpy.executors import Executor
 
@@ -36,8 +39,37 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin_forever(executor: Executor) -> None:
-    """Spin until the context shuts down (Ctrl-C, rclpy.shutdown).
+@contextmanager
+def ros_session(args: list[str] | None = None) -> Iterator[threading.Event]:
+    """rclpy initialised (with `args`) without its own signal handlers; yields an event that
+    SIGINT and SIGTERM set. On exit rclpy is shut down and the previous handlers are back.
+
+    rclpy's handler shuts the context down the moment the signal arrives, so a callback
+    running then fails at its next publish ("publisher's context is invalid"), which the
+    executor logged as FATAL with a traceback in several nodes at the end of every mission
+    (the launcher stops nodes with SIGINT). With the event, `spin_forever` leaves its loop
+    between callbacks. Off the main thread (where no handler can be installed) rclpy keeps
+    its own and the event is never set.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = threading.Event()
+    main = threading.current_thread() is threading.main_thread()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if main else None)
+    previous = ({s: signal.signal(s, lambda *_: stop.set())
+                 for s in (signal.SIGINT, signal.SIGTERM)} if main else {})
+    try:
+        yield stop
+    finally:
+        rclpy.try_shutdown()
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def spin_forever(executor: Executor, stop: threading.Event | None = None) -> None:
+    """Spin until the context shuts down (rclpy.shutdown) or `stop` is set (`ros_session`:
+    SIGINT / SIGTERM).
 
     A loop of bounded spin_once calls rather than executor.spin(): the EventsExecutor's
     spin() keeps the GIL while it waits, which starves the process's other threads.
@@ -46,7 +78,7 @@ def spin_forever(executor: Executor) -> None:
 
     context = getattr(executor, "context", None)
     ok = context.ok if context is not None and hasattr(context, "ok") else rclpy.ok
-    while ok():
+    while ok() and not (stop is not None and stop.is_set()):
         executor.spin_once(timeout_sec=0.1)
 
 
@@ -150,30 +182,29 @@ def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (Value
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    executor = None
-    try:
-        executor = make_executor()
-        node = factory()
-        executor.add_node(node)
-        spin_forever(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except bad_input as e:
-        print(f"{label}: {e}", file=sys.stderr)
-        code = 2
-    except RuntimeError:
-        # rclpy may fail to take a message still pending when Ctrl-C shut the context down
-        if rclpy.ok():
-            raise
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    with ros_session(args) as stop:
+        node = None
+        code = 0
+        executor = None
+        try:
+            executor = make_executor()
+            node = factory()
+            executor.add_node(node)
+            spin_forever(executor, stop)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except bad_input as e:
+            print(f"{label}: {e}", file=sys.stderr)
+            code = 2
+        except RuntimeError:
+            # rclpy may fail to take a message still pending when the context shut down
+            if rclpy.ok():
+                raise
+        finally:
+            if executor is not None:
+                executor.shutdown()
+            if node is not None:
+                node.destroy_node()
     return code
 
 

@@ -41,3 +41,59 @@ def test_spin_until_times_out_and_succeeds(rclpy_context):
     finally:
         ex.shutdown()
         node.destroy_node()
+
+
+_BUSY_NODE = """
+import sys
+from rclpy.node import Node
+from std_msgs.msg import String
+from sar_common.ros_utils import run_node
+
+
+class Busy(Node):
+    # publishes back to back, so a signal lands inside a callback nearly every time
+    def __init__(self):
+        super().__init__("busy")
+        self.pub = self.create_publisher(String, "busy", 10)
+        self.msg = String(data="x" * 100000)
+        self.create_timer(0.001, self.on_timer)
+        self.ticks = 0
+
+    def on_timer(self):
+        for _ in range(50):
+            self.pub.publish(self.msg)
+        self.ticks += 1
+        if self.ticks == 20:
+            print("busy", flush=True)
+
+
+sys.exit(run_node(Busy, "busy"))
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_node_stopped_by_a_signal_mid_callback_exits_cleanly(ros_domain, source_tree_env, sig):
+    """SIGINT / SIGTERM (how the launcher stops every node) while a callback publishes: the
+    node leaves its spin loop between callbacks, exits 0 and logs no exception. (With rclpy's
+    own signal handler the context was shut down under the running callback, whose publish
+    then failed, logged as FATAL at the end of every mission.)"""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    for attempt in range(3):
+        proc = subprocess.Popen([sys.executable, "-c", _BUSY_NODE], env=source_tree_env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            line = proc.stdout.readline()      # bounded: the node prints it within 20 ticks
+            assert line.strip() == "busy", (line, proc.stderr.read() if proc.poll() else "")
+            time.sleep(0.05 * attempt)         # a different moment of the callback each try
+            proc.send_signal(getattr(signal, sig))
+            _, err = proc.communicate(timeout=20)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+        assert proc.returncode == 0, err
+        assert "FATAL" not in err and "Exception" not in err and "Traceback" not in err, err

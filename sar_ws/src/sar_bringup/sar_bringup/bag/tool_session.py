@@ -5,7 +5,6 @@ whose SIGINT / SIGTERM set a stop event (so the tool can finish its bag cleanly)
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator
@@ -33,17 +32,7 @@ def tool_args(args: argparse.Namespace | None, add_arguments: Callable, prog: st
 def ros_tool_session(ros_args: list[str]) -> Iterator[threading.Event]:
     """rclpy initialised with the ``--ros-args`` tail; yields an event SIGINT / SIGTERM set.
     On exit rclpy is shut down and the previous signal handlers are back."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    from sar_common.ros_utils import ros_session
 
-    stop = threading.Event()
-    rclpy.init(args=["--ros-args", *ros_args[1:]] if ros_args else None,
-               signal_handler_options=SignalHandlerOptions.NO)
-    previous = {s: signal.signal(s, lambda *_: stop.set())
-                for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with ros_session(["--ros-args", *ros_args[1:]] if ros_args else None) as stop:
         yield stop
-    finally:
-        rclpy.try_shutdown()
-        for s, h in previous.items():
-            signal.signal(s, h)

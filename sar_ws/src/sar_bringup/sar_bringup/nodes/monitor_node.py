@@ -13,7 +13,6 @@ import os
 import time
 from pathlib import Path
 
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped
@@ -32,6 +31,7 @@ from sar_common.ros_utils import (
     declare_parameters_from,
     make_executor,
     report_unknown_parameters,
+    ros_session,
     spin_forever,
 )
 from sar_common.validation import GridValidationError
@@ -271,21 +271,20 @@ class MonitorNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    executor = make_executor()
-    node = MonitorNode()
-    executor.add_node(node)
-    try:
-        spin_forever(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node.monitor.state == RUNNING:
-            node.monitor.state = ABORTED
-            node.write_report()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    with ros_session(args) as stop:
+        executor = make_executor()
+        node = MonitorNode()
+        executor.add_node(node)
+        try:
+            spin_forever(executor, stop)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            executor.shutdown()
+            if node.monitor.state == RUNNING:
+                node.monitor.state = ABORTED
+                node.write_report()
+            node.destroy_node()
 
 
 if __name__ == "__main__":
