@@ -45,12 +45,49 @@ def test_coverage_and_redundancy():
 def test_map_known_in_world_places_cells_with_start_pose():
     world_meta = GridMeta(0.1, 0.0, 0.0)
     robot_map = np.full((5, 5), -1, np.int8)
-    robot_map[0, 0] = 0                                  # the cell at the robot's start
-    meta = GridMeta(0.1, -0.05, -0.05)                  # cell (0, 0) centred on the start
+    robot_map[0:3, 0:3] = 0                              # 3 x 3 cells round the start
+    meta = GridMeta(0.1, -0.15, -0.15)                  # cell (1, 1) centred on the start
     seen = mm.map_known_in_world(robot_map, meta, np.array([1.0, 2.0, 1.0]), world_meta,
                                  (40, 40))
-    assert seen.sum() == 1 and seen[20, 10]
+    assert seen[20, 10]                                  # the world cell holding the start
+    x, y = world_meta.cell_to_world(*np.nonzero(seen))
+    assert (np.hypot(x - 1.0, y - 2.0) < 0.22).all() and 7 <= seen.sum() <= 11
 
+
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.1, 0.3, np.pi / 4, 1.0, -2.5])
+@pytest.mark.parametrize("world_res", [0.05, 0.025])
+def test_a_fully_known_map_marks_every_world_cell_under_it_at_any_rotation(yaw, world_res):
+    """A robot map known everywhere marks every world cell its footprint covers, whatever
+    the start's heading and the world's resolution (carrying the map's cell centres into
+    the world missed 17 % of them at 45 degrees); and nothing outside it."""
+    occ = np.zeros((200, 200), dtype=np.int8)           # 10 m x 10 m, centred on the start
+    meta = GridMeta(0.05, -5.0, -5.0)
+    n = int(round(25.0 / world_res))
+    world_meta = GridMeta(world_res, 0.0, 0.0)
+    seen = mm.map_known_in_world(occ, meta, np.array([12.5, 12.3, yaw]), world_meta, (n, n))
+    x, y = world_meta.cell_to_world(*np.mgrid[0:n, 0:n])
+    d = np.hypot(x - 12.5, y - 12.3)
+    assert seen[d < 4.9].all()                          # the inscribed disc, a cell inside
+    assert not seen[d > 7.1].any()                      # beyond the square's corners
+
+
+def test_map_known_in_world_unrotated_marks_the_cells_the_map_centres_fall_in():
+    """Unrotated, one resolution, any sub-cell offset: exactly the world cells holding the
+    known cells' centres (what the former forward mapping gave)."""
+    rng = np.random.default_rng(3)
+    occ = np.where(rng.random((60, 50)) < 0.4, 0, -1).astype(np.int8)
+    meta = GridMeta(0.1, -2.0, -3.0)
+    world_meta = GridMeta(0.1, 0.0, 0.0)
+    for start in (np.array([5.03, 6.07, 0.0]), np.array([5.08, 6.02, 0.0])):
+        seen = mm.map_known_in_world(occ, meta, start, world_meta, (120, 120))
+        rows, cols = np.nonzero(occ >= 0)
+        x, y = meta.cell_to_world(rows, cols)
+        wr, wc = world_meta.world_to_cell(x + start[0], y + start[1])
+        expected = np.zeros((120, 120), dtype=bool)
+        expected[wr, wc] = True
+        assert (seen == expected).all()
 
 
 def test_search_sweep_follows_the_path_within_range_and_line_of_sight():

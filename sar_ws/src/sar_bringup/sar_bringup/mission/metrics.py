@@ -55,20 +55,39 @@ def map_known_in_world(occ: np.ndarray, meta: GridMeta, start: np.ndarray,
                        world_meta: GridMeta, world_shape: tuple[int, int]) -> np.ndarray:
     """Boolean mask over the world grid of cells a robot's map has observed.
 
-    The robot's map is in its own frame (origin at its true start pose); every known cell
-    centre is carried into the world with that start pose.
+    The robot's map is in its own frame (origin at its true start pose): a world cell is
+    observed when its centre, carried into that frame with the start pose, lies in a known
+    cell of the map. (Carrying the map's cell centres into the world instead, as before
+    session 20, left cells between them unmarked wherever the frames are rotated against
+    each other or the world grid is finer: 17 % of a fully known disc at 45 degrees, so
+    coverage and, more, redundant coverage came out low; for unrotated grids of one
+    resolution both ways mark the same cells.)
     """
-    rows, cols = np.nonzero(np.asarray(occ) >= 0)
+    known = np.asarray(occ) >= 0
     seen = np.zeros(world_shape, dtype=bool)
+    rows, cols = np.nonzero(known)
     if rows.size == 0:
         return seen
-    x, y = meta.cell_to_world(rows, cols)
     c, s = np.cos(start[2]), np.sin(start[2])
-    wx = start[0] + c * x - s * y
-    wy = start[1] + s * x + c * y
-    wr, wc = world_meta.world_to_cell(wx, wy)
-    ok = (wr >= 0) & (wr < world_shape[0]) & (wc >= 0) & (wc < world_shape[1])
-    seen[wr[ok], wc[ok]] = True
+    # the world cells worth testing: the box of the known cells' corners in the world
+    x0, y0 = meta.cell_to_world(rows.min(), cols.min())
+    x1, y1 = meta.cell_to_world(rows.max(), cols.max())
+    h = 0.5 * meta.resolution
+    fx = np.array([x0 - h, x1 + h, x0 - h, x1 + h])
+    fy = np.array([y0 - h, y0 - h, y1 + h, y1 + h])
+    wr, wc = world_meta.world_to_cell(start[0] + c * fx - s * fy, start[1] + s * fx + c * fy)
+    r0, r1 = max(int(wr.min()), 0), min(int(wr.max()) + 1, world_shape[0])
+    c0, c1 = max(int(wc.min()), 0), min(int(wc.max()) + 1, world_shape[1])
+    if r0 >= r1 or c0 >= c1:
+        return seen
+    gr, gc = np.mgrid[r0:r1, c0:c1]
+    wx, wy = world_meta.cell_to_world(gr, gc)
+    dx, dy = wx - start[0], wy - start[1]
+    mr, mc = meta.world_to_cell(c * dx + s * dy, -s * dx + c * dy)
+    ok = (mr >= 0) & (mr < known.shape[0]) & (mc >= 0) & (mc < known.shape[1])
+    box = np.zeros(gr.shape, dtype=bool)
+    box[ok] = known[mr[ok], mc[ok]]
+    seen[r0:r1, c0:c1] = box
     return seen
 
 
