@@ -57,11 +57,13 @@ def map_known_in_world(occ: np.ndarray, meta: GridMeta, start: np.ndarray,
 
     The robot's map is in its own frame (origin at its true start pose): a world cell is
     observed when its centre, carried into that frame with the start pose, lies in a known
-    cell of the map. (Carrying the map's cell centres into the world instead, as before
-    session 20, left cells between them unmarked wherever the frames are rotated against
-    each other or the world grid is finer: 17 % of a fully known disc at 45 degrees, so
-    coverage and, more, redundant coverage came out low; for unrotated grids of one
-    resolution both ways mark the same cells.)
+    cell of the map, so the marked area is the known area whatever the two grids'
+    resolutions and rotation. Carrying the map's cell centres into the world instead, as
+    before session 20, left cells between them unmarked wherever the frames are rotated
+    against each other or the world grid is finer (17 % of a fully known disc at 45
+    degrees), and on a coarser world grid (the generated worlds' 0.1 m against SLAM's
+    0.05 m) marked a cell when any of the map cells in it was known; for unrotated grids of
+    one resolution both mark the same cells (`docs/results/bench_team/coverage_metric/`).
     """
     known = np.asarray(occ) >= 0
     seen = np.zeros(world_shape, dtype=bool)
