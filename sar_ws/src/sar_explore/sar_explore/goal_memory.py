@@ -1,6 +1,7 @@
 """What the explorer remembers about goals (dissertation 4.1.2): the current goal with its
-progress watchdog, the blacklist of goals that proved unreachable or showed no progress, and
-the trail of positions the robot has driven through (traversable on later plans)."""
+progress watchdog, the blacklist of goals that proved unreachable or showed no progress, the
+trail of positions the robot has driven through (traversable on later plans) and, with
+blocked_passage_memory, the spots it was stopped at twice (not traversable for a while)."""
 
 from __future__ import annotations
 
