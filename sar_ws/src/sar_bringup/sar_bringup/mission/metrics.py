@@ -67,13 +67,13 @@ def map_known_in_world(occ: np.ndarray, meta: GridMeta, start: np.ndarray,
     """
     known = np.asarray(occ) >= 0
     seen = np.zeros(world_shape, dtype=bool)
-    rows, cols = np.nonzero(known)
+    rows, cols = np.flatnonzero(known.any(axis=1)), np.flatnonzero(known.any(axis=0))
     if rows.size == 0:
         return seen
     c, s = np.cos(start[2]), np.sin(start[2])
     # the world cells worth testing: the box of the known cells' corners in the world
-    x0, y0 = meta.cell_to_world(rows.min(), cols.min())
-    x1, y1 = meta.cell_to_world(rows.max(), cols.max())
+    x0, y0 = meta.cell_to_world(rows[0], cols[0])
+    x1, y1 = meta.cell_to_world(rows[-1], cols[-1])
     h = 0.5 * meta.resolution
     fx = np.array([x0 - h, x1 + h, x0 - h, x1 + h])
     fy = np.array([y0 - h, y0 - h, y1 + h, y1 + h])
