@@ -168,11 +168,14 @@ class LockstepReady:
             self._timer = None
 
 
-def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (ValueError,)) -> int:
+def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (ValueError,),
+             at_exit: Callable | None = None) -> int:
     """The `main()` of every SAR node: init, build, spin until Ctrl-C or shutdown, clean up.
 
     A constructor that raises one of `bad_input` (a parameter out of range, an unreadable
     scenario) prints one line ``label: reason`` and returns 2 instead of a traceback.
+    `at_exit(node)` runs once the executor has stopped, before the node is destroyed (the
+    monitor writes its report there when the mission was cut short).
 
     Returns:
         The process exit code.
@@ -204,6 +207,8 @@ def run_node(factory: Callable, label: str, args=None, bad_input: tuple = (Value
             if executor is not None:
                 executor.shutdown()
             if node is not None:
+                if at_exit is not None:
+                    at_exit(node)
                 node.destroy_node()
     return code
 

@@ -10,6 +10,7 @@ report.json and report.png into `report_dir`.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -19,7 +20,6 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -27,13 +27,7 @@ from sar_bringup.mission.monitor import ABORTED, RUNNING, Alignment, MissionMoni
 from sar_bringup.mission.report import render_report, write_report_json
 from sar_common.messages import MessageReadError, msg_to_grid, stamped_pose_of, time_to_sec
 from sar_common.qos import CLOCK_QOS, MAP_QOS, RELIABLE_QOS, SCAN_QOS
-from sar_common.ros_utils import (
-    declare_parameters_from,
-    make_executor,
-    report_unknown_parameters,
-    ros_session,
-    spin_forever,
-)
+from sar_common.ros_utils import declare_parameters_from, report_unknown_parameters, run_node
 from sar_common.validation import GridValidationError
 from sar_interfaces.msg import (
     ExplorerStatus,
@@ -270,22 +264,15 @@ class MonitorNode(Node):
         self.get_logger().info(f"mission {mon.state}: report written to {out}")
 
 
-def main(args=None) -> None:
-    with ros_session(args) as stop:
-        executor = make_executor()
-        node = MonitorNode()
-        executor.add_node(node)
-        try:
-            spin_forever(executor, stop)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            executor.shutdown()
-            if node.monitor.state == RUNNING:
-                node.monitor.state = ABORTED
-                node.write_report()
-            node.destroy_node()
+def _report_if_cut_short(node: MonitorNode) -> None:
+    if node.monitor.state == RUNNING:
+        node.monitor.state = ABORTED
+        node.write_report()
+
+
+def main(args=None) -> int:
+    return run_node(MonitorNode, "monitor", args, at_exit=_report_if_cut_short)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
